@@ -1,0 +1,26 @@
+"""mptc: Modular Passive Tracking Control for whole-body torque control on Pinocchio.
+
+Quick start::
+
+    from mptc import robots, JointTask, CartesianTask, MPTCLaw, TaskStack, Controller
+    model = robots.load("panda")
+    stack = TaskStack(model, weighting="pwow")
+    stack.add(CartesianTask(model, "panda_hand", axes=["x", "y", "z"]), MPTCLaw(K=500, D=50))
+    stack.add(JointTask(model, model.joint_names), MPTCLaw(K=20, D=2), weight=0.1)
+    tau = Controller(stack).compute(q, v, t).tau
+"""
+
+from mptc import errors, references, robots
+from mptc.controller import ControlResult, Controller
+from mptc.laws import IDLaw, MPTCLaw
+from mptc.model import RobotModel
+from mptc.stack import TaskStack, fully_coupled, fully_decoupled, with_law
+from mptc.tasks import CartesianTask, JointTask, PostureTask, Task, TaskEval
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "errors", "references", "robots", "RobotModel", "Task", "TaskEval", "JointTask",
+    "PostureTask", "CartesianTask", "MPTCLaw", "IDLaw", "TaskStack", "Controller",
+    "ControlResult", "fully_coupled", "fully_decoupled", "with_law",
+]

@@ -1,0 +1,143 @@
+"""The ``mptc`` command line: list scenarios and robots, run scenarios, compare controllers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from mptc import __version__
+from mptc.errors import MptcError
+
+SUMMARY_KEYS = (
+    "max_untouched_group_deviation_rad",
+    "max_lyapunov_rate_between_events",
+    "max_lyapunov_increase_between_events",
+    "max_abs_commanded_lyapunov_rate_error",
+    "lyapunov_final",
+    "controller_tick_median_us",
+    "realtime_factor",
+)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="mptc",
+        description="Modular Passive Tracking Control (MPTC): passivity-based whole-body torque "
+        "control. Run a built-in scenario with `mptc run fixed-base-conflicting`; "
+        "list them with `mptc list`.",
+    )
+    p.add_argument("--version", action="version", version=f"mptc {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    sub.add_parser("list", help="list built-in scenarios and robots",
+                   description="List the built-in scenarios and robot names.")
+
+    r = sub.add_parser(
+        "run", help="run a scenario (built-in name or YAML file)",
+        description="Simulate a scenario and write metrics.json, log.npz and PNG plots into "
+        "--out. Several comma-separated controllers or weightings run one after the other, "
+        "each into its own sub-folder, with a side-by-side table and comparison.png.",
+        epilog="examples:\n  mptc run fixed-base-conflicting\n"
+        "  mptc run fixed-base-conflicting --weighting pwow,identity\n"
+        "  mptc run fixed-base-regulation --controller mptc,id,pdplus --out runs/reg\n"
+        "  mptc run my_scenario.yaml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("scenario", help="built-in scenario name (see `mptc list`) or path of a YAML file")
+    r.add_argument("--controller", default=None, metavar="mptc|id|pdplus",
+                   help="control law for every task: mptc (eq. 17), id (eq. 52) or pdplus "
+                   "(FC-PTC, Sec. IV-B); comma-separated to compare; default: as in the file")
+    r.add_argument("--weighting", default=None, metavar="pwow|identity|acceleration",
+                   help="stack weighting: pwow (eq. 41), identity (W = Psi), acceleration (ID-style); "
+                   "comma-separated to compare; default: as in the file")
+    r.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (default: runs/<scenario>)")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _split(value: str | None) -> list[str | None]:
+    return [None] if value is None else [v.strip() for v in value.split(",") if v.strip()]
+
+
+def _cmd_list() -> int:
+    from mptc import robots
+    from mptc.scenarios import loader
+
+    print("scenarios:")
+    for name in loader.builtin_names():
+        sc, _ = loader.load(name)
+        desc = " ".join(sc.description.split())
+        print(f"  {name:28s} {desc[:90]}")
+    print("robots:")
+    for name, desc in robots.names().items():
+        print(f"  {name:28s} {desc}")
+    return 0
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return "-" if v is None else str(v)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from mptc import runner
+    from mptc.scenarios import loader
+
+    scenario, _ = loader.load(args.scenario)
+    combos = [(c, w) for c in _split(args.controller) for w in _split(args.weighting)]
+    base = Path(args.out) if args.out else Path("runs") / scenario.name
+    results = []
+    for c, w in combos:
+        out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
+        res = runner.run(args.scenario, c, w, out, progress=not args.quiet, plots=not args.no_plots)
+        results.append(res)
+    labels = [f"{r.controller}/{r.weighting}" for r in results]
+    width = max(12, *(len(x) for x in labels))
+    print(f"\n{scenario.name}: {scenario.duration:g} s on {scenario.robot}")
+    print(f"{'metric':40s}" + "".join(f"{x:>{width + 2}s}" for x in labels))
+    for key in SUMMARY_KEYS:
+        if any(key in r.metrics for r in results):
+            print(f"{key:40s}" + "".join(f"{_fmt(r.metrics.get(key)):>{width + 2}s}" for r in results))
+    for name in results[0].metrics["final_task_errors"]:
+        row = [r.metrics["final_task_errors"].get(name) for r in results]
+        print(f"{'final_task_error.' + name:40s}" + "".join(f"{_fmt(x):>{width + 2}s}" for x in row))
+    if len(results) > 1:
+        summary = {lab: r.metrics for lab, r in zip(labels, results, strict=True)}
+        (base / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if not args.no_plots:
+            from mptc import plots
+
+            plots.plot_comparison([(lab, r.log, {}) for lab, r in zip(labels, results, strict=True)],
+                                  base, title=scenario.name)
+    for r in results:
+        print(f"wrote {r.out_dir}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``mptc`` command; returns the exit code (2 on bad input)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        if args.command == "list":
+            return _cmd_list()
+        return _cmd_run(args)
+    except MptcError as exc:
+        if args.debug:
+            raise
+        print(f"mptc: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Typed exceptions of mptc.
+
+Every error is raised before any torque is returned and says what to do about it.
+All derive from :class:`MptcError`, so ``except mptc.errors.MptcError`` catches them all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class MptcError(Exception):
+    """Base class of all mptc errors."""
+
+
+class ModelError(MptcError):
+    """A robot model could not be built or does not fit the request."""
+
+
+class UnknownRobotError(ModelError):
+    """A robot name that is not built in."""
+
+
+class UnknownFrameError(ModelError):
+    """A frame name the model does not have; the message lists the valid ones."""
+
+    def __init__(self, name: str, valid: Iterable[str], what: str = "frame") -> None:
+        valid = sorted(set(valid))
+        shown = ", ".join(valid[:60]) + (" ..." if len(valid) > 60 else "")
+        super().__init__(f"unknown {what} {name!r}; valid {what}s are: {shown}")
+        self.name = name
+        self.valid = valid
+
+
+class UnknownJointError(UnknownFrameError):
+    """A joint name the model does not have; the message lists the valid ones."""
+
+    def __init__(self, name: str, valid: Iterable[str]) -> None:
+        super().__init__(name, valid, what="joint")
+
+
+class GainError(MptcError):
+    """A gain or weight of the wrong shape, not finite, or not positive (semi-)definite."""
+
+
+class StateError(MptcError):
+    """A robot state (q, v) of the wrong size or with NaN/inf entries."""
+
+
+class TaskReferenceError(MptcError):
+    """A task reference of the wrong size or kind."""
+
+
+class ConfigurationError(MptcError):
+    """A controller stack or solver that cannot work as set up (e.g. pinv on a floating base)."""
+
+
+class SolverError(MptcError):
+    """A solver produced no finite solution."""
+
+
+class ScenarioError(MptcError):
+    """A scenario file that cannot be used; the message names file, key and fix."""
+
+    def __init__(self, message: str, file: str | None = None, key: str | None = None) -> None:
+        where = ""
+        if file:
+            where += f"{file}: "
+        if key:
+            where += f"at '{key}': "
+        super().__init__(where + message)
+        self.file = file
+        self.key = key
+
+
+def check_finite_vector(name: str, value: object, size: int, context: str) -> None:
+    """Raise StateError unless ``value`` is a finite 1-D array of length ``size``."""
+    import numpy as np
+
+    arr = np.asarray(value)
+    if arr.ndim != 1 or arr.shape[0] != size:
+        raise StateError(
+            f"{context}: {name} must be a vector of size {size}, got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr)).tolist()
+        raise StateError(f"{context}: {name} has NaN/inf entries at indices {bad}")

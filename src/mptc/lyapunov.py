@@ -1,0 +1,73 @@
+"""Lyapunov / passivity analysis of Sec. III, evaluated at every control tick.
+
+For each task k: V_k = 1/2 xd_err^T M_k xd_err + 1/2 x_err^T K_k x_err (eq. 13), and the
+overall V = sum psi_k V_k (eq. 26). Its rate splits as (eqs. 27-33)
+
+    Vdot = Vdot_des + Vdot_cmd_err + Vdot_real,
+    Vdot_des     = -sum psi_k xd_err_k^T D_k xd_err_k           (purely dissipative)
+    Vdot_cmd_err = xd_err^T Psi (f_des - T tau_cmd)             (eq. 29)
+    Vdot_cmd     = Vdot_des + Vdot_cmd_err                      (eq. 30)
+    Vdot_real    = Vdot - Vdot_cmd                              (eqs. 32, 33)
+
+where f_des is each task's passive force of eq. (17) (for an ID task: with its reference
+impedance, so Vdot_cmd_err shows what the ID law gives up) and Vdot is the *actual* rate,
+computed from the simulated accelerations:
+
+    Vdot = sum psi_k [xd_err^T M_k xdd_err + xd_err^T C_k xd_err + x_err^T K_k xd_err],
+
+using Mdot_k = C_k + C_k^T (eq. 10). This treats xd_err as the rate of x_err, which is exact
+for joint and position coordinates and for orientation rows with isotropic stiffness.
+With the exact model, Vdot_real = xd_err^T Psi T (tau_actual - tau_cmd) (eq. 33).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mptc.stack import TaskTerms
+
+
+@dataclass
+class LyapunovSample:
+    """The analysis at one tick; per-task arrays follow the stack's order."""
+
+    V_k: np.ndarray
+    psi: np.ndarray
+    V: float
+    Vdot_des: float
+    Vdot_cmd_err: float
+    Vdot_cmd: float
+    Vdot_k_cmd_err: np.ndarray
+
+
+def commanded(terms: list[TaskTerms], tau_cmd: np.ndarray) -> LyapunovSample:
+    """V_k, V, Vdot_des and the commanded rates of eqs. (26)-(30) for the torque tau_cmd."""
+    n = len(terms)
+    V_k = np.empty(n)
+    psi = np.empty(n)
+    des = np.empty(n)
+    cmd = np.empty(n)
+    for i, tt in enumerate(terms):
+        ev, law = tt.ev, tt.entry.law
+        xd = ev.xd_err
+        V_k[i] = 0.5 * xd @ tt.ts.Mk @ xd + 0.5 * ev.x_err @ law.K @ ev.x_err
+        psi[i] = tt.entry.weight
+        des[i] = -xd @ law.D @ xd
+        cmd[i] = xd @ (tt.f_passive - tt.ts.T @ tau_cmd)
+    Vdot_des = float(psi @ des)
+    Vdot_cmd_err = float(psi @ cmd)
+    return LyapunovSample(V_k, psi, float(psi @ V_k), Vdot_des, Vdot_cmd_err,
+                          Vdot_des + Vdot_cmd_err, cmd)
+
+
+def actual_rate(terms: list[TaskTerms], qdd: np.ndarray, v: np.ndarray) -> float:
+    """The actual Vdot from the simulated accelerations ``qdd`` (see module docstring)."""
+    total = 0.0
+    for tt in terms:
+        ev, ts, law = tt.ev, tt.ts, tt.entry.law
+        xd = ev.xd_err
+        xdd_err = ev.xdd_ref - ev.J @ qdd - ev.Jdot @ v
+        total += tt.entry.weight * (xd @ ts.Mk @ xdd_err + xd @ ts.Ck @ xd + ev.x_err @ law.K @ xd)
+    return float(total)

@@ -1,0 +1,74 @@
+"""Scenario metrics, computed from the simulation log (never from expected values).
+
+Keys (a contract read by other tools):
+
+* ``max_untouched_group_deviation_rad`` -- largest |q_group(t) - q_group'(t)| over each
+  decoupling check's window, q' from the twin run without the check's event.
+* ``max_lyapunov_rate_between_events`` -- the largest actual Vdot (from the simulated
+  accelerations) outside the windows of torque offsets and external wrenches.
+* ``max_abs_commanded_lyapunov_rate_error`` -- max |Vdot_cmd_err| (eq. 29) over the run.
+* ``final_task_errors`` -- per task, |x_err| at the end [rad or m/rad mixed for 6-D tasks].
+* ``controller_tick_median_us`` -- median wall time of one controller tick.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def _outside(t: np.ndarray, windows: list[tuple[float, float]], dt: float) -> np.ndarray:
+    mask = np.ones(t.shape, bool)
+    for a, b in windows:
+        mask &= ~((t >= a - 0.5 * dt) & (t <= b + 0.5 * dt))
+    return mask
+
+
+def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]) -> dict:
+    """All metrics of one run; ``twins`` maps an event name to the log of the run without it."""
+    sc, model = built.scenario, built.model
+    t = log["t"]
+    dt = built.simulator.dt * sc.log_every
+    windows = built.schedule.windows()
+    outside = _outside(t, windows, dt)
+    vdot = log["Vdot"]
+    # V's step-to-step increase, skipping steps that contain an instantaneous event
+    dV = np.diff(log["V"])
+    step_ok = outside[1:] & outside[:-1]
+    for at in built.schedule.instants():
+        step_ok &= ~((t[:-1] < at + 0.5 * dt) & (t[1:] >= at - 0.5 * dt))
+    names = [e.task.name for e in built.stack.entries]
+    m: dict[str, Any] = {
+        "scenario": sc.name,
+        "controller": built.controller_kind,
+        "weighting": built.weighting,
+        "robot": sc.robot,
+        "duration_s": float(t[-1]) if t.size else 0.0,
+        "max_lyapunov_rate_between_events": float(vdot[outside].max()) if outside.any() else None,
+        "max_lyapunov_increase_between_events": float(dV[step_ok].max()) if step_ok.any() else None,
+        "max_abs_commanded_lyapunov_rate_error": float(np.abs(log["Vdot_cmd_err"]).max()),
+        "max_abs_real_lyapunov_rate_error": float(np.abs(log["Vdot_real"]).max()),
+        "lyapunov_initial": float(log["V"][0]),
+        "lyapunov_final": float(log["V"][-1]),
+        "final_task_errors": {n: float(e) for n, e in zip(names, log["task_error"][-1], strict=True)},
+        "controller_tick_median_us": float(np.median(log["tick_us"])),
+        "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
+        "max_regularization": float(log["regularization"].max()),
+        "realtime_factor": float(t[-1] / float(log["wall_time_s"])) if float(log["wall_time_s"]) > 0 else None,
+    }
+    checks = []
+    for chk in sc.decoupling_checks:
+        spec = next(x for x in sc.tasks if x.name == chk.group)
+        joints = model.joint_names if getattr(spec, "joints", None) == "all" else spec.joints
+        qi, _ = model.joint_indices(list(joints))
+        twin = twins[chk.event]
+        n = min(len(twin["t"]), len(t))
+        w = (t[:n] >= chk.window[0] - 1e-9) & (t[:n] <= chk.window[1] + 1e-9)
+        dev = float(np.abs(log["q"][:n][w][:, qi] - twin["q"][:n][w][:, qi]).max())
+        checks.append({"event": chk.event, "group": chk.group, "window": list(chk.window),
+                       "max_deviation_rad": dev})
+    if checks:
+        m["decoupling"] = checks
+        m["max_untouched_group_deviation_rad"] = max(c["max_deviation_rad"] for c in checks)
+    return m

@@ -1,0 +1,248 @@
+"""RobotModel: one Pinocchio model and the per-tick dynamics terms every task and law reads.
+
+Conventions
+-----------
+* q, v follow Pinocchio (for a free flyer: position, quaternion x,y,z,w, then joints;
+  velocity: base linear and angular velocity in the base frame, then joints).
+* M [kg, kg m^2], C (Christoffel-consistent, so that Mdot - 2C is skew-symmetric),
+  tau_g [N, Nm] gravity torques, all computed by :meth:`RobotModel.update` in one pass.
+* Frame Jacobians are ``LOCAL_WORLD_ALIGNED``: rows [linear velocity of the frame origin
+  in world axes; angular velocity in world axes].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from mptc.errors import ModelError, StateError, UnknownFrameError, UnknownJointError
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass
+class FrameTerms:
+    """Kinematics of one frame at the current state (world-aligned, see module doc)."""
+
+    placement: pin.SE3
+    J: np.ndarray  # (6, nv)
+    Jdot: np.ndarray  # (6, nv)
+
+
+@dataclass
+class DynamicsTerms:
+    """Joint-space dynamics at the current state: eq. (1) M qdd + C v + tau_g = tau."""
+
+    M: np.ndarray
+    Minv: np.ndarray
+    C: np.ndarray
+    tau_g: np.ndarray
+    frames: dict[int, FrameTerms] = field(default_factory=dict)
+
+
+class RobotModel:
+    """A Pinocchio model with a fixed or floating base, and its per-tick dynamics terms.
+
+    Build one with :mod:`mptc.robots` (``robots.load("talos_left_leg")``), from a URDF
+    (:meth:`from_urdf`) or an MJCF file (:meth:`from_mjcf`), or wrap a ``pin.Model``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str = "robot",
+        floating_base: bool | None = None,
+        q_reference: np.ndarray | None = None,
+        source: str = "",
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.source = source
+        if floating_base is None:
+            floating_base = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        self.floating_base = floating_base
+        self.nq = model.nq
+        self.nv = model.nv
+        self.n_base = 6 if floating_base else 0
+        self.n_act = self.nv - self.n_base
+        q0 = pin.neutral(model) if q_reference is None else np.asarray(q_reference, float)
+        if q0.shape != (self.nq,):
+            raise ModelError(f"{name}: q_reference must have size nq={self.nq}, got {q0.shape}")
+        self.q_reference = q0.copy()
+        # actuated joints: every 1-DoF joint after the base, in velocity order
+        self.joint_names: list[str] = []
+        self._joint_v_index: dict[str, int] = {}
+        first = 2 if floating_base else 1
+        for jid in range(first, model.njoints):
+            if model.nvs[jid] != 1:
+                raise ModelError(
+                    f"{name}: joint {model.names[jid]!r} has {model.nvs[jid]} DoF; "
+                    "only 1-DoF actuated joints after the base are supported"
+                )
+            self.joint_names.append(model.names[jid])
+            self._joint_v_index[model.names[jid]] = model.idx_vs[jid]
+        self.frame_names: list[str] = [f.name for f in model.frames]
+        self.effort_limit = np.asarray(model.effortLimit, float)[self.n_base :].copy()
+        self.terms: DynamicsTerms | None = None
+        self._q: np.ndarray | None = None
+        self._v: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str,
+        *,
+        floating_base: bool = False,
+        package_dirs: list[str] | None = None,
+        name: str | None = None,
+    ) -> RobotModel:
+        """Load a URDF file; ``floating_base`` adds a free-flyer root joint."""
+        try:
+            if floating_base:
+                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
+            raise ModelError(f"could not load URDF {path}: {exc}") from exc
+        return cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
+
+    @classmethod
+    def from_mjcf(cls, path: str, *, floating_base: bool = False, name: str | None = None) -> RobotModel:
+        """Load an MJCF file (no ``<include>``); ``floating_base`` adds a free-flyer root."""
+        try:
+            if floating_base:
+                model = pin.buildModelFromMJCF(str(path), pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromMJCF(str(path))
+        except Exception as exc:
+            raise ModelError(f"could not load MJCF {path}: {exc}") from exc
+        return cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
+
+    def reduced(self, keep_joints: list[str], q_lock: np.ndarray | None = None, name: str | None = None) -> RobotModel:
+        """A model with every actuated joint not in ``keep_joints`` locked at ``q_lock``."""
+        for j in keep_joints:
+            self.joint_v_index(j)
+        q_lock = self.q_reference if q_lock is None else np.asarray(q_lock, float)
+        lock_ids = [self.model.getJointId(n) for n in self.joint_names if n not in keep_joints]
+        reduced = pin.buildReducedModel(self.model, lock_ids, q_lock)
+        q_ref = pin.neutral(reduced)
+        for n in keep_joints:
+            jid = reduced.getJointId(n)
+            q_ref[reduced.idx_qs[jid]] = q_lock[self.model.idx_qs[self.model.getJointId(n)]]
+        if self.floating_base:
+            q_ref[:7] = q_lock[:7]
+        return RobotModel(
+            reduced, name=name or f"{self.name}-reduced", floating_base=self.floating_base,
+            q_reference=q_ref, source=self.source,
+        )
+
+    def scaled(self, mass_scale: float = 1.0, inertia_scale: float | None = None) -> RobotModel:
+        """A copy whose link masses (and rotational inertias) are scaled: a plant with model error."""
+        if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
+            raise ModelError(f"mass_scale and inertia_scale must be > 0, got {mass_scale}, {inertia_scale}")
+        inertia_scale = mass_scale if inertia_scale is None else inertia_scale
+        model = self.model.copy()
+        for i in range(model.njoints):
+            Y = model.inertias[i]
+            model.inertias[i] = pin.Inertia(Y.mass * mass_scale, Y.lever.copy(), Y.inertia * inertia_scale)
+        return RobotModel(model, name=f"{self.name}-scaled", floating_base=self.floating_base,
+                          q_reference=self.q_reference, source=self.source)
+
+    # ------------------------------------------------------------------ names
+    def frame_id(self, name: str) -> int:
+        """Index of frame ``name``; raises UnknownFrameError listing the valid frames."""
+        if not self.model.existFrame(name):
+            raise UnknownFrameError(name, self.frame_names)
+        return self.model.getFrameId(name)
+
+    def joint_v_index(self, name: str) -> int:
+        """Index in v (and in the rows of M) of actuated joint ``name``."""
+        try:
+            return self._joint_v_index[name]
+        except KeyError:
+            raise UnknownJointError(name, self.joint_names) from None
+
+    def joint_q_index(self, name: str) -> int:
+        """Index in q of actuated joint ``name``."""
+        self.joint_v_index(name)
+        return self.model.idx_qs[self.model.getJointId(name)]
+
+    def joint_indices(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """(q indices, v indices) of the given actuated joints."""
+        return (np.array([self.joint_q_index(n) for n in names], dtype=int),
+                np.array([self.joint_v_index(n) for n in names], dtype=int))
+
+    @property
+    def mass(self) -> float:
+        """Total mass of the moving bodies [kg] (bodies locked to a fixed base are not counted)."""
+        return float(sum(Y.mass for Y in self.model.inertias[1:]))
+
+    # ------------------------------------------------------------------ state
+    def check_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Validate sizes and finiteness; return float arrays. Raises StateError."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        for label, arr, size in (("q", q, self.nq), ("v", v, self.nv)):
+            if arr.ndim != 1 or arr.shape[0] != size:
+                raise StateError(f"{self.name}: {label} must have size {size}, got shape {arr.shape}")
+            if not np.isfinite(arr).all():
+                bad = np.flatnonzero(~np.isfinite(arr)).tolist()
+                raise StateError(f"{self.name}: {label} has NaN/inf entries at indices {bad}")
+        if self.floating_base:
+            n = np.linalg.norm(q[3:7])
+            if abs(n - 1.0) > 1e-3:
+                raise StateError(
+                    f"{self.name}: base quaternion q[3:7] (x, y, z, w) must be unit, has norm {n:.6f}"
+                )
+        return q, v
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
+        """Compute M, M^-1, C, tau_g and the kinematics for (q, v): one Pinocchio pass per term."""
+        q, v = self.check_state(q, v)
+        model, data = self.model, self.data
+        M = pin.crba(model, data, q).copy()
+        Minv = pin.computeMinverse(model, data, q).copy()
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        tau_g = pin.computeGeneralizedGravity(model, data, q).copy()
+        # last, so data.J / data.dJ / oMi are those of (q, v)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        self._q, self._v = q, v
+        self.terms = DynamicsTerms(M=M, Minv=Minv, C=C, tau_g=tau_g)
+        return self.terms
+
+    @property
+    def q(self) -> np.ndarray:
+        if self._q is None:
+            raise StateError("RobotModel.update(q, v) has not been called yet")
+        return self._q
+
+    @property
+    def v(self) -> np.ndarray:
+        if self._v is None:
+            raise StateError("RobotModel.update(q, v) has not been called yet")
+        return self._v
+
+    def frame(self, frame_id: int) -> FrameTerms:
+        """Placement, J and Jdot (world-aligned) of a frame at the last update, cached per tick."""
+        terms = self.terms
+        if terms is None:
+            raise StateError("RobotModel.update(q, v) has not been called yet")
+        ft = terms.frames.get(frame_id)
+        if ft is None:
+            ft = FrameTerms(
+                placement=self.data.oMf[frame_id].copy(),
+                J=pin.getFrameJacobian(self.model, self.data, frame_id, LWA),
+                Jdot=pin.getFrameJacobianTimeVariation(self.model, self.data, frame_id, LWA),
+            )
+            terms.frames[frame_id] = ft
+        return ft
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Generalized accelerations of eq. (3), qdd = M^-1 (tau - C v - tau_g), by ABA."""
+        return pin.aba(self.model, self.data, q, v, tau).copy()

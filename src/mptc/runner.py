@@ -1,0 +1,155 @@
+"""Run a scenario: closed-loop simulation, per-tick Lyapunov log, twin runs, metrics, files."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from mptc import lyapunov
+from mptc.errors import SolverError
+from mptc.metrics import compute_metrics
+from mptc.scenarios import loader
+from mptc.scenarios.schema import Scenario
+from mptc.sim.events import ReferenceChange, VelocityJump
+from mptc.tasks import JointTask
+
+Log = dict[str, np.ndarray]
+
+
+@dataclass
+class RunResult:
+    """Metrics, the time-series log and where the files went (None when not written)."""
+
+    scenario: Scenario
+    controller: str
+    weighting: str
+    metrics: dict
+    log: Log
+    out_dir: Path | None = None
+
+
+def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log:
+    """Closed-loop simulation of a built scenario; returns the log (one row per logged step)."""
+    sc, model, ctrl, sim, sched = built.scenario, built.model, built.controller, built.simulator, \
+        built.schedule
+    dt = sim.dt
+    n_steps = int(round(sc.duration / dt))
+    every = sc.log_every
+    n_log = n_steps // every + 1
+    nt = len(built.stack.entries)
+    nq, nv, na, nb = model.nq, model.nv, model.n_act, model.n_base
+    log: Log = {k: np.zeros((n_log, n)) for k, n in (
+        ("q", nq), ("v", nv), ("qdd", nv), ("tau_cmd", na), ("tau_applied", nv),
+        ("V_k", nt), ("task_error", nt), ("joint_ref", na))}
+    for k in ("t", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
+              "regularization"):
+        log[k] = np.zeros(n_log)
+    joint_tasks = [e.task for e in built.stack.entries if isinstance(e.task, JointTask)]
+    by_name = {e.task.name: e.task for e in built.stack.entries}
+
+    def torque(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        return ctrl.compute(q, v, t).tau
+
+    q, v = built.q0.copy(), built.v0.copy()
+    bar = tqdm(total=n_steps, desc=label or sc.name, unit="step", delay=1.0, disable=not progress,
+               leave=False)
+    row = 0
+    wall0 = time.perf_counter()
+    for i in range(n_steps + 1):
+        t = i * dt
+        for ev in sched.due(t, dt):
+            if isinstance(ev, VelocityJump):
+                v = v.copy()
+                v[ev.v_idx] += ev.delta
+            elif isinstance(ev, ReferenceChange):
+                by_name[ev.task].set_reference(ev.reference)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            raise SolverError(
+                f"t={t:.4f}s: the simulation diverged; the gains are too stiff for the step: "
+                f"reduce simulator.dt (now {dt} s) in {built.file}")
+        t0 = time.perf_counter()
+        res = ctrl.compute(q, v, t)
+        tick = (time.perf_counter() - t0) * 1e6
+        if i == n_steps and i % every:
+            break
+        if i == n_steps:
+            qdd = sim.acceleration(q, v, res.tau + sim.disturbance(q, v, t))
+            q_next = v_next = None
+        else:
+            q_next, v_next, qdd = sim.step(q, v, t, res.tau, torque)
+        if not np.isfinite(qdd).all() or (q_next is not None and not np.isfinite(v_next).all()):
+            raise SolverError(
+                f"t={t:.4f}s: the simulation diverged; the gains are too stiff for the step: "
+                f"reduce simulator.dt (now {dt} s) in {built.file}")
+        if i % every == 0:
+            ly = res.lyapunov
+            vdot = lyapunov.actual_rate(res.tasks, qdd, v)
+            log["t"][row] = t
+            log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+            log["tau_cmd"][row] = res.tau[nb:]
+            log["tau_applied"][row] = res.tau + sim.disturbance(q, v, t)
+            log["V_k"][row], log["V"][row] = ly.V_k, ly.V
+            log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
+            log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
+            log["Vdot_real"][row] = vdot - ly.Vdot_cmd
+            log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in res.tasks]
+            jr = np.full(na, np.nan)
+            for jt in joint_tasks:
+                jr[jt.v_idx - nb] = jt.reference(t)[0]
+            log["joint_ref"][row] = jr
+            log["tick_us"][row] = tick
+            log["regularization"][row] = res.regularization
+            row += 1
+        if q_next is None:
+            break
+        q, v = q_next, v_next
+        bar.update(1)
+    bar.close()
+    wall = time.perf_counter() - wall0
+    for k in list(log):
+        log[k] = log[k][:row]
+    log["wall_time_s"] = np.array(wall)
+    return log
+
+
+def run(name_or_path: str, controller: str | None = None, weighting: str | None = None,
+        out_dir: str | Path | None = None, progress: bool = True, plots: bool = True) -> RunResult:
+    """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``."""
+    scenario, file = loader.load(name_or_path)
+    built = loader.build(scenario, file, controller, weighting)
+    label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
+    log = simulate(built, progress, label)
+    twins = {}
+    for chk in scenario.decoupling_checks:
+        if chk.event not in twins:
+            twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
+            twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
+    metrics = compute_metrics(built, log, twins)
+    result = RunResult(scenario, built.controller_kind, built.weighting, metrics, log)
+    if out_dir is not None:
+        result.out_dir = write(result, built, Path(out_dir), plots)
+    return result
+
+
+def write(result: RunResult, built: loader.Built, out: Path, plots: bool = True) -> Path:
+    """metrics.json, log.npz and the PNG plots of one run into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2, sort_keys=True) + "\n")
+    names = {
+        "task_names": np.array([e.task.name for e in built.stack.entries]),
+        "joint_names": np.array(built.model.joint_names),
+        "psi": np.array([e.weight for e in built.stack.entries]),
+    }
+    np.savez_compressed(out / "log.npz", **result.log, **names)
+    if plots:
+        from mptc import plots as P
+
+        P.plot_run(result.log, names, out, title=f"{result.scenario.name} "
+                   f"({result.controller}, {result.weighting})",
+                   windows=built.schedule.windows(), instants=built.schedule.instants())
+    return out

@@ -1,0 +1,1 @@
+"""Scenario files: the schema, the built-in files and the loader."""

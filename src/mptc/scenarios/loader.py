@@ -1,0 +1,291 @@
+"""Read a scenario file and build the objects of one run from it.
+
+``load(name_or_path)`` validates the YAML against :mod:`mptc.scenarios.schema` and raises
+:class:`~mptc.errors.ScenarioError` naming the file, the key path and what was expected.
+``build(scenario, ...)`` turns a validated scenario into robot, stack, controller, initial
+state, simulator and events; everything is built fresh, so twin runs share no state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yaml
+from pydantic import ValidationError
+
+from mptc import references as refs
+from mptc.controller import Controller
+from mptc.errors import MptcError, ScenarioError
+from mptc.laws import IDLaw, Law, MPTCLaw
+from mptc.model import RobotModel
+from mptc.robots import load as load_robot
+from mptc.scenarios import schema as S
+from mptc.sim.events import (EventSchedule, ExternalWrench, ReferenceChange, TorqueOffset,
+                             VelocityJump)
+from mptc.sim.pinocchio_sim import PinocchioSimulator
+from mptc.stack import TaskStack, fully_coupled
+from mptc.tasks import CartesianTask, JointTask, Task
+
+CONTROLLERS = ("mptc", "id", "pdplus")
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (files in this package)."""
+    folder = resources.files("mptc.scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def scenario_path(name_or_path: str) -> Path:
+    if name_or_path in builtin_names():
+        return Path(str(resources.files("mptc.scenarios").joinpath(f"{name_or_path}.yaml")))
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    raise ScenarioError(
+        f"no scenario {name_or_path!r}: give a built-in name ({', '.join(builtin_names())}) "
+        "or the path of a scenario file")
+
+
+def load(name_or_path: str) -> tuple[S.Scenario, str]:
+    """Validate a scenario file; returns (scenario, file path as text)."""
+    path = scenario_path(name_or_path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"not valid YAML: {exc}", str(path)) from None
+    if not isinstance(raw, dict):
+        raise ScenarioError("a scenario file must be a mapping of keys to values", str(path))
+    try:
+        return S.Scenario.model_validate(raw), str(path)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(p) for p in err["loc"])
+        if err["type"] == "extra_forbidden":
+            msg = f"unknown key '{err['loc'][-1]}'; see docs/scenarios.md for the valid keys"
+        else:
+            msg = f"{err['msg']} (got {err.get('input')!r})"
+        raise ScenarioError(msg, str(path), key) from None
+
+
+@dataclass
+class Built:
+    """The objects of one run."""
+
+    scenario: S.Scenario
+    file: str
+    model: RobotModel
+    stack: TaskStack
+    controller: Controller
+    simulator: PinocchioSimulator
+    schedule: EventSchedule
+    q0: np.ndarray
+    v0: np.ndarray
+    controller_kind: str
+    weighting: str
+
+
+def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None = None,
+          weighting: str | None = None, without_event: str | None = None) -> Built:
+    """Build a run; ``controller``/``weighting`` override the file, ``without_event`` drops one."""
+    override = controller or scenario.controller
+    kind = override or ("hybrid" if any(t.law == "id" for t in scenario.tasks) else "mptc")
+    if override is not None and override not in CONTROLLERS:
+        raise ScenarioError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLERS)}")
+    wname = weighting or scenario.weighting
+    try:
+        model = load_robot(scenario.robot)
+    except MptcError as exc:
+        raise ScenarioError(str(exc), file, "robot") from None
+    q0, v0 = _initial_state(scenario.initial_state, model, file)
+    stack = TaskStack(model, weighting=wname)
+    for i, spec in enumerate(scenario.tasks):
+        key = f"tasks[{i}] ({spec.name})"
+        try:
+            task = _task(spec, model, q0, key, file)
+            stack.add(task, _law(spec, override), spec.weight)
+        except ScenarioError:
+            raise
+        except MptcError as exc:
+            raise ScenarioError(str(exc), file, key) from None
+    if kind == "pdplus":
+        stack = fully_coupled(stack)
+    task_names = {t.name for t in scenario.tasks}
+    events = []
+    for i, ev in enumerate(scenario.events):
+        if ev.name == without_event:
+            continue
+        try:
+            events.append(_event(ev, model, scenario, q0, task_names, file, f"events[{i}]"))
+        except ScenarioError:
+            raise
+        except MptcError as exc:
+            raise ScenarioError(str(exc), file, f"events[{i}] ({ev.name})") from None
+    names = [e.name for e in scenario.events]
+    for i, chk in enumerate(scenario.decoupling_checks):
+        if chk.event not in names:
+            raise ScenarioError(f"unknown event {chk.event!r}; events are {names}", file,
+                                f"decoupling_checks[{i}].event")
+        if chk.group not in task_names:
+            raise ScenarioError(f"unknown task {chk.group!r}; tasks are {sorted(task_names)}", file,
+                                f"decoupling_checks[{i}].group")
+    sim_spec = scenario.simulator
+    p = sim_spec.plant
+    plant = load_robot(scenario.robot)
+    if p.mass_scale != 1.0 or (p.inertia_scale not in (None, 1.0)):
+        plant = plant.scaled(p.mass_scale, p.inertia_scale)
+    try:
+        sim = PinocchioSimulator(plant, sim_spec.dt, sim_spec.integrator,
+                                 p.viscous_friction, p.coulomb_friction)
+        ctrl = Controller(stack)
+    except MptcError as exc:
+        raise ScenarioError(str(exc), file, "simulator") from None
+    schedule = EventSchedule(events)
+    sim.set_perturbations([e for e in events if isinstance(e, (TorqueOffset, ExternalWrench))])
+    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _initial_state(spec: S.InitialState, model: RobotModel, file: str) -> tuple[np.ndarray, np.ndarray]:
+    if spec.q == "reference":
+        q = model.q_reference.copy()
+    else:
+        q = _sized(spec.q, model.nq, file, "initial_state.q")
+    if isinstance(spec.q_offset, dict):
+        for joint, dq in spec.q_offset.items():
+            try:
+                q[model.joint_q_index(joint)] += dq
+            except MptcError as exc:
+                raise ScenarioError(str(exc), file, f"initial_state.q_offset.{joint}") from None
+    elif spec.q_offset is not None:
+        qi, _ = model.joint_indices(model.joint_names)
+        q[qi] += _sized(spec.q_offset, model.n_act, file, "initial_state.q_offset")
+    v = np.zeros(model.nv) if spec.v is None else _sized(spec.v, model.nv, file, "initial_state.v")
+    return q, v
+
+
+def _sized(value: object, n: int, file: str, key: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ScenarioError(f"expected a list of {n} numbers, got {len(np.atleast_1d(arr))}", file, key)
+    return arr
+
+
+def _resolve(value: object, at_ref: np.ndarray, at_init: np.ndarray, n: int, file: str, key: str) -> np.ndarray:
+    if value == "reference":
+        return at_ref.copy()
+    if value == "initial":
+        return at_init.copy()
+    return _sized(value, n, file, key)
+
+
+def vector_reference(spec: object, at_ref: np.ndarray, at_init: np.ndarray, file: str,
+                     key: str) -> refs.VectorReference:
+    """A VectorReference from its spec; "reference"/"initial" resolve to the given values."""
+    n = at_ref.size
+    if isinstance(spec, S.ConstantRef):
+        val = _resolve(spec.value, at_ref, at_init, n, file, f"{key}.value")
+        if spec.offset is not None:
+            val = val + _sized(spec.offset, n, file, f"{key}.offset")
+        return refs.Constant(val)
+    if isinstance(spec, S.MinJerkRef):
+        start = _resolve(spec.start, at_ref, at_init, n, file, f"{key}.start")
+        goal = _sized(spec.goal, n, file, f"{key}.goal")
+        return refs.MinimumJerk(start, start + goal if spec.goal_is_offset else goal,
+                                spec.t_start, spec.duration)
+    assert isinstance(spec, S.SineRef)
+    off = _resolve(spec.offset, at_ref, at_init, n, file, f"{key}.offset")
+    try:
+        return refs.Sinusoid(off, spec.amplitude, spec.frequency, spec.phase)
+    except MptcError as exc:
+        raise ScenarioError(str(exc), file, key) from None
+
+
+def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: str) -> Task:
+    if isinstance(spec, S.JointTaskSpec):
+        joints = model.joint_names if spec.joints == "all" else spec.joints
+        task = JointTask(model, list(joints), name=spec.name)
+        task.set_reference(vector_reference(spec.reference, model.q_reference[task.q_idx],
+                                            q0[task.q_idx], file, f"{key}.reference"))
+        return task
+    fid = model.frame_id(spec.frame)
+    at_ref, at_init = _placement(model, fid, model.q_reference), _placement(model, fid, q0)
+    pos = vector_reference(spec.position, at_ref.translation, at_init.translation, file,
+                           f"{key}.position")
+    o = spec.orientation
+    if o.rpy == "reference":
+        R0 = at_ref.rotation.copy()
+    elif o.rpy == "initial":
+        R0 = at_init.rotation.copy()
+    else:
+        R0 = refs.rpy_to_matrix(_sized(o.rpy, 3, file, f"{key}.orientation.rpy"))
+    if o.rpy_offset is not None:
+        R0 = refs.rpy_to_matrix(_sized(o.rpy_offset, 3, file, f"{key}.orientation.rpy_offset")) @ R0
+    angle = None
+    if o.angle is not None:
+        if o.axis is None:
+            raise ScenarioError("an orientation 'angle' trajectory needs an 'axis'", file,
+                                f"{key}.orientation.axis")
+        angle = vector_reference(o.angle, np.zeros(1), np.zeros(1), file, f"{key}.orientation.angle")
+    orient = refs.OrientationReference(R0, o.axis, angle)
+    return CartesianTask(model, spec.frame, spec.axes, pos, orient, name=spec.name)
+
+
+def _law(spec: S.TaskSpec, override: str | None) -> Law:
+    """The task's law: the run's override ("id"; "mptc"/"pdplus" give MPTC), else the file's."""
+    if override == "id" or (override is None and spec.law == "id"):
+        g = spec.id_gains
+        return IDLaw(spec.K, spec.D, None if g is None else g.kp, None if g is None else g.kd)
+    return MPTCLaw(spec.K, spec.D)
+
+
+def _placement(model: RobotModel, fid: int, q: np.ndarray) -> pin.SE3:
+    data = model.model.createData()
+    pin.framesForwardKinematics(model.model, data, q)
+    return data.oMf[fid].copy()
+
+
+def _event(ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndarray,
+           task_names: set[str], file: str, key: str) -> object:
+    if isinstance(ev, S.VelocityJumpSpec):
+        if ev.task is not None:
+            if ev.task not in task_names:
+                raise ScenarioError(f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file,
+                                    f"{key}.task")
+            spec = next(t for t in scenario.tasks if t.name == ev.task)
+            if not isinstance(spec, S.JointTaskSpec):
+                raise ScenarioError("a velocity jump by task needs a joint task; give 'joints'", file,
+                                    f"{key}.task")
+            joints = model.joint_names if spec.joints == "all" else spec.joints
+        else:
+            joints = ev.joints or []
+        _, vi = model.joint_indices(list(joints))
+        return VelocityJump(ev.name, ev.at, vi, _sized(ev.delta, len(vi), file, f"{key}.delta"))
+    if isinstance(ev, S.ReferenceChangeSpec):
+        if ev.task not in task_names:
+            raise ScenarioError(f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file,
+                                f"{key}.task")
+        spec = next(t for t in scenario.tasks if t.name == ev.task)
+        if isinstance(spec, S.JointTaskSpec):
+            joints = model.joint_names if spec.joints == "all" else spec.joints
+            qi, _ = model.joint_indices(list(joints))
+            ref = vector_reference(ev.reference, model.q_reference[qi], q0[qi], file, f"{key}.reference")
+        else:
+            fid = model.frame_id(spec.frame)
+            ref = vector_reference(ev.reference, _placement(model, fid, model.q_reference).translation,
+                                   _placement(model, fid, q0).translation, file, f"{key}.reference")
+        return ReferenceChange(ev.name, ev.at, ev.task, ref)
+    if isinstance(ev, S.TorqueOffsetSpec):
+        if ev.end <= ev.start:
+            raise ScenarioError("end must be after start", file, f"{key}.end")
+        tau = np.zeros(model.nv)
+        tau[model.n_base:] = _sized(ev.tau, model.n_act, file, f"{key}.tau")
+        return TorqueOffset(ev.name, ev.start, ev.end, tau)
+    assert isinstance(ev, S.ExternalWrenchSpec)
+    if ev.end <= ev.start:
+        raise ScenarioError("end must be after start", file, f"{key}.end")
+    model.frame_id(ev.frame)
+    return ExternalWrench(ev.name, ev.start, ev.end, ev.frame, _sized(ev.wrench, 6, file, f"{key}.wrench"))

@@ -1,0 +1,185 @@
+"""The scenario file format (YAML), validated with pydantic: unknown keys are errors.
+
+See ``docs/scenarios.md`` for every key with its unit and default; the built-in scenarios
+in this folder are examples of the format.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Number = float
+Vector = list[float]
+# a gain: scalar, diagonal vector, or full matrix
+Gain = float | list[float] | list[list[float]]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ConstantRef(Strict):
+    """x_ref = value. ``value`` may be "initial" (the initial state) or "reference" (the
+    robot's reference posture); for joint tasks also a list of angles [rad]."""
+
+    type: Literal["constant"] = "constant"
+    value: Vector | Literal["initial", "reference"] = "reference"
+    offset: Vector | None = Field(None, description="added to value")
+
+
+class MinJerkRef(Strict):
+    """Minimum-jerk move from ``start`` to ``goal`` starting at ``t_start`` [s] for ``duration`` [s]."""
+
+    type: Literal["min_jerk"]
+    start: Vector | Literal["initial", "reference"] = "initial"
+    goal: Vector
+    goal_is_offset: bool = Field(False, description="goal is added to start")
+    t_start: float = 0.0
+    duration: float = Field(gt=0)
+
+
+class SineRef(Strict):
+    """offset + amplitude sin(2 pi frequency t + phase); offset may be "initial"/"reference"."""
+
+    type: Literal["sine"]
+    offset: Vector | Literal["initial", "reference"] = "reference"
+    amplitude: Vector | float
+    frequency: Vector | float = Field(description="[Hz]")
+    phase: Vector | float = 0.0
+
+
+VectorRef = Annotated[ConstantRef | MinJerkRef | SineRef, Field(discriminator="type")]
+
+
+class OrientationRef(Strict):
+    """R_ref = exp(axis angle(t)) R0, R0 from ``rpy`` [rad] (world) or "reference"/"initial"."""
+
+    rpy: Vector | Literal["initial", "reference"] = "reference"
+    rpy_offset: Vector | None = Field(None, description="applied in world axes after rpy")
+    axis: Vector | None = None
+    angle: VectorRef | None = None
+
+
+class IdGains(Strict):
+    kp: Gain
+    kd: Gain
+
+
+class TaskBase(Strict):
+    name: str
+    K: Gain = Field(description="stiffness [N/m] or [Nm/rad]")
+    D: Gain = Field(description="damping [Ns/m] or [Nms/rad]")
+    weight: float = Field(1.0, gt=0, description="psi_k")
+    law: Literal["mptc", "id"] = "mptc"
+    id_gains: IdGains | None = None
+
+
+class JointTaskSpec(TaskBase):
+    type: Literal["joint"]
+    joints: list[str] | Literal["all"]
+    reference: VectorRef = Field(default_factory=ConstantRef)
+
+
+class CartesianTaskSpec(TaskBase):
+    type: Literal["cartesian"]
+    frame: str
+    axes: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = ["x", "y", "z", "rx", "ry", "rz"]
+    position: VectorRef = Field(default_factory=ConstantRef)
+    orientation: OrientationRef = Field(default_factory=OrientationRef)
+
+
+TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec, Field(discriminator="type")]
+
+
+class VelocityJumpSpec(Strict):
+    type: Literal["velocity_jump"]
+    name: str
+    at: float = Field(ge=0)
+    task: str | None = None
+    joints: list[str] | None = None
+    delta: Vector = Field(description="[rad/s] per joint")
+
+    @model_validator(mode="after")
+    def _one_target(self) -> VelocityJumpSpec:
+        if (self.task is None) == (self.joints is None):
+            raise ValueError("give exactly one of 'task' or 'joints'")
+        return self
+
+
+class ReferenceChangeSpec(Strict):
+    type: Literal["reference_change"]
+    name: str
+    at: float = Field(ge=0)
+    task: str
+    reference: VectorRef
+
+
+class TorqueOffsetSpec(Strict):
+    type: Literal["torque_offset"]
+    name: str
+    start: float = Field(ge=0)
+    end: float
+    tau: Vector = Field(description="[Nm] per actuated joint (tau_int of eq. 2)")
+
+
+class ExternalWrenchSpec(Strict):
+    type: Literal["external_wrench"]
+    name: str
+    start: float = Field(ge=0)
+    end: float
+    frame: str
+    wrench: Vector = Field(description="[N, N, N, Nm, Nm, Nm] in world axes at the frame origin")
+
+
+EventSpec = Annotated[
+    VelocityJumpSpec | ReferenceChangeSpec | TorqueOffsetSpec | ExternalWrenchSpec,
+    Field(discriminator="type"),
+]
+
+
+class PlantSpec(Strict):
+    """Plant model error: the simulated robot differs from the controller's model."""
+
+    mass_scale: float = Field(1.0, gt=0)
+    inertia_scale: float | None = Field(None, gt=0, description="default: mass_scale")
+    viscous_friction: float = Field(0.0, ge=0, description="[Nms/rad]")
+    coulomb_friction: float = Field(0.0, ge=0, description="[Nm]")
+
+
+class SimulatorSpec(Strict):
+    type: Literal["pinocchio"] = "pinocchio"
+    dt: float = Field(1e-3, gt=0, description="[s]")
+    integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
+    plant: PlantSpec = Field(default_factory=PlantSpec)
+
+
+class InitialState(Strict):
+    q: Vector | Literal["reference"] = "reference"
+    q_offset: Vector | dict[str, float] | None = Field(None, description="[rad], per joint")
+    v: Vector | None = None
+
+
+class DecouplingCheck(Strict):
+    """Compare ``group``'s joints with a twin run without ``event`` over ``window`` [s]."""
+
+    event: str
+    group: str
+    window: tuple[float, float]
+
+
+class Scenario(Strict):
+    name: str
+    description: str = ""
+    robot: str
+    duration: float = Field(gt=0, description="[s]")
+    controller: Literal["mptc", "id", "pdplus"] | None = Field(
+        None, description="override every task's law; None keeps each task's 'law'")
+    weighting: Literal["pwow", "identity", "acceleration"] = "pwow"
+    initial_state: InitialState = Field(default_factory=InitialState)
+    simulator: SimulatorSpec = Field(default_factory=SimulatorSpec)
+    tasks: list[TaskSpec] = Field(min_length=1)
+    events: list[EventSpec] = []
+    decoupling_checks: list[DecouplingCheck] = []
+    log_every: int = Field(1, ge=1, description="log every n-th step")

@@ -1,0 +1,1 @@
+"""Simulators: Pinocchio forward dynamics (fixed base) and the event set they share."""

@@ -1,0 +1,93 @@
+"""Simulation events: instantaneous (velocity jump, reference change) and windowed
+(joint torque offset tau_int, external wrench on a link)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mptc.references import VectorReference
+
+
+@dataclass
+class VelocityJump:
+    """At time ``at`` [s] add ``delta`` [rad/s] to the velocities of ``v_idx``."""
+
+    name: str
+    at: float
+    v_idx: np.ndarray
+    delta: np.ndarray
+
+
+@dataclass
+class ReferenceChange:
+    """At time ``at`` [s] give task ``task`` a new reference."""
+
+    name: str
+    at: float
+    task: str
+    reference: object
+
+
+@dataclass
+class TorqueOffset:
+    """Joint torque offset tau_int [Nm] on the actuated joints over [start, end) (eq. 2)."""
+
+    name: str
+    start: float
+    end: float
+    tau: np.ndarray  # size n_act
+
+
+@dataclass
+class ExternalWrench:
+    """Wrench [N, Nm] in world axes at the origin of ``frame`` over [start, end)."""
+
+    name: str
+    start: float
+    end: float
+    frame: str
+    wrench: np.ndarray
+
+
+Event = VelocityJump | ReferenceChange | TorqueOffset | ExternalWrench
+
+
+@dataclass
+class EventSchedule:
+    """The events of one run, with bookkeeping of which instantaneous ones have fired."""
+
+    events: list[Event] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._fired: set[str] = set()
+
+    def due(self, t: float, dt: float) -> list[VelocityJump | ReferenceChange]:
+        """Instantaneous events with at <= t + dt/2 that have not fired yet (fires them)."""
+        out: list[VelocityJump | ReferenceChange] = []
+        for e in self.events:
+            if isinstance(e, (VelocityJump, ReferenceChange)) and e.name not in self._fired \
+                    and e.at <= t + 0.5 * dt:
+                self._fired.add(e.name)
+                out.append(e)
+        return out
+
+    def windows(self) -> list[tuple[float, float]]:
+        """[start, end) windows of the persistent perturbations."""
+        return [(e.start, e.end) for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+
+    def instants(self) -> list[float]:
+        return [e.at for e in self.events if isinstance(e, (VelocityJump, ReferenceChange))]
+
+    def without(self, name: str) -> EventSchedule:
+        """The same schedule without event ``name`` (for twin runs)."""
+        return EventSchedule([e for e in self.events if e.name != name])
+
+
+def active(e: TorqueOffset | ExternalWrench, t: float) -> bool:
+    return e.start <= t < e.end
+
+
+__all__ = ["VelocityJump", "ReferenceChange", "TorqueOffset", "ExternalWrench", "Event",
+           "EventSchedule", "active", "VectorReference"]

@@ -1,0 +1,5 @@
+"""Solvers turning the stacked task rows into torques: weighted pseudo-inverse (eq. 36)."""
+
+from mptc.solvers.pinv import solve_pinv, tradeoff_matrix
+
+__all__ = ["solve_pinv", "tradeoff_matrix"]

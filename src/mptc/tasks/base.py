@@ -1,0 +1,43 @@
+"""Task interface: a task knows geometry and its reference, nothing about gains or weights."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from mptc.model import RobotModel
+
+
+@dataclass
+class TaskEval:
+    """A task evaluated at one state and time (eqs. 4-8).
+
+    x_err = x_ref - x, xd_err = xdot_ref - J v (eq. 7); J and Jdot are (dim, nv).
+    """
+
+    x_err: np.ndarray
+    xd_err: np.ndarray
+    xd_ref: np.ndarray
+    xdd_ref: np.ndarray
+    J: np.ndarray
+    Jdot: np.ndarray
+
+
+class Task(ABC):
+    """A task: coordinates x_k(q) with Jacobian J_k (eq. 4) and a reference trajectory."""
+
+    name: str
+    dim: int
+
+    @abstractmethod
+    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+        """Error, Jacobian and Jdot at the state of the last ``model.update`` and time t."""
+
+    def set_reference(self, reference: object) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError(f"{type(self).__name__} has no settable reference")
+
+    def row_labels(self) -> list[str]:
+        """Names of the task coordinates, for logs and plots."""
+        return [f"{self.name}[{i}]" for i in range(self.dim)]

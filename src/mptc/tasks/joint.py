@@ -1,0 +1,63 @@
+"""Joint task: any subset of actuated joints tracks joint references [rad]."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mptc.errors import TaskReferenceError
+from mptc.model import RobotModel
+from mptc.references import Constant, VectorReference
+from mptc.tasks.base import Task, TaskEval
+
+
+class JointTask(Task):
+    """x_k = q[joints]; J_k is a selection matrix, Jdot_k = 0.
+
+    ``reference`` is a :class:`~mptc.references.VectorReference` of joint angles [rad];
+    default: the joints' values in ``model.q_reference``. A posture task is a JointTask
+    over all actuated joints (see :func:`PostureTask`).
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        joints: list[str],
+        reference: VectorReference | None = None,
+        name: str = "joints",
+    ) -> None:
+        if not joints:
+            raise TaskReferenceError(f"task {name!r}: joint list is empty")
+        self.name = name
+        self.joints = list(joints)
+        self.q_idx, self.v_idx = model.joint_indices(self.joints)
+        self.dim = len(self.joints)
+        self.J = np.zeros((self.dim, model.nv))
+        self.J[np.arange(self.dim), self.v_idx] = 1.0
+        self.Jdot = np.zeros_like(self.J)
+        self.set_reference(reference if reference is not None else Constant(model.q_reference[self.q_idx]))
+
+    def set_reference(self, reference: object) -> None:
+        if not isinstance(reference, VectorReference) or reference.size != self.dim:
+            raise TaskReferenceError(
+                f"task {self.name!r}: reference must be a VectorReference of size {self.dim}"
+            )
+        self.reference = reference
+
+    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+        x_ref, xd_ref, xdd_ref = self.reference(t)
+        return TaskEval(
+            x_err=x_ref - model.q[self.q_idx],
+            xd_err=xd_ref - model.v[self.v_idx],
+            xd_ref=xd_ref,
+            xdd_ref=xdd_ref,
+            J=self.J,
+            Jdot=self.Jdot,
+        )
+
+    def row_labels(self) -> list[str]:
+        return list(self.joints)
+
+
+def PostureTask(model: RobotModel, reference: VectorReference | None = None, name: str = "posture") -> JointTask:
+    """A joint task over all actuated joints (default reference: ``model.q_reference``)."""
+    return JointTask(model, model.joint_names, reference, name=name)
