@@ -37,16 +37,29 @@ def test_regulation_lyapunov_never_rises_between_events(regulation):
     assert log["Vdot"][w].max() > 1e-3
 
 
+def test_regulation_error_dynamics_are_exactly_decoupled(regulation):
+    # T square and invertible: every task gets exactly its desired force (E_T = 0), so each
+    # task's closed loop (eq. 20) has f_err = 0 whatever the other group does
+    assert regulation.metrics["max_task_force_command_error"] < 1e-8
+
+
 def test_regulation_untouched_group_is_decoupled(regulation):
     m = regulation.metrics
-    checks = {c["event"]: c["max_deviation_rad"] for c in m["decoupling"]}
+    checks = {c["event"]: c for c in m["decoupling"]}
     assert set(checks) == {"kick_A", "move_B"}
-    assert m["max_untouched_group_deviation_rad"] == max(checks.values())
+    assert m["max_untouched_group_deviation_rad"] == max(c["max_deviation_rad"] for c in checks.values())
+    # B has settled to ~3e-4 rad when A is kicked: it stays within ~1e-6 rad of its twin
+    assert checks["kick_A"]["max_deviation_rad"] < 3e-6
+    # A is still recovering from the kick (slowest closed-loop mode ~5.4/s on this leg) when
+    # B's setpoint moves: its M_A(q), C_A(q, v) change with q_B, so it is influenced, but
+    # by orders of magnitude less than its own residual motion
+    a = checks["move_B"]
+    assert a["max_deviation_rad"] < 0.1 * a["group_error_at_event_rad"]
     # the disturbed group itself moves by far more than the untouched one
     log = regulation.log
     w = (log["t"] >= 1.0) & (log["t"] <= 2.0)
     moved_A = np.abs(log["q"][w][:, :3] - log["joint_ref"][w][:, :3]).max()
-    assert moved_A > 1e3 * checks["kick_A"]
+    assert moved_A > 1e4 * checks["kick_A"]["max_deviation_rad"]
 
 
 def test_regulation_converges(regulation):

@@ -413,3 +413,31 @@ def test_actual_rate_matches_fd_of_V(robot, rng):
         scale = sum(tt.entry.weight * (np.abs(tt.ev.xd_err) @ (np.abs(tt.f_des) + np.abs(tt.ts.T @ tau)))
                     for tt in res.tasks)
         assert abs(Vdot - Vdot_fd) < 1e-6 * scale, (Vdot, Vdot_fd, scale)
+
+
+# ----------------------------------------------------------------------------- user weighting
+USER_W_BUG = (
+    "stack.TaskStack._weight_block compares an ndarray weighting with the string 'pwow' -> "
+    "ValueError for every user matrix; also ControlResult.stacked()/tradeoff_matrix() build W "
+    "from the per-task blocks (psi_k M_k^-1 for a user matrix), not from the user matrix the "
+    "solver used, so E_T would be wrong. Fix: check `self._W_user is not None` before comparing "
+    "strings, and let ControlResult carry the W the solver used."
+)
+
+
+@pytest.mark.xfail(reason=USER_W_BUG, strict=False)
+def test_user_weighting_matrix(robot, rng):
+    """A constant user matrix W = Psi (one psi_k per row) is the identity weighting with psi."""
+    psi = PSIS[1]
+    ref = build_stack(robot, "identity", psi)
+    rows = [e.task.dim for e in ref.entries]
+    W_user = np.diag(np.repeat(psi, rows))
+    ctrl_u = Controller(build_stack(robot, W_user, psi))
+    ctrl_i = Controller(ref)
+    for q, v in random_states(robot, rng, 2):
+        res_u = ctrl_u.compute(q, v)
+        res_i = ctrl_i.compute(q, v)
+        assert_rel_close(res_u.tau, res_i.tau, ID_RTOL, what="user W = Psi vs identity weighting")
+        T = np.vstack([t.ts.T for t in res_u.tasks])
+        E = np.eye(T.shape[0]) - T @ np.linalg.solve(T.T @ W_user @ T, T.T @ W_user)
+        assert_rel_close(res_u.tradeoff_matrix(), E, ID_RTOL, what="E_T with the user W")

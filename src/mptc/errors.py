@@ -25,9 +25,13 @@ class UnknownFrameError(ModelError):
     """A frame name the model does not have; the message lists the valid ones."""
 
     def __init__(self, name: str, valid: Iterable[str], what: str = "frame") -> None:
+        import difflib
+
         valid = sorted(set(valid))
-        shown = ", ".join(valid[:60]) + (" ..." if len(valid) > 60 else "")
-        super().__init__(f"unknown {what} {name!r}; valid {what}s are: {shown}")
+        close = difflib.get_close_matches(name, valid, n=3)
+        hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        shown = ", ".join(valid[:80]) + (f" ... ({len(valid)} in all)" if len(valid) > 80 else "")
+        super().__init__(f"unknown {what} {name!r}; {hint}valid {what}s are: {shown}")
         self.name = name
         self.valid = valid
 

@@ -23,10 +23,31 @@ STACK_EPS = 1e-9
 ROUNDOFF_REL = 1e-13
 
 
+_EYE: dict[int, np.ndarray] = {}
+
+
+def eye(n: int) -> np.ndarray:
+    """A cached, read-only n x n identity (np.eye costs ~1 us per call on small sizes)."""
+    I = _EYE.get(n)
+    if I is None:
+        I = np.eye(n)
+        I.setflags(write=False)
+        _EYE[n] = I
+    return I
+
+
+_dposv = lapack.dposv
+
+
 def _cholesky_inverse(A: np.ndarray) -> np.ndarray | None:
     """A^-1 by Cholesky (LAPACK posv), or None when A is not numerically positive definite."""
-    _, inv, info = lapack.dposv(A, np.eye(A.shape[0]))
+    _, inv, info = _dposv(A, eye(A.shape[0]))
     return inv if info == 0 else None
+
+
+def _trace(A: np.ndarray) -> float:
+    """trace(A) as a Python float (cheaper than ndarray.trace on small matrices)."""
+    return sum(A.diagonal().tolist())
 
 
 def damped_spd_inverse(A: np.ndarray, eps_rel: float = TASK_INERTIA_EPS) -> tuple[np.ndarray, bool]:
@@ -40,7 +61,7 @@ def damped_spd_inverse(A: np.ndarray, eps_rel: float = TASK_INERTIA_EPS) -> tupl
     inv = _cholesky_inverse(A)
     if inv is not None:
         # cond(A) <= trace(A) * trace(A^-1): proves good conditioning cheaply
-        if A.trace() * inv.trace() * eps_rel < 1.0:
+        if _trace(A) * _trace(inv) * eps_rel < 1.0:
             return inv, False
     sigma, V = np.linalg.eigh(0.5 * (A + A.T))
     smax = max(float(sigma[-1]), 0.0)
@@ -65,8 +86,8 @@ def regularized_spd_solve(
     row of H covers are pulled to ``prior`` instead of producing NaN/inf. Returns (x, rho).
     """
     inv = _cholesky_inverse(H)
-    if inv is not None and H.trace() * inv.trace() * eps_rel < 1.0:
-        return inv @ rhs, 0.0
+    if inv is not None and _trace(H) * _trace(inv) * eps_rel < 1.0:
+        return inv.dot(rhs), 0.0
     sigma, V = np.linalg.eigh(0.5 * (H + H.T))
     smax = max(float(sigma[-1]), 0.0)
     if smax == 0.0 or not np.isfinite(smax):

@@ -7,6 +7,9 @@ Keys (a contract read by other tools):
 * ``max_lyapunov_rate_between_events`` -- the largest actual Vdot (from the simulated
   accelerations) outside the windows of torque offsets and external wrenches.
 * ``max_abs_commanded_lyapunov_rate_error`` -- max |Vdot_cmd_err| (eq. 29) over the run.
+* ``max_task_force_command_error`` -- max over ticks and tasks of |f_k,des - T_k tau_cmd|
+  [N or Nm] (eq. 25): 0 when every task gets its desired force, i.e. the error dynamics (20)
+  of the tasks are exactly decoupled (non-conflicting stacks).
 * ``final_task_errors`` -- per task, |x_err| at the end [rad or m/rad mixed for 6-D tasks].
 * ``controller_tick_median_us`` -- median wall time of one controller tick.
 """
@@ -48,6 +51,7 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         "max_lyapunov_rate_between_events": float(vdot[outside].max()) if outside.any() else None,
         "max_lyapunov_increase_between_events": float(dV[step_ok].max()) if step_ok.any() else None,
         "max_abs_commanded_lyapunov_rate_error": float(np.abs(log["Vdot_cmd_err"]).max()),
+        "max_task_force_command_error": float(log["task_force_cmd_err"].max()),
         "max_abs_real_lyapunov_rate_error": float(np.abs(log["Vdot_real"]).max()),
         "lyapunov_initial": float(log["V"][0]),
         "lyapunov_final": float(log["V"][-1]),
@@ -65,9 +69,20 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         twin = twins[chk.event]
         n = min(len(twin["t"]), len(t))
         w = (t[:n] >= chk.window[0] - 1e-9) & (t[:n] <= chk.window[1] + 1e-9)
+        if not w.any():  # the run ended before the window
+            continue
         dev = float(np.abs(log["q"][:n][w][:, qi] - twin["q"][:n][w][:, qi]).max())
+        # how far the untouched group still was from rest at its setpoint when the event hit:
+        # exact decoupling of the positions needs it at rest (its M_k, C_k depend on the rest)
+        at = next(getattr(e, "at", e.start if hasattr(e, "start") else 0.0) for e in sc.events
+                  if e.name == chk.event)
+        i = int(np.searchsorted(t, at - 1e-9))
+        k = names.index(chk.group)
+        _, vi = model.joint_indices(list(joints))
         checks.append({"event": chk.event, "group": chk.group, "window": list(chk.window),
-                       "max_deviation_rad": dev})
+                       "max_deviation_rad": dev,
+                       "group_error_at_event_rad": float(log["task_error"][i, k]),
+                       "group_speed_at_event_rad_s": float(np.linalg.norm(log["v"][i, vi]))})
     if checks:
         m["decoupling"] = checks
         m["max_untouched_group_deviation_rad"] = max(c["max_deviation_rad"] for c in checks)

@@ -12,6 +12,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,6 +91,11 @@ class RobotModel:
         self.terms: DynamicsTerms | None = None
         self._q: np.ndarray | None = None
         self._v: np.ndarray | None = None
+        self._q_shape = (self.nq,)
+        self._v_shape = (self.nv,)
+        # computeCoriolisMatrix also leaves data.J, data.dJ and data.oMi of (q, v); checked once
+        # per model (bit for bit) so that a Pinocchio without this property still works
+        self._coriolis_sets_jacobians = self._check_coriolis_sets_jacobians()
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -182,11 +188,52 @@ class RobotModel:
         """Total mass of the moving bodies [kg] (bodies locked to a fixed base are not counted)."""
         return float(sum(Y.mass for Y in self.model.inertias[1:]))
 
+    def _check_coriolis_sets_jacobians(self) -> bool:
+        """True when computeCoriolisMatrix leaves the same frame J, Jdot and placements as
+        computeJointJacobiansTimeVariation (so update() can skip the latter)."""
+        model = self.model
+        rng = np.random.default_rng(12345)
+        lo = np.nan_to_num(np.asarray(model.lowerPositionLimit, float), posinf=1.0, neginf=-1.0)
+        hi = np.nan_to_num(np.asarray(model.upperPositionLimit, float), posinf=1.0, neginf=-1.0)
+        lo, hi = np.maximum(lo, -3.0), np.minimum(hi, 3.0)
+        try:
+            q = pin.normalize(model, lo + (hi - lo) * rng.uniform(size=self.nq))
+        except Exception:  # pragma: no cover - exotic joints
+            return False
+        v = rng.standard_normal(self.nv)
+        d1, d2 = model.createData(), model.createData()
+        for d, full in ((d1, True), (d2, False)):
+            pin.crba(model, d, q)
+            pin.computeMinverse(model, d, q)
+            pin.computeGeneralizedGravity(model, d, q)
+            pin.computeCoriolisMatrix(model, d, q, v)
+            if full:
+                pin.computeJointJacobiansTimeVariation(model, d, q, v)
+        for fid in range(model.nframes):
+            pin.updateFramePlacement(model, d1, fid)
+            pin.updateFramePlacement(model, d2, fid)
+            if not (np.array_equal(d1.oMf[fid].homogeneous, d2.oMf[fid].homogeneous)
+                    and np.array_equal(pin.getFrameJacobian(model, d1, fid, LWA),
+                                       pin.getFrameJacobian(model, d2, fid, LWA))
+                    and np.array_equal(pin.getFrameJacobianTimeVariation(model, d1, fid, LWA),
+                                       pin.getFrameJacobianTimeVariation(model, d2, fid, LWA))):
+                return False
+        return True
+
     # ------------------------------------------------------------------ state
     def check_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Validate sizes and finiteness; return float arrays. Raises StateError."""
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
+        if type(v) is not np.ndarray or v.dtype != np.float64:
+            v = np.asarray(v, dtype=float)
+        # fast path: right shapes and q.q + v.v finite (any NaN/inf entry makes it NaN/inf;
+        # a finite sum proves every entry finite). Otherwise the exact checks below decide.
+        if (q.shape == self._q_shape and v.shape == self._v_shape
+                and math.isfinite(q.dot(q) + v.dot(v))):
+            if self.floating_base:
+                self._check_quaternion(q)
+            return q, v
         for label, arr, size in (("q", q, self.nq), ("v", v, self.nv)):
             if arr.ndim != 1 or arr.shape[0] != size:
                 raise StateError(f"{self.name}: {label} must have size {size}, got shape {arr.shape}")
@@ -194,24 +241,31 @@ class RobotModel:
                 bad = np.flatnonzero(~np.isfinite(arr)).tolist()
                 raise StateError(f"{self.name}: {label} has NaN/inf entries at indices {bad}")
         if self.floating_base:
-            n = np.linalg.norm(q[3:7])
-            if abs(n - 1.0) > 1e-3:
-                raise StateError(
-                    f"{self.name}: base quaternion q[3:7] (x, y, z, w) must be unit, has norm {n:.6f}"
-                )
+            self._check_quaternion(q)
         return q, v
 
+    def _check_quaternion(self, q: np.ndarray) -> None:
+        n = np.linalg.norm(q[3:7])
+        if abs(n - 1.0) > 1e-3:
+            raise StateError(
+                f"{self.name}: base quaternion q[3:7] (x, y, z, w) must be unit, has norm {n:.6f}"
+            )
+
     def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
-        """Compute M, M^-1, C, tau_g and the kinematics for (q, v): one Pinocchio pass per term."""
+        """Compute M, M^-1, C, tau_g and the kinematics for (q, v): one Pinocchio pass per term.
+
+        Frame placements (``data.oMf``) are computed on demand, only for the frames asked for
+        through :meth:`frame`; joint placements, J and Jdot of every joint are up to date.
+        """
         q, v = self.check_state(q, v)
         model, data = self.model, self.data
         M = pin.crba(model, data, q).copy()
         Minv = pin.computeMinverse(model, data, q).copy()
-        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         tau_g = pin.computeGeneralizedGravity(model, data, q).copy()
-        # last, so data.J / data.dJ / oMi are those of (q, v)
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacements(model, data)
+        # last, so data.J / data.dJ / oMi are those of (q, v) (see _check_coriolis_sets_jacobians)
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        if not self._coriolis_sets_jacobians:
+            pin.computeJointJacobiansTimeVariation(model, data, q, v)
         self._q, self._v = q, v
         self.terms = DynamicsTerms(M=M, Minv=Minv, C=C, tau_g=tau_g)
         return self.terms
@@ -236,7 +290,7 @@ class RobotModel:
         ft = terms.frames.get(frame_id)
         if ft is None:
             ft = FrameTerms(
-                placement=self.data.oMf[frame_id].copy(),
+                placement=pin.updateFramePlacement(self.model, self.data, frame_id).copy(),
                 J=pin.getFrameJacobian(self.model, self.data, frame_id, LWA),
                 Jdot=pin.getFrameJacobianTimeVariation(self.model, self.data, frame_id, LWA),
             )

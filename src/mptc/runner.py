@@ -46,7 +46,7 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
     log: Log = {k: np.zeros((n_log, n)) for k, n in (
         ("q", nq), ("v", nv), ("qdd", nv), ("tau_cmd", na), ("tau_applied", nv),
         ("V_k", nt), ("task_error", nt), ("joint_ref", na))}
-    for k in ("t", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
+    for k in ("t", "task_force_cmd_err", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
               "regularization"):
         log[k] = np.zeros(n_log)
     joint_tasks = [e.task for e in built.stack.entries if isinstance(e.task, JointTask)]
@@ -98,6 +98,8 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
             log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
             log["Vdot_real"][row] = vdot - ly.Vdot_cmd
             log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in res.tasks]
+            log["task_force_cmd_err"][row] = max(
+                float(np.abs(tt.f_passive - tt.ts.T @ res.tau).max()) for tt in res.tasks)
             jr = np.full(na, np.nan)
             for jt in joint_tasks:
                 jr[jt.v_idx - nb] = jt.reference(t)[0]

@@ -62,7 +62,9 @@ def load(name_or_path: str) -> tuple[S.Scenario, str]:
     try:
         return S.Scenario.model_validate(raw), str(path)
     except ValidationError as exc:
-        err = exc.errors()[0]
+        # an unknown key explains the other errors it causes (a misspelt required key): first
+        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+        err = errs[0]
         key = ".".join(str(p) for p in err["loc"])
         if err["type"] == "extra_forbidden":
             msg = f"unknown key '{err['loc'][-1]}'; see docs/scenarios.md for the valid keys"

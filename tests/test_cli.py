@@ -1,0 +1,93 @@
+"""The mptc command line: help, list, run, and bad scenario files (exit code 2, clear message)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mptc.cli import main
+from mptc.errors import ScenarioError
+from mptc.scenarios import loader
+
+BASE = Path(loader.scenario_path("fixed-base-regulation")).read_text()
+
+
+@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"]])
+def test_help_works_for_every_subcommand(args):
+    out = subprocess.run([sys.executable, "-m", "mptc.cli", *args], capture_output=True, text=True)
+    assert out.returncode == 0
+    assert "usage: mptc" in out.stdout
+
+
+def test_list_names_scenarios_and_robots(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("fixed-base-regulation", "fixed-base-conflicting", "fixed-base-tracking",
+                 "talos_left_leg", "panda", "talos"):
+        assert name in out
+
+
+def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
+    short = BASE.replace("duration: 5.0", "duration: 0.3")
+    f = tmp_path / "short.yaml"
+    f.write_text(short)
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--controller", "mptc,id", "--out", str(out), "--quiet"]) == 0
+    for sub in ("mptc-file", "id-file"):
+        m = json.loads((out / sub / "metrics.json").read_text())
+        for key in ("max_lyapunov_rate_between_events", "max_abs_commanded_lyapunov_rate_error",
+                    "final_task_errors", "controller_tick_median_us"):
+            assert key in m
+        assert (out / sub / "log.npz").is_file()
+        assert (out / sub / "joints.png").is_file()
+    assert (out / "comparison.png").is_file()
+    table = capsys.readouterr().out
+    assert "mptc/pwow" in table and "id/pwow" in table
+
+
+def _bad(tmp_path: Path, text: str) -> Path:
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize(
+    ("edit", "expect"),
+    [
+        (("duration: 5.0", "duraton: 5.0"), "unknown key 'duraton'"),
+        (("duration: 5.0", "duration: fast"), "duration"),
+        (("K: 300 ", "K: -300 "), "positive definite"),
+        (("robot: talos_left_leg", "robot: no_such_robot"), "unknown robot"),
+        (("leg_left_1_joint, leg_left_2", "leg_left_9_joint, leg_left_2"), "unknown joint"),
+        (("task: A, delta", "task: Z, delta"), "unknown task"),
+    ],
+)
+def test_bad_scenario_gives_one_clear_message_and_exit_2(tmp_path, capsys, edit, expect):
+    text = BASE.replace(*edit)
+    assert text != BASE, edit
+    f = _bad(tmp_path, text)
+    assert main(["run", str(f), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert expect in err
+    assert str(f) in err
+    assert "Traceback" not in err
+
+
+def test_unknown_frame_lists_valid_frames(tmp_path):
+    text = loader.scenario_path("fixed-base-conflicting").read_text().replace(
+        "frame: left_sole_link", "frame: left_soul_link")
+    f = _bad(tmp_path, text)
+    sc, path = loader.load(str(f))
+    with pytest.raises(ScenarioError) as exc:
+        loader.build(sc, path)
+    assert "left_soul_link" in str(exc.value) and "left_sole_link" in str(exc.value)
+    assert "tasks[2]" in str(exc.value)
+
+
+def test_unknown_scenario_name(capsys):
+    assert main(["run", "no-such-scenario"]) == 2
+    assert "fixed-base-regulation" in capsys.readouterr().err
