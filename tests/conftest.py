@@ -43,8 +43,13 @@ def _fresh(cache: dict[str, RobotModel], name: str) -> RobotModel:
     if name not in cache:
         cache[name] = robots.load(name)
     proto = cache[name]
-    return RobotModel(proto.model.copy(), name=proto.name, floating_base=proto.floating_base,
-                      q_reference=proto.q_reference.copy(), source=proto.source)
+    return RobotModel(
+        proto.model.copy(),
+        name=proto.name,
+        floating_base=proto.floating_base,
+        q_reference=proto.q_reference.copy(),
+        source=proto.source,
+    )
 
 
 @pytest.fixture
@@ -75,8 +80,9 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(20240521)
 
 
-def random_state(model: RobotModel, rng: np.random.Generator, kind: str = "uniform",
-                 v_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def random_state(
+    model: RobotModel, rng: np.random.Generator, kind: str = "uniform", v_scale: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """A random state (q, v) of a fixed-base model.
 
     kind="uniform": q uniform within the joint limits (as ``pin.randomConfiguration``,
@@ -95,14 +101,22 @@ def random_state(model: RobotModel, rng: np.random.Generator, kind: str = "unifo
     return q, v
 
 
-def random_states(model: RobotModel, rng: np.random.Generator, n: int = 4,
-                  v_scale: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
+def random_states(
+    model: RobotModel, rng: np.random.Generator, n: int = 4, v_scale: float = 1.0
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """n states alternating between uniform-in-limits and near-reference configurations."""
-    return [random_state(model, rng, "uniform" if i % 2 == 0 else "near", v_scale) for i in range(n)]
+    return [
+        random_state(model, rng, "uniform" if i % 2 == 0 else "near", v_scale) for i in range(n)
+    ]
 
 
-def central_difference(f: Callable[[np.ndarray], np.ndarray], model: RobotModel, q: np.ndarray,
-                       v: np.ndarray, h: float = FD_STEP) -> np.ndarray:
+def central_difference(
+    f: Callable[[np.ndarray], np.ndarray],
+    model: RobotModel,
+    q: np.ndarray,
+    v: np.ndarray,
+    h: float = FD_STEP,
+) -> np.ndarray:
     """d/dt f(q(t)) at t=0 along q(t) = integrate(q, t v), by central differences."""
     qp = pin.integrate(model.model, q, h * v)
     qm = pin.integrate(model.model, q, -h * v)
@@ -110,7 +124,7 @@ def central_difference(f: Callable[[np.ndarray], np.ndarray], model: RobotModel,
 
 
 def assert_rel_close(actual, expected, rtol: float, scale: float | None = None, what: str = ""):
-    """max|actual - expected| <= rtol * scale, scale defaulting to max(|expected|, |actual|, 1e-300).
+    """max|actual - expected| <= rtol * scale; scale defaults to max(|expected|, |actual|).
 
     A norm-wise relative check: entries of very different size in one matrix (N vs Nm rows)
     are judged against the largest entry, as round-off is.

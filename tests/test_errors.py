@@ -27,9 +27,17 @@ def _ok_stack(model):
 
 
 def test_all_errors_derive_from_mptc_error():
-    for cls in (errors.UnknownRobotError, errors.UnknownFrameError, errors.UnknownJointError,
-                errors.GainError, errors.StateError, errors.ConfigurationError,
-                errors.TaskReferenceError, errors.SolverError, errors.ModelError):
+    for cls in (
+        errors.UnknownRobotError,
+        errors.UnknownFrameError,
+        errors.UnknownJointError,
+        errors.GainError,
+        errors.StateError,
+        errors.ConfigurationError,
+        errors.TaskReferenceError,
+        errors.SolverError,
+        errors.ModelError,
+    ):
         assert issubclass(cls, errors.MptcError)
 
 
@@ -81,7 +89,11 @@ BAD_GAINS = [
     ("K", np.eye(2), "shape"),  # matrix of the wrong size
     ("K", -1.0, "positive definite"),
     ("K", 0.0, "positive definite"),  # K must be definite
-    ("K", [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "positive definite"),  # symmetric, indefinite
+    (
+        "K",
+        [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        "positive definite",
+    ),  # symmetric, indefinite
     ("K", [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "symmetric"),
     ("K", [1.0, np.nan, 1.0], "non-finite"),
     ("D", np.inf, "non-finite"),
@@ -90,7 +102,9 @@ BAD_GAINS = [
 
 
 @pytest.mark.parametrize("param,value,why", BAD_GAINS)
-@pytest.mark.filterwarnings("ignore:invalid value encountered in multiply:RuntimeWarning")  # inf * eye
+@pytest.mark.filterwarnings(
+    "ignore:invalid value encountered in multiply:RuntimeWarning"
+)  # inf * eye
 def test_bad_gain_names_task_and_parameter(panda, param, value, why):
     stack = TaskStack(panda)
     task = CartesianTask(panda, "panda_hand", axes=["x", "y", "z"], name="hand_pos")
@@ -125,15 +139,6 @@ def test_bad_weight(panda, weight):
         stack.add(PostureTask(panda), MPTCLaw(10.0, 1.0), weight=weight)
 
 
-USER_W_BUG = (
-    "stack.TaskStack._weight_block: `self.weighting == \"pwow\"` compares an ndarray user "
-    "weighting with a string (elementwise) -> ValueError 'truth value of an array is ambiguous' "
-    "for every user matrix. Fix: test `self._W_user is not None` first, or "
-    "`isinstance(self.weighting, str) and self.weighting == \"pwow\"`."
-)
-
-
-@pytest.mark.xfail(reason=USER_W_BUG, strict=False)
 def test_bad_user_weighting_shape(panda):
     stack = TaskStack(panda, weighting=np.eye(3))
     stack.add(PostureTask(panda), MPTCLaw(10.0, 1.0))
@@ -152,7 +157,9 @@ def test_unknown_weighting_and_duplicate_task(panda):
 def test_fully_decoupled_needs_diagonal_gains(panda):
     stack = TaskStack(panda)
     K = np.array([[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]])
-    stack.add(CartesianTask(panda, "panda_hand", axes=["x", "y", "z"], name="pos"), MPTCLaw(K, 10.0))
+    stack.add(
+        CartesianTask(panda, "panda_hand", axes=["x", "y", "z"], name="pos"), MPTCLaw(K, 10.0)
+    )
     with pytest.raises(errors.ConfigurationError, match="diagonal"):
         fully_decoupled(stack)
 
@@ -172,10 +179,19 @@ def test_bad_task_references(panda):
 
 
 # ----------------------------------------------------------------------------- state
-@pytest.mark.parametrize("which,bad", [
-    ("q", "short"), ("q", "long"), ("q", "nan"), ("q", "inf"), ("q", "matrix"),
-    ("v", "short"), ("v", "nan"), ("v", "-inf"),
-])
+@pytest.mark.parametrize(
+    "which,bad",
+    [
+        ("q", "short"),
+        ("q", "long"),
+        ("q", "nan"),
+        ("q", "inf"),
+        ("q", "matrix"),
+        ("v", "short"),
+        ("v", "nan"),
+        ("v", "-inf"),
+    ],
+)
 def test_bad_state(panda, which, bad):
     ctrl = Controller(_ok_stack(panda))
     q, v = panda.q_reference.copy(), np.zeros(panda.nv)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ID_RTOL, assert_rel_close, random_states
 
-from mptc import CartesianTask, Controller, JointTask, MPTCLaw, PostureTask, TaskStack
+from conftest import ID_RTOL, assert_rel_close, random_states
+from mptc import CartesianTask, Controller, IDLaw, JointTask, MPTCLaw, PostureTask, TaskStack
 from mptc.linalg import block_diag
 
 K6 = [2000.0] * 3 + [100.0] * 3
@@ -21,7 +21,9 @@ D6 = [500.0] * 3 + [20.0] * 3
 
 def _position_only(model):
     stack = TaskStack(model)
-    stack.add(CartesianTask(model, "panda_hand", axes=["x", "y", "z"], name="pos"), MPTCLaw(500.0, 50.0))
+    stack.add(
+        CartesianTask(model, "panda_hand", axes=["x", "y", "z"], name="pos"), MPTCLaw(500.0, 50.0)
+    )
     return stack
 
 
@@ -56,7 +58,9 @@ def test_full_cover_has_no_regularisation(panda, rng):
         Lam = block_diag([t.ts.Mk for t in res.tasks])
         f = np.concatenate([t.f_des for t in res.tasks])
         E = res.tradeoff_matrix()
-        assert np.linalg.norm(J.T @ Psi @ E, 2) < ID_RTOL * np.linalg.norm(J.T @ Psi, 2) * np.linalg.norm(E, 2)
+        assert np.linalg.norm(J.T @ Psi @ E, 2) < ID_RTOL * np.linalg.norm(
+            J.T @ Psi, 2
+        ) * np.linalg.norm(E, 2)
         tau = panda.terms.M @ np.linalg.solve(J.T @ Psi @ Lam @ J, J.T @ Psi @ f)
         assert_rel_close(res.tau, tau, ID_RTOL, what="PWOW closed form")
 
@@ -85,7 +89,8 @@ def _cart6(model, frame, posture_weight=None):
 
 
 SINGULAR = {
-    # knee straight: hip pitch, knee and ankle pitch axes parallel, the sole cannot move along the leg
+    # knee straight: hip pitch, knee and ankle pitch axes parallel; the sole cannot move
+    # along the leg
     "talos_left_leg": ("left_sole_link", np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 3),
     # fully stretched upwards (joint 4 at 0, outside its URDF limit but kinematically valid)
     "panda": ("panda_hand", np.zeros(7), 3),
@@ -104,7 +109,11 @@ def test_singular_configuration_finite_and_damped(load_robot, rng, name, posture
         res = ctrl.compute(q_sing, v)
         ee = res.task("ee")
         assert ee.ts.damped, "J M^-1 J^T is singular here: the damped inverse must be used"
-        assert np.isfinite(res.tau).all() and np.isfinite(ee.ts.Mk).all() and np.isfinite(ee.f_des).all()
+        assert (
+            np.isfinite(res.tau).all()
+            and np.isfinite(ee.ts.Mk).all()
+            and np.isfinite(ee.f_des).all()
+        )
         assert np.isfinite(res.lyapunov.V) and np.isfinite(res.lyapunov.Vdot_cmd)
         if posture is None and name != "panda":
             # square robot, rank-deficient T: the stack solve needs regularisation as well
@@ -146,3 +155,50 @@ def test_torque_bounded_and_continuous_towards_singularity(load_robot, name):
     jump_coarse = np.abs(np.diff(coarse, axis=0)).max()
     jump_fine = np.abs(np.diff(fine, axis=0)).max()
     assert jump_fine < jump_coarse / 5.0 + 1e-9 * np.abs(tau_far).max(), (jump_coarse, jump_fine)
+
+
+TRADEOFF_BUG = (
+    "ControlResult.tradeoff_matrix() -> solvers.pinv.tradeoff_matrix solves with the singular "
+    "H = T^T W T when the tasks do not cover all DoF and, depending on the state, raises numpy "
+    "LinAlgError 'Singular matrix' (untyped) or returns round-off luck, although compute() "
+    "succeeded with regularization > 0. Fix: build E_T with the same "
+    "regularised inverse the solve used (I - T (H + rho I)^-1 T^T W), e.g. store rho/H in "
+    "ControlResult, or use a pseudo-inverse."
+)
+
+
+@pytest.mark.xfail(reason=TRADEOFF_BUG, strict=False)
+def test_tradeoff_matrix_of_uncovered_stack(panda, rng):
+    """3 achievable rows on 7 DoF: E_T = I - T (T^T W T)^+ T^T W = 0 (T has full row rank)."""
+    ctrl = Controller(_position_only(panda))
+    for q, v in random_states(panda, rng, 12):  # LU on the singular H fails at some of them
+        res = ctrl.compute(q, v)
+        E = res.tradeoff_matrix()
+        assert np.isfinite(E).all()
+        assert np.abs(E).max() < 1e-5
+
+
+ID_SINGULAR_BUG = (
+    "laws.IDLaw.match_gains(ts.Mk) inverts the *damped* task inertia with np.linalg.inv: at a "
+    "singular first state M_k is rank deficient, kp, kd come out ~1e46 and the torque ~1e15 Nm "
+    "(finite, so no SolverError). Fix: match with the undamped inverse that is already "
+    "available, kp = ts.Li @ K, kd = ts.Li @ D (Li = J M^-1 J^T = M_k^-1), i.e. call "
+    "match_gains on ts.Li instead of inverting ts.Mk."
+)
+
+
+@pytest.mark.xfail(reason=ID_SINGULAR_BUG, strict=False)
+@pytest.mark.parametrize("knee", [0.0, 1e-6])
+def test_id_law_matched_at_singular_state_is_bounded(load_robot, knee):
+    """ID gains matched at a (near-)singular state: bounded gains and torques; at rest the
+    matched ID torque equals the MPTC torque (see test_stack), here ~8 Nm."""
+    model = load_robot("talos_left_leg")
+    q, v = np.array([0.0, 0.0, 0.0, knee, 0.0, 0.0]), np.zeros(6)
+    s_id = TaskStack(model)
+    s_id.add(CartesianTask(model, "left_sole_link", name="ee"), IDLaw(K6, D6))
+    res_id = Controller(s_id).compute(q, v)
+    res_mptc = Controller(_cart6(model, "left_sole_link")).compute(q, v)
+    law = s_id.entries[0].law
+    Li = res_id.tasks[0].ts.Li
+    assert np.abs(law.kp).max() < 10.0 * np.abs(Li @ np.diag(K6)).max()
+    assert np.abs(res_id.tau).max() < 10.0 * np.abs(res_mptc.tau).max()

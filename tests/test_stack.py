@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ID_RTOL, assert_rel_close, random_states
 
+from conftest import ID_RTOL, assert_rel_close, random_states
 from mptc import (
     CartesianTask,
     Controller,
@@ -75,8 +75,15 @@ def _joint_tasks(model, tracking=False):
     return tasks
 
 
-def build_stack(model, weighting="pwow", psi=(1.0, 1.0, 1.0), cart=True, tracking=False, law="mptc",
-                id_gains=None):
+def build_stack(
+    model,
+    weighting="pwow",
+    psi=(1.0, 1.0, 1.0),
+    cart=True,
+    tracking=False,
+    law="mptc",
+    id_gains=None,
+):
     stack = TaskStack(model, weighting=weighting)
     A, B = _joint_tasks(model, tracking)
     if law == "mptc":
@@ -105,7 +112,8 @@ def _stacked(res):
 
 
 def _ratio(A, B, C):
-    """|A| / (|B| |C|) in the spectral norm: round-off level of a product A = B C that should vanish."""
+    """|A| / (|B| |C|) in the spectral norm: the round-off level of a product A = B C that
+    should vanish."""
     return np.linalg.norm(A, 2) / (np.linalg.norm(B, 2) * np.linalg.norm(C, 2))
 
 
@@ -144,13 +152,17 @@ def test_tau_minimises_cost(robot, rng, psi, weighting):
         assert np.linalg.norm(grad) < ID_RTOL * scale
         if weighting == "pwow":
             Lam = block_diag([t.ts.Mk for t in res.tasks])
-            Psi = np.diag(np.concatenate([np.full(t.ev.J.shape[0], t.entry.weight) for t in res.tasks]))
-            assert_rel_close(W, np.linalg.inv(Lam) @ Psi, ID_RTOL, what="W = Lambda^-1 Psi (eq. 41)")
+            Psi = np.diag(
+                np.concatenate([np.full(t.ev.J.shape[0], t.entry.weight) for t in res.tasks])
+            )
+            assert_rel_close(
+                W, np.linalg.inv(Lam) @ Psi, ID_RTOL, what="W = Lambda^-1 Psi (eq. 41)"
+            )
 
 
 @pytest.mark.parametrize("psi", PSIS)
 def test_pwow_closed_form(robot, rng, psi):
-    """tau = M (J^T Psi Lambda J)^-1 J^T Psi f_des (DESIGN.md) equals Controller.compute(...).tau."""
+    """tau = M (J^T Psi Lambda J)^-1 J^T Psi f_des (DESIGN.md) equals the Controller torque."""
     ctrl = Controller(build_stack(robot, "pwow", psi))
     for q, v in random_states(robot, rng, N_STATES):
         res = ctrl.compute(q, v)
@@ -176,7 +188,9 @@ def test_commanded_lyapunov_rate_regulation(robot, rng, psi):
             assert lyap.Vdot_cmd_err == pytest.approx(xd @ Psi @ f_err, rel=ID_RTOL, abs=1e-12)
             scale = np.abs(Psi @ xd) @ np.abs(f_err)  # sum of |psi_k xd_i f~_i|
             assert scale > 0
-            assert lyap.Vdot_cmd == pytest.approx(lyap.Vdot_des + lyap.Vdot_cmd_err, rel=1e-12, abs=1e-12)
+            assert lyap.Vdot_cmd == pytest.approx(
+                lyap.Vdot_des + lyap.Vdot_cmd_err, rel=1e-12, abs=1e-12
+            )
             if pwow:
                 assert abs(lyap.Vdot_cmd_err) < ID_RTOL * scale
                 assert np.abs(lyap.psi * lyap.Vdot_k_cmd_err).max() > NONZERO * scale
@@ -185,8 +199,10 @@ def test_commanded_lyapunov_rate_regulation(robot, rng, psi):
             # eq. (13), (26) and the dissipative part of eq. (27)
             for tt, Vk in zip(res.tasks, lyap.V_k, strict=True):
                 ev, law = tt.ev, tt.entry.law
-                assert Vk == pytest.approx(0.5 * ev.xd_err @ tt.ts.Mk @ ev.xd_err
-                                           + 0.5 * ev.x_err @ law.K @ ev.x_err, rel=1e-12)
+                assert Vk == pytest.approx(
+                    0.5 * ev.xd_err @ tt.ts.Mk @ ev.xd_err + 0.5 * ev.x_err @ law.K @ ev.x_err,
+                    rel=1e-12,
+                )
             assert lyap.V == pytest.approx(lyap.psi @ lyap.V_k, rel=1e-12)
             assert lyap.Vdot_des <= 0
 
@@ -202,8 +218,9 @@ def test_tracking_commanded_rate_eq46(robot, rng):
             J, Psi, _, xd, xd_ref, f, _ = _stacked(res)
             E = res.tradeoff_matrix()
             Vc = res.lyapunov.Vdot_cmd_err
-            scale = np.linalg.norm(Psi @ xd) * np.linalg.norm(E @ f) + np.linalg.norm(Psi @ xd_ref) * \
-                np.linalg.norm(E @ f)
+            scale = np.linalg.norm(Psi @ xd) * np.linalg.norm(E @ f) + np.linalg.norm(
+                Psi @ xd_ref
+            ) * np.linalg.norm(E @ f)
             assert abs(Vc - xd @ Psi @ E @ f) < ID_RTOL * scale, "eq. (39)"
             if weighting == "pwow":
                 assert abs(Vc - xd_ref @ Psi @ E @ f) < ID_RTOL * scale, "eq. (46)"
@@ -222,7 +239,9 @@ def test_square_stack_is_exact(robot, rng, tracking):
         assert T.shape == (robot.nv, robot.nv)
         assert np.abs(res.tradeoff_matrix()).max() < ID_RTOL
         assert_rel_close(T @ res.tau, f, ID_RTOL, what="T tau = f_des")
-        assert abs(res.lyapunov.Vdot_cmd_err) < ID_RTOL * np.linalg.norm(Psi @ xd) * np.linalg.norm(f)
+        assert abs(res.lyapunov.Vdot_cmd_err) < ID_RTOL * np.linalg.norm(Psi @ xd) * np.linalg.norm(
+            f
+        )
         assert_rel_close(ctrl_i.compute(q, v, 0.8).tau, res.tau, ID_RTOL, what="same tau for any W")
 
 
@@ -242,7 +261,9 @@ def test_id_law_square_commands_accelerations(robot, rng, gains):
             if gains == "given":
                 assert_rel_close(law.kp, 25.0 * np.eye(ev.J.shape[0]), 0, scale=1, what="kp")
             want = ev.xdd_ref + law.kd @ ev.xd_err + law.kp @ ev.x_err
-            assert_rel_close(ev.J @ qdd + ev.Jdot @ v, want, ID_RTOL, what=f"{tt.entry.task.name} xdd")
+            assert_rel_close(
+                ev.J @ qdd + ev.Jdot @ v, want, ID_RTOL, what=f"{tt.entry.task.name} xdd"
+            )
             assert np.abs(ev.xdd_ref).max() > 0 and np.abs(ev.x_err).max() > 0
 
 
@@ -266,7 +287,9 @@ def test_id_law_matched_gains_and_cartesian(talos_leg, rng):
             assert_rel_close(kp0, Mk_inv @ K_CART, ID_RTOL, what="kp = Mk^-1 K")
             assert_rel_close(kd0, Mk_inv @ D_CART, ID_RTOL, what="kd = Mk^-1 D")
         else:
-            assert np.array_equal(law.kp, kp0) and np.array_equal(law.kd, kd0), "ID gains must stay constant"
+            assert np.array_equal(law.kp, kp0) and np.array_equal(law.kd, kd0), (
+                "ID gains must stay constant"
+            )
         qdd = model.forward_dynamics(q, v, res.tau)
         ev = tt.ev
         want = ev.xdd_ref + law.kd @ ev.xd_err + law.kp @ ev.x_err
@@ -275,7 +298,36 @@ def test_id_law_matched_gains_and_cartesian(talos_leg, rng):
         assert np.abs(ev.Jdot @ v).max() > 1e3 * ID_RTOL * np.abs(want).max()
 
 
-# ----------------------------------------------------------------------------- granularity (Sec. IV)
+def test_id_matched_equals_mptc_at_rest(robot, rng):
+    """At v = 0 (C_k = 0) and the state where the ID gains are matched (kp = M_k^-1 K,
+    kd = M_k^-1 D), eq. (52) and eq. (53) coincide: a hybrid conflicting stack (ID joint tasks
+    A, B next to the MPTC Cartesian task, Sec. V-B) gives the all-MPTC torque."""
+    for q, _ in random_states(robot, rng, N_STATES):
+        v0 = np.zeros(robot.nv)
+        tau_id = Controller(build_stack(robot, "pwow", PSIS[1], law="id")).compute(q, v0).tau
+        tau_mptc = Controller(build_stack(robot, "pwow", PSIS[1])).compute(q, v0).tau
+        assert_rel_close(tau_id, tau_mptc, ID_RTOL, what="matched ID = MPTC at rest")
+        # with motion, at the matching q, the laws differ by exactly the task Coriolis term:
+        # f_ID + C_k xd_err = f_MPTC (eq. 52 vs 53 with D_MPTC = M_k^-1 (C_k + D_k))
+        v = rng.standard_normal(robot.nv)
+        ctrl_id = Controller(build_stack(robot, "pwow", PSIS[1], law="id"))
+        ctrl_id.compute(q, v0)  # gains matched here
+        res_id = ctrl_id.compute(q, v)
+        res_mptc = Controller(build_stack(robot, "pwow", PSIS[1])).compute(q, v)
+        for a, b in zip(res_id.tasks, res_mptc.tasks, strict=True):
+            if not isinstance(a.entry.law, IDLaw):  # the Cartesian task is MPTC in both stacks
+                assert_rel_close(a.f_des, b.f_des, ID_RTOL, what="same MPTC task")
+                continue
+            assert_rel_close(
+                a.f_des + a.ts.Ck @ a.ev.xd_err, b.f_des, ID_RTOL, what="f_ID + C_k xd = f_MPTC"
+            )
+            assert_rel_close(
+                a.f_passive, b.f_des, ID_RTOL, what="ID task's reference impedance force"
+            )
+            assert np.abs(a.ts.Ck @ a.ev.xd_err).max() > NONZERO * ID_RTOL * np.abs(b.f_des).max()
+
+
+# -------------------------------------------------------------------------- granularity (Sec. IV)
 def test_fully_coupled_square_is_pd_plus(robot, rng):
     """FC-PTC of the square A+B stack: one task with J = I (A, B are the first and the last
     joints), so M_k = M, T = I, C_k = C and tau = f_des is PD+ (Slotine-Li):
@@ -298,7 +350,9 @@ def test_fully_coupled_square_is_pd_plus(robot, rng):
         q_ref = np.concatenate([r[0] for r in refs])
         qd_ref = np.concatenate([r[1] for r in refs])
         qdd_ref = np.concatenate([r[2] for r in refs])
-        tau_pdp = terms.M @ qdd_ref + terms.C @ qd_ref + terms.tau_g + D @ (qd_ref - v) + K @ (q_ref - q)
+        tau_pdp = (
+            terms.M @ qdd_ref + terms.C @ qd_ref + terms.tau_g + D @ (qd_ref - v) + K @ (q_ref - q)
+        )
         assert_rel_close(res.tau, tau_pdp, ID_RTOL, what="FC-PTC = PD+")
         assert_rel_close(res.tau, tt.f_des, ID_RTOL, what="tau = f_des (T = I)")
         tau_mptc = ctrl_mptc.compute(q, v, t).tau
@@ -346,7 +400,10 @@ def test_fully_decoupled_square(robot, rng):
             Mi = 1.0 / Minv[j, j]
             assert tt.ts.Mk[0, 0] == pytest.approx(Mi, rel=ID_RTOL)
             ev, law = tt.ev, tt.entry.law
-            want = ev.xdd_ref[0] + ((tt.ts.Ck[0, 0] + law.D[0, 0]) * ev.xd_err[0] + law.K[0, 0] * ev.x_err[0]) / Mi
+            want = (
+                ev.xdd_ref[0]
+                + ((tt.ts.Ck[0, 0] + law.D[0, 0]) * ev.xd_err[0] + law.K[0, 0] * ev.x_err[0]) / Mi
+            )
             assert qdd[j] == pytest.approx(want, rel=1e-7, abs=ID_RTOL * np.abs(qdd).max())
         tau_mptc = ctrl_mptc.compute(q, v, t).tau
         assert np.abs(tau_mptc - res.tau).max() > NONZERO * np.abs(res.tau).max()
@@ -362,7 +419,9 @@ def test_fully_decoupled_conflicting_keeps_pwow_identity(robot, rng):
         E = res.tradeoff_matrix()
         assert np.isfinite(res.tau).all()
         assert _ratio(J.T @ Psi @ E, J.T @ Psi, E) < ID_RTOL
-        assert abs(res.lyapunov.Vdot_cmd_err) < ID_RTOL * np.linalg.norm(Psi @ xd) * np.linalg.norm(f)
+        assert abs(res.lyapunov.Vdot_cmd_err) < ID_RTOL * np.linalg.norm(Psi @ xd) * np.linalg.norm(
+            f
+        )
 
 
 # ----------------------------------------------------------------------------- Lyapunov rates
@@ -377,8 +436,11 @@ def test_actual_rate_decomposition(robot, rng, tracking, weighting):
         res = ctrl.compute(q, v, 0.45 + 0.3 * i)
         J, Psi, _, xd, _, f, T = _stacked(res)
         lyap = res.lyapunov
-        scale = sum(tt.entry.weight * (np.abs(tt.ev.xd_err) @ (np.abs(tt.f_des) + np.abs(tt.ts.T @ res.tau)))
-                    for tt in res.tasks)
+        scale = sum(
+            tt.entry.weight
+            * (np.abs(tt.ev.xd_err) @ (np.abs(tt.f_des) + np.abs(tt.ts.T @ res.tau)))
+            for tt in res.tasks
+        )
         qdd = robot.forward_dynamics(q, v, res.tau)
         Vdot = lyapunov.actual_rate(res.tasks, qdd, v)
         assert abs(Vdot - lyap.Vdot_cmd) < ID_RTOL * scale
@@ -404,28 +466,20 @@ def test_actual_rate_matches_fd_of_V(robot, rng):
         qdd = robot.forward_dynamics(q, v, tau)
         Vdot = lyapunov.actual_rate(res.tasks, qdd, v)
 
-        def V_at(s):
+        def V_at(s, q=q, v=v, qdd=qdd, t=t, tau=tau):
             qs = q + s * v + 0.5 * s * s * qdd
             robot.update(qs, v + s * qdd)
             return lyapunov.commanded(stack.evaluate(t + s), tau).V
 
         Vdot_fd = (V_at(h) - V_at(-h)) / (2 * h)
-        scale = sum(tt.entry.weight * (np.abs(tt.ev.xd_err) @ (np.abs(tt.f_des) + np.abs(tt.ts.T @ tau)))
-                    for tt in res.tasks)
+        scale = sum(
+            tt.entry.weight * (np.abs(tt.ev.xd_err) @ (np.abs(tt.f_des) + np.abs(tt.ts.T @ tau)))
+            for tt in res.tasks
+        )
         assert abs(Vdot - Vdot_fd) < 1e-6 * scale, (Vdot, Vdot_fd, scale)
 
 
 # ----------------------------------------------------------------------------- user weighting
-USER_W_BUG = (
-    "stack.TaskStack._weight_block compares an ndarray weighting with the string 'pwow' -> "
-    "ValueError for every user matrix; also ControlResult.stacked()/tradeoff_matrix() build W "
-    "from the per-task blocks (psi_k M_k^-1 for a user matrix), not from the user matrix the "
-    "solver used, so E_T would be wrong. Fix: check `self._W_user is not None` before comparing "
-    "strings, and let ControlResult carry the W the solver used."
-)
-
-
-@pytest.mark.xfail(reason=USER_W_BUG, strict=False)
 def test_user_weighting_matrix(robot, rng):
     """A constant user matrix W = Psi (one psi_k per row) is the identity weighting with psi."""
     psi = PSIS[1]
@@ -441,3 +495,15 @@ def test_user_weighting_matrix(robot, rng):
         T = np.vstack([t.ts.T for t in res_u.tasks])
         E = np.eye(T.shape[0]) - T @ np.linalg.solve(T.T @ W_user @ T, T.T @ W_user)
         assert_rel_close(res_u.tradeoff_matrix(), E, ID_RTOL, what="E_T with the user W")
+
+
+def test_user_weighting_equal_to_pwow_reproduces_pwow(robot, rng):
+    """The PWOW matrix Lambda^-1 Psi of one state, given as a constant user matrix, gives the
+    PWOW torque at that state (the user matrix is used as is: psi is not applied twice)."""
+    ctrl_p = Controller(build_stack(robot, "pwow", PSIS[1]))
+    for q, v in random_states(robot, rng, 2):
+        res_p = ctrl_p.compute(q, v)
+        W = res_p.stacked()[2]
+        res_u = Controller(build_stack(robot, W, PSIS[1])).compute(q, v)
+        assert_rel_close(res_u.tau, res_p.tau, ID_RTOL, what="user W = PWOW(q)")
+        assert_rel_close(res_u.tradeoff_matrix(), res_p.tradeoff_matrix(), ID_RTOL, what="E_T")
