@@ -1,37 +1,85 @@
 """Controller: the control tick from state to torques, for fully actuated robots (eq. 36).
 
     terms  = model.update(q, v)            M, C, tau_g, frames
-    tasks  = stack.evaluate(t)             per task: errors, J_k, M_k, T_k, C_k, f_k,des, W_k
-    tau    = solve_pinv(tasks)             eq. (36)
+    tasks  = stack.evaluate_stacked(t)     all tasks' rows: errors, J, M_k, T_k, C_k, f_k,des, W_k
+    tau    = solve_pinv_stacked(...)       eq. (36)
     lyap   = lyapunov.commanded(...)       eqs. (26)-(30)
+
+The per-task :class:`~mptc.stack.TaskTerms` and the Lyapunov sample of a
+:class:`ControlResult` are built on first access, from arrays captured at the tick (the tick
+itself only needs the stacked rows); their values do not depend on when they are read.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from mptc import lyapunov
 from mptc.errors import ConfigurationError, SolverError
 from mptc.lyapunov import LyapunovSample
-from mptc.solvers.pinv import solve_pinv, tradeoff_matrix
-from mptc.stack import TaskStack, TaskTerms, stacked
+from mptc.solvers.pinv import solve_pinv_stacked, tradeoff_matrix
+from mptc.stack import StackedTerms, TaskStack, TaskTerms, stacked
 
 
-@dataclass
 class ControlResult:
-    """What one tick produced: torque, per-task terms and the Lyapunov analysis."""
+    """What one tick produced: torque, per-task terms and the Lyapunov analysis.
 
-    t: float
-    tau: np.ndarray
-    tasks: list[TaskTerms]
-    lyapunov: LyapunovSample
-    regularization: float  # rho of the stack solve; 0 when the tasks cover all DoF
+    Fields: ``t`` [s], ``tau`` [N, Nm], ``tasks`` (list of TaskTerms, stack order),
+    ``lyapunov`` (LyapunovSample of eqs. 26-30 for ``tau``), ``regularization`` (rho of the
+    stack solve; 0 when the tasks cover all DoF). ``stacked_terms`` holds the stacked rows
+    the solver used (None when the result was built from a task list).
+    """
+
+    __slots__ = ("t", "tau", "regularization", "stacked_terms", "_tasks", "_lyapunov",
+                 "_tau_cmd", "_W")
+
+    def __init__(self, t: float, tau: np.ndarray, tasks: list[TaskTerms] | None = None,
+                 lyapunov: LyapunovSample | None = None, regularization: float = 0.0, *,
+                 stacked_terms: StackedTerms | None = None, W: np.ndarray | None = None) -> None:
+        self.t = t
+        self.tau = tau
+        self.regularization = regularization
+        self.stacked_terms = stacked_terms
+        self._tasks = tasks
+        self._lyapunov = lyapunov
+        self._W = W
+        # the torque the Lyapunov sample is of (tau may be edited in place by the caller)
+        self._tau_cmd = tau.copy() if lyapunov is None and stacked_terms is not None else tau
+
+    @property
+    def tasks(self) -> list[TaskTerms]:
+        if self._tasks is None:
+            if self.stacked_terms is None:
+                raise ValueError("ControlResult has neither tasks nor stacked terms")
+            self._tasks = self.stacked_terms.task_terms()
+        return self._tasks
+
+    @tasks.setter
+    def tasks(self, value: list[TaskTerms]) -> None:
+        self._tasks = value
+
+    @property
+    def lyapunov(self) -> LyapunovSample:
+        if self._lyapunov is None:
+            if self.stacked_terms is not None:
+                self._lyapunov = lyapunov.commanded_stacked(self.stacked_terms, self._tau_cmd)
+            else:
+                self._lyapunov = lyapunov.commanded(self.tasks, self._tau_cmd)
+        return self._lyapunov
+
+    @lyapunov.setter
+    def lyapunov(self, value: LyapunovSample) -> None:
+        self._lyapunov = value
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(T, f_des, W) of eqs. (21), (22), (41)."""
-        return stacked(self.tasks)
+        """(T, f_des, W) of eqs. (21), (22), (41); W is the weighting the solver used
+        (the user matrix for a stack built with one)."""
+        T, f, W = stacked(self.tasks)
+        if self._W is not None:
+            W = np.array(self._W, dtype=float)
+        return T, f, W
 
     def tradeoff_matrix(self) -> np.ndarray:
         """E_T of eq. (37)."""
@@ -43,6 +91,11 @@ class ControlResult:
             if tt.entry.task.name == name:
                 return tt
         raise KeyError(name)
+
+    def __repr__(self) -> str:
+        names = ", ".join(tt.entry.task.name for tt in self.tasks)
+        return (f"ControlResult(t={self.t!r}, tau={self.tau!r}, regularization="
+                f"{self.regularization!r}, tasks=[{names}])")
 
 
 class Controller:
@@ -60,8 +113,11 @@ class Controller:
     def compute(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> ControlResult:
         """Torques tau_cmd for state (q, v) at time t [s]. Raises before returning non-finite torque."""
         terms = self.model.update(q, v)
-        tasks = self.stack.evaluate(t)
-        tau, rho = solve_pinv(tasks, terms.tau_g, self.stack.user_weighting())
-        if not np.isfinite(tau).all():
+        st = self.stack.evaluate_stacked(t)
+        W_user = self.stack.user_weighting()
+        tau, rho = solve_pinv_stacked(st.T, st.f_des, st.W if W_user is None else W_user,
+                                      terms.tau_g)
+        # the sum is NaN/inf if any entry is (or on overflow: then check exactly)
+        if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
-        return ControlResult(t, tau, tasks, lyapunov.commanded(tasks, tau), rho)
+        return ControlResult(t, tau, None, None, rho, stacked_terms=st, W=W_user)

@@ -53,6 +53,12 @@ def gain_matrix(value: object, dim: int, task: str, param: str, *, definite: boo
     return arr
 
 
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    out = np.array(arr, dtype=float)  # a copy: never freeze the caller's array
+    out.setflags(write=False)
+    return out
+
+
 class MPTCLaw:
     """MPTC task law, eq. (17). K: stiffness [N/m] or [Nm/rad]; D: damping [Ns/m] or [Nms/rad]."""
 
@@ -63,9 +69,13 @@ class MPTCLaw:
         self.K = self.D = np.zeros((0, 0))
 
     def bind(self, dim: int, task: str) -> None:
-        """Validate the gains against the task dimension (called by the stack)."""
-        self.K = gain_matrix(self._K, dim, task, "K (stiffness)")
-        self.D = gain_matrix(self._D, dim, task, "D (damping)", definite=False)
+        """Validate the gains against the task dimension (called by the stack).
+
+        K and D become read-only copies: assign a new matrix (``law.K = ...``) to change a
+        gain, the stack notices; in-place edits would go unnoticed, so they raise instead.
+        """
+        self.K = _frozen(gain_matrix(self._K, dim, task, "K (stiffness)"))
+        self.D = _frozen(gain_matrix(self._D, dim, task, "D (damping)", definite=False))
 
     def desired_force(self, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms) -> np.ndarray:
         return passive_force(self.K, self.D, ts, ev, terms)
@@ -96,8 +106,8 @@ class IDLaw:
 
     def bind(self, dim: int, task: str) -> None:
         self._task = task
-        self.K = gain_matrix(self._K, dim, task, "K (stiffness)")
-        self.D = gain_matrix(self._D, dim, task, "D (damping)", definite=False)
+        self.K = _frozen(gain_matrix(self._K, dim, task, "K (stiffness)"))
+        self.D = _frozen(gain_matrix(self._D, dim, task, "D (damping)", definite=False))
         if (self._kp is None) != (self._kd is None):
             raise GainError(f"task {task!r}: give both kp and kd of the ID law, or neither")
         if self._kp is not None:

@@ -28,15 +28,17 @@ _EYE: dict[int, np.ndarray] = {}
 
 def eye(n: int) -> np.ndarray:
     """A cached, read-only n x n identity (np.eye costs ~1 us per call on small sizes)."""
-    I = _EYE.get(n)
-    if I is None:
-        I = np.eye(n)
-        I.setflags(write=False)
-        _EYE[n] = I
-    return I
+    out = _EYE.get(n)
+    if out is None:
+        out = np.eye(n)
+        out.setflags(write=False)
+        _EYE[n] = out
+    return out
 
 
 _dposv = lapack.dposv
+_dpotrf = lapack.dpotrf
+_dtrtri = lapack.dtrtri
 
 
 def _cholesky_inverse(A: np.ndarray) -> np.ndarray | None:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mptc.stack import TaskTerms
+from mptc.stack import StackedTerms, TaskTerms
 
 
 @dataclass
@@ -60,6 +60,24 @@ def commanded(terms: list[TaskTerms], tau_cmd: np.ndarray) -> LyapunovSample:
     Vdot_cmd_err = float(psi @ cmd)
     return LyapunovSample(V_k, psi, float(psi @ V_k), Vdot_des, Vdot_cmd_err,
                           Vdot_des + Vdot_cmd_err, cmd)
+
+
+def commanded_stacked(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
+    """:func:`commanded` on the stacked rows of one tick (same values, a few numpy calls)."""
+    lay = st.layout
+    xd = st.xd_err
+    P = np.empty((3, lay.n))
+    # row 0: 2 V_k density, row 1: xd^T D xd density, row 2: xd^T (f_passive - T tau) density
+    np.multiply(xd, st.ts.Mk.dot(xd), out=P[0])
+    P[0] += st.x_err * lay.K.dot(st.x_err)
+    np.multiply(xd, lay.D.dot(xd), out=P[1])
+    np.multiply(xd, st.f_passive - st.ts.T.dot(tau_cmd), out=P[2])
+    R = P.dot(lay.S)  # per-task sums (3, n_tasks)
+    psi = lay.psi.copy()
+    V2, des, cmd = R.dot(psi).tolist()
+    V_k = 0.5 * R[0]
+    Vdot_des = -des
+    return LyapunovSample(V_k, psi, 0.5 * V2, Vdot_des, cmd, Vdot_des + cmd, R[2])
 
 
 def actual_rate(terms: list[TaskTerms], qdd: np.ndarray, v: np.ndarray) -> float:

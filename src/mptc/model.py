@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -34,13 +35,33 @@ class FrameTerms:
 
 @dataclass
 class DynamicsTerms:
-    """Joint-space dynamics at the current state: eq. (1) M qdd + C v + tau_g = tau."""
+    """Joint-space dynamics at the current state: eq. (1) M qdd + C v + tau_g = tau.
+
+    From :meth:`RobotModel.update`, ``M`` is computed on first access (the control tick does
+    not need it), from a copy of that update's q and a private ``pin.Data``: the same matrix,
+    whenever it is read.
+    """
 
     M: np.ndarray
     Minv: np.ndarray
     C: np.ndarray
     tau_g: np.ndarray
     frames: dict[int, FrameTerms] = field(default_factory=dict)
+
+    @classmethod
+    def _with_lazy_mass_matrix(cls, mass_matrix, Minv: np.ndarray, C: np.ndarray,
+                               tau_g: np.ndarray) -> DynamicsTerms:
+        terms = cls.__new__(cls)
+        terms.__dict__.update(Minv=Minv, C=C, tau_g=tau_g, frames={}, _mass_matrix=mass_matrix)
+        return terms
+
+    def __getattr__(self, name: str):  # only called when normal lookup fails
+        if name == "M":
+            fn = self.__dict__.pop("_mass_matrix", None)
+            if fn is not None:
+                M = self.__dict__["M"] = fn()
+                return M
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 class RobotModel:
@@ -91,11 +112,14 @@ class RobotModel:
         self.terms: DynamicsTerms | None = None
         self._q: np.ndarray | None = None
         self._v: np.ndarray | None = None
+        self._lazy_data: pin.Data | None = None  # for lazily computed terms (M)
         self._q_shape = (self.nq,)
         self._v_shape = (self.nv,)
         # computeCoriolisMatrix also leaves data.J, data.dJ and data.oMi of (q, v); checked once
         # per model (bit for bit) so that a Pinocchio without this property still works
         self._coriolis_sets_jacobians = self._check_coriolis_sets_jacobians()
+        # Pinocchio 4's bindings return new arrays (no copy needed); older ones may return views
+        self._pin_returns_copies = self._check_pin_returns_copies()
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -202,13 +226,15 @@ class RobotModel:
             return False
         v = rng.standard_normal(self.nv)
         d1, d2 = model.createData(), model.createData()
-        for d, full in ((d1, True), (d2, False)):
-            pin.crba(model, d, q)
-            pin.computeMinverse(model, d, q)
-            pin.computeGeneralizedGravity(model, d, q)
-            pin.computeCoriolisMatrix(model, d, q, v)
-            if full:
-                pin.computeJointJacobiansTimeVariation(model, d, q, v)
+        # d1: every term, then the Jacobians' own pass; d2: exactly the calls of update()
+        pin.crba(model, d1, q)
+        pin.computeMinverse(model, d1, q)
+        pin.computeCoriolisMatrix(model, d1, q, v)
+        pin.computeGeneralizedGravity(model, d1, q)
+        pin.computeJointJacobiansTimeVariation(model, d1, q, v)
+        pin.computeMinverse(model, d2, q)
+        pin.computeGeneralizedGravity(model, d2, q)
+        pin.computeCoriolisMatrix(model, d2, q, v)
         for fid in range(model.nframes):
             pin.updateFramePlacement(model, d1, fid)
             pin.updateFramePlacement(model, d2, fid)
@@ -220,6 +246,25 @@ class RobotModel:
                 return False
         return True
 
+    def _check_pin_returns_copies(self) -> bool:
+        """True when crba, computeMinverse, computeCoriolisMatrix and computeGeneralizedGravity
+        return arrays that own their memory and do not change on the next call."""
+        model, data = self.model, self.model.createData()
+        q1 = pin.neutral(model)
+        q2 = pin.integrate(model, q1, np.full(self.nv, 0.3))
+        v = np.full(self.nv, 0.7)
+        fns = (lambda q: pin.crba(model, data, q),
+               lambda q: pin.computeMinverse(model, data, q),
+               lambda q: pin.computeCoriolisMatrix(model, data, q, v),
+               lambda q: pin.computeGeneralizedGravity(model, data, q))
+        for fn in fns:
+            a = fn(q1)
+            a0 = np.array(a, copy=True)
+            b = fn(q2)
+            if not (a.flags.owndata and b is not a and np.array_equal(a, a0)):
+                return False
+        return True
+
     # ------------------------------------------------------------------ state
     def check_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Validate sizes and finiteness; return float arrays. Raises StateError."""
@@ -227,10 +272,11 @@ class RobotModel:
             q = np.asarray(q, dtype=float)
         if type(v) is not np.ndarray or v.dtype != np.float64:
             v = np.asarray(v, dtype=float)
-        # fast path: right shapes and q.q + v.v finite (any NaN/inf entry makes it NaN/inf;
-        # a finite sum proves every entry finite). Otherwise the exact checks below decide.
+        # fast path: right shapes and a finite sum of all entries (Python floats: no numpy
+        # warnings); any NaN/inf entry makes the sum NaN/inf, so a finite sum proves every entry
+        # finite. Otherwise (also when huge finite entries overflow) the exact checks decide.
         if (q.shape == self._q_shape and v.shape == self._v_shape
-                and math.isfinite(q.dot(q) + v.dot(v))):
+                and math.isfinite(sum(q.tolist()) + sum(v.tolist()))):
             if self.floating_base:
                 self._check_quaternion(q)
             return q, v
@@ -252,23 +298,33 @@ class RobotModel:
             )
 
     def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
-        """Compute M, M^-1, C, tau_g and the kinematics for (q, v): one Pinocchio pass per term.
+        """Compute M^-1, C, tau_g and the kinematics for (q, v): one Pinocchio pass per term
+        (M on first access of ``terms.M``, see :class:`DynamicsTerms`).
 
         Frame placements (``data.oMf``) are computed on demand, only for the frames asked for
         through :meth:`frame`; joint placements, J and Jdot of every joint are up to date.
         """
         q, v = self.check_state(q, v)
         model, data = self.model, self.data
-        M = pin.crba(model, data, q).copy()
-        Minv = pin.computeMinverse(model, data, q).copy()
-        tau_g = pin.computeGeneralizedGravity(model, data, q).copy()
+        Minv = pin.computeMinverse(model, data, q)
+        tau_g = pin.computeGeneralizedGravity(model, data, q)
         # last, so data.J / data.dJ / oMi are those of (q, v) (see _check_coriolis_sets_jacobians)
-        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        if not self._pin_returns_copies:  # views into data: copy, the next tick overwrites them
+            Minv, tau_g, C = Minv.copy(), tau_g.copy(), C.copy()
         if not self._coriolis_sets_jacobians:
             pin.computeJointJacobiansTimeVariation(model, data, q, v)
         self._q, self._v = q, v
-        self.terms = DynamicsTerms(M=M, Minv=Minv, C=C, tau_g=tau_g)
+        # M (crba) only when someone reads terms.M
+        self.terms = DynamicsTerms._with_lazy_mass_matrix(partial(self._mass_matrix, q.copy()),
+                                                          Minv, C, tau_g)
         return self.terms
+
+    def _mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        data = self._lazy_data
+        if data is None:
+            data = self._lazy_data = self.model.createData()
+        return np.array(pin.crba(self.model, data, q), dtype=float)
 
     @property
     def q(self) -> np.ndarray:

@@ -8,6 +8,12 @@ Weightings of the cost G = 1/2 f_err^T W f_err (eq. 34), chosen per stack:
 * ``"acceleration"`` -- W_k = psi_k M_k^-2: identity weighting of the task *acceleration*
   residuals, the classic Inverse Dynamics / TSID cost.
 * an SPD matrix (n_T,all x n_T,all) -- a user weighting in task-force space.
+
+Evaluation is stacked (:meth:`TaskStack.evaluate_stacked`, :class:`StackedTerms`): the rows
+of all tasks are evaluated into one set of arrays and the task-space terms of eqs. (5)-(12),
+the forces of eq. (17) and the weighting are computed for all tasks at once with
+block-diagonal masks, in a fixed number of numpy/LAPACK calls per tick whatever the number
+of tasks. Per-task :class:`TaskTerms` are views into those arrays, built on demand.
 """
 
 from __future__ import annotations
@@ -17,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from mptc.errors import ConfigurationError, GainError
-from mptc.laws import IDLaw, Law, MPTCLaw, passive_force
-from mptc.linalg import block_diag
-from mptc.model import RobotModel
+from mptc.laws import IDLaw, Law, MPTCLaw
+from mptc.linalg import block_diag, eye
+from mptc.model import DynamicsTerms, RobotModel
 from mptc.tasks.base import Task, TaskEval
-from mptc.taskspace import TaskSpace, task_space
+from mptc.taskspace import TaskSpace, stacked_task_space
 
 WEIGHTINGS = ("pwow", "identity", "acceleration")
 
@@ -55,6 +61,7 @@ class TaskStack:
         self.entries: list[StackEntry] = []
         self.weighting = weighting
         self._W_user: np.ndarray | None = None
+        self._layout: _Layout | None = None
         if isinstance(weighting, str):
             if weighting not in WEIGHTINGS:
                 raise ConfigurationError(
@@ -90,37 +97,203 @@ class TaskStack:
 
     def evaluate(self, t: float) -> list[TaskTerms]:
         """Evaluate every task, its task-space terms, law and weight at the model's state."""
+        return self.evaluate_stacked(t).task_terms()
+
+    def evaluate_stacked(self, t: float) -> StackedTerms:
+        """As :meth:`evaluate`, with the rows of all tasks stacked (what the solvers use)."""
         if not self.entries:
             raise ConfigurationError("the stack has no tasks; add one with TaskStack.add(...)")
         model = self.model
         terms = model.terms
         if terms is None:
             raise ConfigurationError("call model.update(q, v) before evaluating the stack")
-        v = model.v
-        Cv = terms.C @ v
-        out: list[TaskTerms] = []
-        for e in self.entries:
-            ev = e.task.evaluate(model, t)
-            ts = task_space(terms, ev.J, ev.Jdot, v, Cv)
-            law = e.law
-            f_pass = passive_force(law.K, law.D, ts, ev, terms)
-            f_des = f_pass if isinstance(law, MPTCLaw) else law.desired_force(ts, ev, terms)
-            out.append(TaskTerms(e, ev, ts, f_des, f_pass, self._weight_block(e.weight, ts)))
-        if self._W_user is not None:
-            n = sum(tt.ev.J.shape[0] for tt in out)
-            if self._W_user.shape != (n, n):
-                raise GainError(f"user weighting matrix must be {n}x{n}, got {self._W_user.shape}")
-        return out
+        return StackedTerms(self, self._current_layout(), model, terms, t)
 
-    def _weight_block(self, psi: float, ts: TaskSpace) -> np.ndarray:
-        if self.weighting == "pwow" or self._W_user is not None:
-            return psi * ts.Li  # the user matrix replaces these blocks in the solver
-        if self.weighting == "identity":
-            return psi * np.eye(ts.Li.shape[0])
-        return psi * (ts.Li @ ts.Li)
+    def _current_layout(self) -> _Layout:
+        lay = self._layout
+        if lay is None or not lay.matches(self):
+            lay = self._layout = _Layout(self)
+        return lay
 
     def user_weighting(self) -> np.ndarray | None:
         return self._W_user
+
+
+class _Layout:
+    """Per-stack constants of the stacked evaluation: row blocks, masks, block-diagonal gains.
+
+    Rebuilt whenever an entry, its law, gain matrices (by identity) or weight, or the stack's
+    weighting changes (checked every tick, ~1 us).
+    """
+
+    def __init__(self, stack: TaskStack) -> None:
+        self.entries = entries = tuple(stack.entries)
+        self.weighting = stack.weighting
+        self.W_user = stack._W_user
+        self.key = [(e, e.task, e.law, e.law.K, e.law.D, e.weight) for e in entries]
+        dims = [e.task.dim for e in entries]
+        n = sum(dims)
+        self.n = n
+        self.bounds: list[tuple[int, int]] = []
+        a = 0
+        for d in dims:
+            self.bounds.append((a, a + d))
+            a += d
+        m = len(entries)
+        mask = np.zeros((n, n))
+        psimask = np.zeros((n, n))
+        S = np.zeros((n, m))  # row -> task indicator: per-task sums as one product
+        for k, ((a, b), e) in enumerate(zip(self.bounds, entries, strict=True)):
+            mask[a:b, a:b] = 1.0
+            psimask[a:b, a:b] = e.weight
+            S[a:b, k] = 1.0
+        self.mask, self.psimask, self.S = mask, psimask, S
+        self.K = block_diag([e.law.K for e in entries])
+        self.D = block_diag([e.law.D for e in entries])
+        self.KD = np.hstack((self.K, self.D))
+        self.zeros = np.zeros(n)
+        self.psi = np.array([e.weight for e in entries])
+        self.fast = [type(e.task).evaluate is type(e.task)._fast_evaluate
+                     and type(e.task)._append_rows is not None for e in entries]
+        self.all_fast = all(self.fast)
+        self.passive_law = [isinstance(e.law, MPTCLaw) for e in entries]
+        self.all_passive = all(self.passive_law)
+        if self.W_user is not None:
+            if self.W_user.shape != (n, n):
+                raise GainError(f"user weighting matrix must be {n}x{n}, got {self.W_user.shape}")
+            self.mode = "pwow"  # per-task blocks psi_k Li_k, as before; the solver uses W_user
+        else:
+            self.mode = stack.weighting
+        self.W_const = None
+        if self.mode == "identity":
+            self.W_const = psimask * eye(n)
+            self.W_const.setflags(write=False)
+        for arr in (self.mask, self.psimask, self.S, self.K, self.D, self.KD, self.zeros, self.psi):
+            arr.setflags(write=False)
+
+    def matches(self, stack: TaskStack) -> bool:
+        entries = stack.entries
+        key = self.key
+        if (len(entries) != len(key) or stack.weighting is not self.weighting
+                or stack._W_user is not self.W_user):
+            return False
+        for e, (e0, task, law, K, D, w) in zip(entries, key, strict=True):
+            if (e is not e0 or e.task is not task or e.law is not law or law.K is not K
+                    or law.D is not D or e.weight != w):
+                return False
+        return True
+
+
+class StackedTerms:
+    """One tick of the whole stack, the rows of all tasks stacked in entry order.
+
+    Stacked task quantities: ``x_err, xd_err, xd_ref, xdd_ref`` (n_T,all), ``J, Jdot``
+    (n_T,all x nv); task-space terms ``ts`` (:class:`mptc.taskspace.StackedTaskSpace`);
+    ``f_passive`` (eq. 17 with each task's impedance), ``f_des`` (each law's desired
+    force), ``W`` (block-diagonal weighting, see :class:`TaskStack`). :meth:`task_terms`
+    gives the per-task :class:`TaskTerms` (views into these arrays, built on first use).
+    Every array is allocated for this tick and never written again, so a result kept from
+    an earlier tick stays valid (the identity weighting's W is a shared read-only constant).
+    """
+
+    def __init__(self, stack: TaskStack, lay: _Layout, model: RobotModel, terms: DynamicsTerms,
+                 t: float) -> None:
+        self.entries = entries = lay.entries
+        self.layout = lay
+        self.terms = terms
+        v = model.v
+        n = lay.n
+        # pieces in row order; a placeholder for xd_err keeps [x_err | xd_err] contiguous
+        xs: list[np.ndarray] = []
+        xds: list[np.ndarray] = []
+        xdds: list[np.ndarray] = []
+        Js: list[np.ndarray] = []
+        Jds: list[np.ndarray] = []
+        evs: list[TaskEval | None] = [None] * len(entries)
+        if lay.all_fast:
+            for e in entries:
+                e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)
+        else:
+            for k, (e, fast) in enumerate(zip(entries, lay.fast, strict=True)):
+                if fast:
+                    e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)
+                else:
+                    ev = evs[k] = e.task.evaluate(model, t)
+                    xs.append(ev.x_err)
+                    xds.append(ev.xd_ref)
+                    xdds.append(ev.xdd_ref)
+                    Js.append(ev.J)
+                    Jds.append(ev.Jdot)
+        self._evs = evs
+        xs.append(lay.zeros)
+        # [x_err | xd_err | xd_ref | xdd_ref] (into a new array: faster than letting numpy size it)
+        buf = np.concatenate(xs + xds + xdds, out=np.empty(4 * n))
+        JJ = np.concatenate(Js + Jds)  # [J; Jdot]
+        self.x_err = buf[:n]
+        self.xd_err = xd = buf[n : 2 * n]
+        self.xd_ref = xd_ref = buf[2 * n : 3 * n]
+        self.xdd_ref = xdd_ref = buf[3 * n :]
+        self.J = J = JJ[:n]
+        self.Jdot = JJ[n:]
+        np.subtract(xd_ref, J.dot(v), out=xd)  # eq. (7)
+        if not lay.all_fast:
+            for (a, b), ev in zip(lay.bounds, evs, strict=True):
+                if ev is not None:
+                    xd[a:b] = ev.xd_err
+        self.ts = ts = stacked_task_space(terms.Minv, terms.C, J, self.Jdot, v, lay.bounds,
+                                          lay.mask)
+        # eq. (17) for all tasks: T tau_g + Mk (Qv + xdd_ref) + (Ck + D) xd_err + K x_err,
+        # with K x_err + D xd_err = [K | D] [x_err; xd_err] in one product
+        f = lay.KD.dot(buf[: 2 * n])
+        f += ts.T.dot(terms.tau_g)
+        f += ts.Mk.dot(ts.Qv + xdd_ref)
+        f += (ts.Ck * lay.mask).dot(xd)
+        self.f_passive = f
+        if lay.all_passive:
+            self.f_des = f
+        else:
+            f_des = f.copy()
+            for k, (e, passive) in enumerate(zip(entries, lay.passive_law, strict=True)):
+                if not passive:
+                    a, b = lay.bounds[k]
+                    f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
+            self.f_des = f_des
+        mode = lay.mode
+        if mode == "pwow":
+            self.W = ts.Li * lay.psimask
+        elif mode == "identity":
+            self.W = lay.W_const
+        else:
+            Lb = ts.Li * lay.mask
+            self.W = Lb.dot(Lb) * lay.psimask
+        self._task_terms: list[TaskTerms] | None = None
+
+    @property
+    def T(self) -> np.ndarray:
+        """Stacked T of eq. (21)."""
+        return self.ts.T
+
+    def task_eval(self, k: int) -> TaskEval:
+        """Task k's :class:`TaskEval` (the task's own for tasks without a fast path)."""
+        ev = self._evs[k]
+        if ev is None:
+            a, b = self.layout.bounds[k]
+            ev = self._evs[k] = TaskEval(self.x_err[a:b], self.xd_err[a:b], self.xd_ref[a:b],
+                                         self.xdd_ref[a:b], self.J[a:b], self.Jdot[a:b])
+        return ev
+
+    def task_terms(self) -> list[TaskTerms]:
+        """The per-task :class:`TaskTerms` of this tick (built once; views into the stacked
+        arrays)."""
+        out = self._task_terms
+        if out is None:
+            ts, W = self.ts, self.W
+            out = []
+            for k, (e, (a, b)) in enumerate(zip(self.entries, self.layout.bounds, strict=True)):
+                out.append(TaskTerms(e, self.task_eval(k), ts.block(k), self.f_des[a:b],
+                                     self.f_passive[a:b], W[a:b, a:b]))
+            self._task_terms = out
+        return out
 
 
 def stacked(terms: list[TaskTerms]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mptc.linalg import TASK_INERTIA_EPS, damped_spd_inverse
+from mptc.linalg import TASK_INERTIA_EPS, _dpotrf, _dtrtri, damped_spd_inverse
 from mptc.model import DynamicsTerms
 
 
@@ -31,10 +31,84 @@ class TaskSpace:
 def task_space(terms: DynamicsTerms, J: np.ndarray, Jdot: np.ndarray, v: np.ndarray,
                Cv: np.ndarray, eps_rel: float = TASK_INERTIA_EPS) -> TaskSpace:
     """Compute :class:`TaskSpace` for J, Jdot at the state whose terms are given (Cv = C v)."""
-    JMinv = J @ terms.Minv
-    Li = JMinv @ J.T
+    JMinv = J.dot(terms.Minv)
+    Li = JMinv.dot(J.T)
     Mk, damped = damped_spd_inverse(Li, eps_rel)
-    T = Mk @ JMinv
-    Qv = JMinv @ Cv - Jdot @ v
-    Ck = Mk @ ((JMinv @ terms.C - Jdot) @ T.T)
+    T = Mk.dot(JMinv)
+    Qv = JMinv.dot(Cv) - Jdot.dot(v)
+    Ck = Mk.dot((JMinv.dot(terms.C) - Jdot).dot(T.T))
     return TaskSpace(JMinv=JMinv, Li=Li, Mk=Mk, T=T, Qv=Qv, Ck=Ck, damped=damped)
+
+
+class StackedTaskSpace:
+    """The :class:`TaskSpace` terms of several tasks at once, their rows stacked.
+
+    For tasks k = 1..m with row blocks ``bounds[k] = (a, b)`` of the stacked Jacobian J:
+
+    * ``JMinv = J M^-1``, ``T`` (rows of every T_k, eq. 12), ``Qv`` (every Q_k v, eq. 6)
+      are row-stacked;
+    * ``Li = J M^-1 J^T`` is the *full* matrix: its diagonal blocks are the tasks' Li (the
+      off-diagonal blocks are the cross-task couplings, free by-products);
+    * ``Mk`` is block diagonal: block k is the task's M_k (eq. 9), from one Cholesky solve
+      of the block-diagonal Li, with the same conditioning test and damping as
+      :func:`mptc.linalg.damped_spd_inverse` applied per block;
+    * ``Ck = Mk G T^T`` with G = J M^-1 C - Jdot is the full product: its diagonal blocks
+      are the tasks' C_k (eq. 11).
+
+    :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
+    """
+
+    __slots__ = ("JMinv", "Li", "Mk", "T", "Qv", "Ck", "damped", "bounds")
+
+    def __init__(self, JMinv: np.ndarray, Li: np.ndarray, Mk: np.ndarray, T: np.ndarray,
+                 Qv: np.ndarray, Ck: np.ndarray, damped: list[bool],
+                 bounds: list[tuple[int, int]]) -> None:
+        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self.Ck = JMinv, Li, Mk, T, Qv, Ck
+        self.damped, self.bounds = damped, bounds
+
+    def block(self, k: int) -> TaskSpace:
+        """Task k's terms (views into the stacked arrays)."""
+        a, b = self.bounds[k]
+        return TaskSpace(JMinv=self.JMinv[a:b], Li=self.Li[a:b, a:b], Mk=self.Mk[a:b, a:b],
+                         T=self.T[a:b], Qv=self.Qv[a:b], Ck=self.Ck[a:b, a:b],
+                         damped=self.damped[k])
+
+
+
+def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.ndarray,
+                       v: np.ndarray, bounds: list[tuple[int, int]], mask: np.ndarray,
+                       eps_rel: float = TASK_INERTIA_EPS) -> StackedTaskSpace:
+    """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``.
+
+    ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
+    through one Cholesky factorisation; a block that fails the
+    conditioning test of :func:`mptc.linalg.damped_spd_inverse` (or is not positive definite)
+    is redone by that function, so every block gets exactly its damping semantics.
+    """
+    JMinv = J.dot(Minv)
+    Li = JMinv.dot(J.T)
+    Lb = Li * mask  # block-diagonal part; exact zeros elsewhere
+    # Cholesky Lb = U^T U, then Lb^-1 = U^-1 U^-T (block diagonal, exactly symmetric)
+    U, info = _dpotrf(Lb)
+    if info == 0:
+        Ui, info = _dtrtri(U)
+    damped = [False] * len(bounds)
+    if info == 0:
+        Mk = Ui.dot(Ui.T)
+        # per block: cond <= trace(Li_k) trace(Li_k^-1), as in damped_spd_inverse. All terms
+        # are positive, so trace(Lb) trace(Mk) >= every block's product: one test suffices
+        # unless it fails, then each block is tested on its own.
+        dl = Lb.diagonal().tolist()
+        dm = Mk.diagonal().tolist()
+        if sum(dl) * sum(dm) * eps_rel >= 1.0:
+            for k, (a, b) in enumerate(bounds):
+                if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
+                    Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
+    else:  # some block is not numerically positive definite: per-block damped inverses
+        Mk = np.zeros_like(Lb)
+        for k, (a, b) in enumerate(bounds):
+            Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
+    T = Mk.dot(JMinv)
+    G = JMinv.dot(C)
+    G -= Jdot  # Q_k = J M^-1 C - Jdot (eq. 6), all rows
+    return StackedTaskSpace(JMinv, Li, Mk, T, G.dot(v), Mk.dot(G).dot(T.T), damped, bounds)

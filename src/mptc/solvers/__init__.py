@@ -1,5 +1,5 @@
 """Solvers turning the stacked task rows into torques: weighted pseudo-inverse (eq. 36)."""
 
-from mptc.solvers.pinv import solve_pinv, tradeoff_matrix
+from mptc.solvers.pinv import solve_pinv, solve_pinv_stacked, tradeoff_matrix
 
-__all__ = ["solve_pinv", "tradeoff_matrix"]
+__all__ = ["solve_pinv", "solve_pinv_stacked", "tradeoff_matrix"]

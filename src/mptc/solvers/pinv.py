@@ -26,9 +26,9 @@ def solve_pinv(
         H = np.zeros((n, n))
         rhs = np.zeros(n)
         for tt in terms:
-            TW = tt.ts.T.T @ tt.W
-            H += TW @ tt.ts.T
-            rhs += TW @ tt.f_des
+            TW = tt.ts.T.T.dot(tt.W)
+            H += TW.dot(tt.ts.T)
+            rhs += TW.dot(tt.f_des)
     else:
         T = np.vstack([tt.ts.T for tt in terms])
         f = np.concatenate([tt.f_des for tt in terms])
@@ -36,6 +36,22 @@ def solve_pinv(
         H = TW @ T
         rhs = TW @ f
     return regularized_spd_solve(H, rhs, prior, eps_rel)
+
+
+def solve_pinv_stacked(
+    T: np.ndarray,
+    f_des: np.ndarray,
+    W: np.ndarray,
+    prior: np.ndarray,
+    eps_rel: float = STACK_EPS,
+) -> tuple[np.ndarray, float]:
+    """Eq. (36) on the stacked rows: tau_cmd = (T^T W T)^-1 T^T W f_des, W (n_T,all)^2.
+
+    The same solution and regularisation as :func:`solve_pinv`, for the block-diagonal W of
+    :class:`mptc.stack.StackedTerms` or a user matrix. Returns (tau_cmd, rho).
+    """
+    TW = T.T.dot(W)
+    return regularized_spd_solve(TW.dot(T), TW.dot(f_des), prior, eps_rel)
 
 
 def tradeoff_matrix(T: np.ndarray, W: np.ndarray) -> np.ndarray:

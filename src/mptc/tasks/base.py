@@ -31,6 +31,14 @@ class Task(ABC):
     name: str
     dim: int
 
+    #: Optional fast path used by :class:`mptc.stack.TaskStack`: a task class may define
+    #: ``_append_rows(model, t, x_err, xd_ref, xdd_ref, J, Jdot)`` that appends to those lists
+    #: the pieces (in row order) of exactly what its ``evaluate`` returns, the stack then
+    #: computing xd_err = xd_ref - J v (eq. 7) for all rows at once. ``_fast_evaluate`` names
+    #: the ``evaluate`` it mirrors: a subclass overriding ``evaluate`` falls back to it.
+    _append_rows = None
+    _fast_evaluate = None
+
     @abstractmethod
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         """Error, Jacobian and Jdot at the state of the last ``model.update`` and time t."""

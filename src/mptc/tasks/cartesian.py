@@ -51,6 +51,9 @@ class CartesianTask(Task):
         self.rows = np.array([AXES.index(a) for a in self.axes], dtype=int)
         self.dim = len(self.rows)
         self._needs_rotation = bool((self.rows >= 3).any())
+        # fast-path layouts: "pose" (all six rows), "position" (x, y, z), or "rows" (any subset)
+        self._layout = ("pose" if self.dim == 6 else
+                        "position" if self.rows.tolist() == [0, 1, 2] else "rows")
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
         if self.position.size != 3:
@@ -92,6 +95,37 @@ class CartesianTask(Task):
             J=J,
             Jdot=ft.Jdot[r],
         )
+
+    _fast_evaluate = evaluate
+
+    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
+                     J: list, Jdot: list) -> None:
+        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
+        layout = self._layout
+        if layout == "rows":
+            ev = self.evaluate(model, t)
+            x_err.append(ev.x_err)
+            xd_ref.append(ev.xd_ref)
+            xdd_ref.append(ev.xdd_ref)
+            J.append(ev.J)
+            Jdot.append(ev.Jdot)
+            return
+        ft = model.frame(self.frame_id)
+        pl = ft.placement
+        p_ref, pd_ref, pdd_ref = self.position(t)
+        x_err.append(p_ref - pl.translation)
+        xd_ref.append(pd_ref)
+        xdd_ref.append(pdd_ref)
+        if layout == "pose":
+            R_ref, w_ref, wd_ref = self.orientation(t)
+            x_err.append(pin.log3(R_ref.dot(pl.rotation.T)))
+            xd_ref.append(w_ref)
+            xdd_ref.append(wd_ref)
+            J.append(ft.J)
+            Jdot.append(ft.Jdot)
+        else:
+            J.append(ft.J[:3])
+            Jdot.append(ft.Jdot[:3])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

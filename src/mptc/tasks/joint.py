@@ -54,6 +54,18 @@ class JointTask(Task):
             Jdot=self.Jdot,
         )
 
+    _fast_evaluate = evaluate
+
+    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
+                     J: list, Jdot: list) -> None:
+        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
+        x_r, xd_r, xdd_r = self.reference(t)
+        x_err.append(x_r - model.q[self.q_idx])
+        xd_ref.append(xd_r)
+        xdd_ref.append(xdd_r)
+        J.append(self.J)
+        Jdot.append(self.Jdot)
+
     def row_labels(self) -> list[str]:
         return list(self.joints)
 

@@ -1,0 +1,133 @@
+"""Benchmark of one control tick, ``Controller.compute(q, v, t)``.
+
+Two setups (regulation, pseudo-inverse solver, PWOW weighting):
+
+* ``talos_left_leg`` (6 DoF, 12 task rows): JointTask A (first 3 joints, K=300, D=diag(40,20,10)),
+  JointTask B (last 3 joints, K=40, D=2), 6-D CartesianTask on ``left_sole_link``
+  (K=diag(2000 x3, 100 x3), D=diag(500 x3, 20 x3)).
+* ``panda`` (7 DoF, 17 task rows): 6-D CartesianTask on ``panda_hand`` (K=diag(1000 x3, 100 x3),
+  D=diag(60 x3, 10 x3)), JointTask on the first 4 joints (K=50, D=5, psi=0.5), PostureTask on
+  all joints (K=10, D=1, psi=0.1).
+
+Each tick is timed on its own with ``time.perf_counter`` at 50 random-but-fixed states (seeded;
+q = q_reference + 0.3 N(0,1), v ~ N(0,1) rad/s) visited in turn, t advancing by 1 ms, after a
+warm-up. Reported: median, p90 and mean [us] over all timed ticks, and the best of the
+per-round medians (this 2-core machine's speed drifts by tens of percent over minutes).
+
+``--full`` also reads ``result.lyapunov`` and ``result.tasks`` in the timed region (they are
+built lazily, on first access, so plain ``compute`` does not pay for them).
+
+    python bench/bench_tick.py                 # N=2000 ticks x 3 rounds per setup
+    python bench/bench_tick.py --n 5000 --rounds 5 --full
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+
+import numpy as np
+
+
+def build(name: str):
+    from mptc import CartesianTask, Controller, JointTask, MPTCLaw, PostureTask, TaskStack, robots
+
+    model = robots.load(name)
+    joints = model.joint_names
+    stack = TaskStack(model, "pwow")
+    if name == "talos_left_leg":
+        stack.add(JointTask(model, joints[:3], name="A"), MPTCLaw(300, [40, 20, 10]))
+        stack.add(JointTask(model, joints[3:], name="B"), MPTCLaw(40, 2))
+        stack.add(CartesianTask(model, "left_sole_link", name="foot"),
+                  MPTCLaw([2000] * 3 + [100] * 3, [500] * 3 + [20] * 3))
+    elif name == "panda":
+        stack.add(CartesianTask(model, "panda_hand", name="hand"),
+                  MPTCLaw([1000] * 3 + [100] * 3, [60] * 3 + [10] * 3))
+        stack.add(JointTask(model, joints[:4], name="j4"), MPTCLaw(50, 5), weight=0.5)
+        stack.add(PostureTask(model), MPTCLaw(10, 1), weight=0.1)
+    else:
+        raise SystemExit(f"unknown setup {name!r}")
+    return model, Controller(stack)
+
+
+def states(model, n: int = 50, seed: int = 7):
+    rng = np.random.default_rng(seed)
+    return [(model.q_reference + 0.3 * rng.standard_normal(model.nq), rng.standard_normal(model.nv))
+            for _ in range(n)]
+
+
+def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
+    model, ctrl = build(name)
+    sts = states(model)
+    pc = time.perf_counter
+    k = len(sts)
+    for i in range(warmup):
+        q, v = sts[i % k]
+        r = ctrl.compute(q, v, 1e-3 * i)
+        if full:
+            r.lyapunov, r.tasks  # noqa: B018
+    samples, medians = [], []
+    for _ in range(rounds):
+        ts = np.empty(n)
+        for i in range(n):
+            q, v = sts[i % k]
+            t = 1e-3 * i
+            if full:
+                t0 = pc()
+                r = ctrl.compute(q, v, t)
+                r.lyapunov, r.tasks  # noqa: B018
+                ts[i] = pc() - t0
+            else:
+                t0 = pc()
+                ctrl.compute(q, v, t)
+                ts[i] = pc() - t0
+        ts *= 1e6
+        samples.append(ts)
+        medians.append(float(np.median(ts)))
+    all_ = np.concatenate(samples)
+    return {"setup": name, "nv": model.nv, "rows": sum(e.task.dim for e in ctrl.stack.entries),
+            "median": float(np.median(all_)), "p90": float(np.percentile(all_, 90)),
+            "mean": float(all_.mean()), "best_round_median": min(medians)}
+
+
+def calibration_ms() -> float:
+    """A fixed pure-Python loop [ms] (best of 5): shows how fast the machine is right now."""
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(200_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=2000, help="timed ticks per round (default 2000)")
+    p.add_argument("--rounds", type=int, default=3, help="rounds per setup (default 3)")
+    p.add_argument("--warmup", type=int, default=500, help="untimed ticks first (default 500)")
+    p.add_argument("--full", action="store_true",
+                   help="also build result.lyapunov and result.tasks inside the timed region")
+    p.add_argument("--setups", nargs="+", default=["talos_left_leg", "panda"])
+    a = p.parse_args(argv)
+    import mptc
+
+    args = argv if argv is not None else sys.argv[1:]
+    print("command: python " + " ".join([sys.argv[0], *args]))
+    print(f"mptc {mptc.__file__}  python {platform.python_version()}  numpy {np.__version__}")
+    print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
+    what = "compute + lyapunov + tasks" if a.full else "compute"
+    print(f"{'setup':16s} {'nv':>3s} {'rows':>4s} {'median':>8s} {'p90':>8s} {'mean':>8s} "
+          f"{'best-round':>10s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]")
+    for name in a.setups:
+        r = bench(name, a.n, a.rounds, a.warmup, a.full)
+        print(f"{r['setup']:16s} {r['nv']:3d} {r['rows']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
+              f"{r['mean']:8.1f} {r['best_round_median']:10.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
