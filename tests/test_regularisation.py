@@ -167,7 +167,6 @@ TRADEOFF_BUG = (
 )
 
 
-@pytest.mark.xfail(reason=TRADEOFF_BUG, strict=False)
 def test_tradeoff_matrix_of_uncovered_stack(panda, rng):
     """3 achievable rows on 7 DoF: E_T = I - T (T^T W T)^+ T^T W = 0 (T has full row rank)."""
     ctrl = Controller(_position_only(panda))
@@ -187,7 +186,6 @@ ID_SINGULAR_BUG = (
 )
 
 
-@pytest.mark.xfail(reason=ID_SINGULAR_BUG, strict=False)
 @pytest.mark.parametrize("knee", [0.0, 1e-6])
 def test_id_law_matched_at_singular_state_is_bounded(load_robot, knee):
     """ID gains matched at a (near-)singular state: bounded gains and torques; at rest the

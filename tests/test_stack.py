@@ -386,7 +386,10 @@ def test_fully_decoupled_square(robot, rng):
     stack = build_stack(robot, "pwow", cart=False, tracking=True)
     fd = fully_decoupled(stack)
     assert [e.task.dim for e in fd.entries] == [1] * robot.nv
-    assert [e.task.name for e in fd.entries] == robot.joint_names
+    # row tasks are named "<task>.<row label>" so rows of tasks that share joints stay distinct
+    expected = [f"{e.task.name}.{lab}" for e in stack.entries for lab in e.task.row_labels()]
+    assert [e.task.name for e in fd.entries] == expected
+    assert [n.split(".", 1)[1] for n in expected] == robot.joint_names
     ctrl, ctrl_mptc = Controller(fd), Controller(stack)
     for i, (q, v) in enumerate(random_states(robot, rng, N_STATES)):
         t = 0.3 + 0.5 * i
@@ -507,3 +510,18 @@ def test_user_weighting_equal_to_pwow_reproduces_pwow(robot, rng):
         res_u = Controller(build_stack(robot, W, PSIS[1])).compute(q, v)
         assert_rel_close(res_u.tau, res_p.tau, ID_RTOL, what="user W = PWOW(q)")
         assert_rel_close(res_u.tradeoff_matrix(), res_p.tradeoff_matrix(), ID_RTOL, what="E_T")
+
+
+def test_fully_decoupled_with_tasks_sharing_joints_gives_finite_torque():
+    """FD-PTC of a joint subset plus a posture task over the same joints (names must not collide)."""
+    from mptc import robots
+    from mptc.tasks import JointTask, PostureTask
+
+    model = robots.load("panda")
+    stack = TaskStack(model)
+    stack.add(JointTask(model, model.joint_names[:4], name="j4"), MPTCLaw(100, 10))
+    stack.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
+    fd = fully_decoupled(stack)
+    assert len({e.task.name for e in fd.entries}) == 4 + model.nv
+    tau = Controller(fd).compute(model.q_reference + 0.1, np.zeros(model.nv), 0.0).tau
+    assert np.isfinite(tau).all()

@@ -84,7 +84,7 @@ class ControlResult:
     def tradeoff_matrix(self) -> np.ndarray:
         """E_T of eq. (37)."""
         T, _, W = self.stacked()
-        return tradeoff_matrix(T, W)
+        return tradeoff_matrix(T, W, self.regularization)
 
     def task(self, name: str) -> TaskTerms:
         for tt in self.tasks:

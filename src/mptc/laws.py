@@ -114,14 +114,15 @@ class IDLaw:
             self.kp = _accel_gain(self._kp, dim, task, "kp")
             self.kd = _accel_gain(self._kd, dim, task, "kd")
 
-    def match_gains(self, Mk: np.ndarray) -> None:
-        """Set kp = Mk^-1 K, kd = Mk^-1 D (the ID law then starts as stiff as the MPTC one)."""
-        Minv = np.linalg.inv(Mk)
-        self.kp, self.kd = Minv @ self.K, Minv @ self.D
+    def match_gains(self, Li: np.ndarray) -> None:
+        """Set kp = M_k^-1 K, kd = M_k^-1 D with M_k^-1 = Li = J M^-1 J^T (the undamped
+        inverse task inertia, finite also at a singular first state): the ID law then starts
+        with the same closed loop as the MPTC one."""
+        self.kp, self.kd = Li @ self.K, Li @ self.D
 
     def desired_force(self, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms) -> np.ndarray:
         if self.kp is None or self.kd is None:
-            self.match_gains(ts.Mk)
+            self.match_gains(ts.Li)
         assert self.kp is not None and self.kd is not None
         return ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref + self.kd @ ev.xd_err + self.kp @ ev.x_err)
 

@@ -17,7 +17,8 @@ computed from the simulated accelerations:
 
 using Mdot_k = C_k + C_k^T (eq. 10). This treats xd_err as the rate of x_err, which is exact
 for joint and position coordinates and for orientation rows with isotropic stiffness.
-With the exact model, Vdot_real = xd_err^T Psi T (tau_actual - tau_cmd) (eq. 33).
+With the exact model, Vdot_real = xd_err^T Psi T (tau_cmd - tau_actual) (eq. 33:
+f_err = f_des - T tau = f_err_cmd + T (tau_cmd - tau_actual)).
 """
 
 from __future__ import annotations

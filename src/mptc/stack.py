@@ -327,7 +327,10 @@ class RowTask(Task):
 
     def __init__(self, parent: Task, row: int) -> None:
         self.parent, self.row = parent, row
-        self.name = parent.row_labels()[row]
+        label = parent.row_labels()[row]
+        # joint rows are labelled by joint name: prefix the task so rows of tasks that share
+        # joints (e.g. a joint subset and a posture task) stay distinct
+        self.name = label if label.startswith(f"{parent.name}.") else f"{parent.name}.{label}"
         self.dim = 1
         self._cache: tuple[object, float, TaskEval] | None = None
 

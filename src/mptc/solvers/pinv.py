@@ -54,7 +54,13 @@ def solve_pinv_stacked(
     return regularized_spd_solve(TW.dot(T), TW.dot(f_des), prior, eps_rel)
 
 
-def tradeoff_matrix(T: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """The task-force trade-off matrix E_T = I - T (T^T W T)^-1 T^T W of eq. (37)."""
+def tradeoff_matrix(T: np.ndarray, W: np.ndarray, rho: float = 0.0) -> np.ndarray:
+    """The task-force trade-off matrix E_T = I - T (T^T W T + rho I)^-1 T^T W of eq. (37).
+
+    ``rho`` is the regularisation the solve used (``ControlResult.regularization``), so E_T
+    describes the torque that was commanded also when the tasks do not cover all DoF.
+    """
     H = T.T @ W @ T
-    return np.eye(T.shape[0]) - T @ np.linalg.solve(H, T.T @ W)
+    if rho > 0.0:
+        H = H + rho * np.eye(H.shape[0])
+    return np.eye(T.shape[0]) - T @ np.linalg.lstsq(H, T.T @ W, rcond=None)[0]
