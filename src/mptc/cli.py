@@ -11,6 +11,7 @@ from mptc import __version__
 from mptc.errors import MptcError
 
 SUMMARY_KEYS = (
+    "diverged_at_s",
     "max_untouched_group_deviation_rad",
     "max_lyapunov_rate_between_events",
     "max_lyapunov_increase_between_events",

@@ -48,6 +48,8 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         "weighting": built.weighting,
         "robot": sc.robot,
         "duration_s": float(t[-1]) if t.size else 0.0,
+        "diverged": bool(np.isfinite(log["diverged_at_s"])),
+        "diverged_at_s": None if not np.isfinite(log["diverged_at_s"]) else float(log["diverged_at_s"]),
         "max_lyapunov_rate_between_events": float(vdot[outside].max()) if outside.any() else None,
         "max_lyapunov_increase_between_events": float(dV[step_ok].max()) if step_ok.any() else None,
         "max_abs_commanded_lyapunov_rate_error": float(np.abs(log["Vdot_cmd_err"]).max()),
@@ -74,14 +76,13 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         dev = float(np.abs(log["q"][:n][w][:, qi] - twin["q"][:n][w][:, qi]).max())
         # how far the untouched group still was from rest at its setpoint when the event hit:
         # exact decoupling of the positions needs it at rest (its M_k, C_k depend on the rest)
-        at = next(getattr(e, "at", e.start if hasattr(e, "start") else 0.0) for e in sc.events
-                  if e.name == chk.event)
-        i = int(np.searchsorted(t, at - 1e-9))
-        k = names.index(chk.group)
+        ev = next(e for e in sc.events if e.name == chk.event)
+        i = int(np.searchsorted(t, getattr(ev, "at", getattr(ev, "start", 0.0)) - 1e-9))
         _, vi = model.joint_indices(list(joints))
+        ref = log["joint_ref"][i, vi - model.n_base]
         checks.append({"event": chk.event, "group": chk.group, "window": list(chk.window),
                        "max_deviation_rad": dev,
-                       "group_error_at_event_rad": float(log["task_error"][i, k]),
+                       "group_error_at_event_rad": float(np.linalg.norm(log["q"][i, qi] - ref)),
                        "group_speed_at_event_rad_s": float(np.linalg.norm(log["v"][i, vi]))})
     if checks:
         m["decoupling"] = checks

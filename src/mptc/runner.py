@@ -11,7 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mptc import lyapunov
-from mptc.errors import SolverError
+from mptc.errors import SolverError, StateError
 from mptc.metrics import compute_metrics
 from mptc.scenarios import loader
 from mptc.scenarios.schema import Scenario
@@ -49,8 +49,9 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
     for k in ("t", "task_force_cmd_err", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
               "regularization"):
         log[k] = np.zeros(n_log)
-    joint_tasks = [e.task for e in built.stack.entries if isinstance(e.task, JointTask)]
-    by_name = {e.task.name: e.task for e in built.stack.entries}
+    leaves = [leaf for e in built.stack.entries for leaf in _leaves(e.task)]
+    joint_tasks = [t for t in leaves if isinstance(t, JointTask)]
+    by_name = {t.name: t for t in leaves}
 
     def torque(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         return ctrl.compute(q, v, t).tau
@@ -59,6 +60,7 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
     bar = tqdm(total=n_steps, desc=label or sc.name, unit="step", delay=1.0, disable=not progress,
                leave=False)
     row = 0
+    diverged_at: float | None = None
     wall0 = time.perf_counter()
     for i in range(n_steps + 1):
         t = i * dt
@@ -68,24 +70,29 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
                 v[ev.v_idx] += ev.delta
             elif isinstance(ev, ReferenceChange):
                 by_name[ev.task].set_reference(ev.reference)
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
-            raise SolverError(
-                f"t={t:.4f}s: the simulation diverged; the gains are too stiff for the step: "
-                f"reduce simulator.dt (now {dt} s) in {built.file}")
         t0 = time.perf_counter()
-        res = ctrl.compute(q, v, t)
+        try:
+            if not (np.isfinite(q).all() and np.isfinite(v).all()):
+                raise SolverError("non-finite state")
+            res = ctrl.compute(q, v, t)
+        except (SolverError, StateError):
+            diverged_at = t  # an honest outcome of the run: reported, not hidden
+            break
         tick = (time.perf_counter() - t0) * 1e6
         if i == n_steps and i % every:
             break
-        if i == n_steps:
-            qdd = sim.acceleration(q, v, res.tau + sim.disturbance(q, v, t))
-            q_next = v_next = None
-        else:
-            q_next, v_next, qdd = sim.step(q, v, t, res.tau, torque)
-        if not np.isfinite(qdd).all() or (q_next is not None and not np.isfinite(v_next).all()):
-            raise SolverError(
-                f"t={t:.4f}s: the simulation diverged; the gains are too stiff for the step: "
-                f"reduce simulator.dt (now {dt} s) in {built.file}")
+        try:
+            if i == n_steps:
+                qdd = sim.acceleration(q, v, res.tau + sim.disturbance(q, v, t))
+                q_next = v_next = None
+            else:
+                q_next, v_next, qdd = sim.step(q, v, t, res.tau, torque)
+        except (SolverError, StateError):
+            diverged_at = t
+            break
+        if not np.isfinite(qdd).all():
+            diverged_at = t
+            break
         if i % every == 0:
             ly = res.lyapunov
             vdot = lyapunov.actual_rate(res.tasks, qdd, v)
@@ -116,7 +123,17 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
     for k in list(log):
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
+    log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
+    if diverged_at is not None:
+        tqdm.write(f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
+                   f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then")
     return log
+
+
+def _leaves(task: object) -> list:
+    """The task itself, or the tasks a merged (FC-PTC) task is made of."""
+    sub = getattr(task, "tasks", None)
+    return [task] if sub is None else [leaf for t in sub for leaf in _leaves(t)]
 
 
 def run(name_or_path: str, controller: str | None = None, weighting: str | None = None,
