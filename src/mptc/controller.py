@@ -121,3 +121,44 @@ class Controller:
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
         return ControlResult(t, tau, None, None, rho, stacked_terms=st, W=W_user)
+
+
+class QPControlResult(ControlResult):
+    """A :class:`ControlResult` of the QP controller: also joint torques, contact wrenches
+    (contact frame, stack of ``contacts`` order) and the solver status."""
+
+    __slots__ = ("tau_j", "wrenches", "status", "contacts")
+
+    def __init__(self, t: float, tau: np.ndarray, regularization: float, *,
+                 stacked_terms: StackedTerms, W: np.ndarray | None, tau_j: np.ndarray,
+                 wrenches: list[np.ndarray], status: str, contacts: list) -> None:
+        super().__init__(t, tau, None, None, regularization, stacked_terms=stacked_terms, W=W)
+        self.tau_j, self.wrenches, self.status, self.contacts = tau_j, wrenches, status, contacts
+
+
+class QPController:
+    """MPTC / ID / hybrid stack solved by the QP of eq. (50) over joint torques and contact
+    wrenches, with contact and torque-limit constraints (see :mod:`mptc.solvers.qp`)."""
+
+    def __init__(self, stack: TaskStack, contacts: list, *, backend: str = "daqp",
+                 torque_limits: np.ndarray | None = None, rigid_contacts: bool = False,
+                 eps: float = 1e-9) -> None:
+        from mptc.solvers.qp import ContactQP
+
+        self.stack = stack
+        self.model = stack.model
+        self.qp = ContactQP(stack.model, contacts, backend=backend, torque_limits=torque_limits,
+                            rigid_contacts=rigid_contacts, eps=eps)
+
+    @property
+    def contacts(self) -> list:
+        return self.qp.contacts
+
+    def compute(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> QPControlResult:
+        """Joint torques and contact wrenches for state (q, v) at time t [s]; never NaN."""
+        terms = self.model.update(q, v)
+        st = self.stack.evaluate_stacked(t)
+        W_user = self.stack.user_weighting()
+        sol = self.qp.solve(st.T, st.f_des, st.W if W_user is None else W_user, terms, t)
+        return QPControlResult(t, sol.tau, 0.0, stacked_terms=st, W=W_user, tau_j=sol.tau_j,
+                               wrenches=sol.wrenches, status=sol.status, contacts=self.qp.contacts)

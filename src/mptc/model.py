@@ -356,3 +356,40 @@ class RobotModel:
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Generalized accelerations of eq. (3), qdd = M^-1 (tau - C v - tau_g), by ABA."""
         return pin.aba(self.model, self.data, q, v, tau).copy()
+
+
+class CentroidalTerms:
+    """Centre of mass and centroidal momentum map at one state (world axes).
+
+    com [m]; Jcom, Jdot_com (3 x nv) with com_dot = Jcom v; Ag, dAg (6 x nv): centroidal
+    momentum matrix h = Ag v = [m com_dot; L] (linear [kg m/s], angular [kg m^2/s] about the
+    CoM) and its time derivative (Orin and Goswami, 2008; Pinocchio ``dccrba``).
+    """
+
+    __slots__ = ("com", "Jcom", "Jdot_com", "Ag", "dAg", "mass")
+
+    def __init__(self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
+        pin.computeCentroidalMapTimeVariation(model, data, q, v)
+        self.mass = float(pin.computeTotalMass(model))
+        self.Ag = np.array(data.Ag)
+        self.dAg = np.array(data.dAg)
+        self.com = np.array(data.com[0])  # set by dccrba
+        self.Jcom = self.Ag[:3] / self.mass
+        self.Jdot_com = self.dAg[:3] / self.mass
+
+
+def centroidal(robot: RobotModel) -> CentroidalTerms:
+    """Centroidal terms at the state of the last ``robot.update``, computed once per tick
+    on a Data of their own (so the controller's kinematics are untouched)."""
+    terms = robot.terms
+    if terms is None:
+        raise StateError("RobotModel.update(q, v) has not been called yet")
+    cache = robot.__dict__.get("_centroidal")
+    if cache is not None and cache[0] is terms:
+        return cache[1]
+    data = robot.__dict__.get("_centroidal_data")
+    if data is None:
+        data = robot.__dict__["_centroidal_data"] = robot.model.createData()
+    ct = CentroidalTerms(robot.model, data, robot.q, robot.v)
+    robot.__dict__["_centroidal"] = (terms, ct)
+    return ct

@@ -71,6 +71,61 @@ def plot_run(log: dict, names: dict, out: Path, title: str = "",
     return files
 
 
+def plot_floating(log: dict, names: dict, out: Path, contacts: list[str], title: str = "",
+                  windows: list[tuple[float, float]] | None = None) -> list[Path]:
+    """com.png (CoM and reference), contacts.png (normal forces, CoP per contact),
+    torques.png, lyapunov.png (V and psi_k V_k of the tasks)."""
+    windows = windows or []
+    t = log["t"]
+    files = []
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for i, (ax, lab) in enumerate(zip(axes, "xyz", strict=True)):
+        ax.plot(t, log["com"][:, i], lw=1.3, label="CoM")
+        ax.plot(t, log["com_ref"][:, i], ls="--", lw=1.0, label="reference")
+        ax.set_ylabel(f"{lab} [m]")
+        _mark(ax, windows, [])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(f"{title}\ncentre of mass")
+    axes[-1].set_xlabel("t [s]")
+    files.append(_save(fig, out / "com.png"))
+
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for k, name in enumerate(contacts):
+        line, = a1.plot(t, log["wrench_meas"][:, k, 2], lw=1.2, label=f"{name} measured")
+        a1.plot(t, log["wrench_cmd"][:, k, 2], ls="--", lw=1.0, color=line.get_color(),
+                label=f"{name} commanded")
+        a2.plot(t, log["cop_meas"][:, k, 0], lw=1.0, label=name)
+        a3.plot(t, log["cop_meas"][:, k, 1], lw=1.0, label=name)
+    a1.set(ylabel="normal force [N]", title=f"{title}\ncontact forces and centres of pressure")
+    a2.set(ylabel="CoP x [m]")
+    a3.set(ylabel="CoP y [m]", xlabel="t [s]")
+    for a in (a1, a2, a3):
+        _mark(a, windows, [])
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    files.append(_save(fig, out / "contacts.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.plot(t, log["tau_cmd"], lw=0.7)
+    _mark(ax, windows, [])
+    ax.set(xlabel="t [s]", ylabel="joint torque [Nm]", title=f"{title}\ncommanded joint torques")
+    ax.grid(alpha=0.3)
+    files.append(_save(fig, out / "torques.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    psi = np.asarray(names["psi"], float)
+    for k, name in enumerate(names["task_names"]):
+        ax.semilogy(t, np.maximum(psi[k] * log["V_k"][:, k], 1e-12), lw=1.0, label=f"psi V_{name}")
+    ax.semilogy(t, np.maximum(log["V"], 1e-12), color="k", lw=1.5, label="V")
+    _mark(ax, windows, [])
+    ax.set(xlabel="t [s]", ylabel="[J]", title=f"{title}\nLyapunov values of the tasks")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3, which="both")
+    files.append(_save(fig, out / "lyapunov.png"))
+    return files
+
+
 def plot_comparison(runs: list[tuple[str, dict, dict]], out: Path, title: str = "") -> Path:
     """Side-by-side V(t) and joint errors of several runs: (label, log, names) each."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))

@@ -142,13 +142,76 @@ def run(name_or_path: str, controller: str | None = None, weighting: str | None 
     scenario, file = loader.load(name_or_path)
     built = loader.build(scenario, file, controller, weighting)
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
-    log = simulate(built, progress, label)
+    if scenario.push_test is not None:
+        return _push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
+    log = _simulate(built, progress, label)
     twins = {}
     for chk in scenario.decoupling_checks:
         if chk.event not in twins:
             twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
-            twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
-    metrics = compute_metrics(built, log, twins)
+            twins[chk.event] = _simulate(twin, progress, f"{label} twin without {chk.event}")
+    metrics = _metrics(built, log, twins)
+    result = RunResult(scenario, built.controller_kind, built.weighting, metrics, log)
+    if out_dir is not None:
+        result.out_dir = write(result, built, Path(out_dir), plots)
+    return result
+
+
+def _simulate(built: loader.Built, progress: bool, label: str) -> Log:
+    if built.scenario.simulator.type == "mujoco":
+        from mptc.runner_mujoco import simulate_mujoco
+
+        return simulate_mujoco(built, progress, label)
+    return simulate(built, progress, label)
+
+
+def _metrics(built: loader.Built, log: Log, twins: dict) -> dict:
+    m = compute_metrics(built, log, twins)
+    if built.scenario.simulator.type == "mujoco":
+        from mptc.runner_mujoco import floating_metrics
+
+        m.update(floating_metrics(built, log))
+        m["realtime_factor"] = m["simulated_s"] / float(log["wall_time_s"]) if float(
+            log["wall_time_s"]) > 0 else None
+    return m
+
+
+def _push_sweep(scenario: Scenario, file: str, controller: str | None, weighting: str | None,
+                out_dir: str | Path | None, progress: bool, plots: bool, label: str) -> RunResult:
+    """Per direction of ``scenario.push_test``, one run per impulse until the robot falls."""
+    from mptc.sim.events import ExternalWrench
+
+    pt = scenario.push_test
+    assert pt is not None
+    trials = []
+    per_direction = []
+    kept: tuple[loader.Built, Log, dict] | None = None
+    for raw in pt.directions:
+        direction = np.asarray(raw, float) / np.linalg.norm(raw)
+        survived = 0.0
+        for impulse in pt.impulses:
+            built = loader.build(scenario, file, controller, weighting)
+            force = impulse / pt.duration * direction
+            built.model.frame_id(pt.frame)
+            built.schedule.events.append(ExternalWrench(
+                f"push_{impulse:g}Ns", pt.at, pt.at + pt.duration, pt.frame,
+                np.concatenate((force, np.zeros(3)))))
+            log = _simulate(built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}")
+            m = _metrics(built, log, {})
+            trials.append({"direction": direction.tolist(), "impulse_Ns": impulse,
+                           "force_N": float(np.linalg.norm(force)), "fell": m["fell"],
+                           "max_com_error_m": m["max_com_error_m"]})
+            if m["fell"]:
+                break
+            survived = impulse
+            kept = (built, log, m)
+        per_direction.append({"direction": direction.tolist(), "largest_survived_push_Ns": survived})
+    if kept is None:  # fell at the smallest push: keep that run's log
+        kept = (built, log, m)
+    built, log, metrics = kept
+    metrics["largest_survived_push_Ns"] = min(d["largest_survived_push_Ns"] for d in per_direction)
+    metrics["push_directions"] = per_direction
+    metrics["push_trials"] = trials
     result = RunResult(scenario, built.controller_kind, built.weighting, metrics, log)
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
@@ -165,7 +228,13 @@ def write(result: RunResult, built: loader.Built, out: Path, plots: bool = True)
         "psi": np.array([e.weight for e in built.stack.entries]),
     }
     np.savez_compressed(out / "log.npz", **result.log, **names)
-    if plots:
+    if plots and result.scenario.simulator.type == "mujoco":
+        from mptc import plots as P
+
+        P.plot_floating(result.log, names, out, [c.name for c in built.controller.contacts],
+                        title=f"{result.scenario.name} ({result.controller}, {result.weighting})",
+                        windows=built.schedule.windows())
+    elif plots:
         from mptc import plots as P
 
         P.plot_run(result.log, names, out, title=f"{result.scenario.name} "

@@ -9,6 +9,7 @@ state, simulator and events; everything is built fresh, so twin runs share no st
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 from importlib import resources
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from mptc.sim.events import (EventSchedule, ExternalWrench, ReferenceChange, Tor
                              VelocityJump)
 from mptc.sim.pinocchio_sim import PinocchioSimulator
 from mptc.stack import TaskStack, fully_coupled
-from mptc.tasks import CartesianTask, JointTask, Task
+from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
 
 CONTROLLERS = ("mptc", "id", "pdplus")
 
@@ -81,8 +82,8 @@ class Built:
     file: str
     model: RobotModel
     stack: TaskStack
-    controller: Controller
-    simulator: PinocchioSimulator
+    controller: Any
+    simulator: Any
     schedule: EventSchedule
     q0: np.ndarray
     v0: np.ndarray
@@ -139,10 +140,32 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
     plant = load_robot(scenario.robot)
     if p.mass_scale != 1.0 or (p.inertia_scale not in (None, 1.0)):
         plant = plant.scaled(p.mass_scale, p.inertia_scale)
+    contacts = contacts_from(scenario.contacts, model, file)
+    solver = scenario.solver.type or ("qp" if contacts or model.floating_base else "pinv")
     try:
-        sim = PinocchioSimulator(plant, sim_spec.dt, sim_spec.integrator,
-                                 p.viscous_friction, p.coulomb_friction)
-        ctrl = Controller(stack)
+        if solver == "qp":
+            from mptc.controller import QPController
+
+            ctrl: Controller | QPController = QPController(
+                stack, contacts, backend=scenario.solver.backend,
+                torque_limits=None if scenario.solver.torque_limits else np.full(model.n_act, 1e9),
+                rigid_contacts=scenario.solver.rigid_contacts)
+        else:
+            if contacts:
+                raise ScenarioError("contacts need the QP solver: set solver.type: qp", file, "solver.type")
+            ctrl = Controller(stack)
+    except ScenarioError:
+        raise
+    except MptcError as exc:
+        raise ScenarioError(str(exc), file, "solver") from None
+    try:
+        if sim_spec.type == "mujoco":
+            from mptc.sim.mujoco_sim import MujocoSimulator
+
+            sim = MujocoSimulator.from_scenario(plant, sim_spec, contacts, scenario)
+        else:
+            sim = PinocchioSimulator(plant, sim_spec.dt, sim_spec.integrator,
+                                     p.viscous_friction, p.coulomb_friction)
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "simulator") from None
     schedule = EventSchedule(events)
@@ -213,6 +236,12 @@ def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: s
         task.set_reference(vector_reference(spec.reference, model.q_reference[task.q_idx],
                                             q0[task.q_idx], file, f"{key}.reference"))
         return task
+    if isinstance(spec, S.CoMTaskSpec):
+        c_ref, c_init = _com(model, model.q_reference), _com(model, q0)
+        ref = vector_reference(spec.reference, c_ref, c_init, file, f"{key}.reference")
+        return CoMTask(model, ref, spec.axes, name=spec.name)
+    if isinstance(spec, S.AngularMomentumTaskSpec):
+        return AngularMomentumTask(model, name=spec.name)
     fid = model.frame_id(spec.frame)
     at_ref, at_init = _placement(model, fid, model.q_reference), _placement(model, fid, q0)
     pos = vector_reference(spec.position, at_ref.translation, at_init.translation, file,
@@ -242,6 +271,32 @@ def _law(spec: S.TaskSpec, override: str | None) -> Law:
         g = spec.id_gains
         return IDLaw(spec.K, spec.D, None if g is None else g.kp, None if g is None else g.kd)
     return MPTCLaw(spec.K, spec.D)
+
+
+def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
+    return np.array(pin.centerOfMass(model.model, model.model.createData(), q))
+
+
+def contacts_from(specs: list[S.ContactSpec], model: RobotModel, file: str) -> list:
+    """Contact objects of the QP from their specs (typed errors name the contact key)."""
+    from mptc.contacts import PointContact, SurfaceContact
+
+    out = []
+    for i, c in enumerate(specs):
+        key = f"contacts[{i}]"
+        try:
+            if c.type == "surface":
+                if c.length is None or c.width is None:
+                    raise ScenarioError("a surface contact needs 'length' and 'width' [m]", file, key)
+                out.append(SurfaceContact(model, c.frame, c.length, c.width, c.mu, c.f_min, c.f_max,
+                                          c.name))
+            else:
+                out.append(PointContact(model, c.frame, c.mu, c.f_min, c.f_max, c.name))
+        except ScenarioError:
+            raise
+        except MptcError as exc:
+            raise ScenarioError(str(exc), file, key) from None
+    return out
 
 
 def _placement(model: RobotModel, fid: int, q: np.ndarray) -> pin.SE3:

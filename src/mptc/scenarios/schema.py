@@ -90,7 +90,42 @@ class CartesianTaskSpec(TaskBase):
     orientation: OrientationRef = Field(default_factory=OrientationRef)
 
 
-TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec, Field(discriminator="type")]
+class CoMTaskSpec(TaskBase):
+    type: Literal["com"]
+    axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]
+    reference: VectorRef = Field(default_factory=ConstantRef)
+
+
+class AngularMomentumTaskSpec(TaskBase):
+    """Centroidal angular momentum regulation (x_err = 0; with law id: dL/dt = -kd L)."""
+
+    type: Literal["angular_momentum"]
+
+
+TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec | CoMTaskSpec | AngularMomentumTaskSpec,
+                     Field(discriminator="type")]
+
+
+class ContactSpec(Strict):
+    """A contact of the QP: a rectangular sole (surface) or a point, in the frame's axes."""
+
+    name: str | None = None
+    frame: str
+    type: Literal["surface", "point"] = "surface"
+    length: float | None = Field(None, description="sole length along the frame's x [m]")
+    width: float | None = Field(None, description="sole width along the frame's y [m]")
+    mu: float = Field(0.7, description="friction coefficient of the linearised cone")
+    f_min: float = Field(5.0, ge=0, description="minimum normal force when active [N]")
+    f_max: float = Field(5000.0, description="maximum normal force [N]")
+
+
+class SolverSpec(Strict):
+    """pinv (eq. 36, fully actuated only) or qp (eq. 50: contacts and torque limits)."""
+
+    type: Literal["pinv", "qp"] | None = Field(None, description="default: qp when there are contacts")
+    backend: Literal["daqp", "proxqp"] = "daqp"
+    rigid_contacts: bool = Field(False, description="add J_c qdd + Jdot_c v = 0 for active contacts")
+    torque_limits: bool = Field(True, description="use the model's effort limits")
 
 
 class VelocityJumpSpec(Strict):
@@ -148,11 +183,21 @@ class PlantSpec(Strict):
     coulomb_friction: float = Field(0.0, ge=0, description="[Nm]")
 
 
+class GroundSpec(Strict):
+    """MuJoCo ground contact: stiffness [N/m] and damping [Ns/m] (solref), friction."""
+
+    stiffness: float | None = Field(None, gt=0, description="default: MuJoCo's stiff default")
+    damping: float | None = Field(None, ge=0)
+    friction: float = Field(1.0, gt=0)
+
+
 class SimulatorSpec(Strict):
-    type: Literal["pinocchio"] = "pinocchio"
-    dt: float = Field(1e-3, gt=0, description="[s]")
+    type: Literal["pinocchio", "mujoco"] = "pinocchio"
+    dt: float = Field(1e-3, gt=0, description="[s]; the control period for mujoco")
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
+    substeps: int = Field(1, ge=1, description="MuJoCo steps per control period")
     plant: PlantSpec = Field(default_factory=PlantSpec)
+    ground: GroundSpec = Field(default_factory=GroundSpec)
 
 
 class InitialState(Strict):
@@ -169,6 +214,19 @@ class DecouplingCheck(Strict):
     window: tuple[float, float]
 
 
+class PushTest(Strict):
+    """Push recovery sweep: per direction, one run per impulse (increasing) with a force of
+    impulse/duration on ``frame`` along the direction (world axes) from ``at`` for
+    ``duration`` [s], until the robot falls; the scenario reports the largest impulse [Ns]
+    survived in every direction (``largest_survived_push_Ns``: the smallest of them)."""
+
+    frame: str
+    directions: list[Vector] = Field(min_length=1, description="world axes, normalised")
+    at: float = Field(1.0, ge=0)
+    duration: float = Field(0.1, gt=0)
+    impulses: list[float] = Field(min_length=1, description="[Ns], increasing")
+
+
 class Scenario(Strict):
     name: str
     description: str = ""
@@ -182,4 +240,8 @@ class Scenario(Strict):
     tasks: list[TaskSpec] = Field(min_length=1)
     events: list[EventSpec] = []
     decoupling_checks: list[DecouplingCheck] = []
+    contacts: list[ContactSpec] = []
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+    push_test: PushTest | None = None
+    fall_height: float = Field(0.6, gt=0, description="[m] base below this height = fallen")
     log_every: int = Field(1, ge=1, description="log every n-th step")

@@ -2,6 +2,9 @@
 
 from mptc.tasks.base import Task, TaskEval
 from mptc.tasks.cartesian import CartesianTask
+from mptc.tasks.com import CoMTask
 from mptc.tasks.joint import JointTask, PostureTask
+from mptc.tasks.momentum import AngularMomentumTask
 
-__all__ = ["Task", "TaskEval", "JointTask", "PostureTask", "CartesianTask"]
+__all__ = ["Task", "TaskEval", "JointTask", "PostureTask", "CartesianTask", "CoMTask",
+           "AngularMomentumTask"]

@@ -1,0 +1,148 @@
+"""Contacts of a floating-base robot: the wrenches w_EE of eqs. (48)-(50) and their limits.
+
+Wrenches are expressed in the contact frame (z: the surface normal pointing into the robot,
+origin at the contact point / sole centre): w = [f_x, f_y, f_z, m_x, m_y, m_z] [N, Nm].
+They enter the generalized forces as tau_ext = L^T w with L the LOCAL frame Jacobian
+(rows [linear; angular] in the contact frame) -- the columns of U = [S^T, L_EE^T] (eq. 48).
+
+Every contact has an activation s in [0, 1]. Fully active (s = 1): f_min <= f_z <= f_max.
+While ramping (s < 1): s f_min <= f_z <= s f_ramp, where f_ramp [N] is the force scale of
+the ramp (the QP sets it to the robot's weight unless given), so the load moves off or onto
+the contact at a rate of about f_ramp / ramp duration; at s = 0 all wrench components are
+forced to zero. Ramping s (``ramp_to``) activates or releases a contact without torque jumps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mptc.errors import ConfigurationError
+from mptc.model import RobotModel
+
+
+class Contact:
+    """Common activation bookkeeping and the wrench-to-generalized-force map."""
+
+    dim: int
+    name: str
+    frame: str
+
+    def __init__(self, model: RobotModel, frame: str, mu: float, f_min: float, f_max: float,
+                 name: str | None) -> None:
+        self.frame = frame
+        self.frame_id = model.frame_id(frame)
+        self.name = name or frame
+        if not (np.isfinite(mu) and mu > 0):
+            raise ConfigurationError(f"contact {self.name!r}: friction coefficient mu must be > 0, got {mu}")
+        if not (0 <= f_min < f_max):
+            raise ConfigurationError(
+                f"contact {self.name!r}: need 0 <= f_min < f_max [N], got f_min={f_min}, f_max={f_max}")
+        self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
+        self.f_ramp: float | None = None  # set by the QP to the robot weight when None
+        self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
+
+    # ------------------------------------------------------------------ activation
+    def ramp_to(self, target: float, t0: float, duration: float) -> None:
+        """Ramp the activation linearly from its value at t0 to ``target`` over ``duration`` [s]."""
+        if not 0.0 <= target <= 1.0:
+            raise ConfigurationError(f"contact {self.name!r}: activation must be in [0, 1], got {target}")
+        self._ramp = (float(t0), self.activation(t0), float(target), max(float(duration), 0.0))
+
+    def activation(self, t: float) -> float:
+        t0, s0, s1, d = self._ramp
+        if d <= 0.0 or t >= t0 + d:
+            return s1 if t >= t0 else s0
+        if t <= t0:
+            return s0
+        return s0 + (s1 - s0) * (t - t0) / d
+
+    # ------------------------------------------------------------------ maps
+    def generator(self, model: RobotModel) -> np.ndarray:
+        """L (dim x nv): tau_ext = L^T w, w in the contact frame (at the last model.update)."""
+        ft = model.frame(self.frame_id)
+        R = ft.placement.rotation
+        Jl = R.T.dot(ft.J[:3])
+        if self.dim == 3:
+            return Jl
+        return np.vstack((Jl, R.T.dot(ft.J[3:])))
+
+    def normal_bounds(self, s: float) -> tuple[float, float]:
+        """(lower, upper) bound of f_z [N] at activation s (see module docstring)."""
+        if s >= 1.0:
+            return self.f_min, self.f_max
+        f_ramp = self.f_max if self.f_ramp is None else min(self.f_ramp, self.f_max)
+        return s * self.f_min, s * f_ramp
+
+    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+
+class SurfaceContact(Contact):
+    """A rectangular sole of ``length`` x ``width`` [m] centred at the frame origin.
+
+    Constraints on w (all linear, G w <= h): s f_min <= f_z <= s f_max; the linearised
+    friction cone |f_x|, |f_y| <= mu f_z (inscribed pyramid); the centre of pressure inside
+    the sole, |m_y| <= (length/2) f_z and |m_x| <= (width/2) f_z; and the yaw torque
+    |m_z| <= mu_yaw f_z with mu_yaw = mu min(length, width) / 2 (a conservative bound of the
+    exact wrench cone of Caron et al., ICRA 2015).
+    """
+
+    dim = 6
+
+    def __init__(self, model: RobotModel, frame: str, length: float, width: float, mu: float = 0.7,
+                 f_min: float = 5.0, f_max: float = 5000.0, name: str | None = None) -> None:
+        super().__init__(model, frame, mu, f_min, f_max, name)
+        if not (length > 0 and width > 0):
+            raise ConfigurationError(
+                f"contact {self.name!r}: sole length and width must be > 0 m, got {length} x {width}")
+        self.length, self.width = float(length), float(width)
+        X, Y, m = 0.5 * length, 0.5 * width, mu
+        myaw = m * min(X, Y)
+        #                fx   fy    fz   mx   my   mz
+        self._G = np.array([
+            [0, 0, -1, 0, 0, 0],
+            [0, 0, 1, 0, 0, 0],
+            [1, 0, -m, 0, 0, 0],
+            [-1, 0, -m, 0, 0, 0],
+            [0, 1, -m, 0, 0, 0],
+            [0, -1, -m, 0, 0, 0],
+            [0, 0, -Y, 1, 0, 0],
+            [0, 0, -Y, -1, 0, 0],
+            [0, 0, -X, 0, 1, 0],
+            [0, 0, -X, 0, -1, 0],
+            [0, 0, -myaw, 0, 0, 1],
+            [0, 0, -myaw, 0, 0, -1],
+        ], dtype=float)
+        self.half_length, self.half_width, self.mu_yaw = X, Y, myaw
+
+    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        h = np.zeros(12)
+        lo, hi = self.normal_bounds(s)
+        h[0], h[1] = -lo, hi
+        return self._G, h
+
+    def cop(self, w: np.ndarray) -> np.ndarray:
+        """Centre of pressure [m] in the contact frame (x, y), NaN without normal force."""
+        fz = w[2]
+        if fz <= 1e-9:
+            return np.full(2, np.nan)
+        return np.array([-w[4] / fz, w[3] / fz])
+
+
+class PointContact(Contact):
+    """A point contact: force only, friction pyramid |f_x|, |f_y| <= mu f_z, s f_min <= f_z <= s f_max."""
+
+    dim = 3
+
+    def __init__(self, model: RobotModel, frame: str, mu: float = 0.7, f_min: float = 0.0,
+                 f_max: float = 5000.0, name: str | None = None) -> None:
+        super().__init__(model, frame, mu, f_min, f_max, name)
+        m = mu
+        self._G = np.array([[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]],
+                           dtype=float)
+
+    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        h = np.zeros(6)
+        lo, hi = self.normal_bounds(s)
+        h[0], h[1] = -lo, hi
+        return self._G, h

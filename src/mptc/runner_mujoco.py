@@ -1,0 +1,149 @@
+"""Closed loop of a floating-base scenario in MuJoCo: QP controller at 1/dt, ZOH torques.
+
+One row per control tick: state (Pinocchio convention), commanded torques and wrenches,
+measured contact wrenches and centres of pressure, the Lyapunov analysis with the actual
+Vdot from MuJoCo's accelerations, CoM and its reference, QP status.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from tqdm import tqdm
+
+from mptc import lyapunov
+from mptc.errors import SolverError, StateError
+from mptc.model import centroidal
+from mptc.sim.events import ExternalWrench, ReferenceChange, TorqueOffset, VelocityJump, active
+from mptc.tasks import CoMTask
+
+Log = dict[str, np.ndarray]
+
+
+def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # noqa: ANN001
+    """Run a built MuJoCo scenario; returns the log."""
+    sc, model, ctrl, sim, sched = (built.scenario, built.model, built.controller, built.simulator,
+                                   built.schedule)
+    dt = sim.dt
+    n = int(round(sc.duration / dt)) + 1
+    contacts = ctrl.contacts
+    nc = len(contacts)
+    nt = len(built.stack.entries)
+    na, nb = model.n_act, model.n_base
+    log: Log = {k: np.zeros((n, *shape)) for k, shape in (
+        ("q", (model.nq,)), ("v", (model.nv,)), ("qdd", (model.nv,)), ("tau_cmd", (na,)),
+        ("V_k", (nt,)), ("task_error", (nt,)), ("com", (3,)), ("com_ref", (3,)),
+        ("wrench_cmd", (nc, 6)), ("wrench_meas", (nc, 6)), ("cop_meas", (nc, 2)),
+        ("contact_pos", (nc, 3)), ("activation", (nc,)))}
+    for k in ("t", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
+              "qp_ok", "base_height", "other_contact", "regularization", "task_force_cmd_err"):
+        log[k] = np.zeros(n)
+    com_task = next((e.task for e in built.stack.entries if isinstance(e.task, CoMTask)), None)
+    by_name = {e.task.name: e.task for e in built.stack.entries}
+    frames = [c.frame for c in contacts]
+    perturb = [e for e in sched.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+    sim.reset(built.q0, built.v0)
+    bar = tqdm(total=n, desc=label or sc.name, unit="tick", delay=1.0, disable=not progress,
+               leave=False)
+    diverged_at = None
+    row = 0
+    wall0 = time.perf_counter()
+    for i in range(n):
+        t = i * dt
+        q, v = sim.state()
+        for ev in sched.due(t, dt):
+            if isinstance(ev, VelocityJump):
+                v = v.copy()
+                v[ev.v_idx] += ev.delta
+                sim.reset(q, v)
+            elif isinstance(ev, ReferenceChange):
+                by_name[ev.task].set_reference(ev.reference)
+        t0 = time.perf_counter()
+        try:
+            res = ctrl.compute(q, v, t)
+        except (SolverError, StateError):
+            diverged_at = t
+            break
+        tick = (time.perf_counter() - t0) * 1e6
+        tau_act = res.tau_j.copy()
+        sim.clear_wrenches()
+        for e in perturb:
+            if active(e, t):
+                if isinstance(e, TorqueOffset):
+                    tau_act += e.tau[nb:]
+                else:
+                    sim.apply_wrench(e.frame, e.wrench)
+        sim.step(tau_act)
+        qdd = sim.acceleration()
+        ly = res.lyapunov
+        vdot = lyapunov.actual_rate(res.tasks, qdd, v)
+        ct = centroidal(model)
+        log["t"][row] = t
+        log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+        log["tau_cmd"][row] = res.tau_j
+        log["V_k"][row], log["V"][row] = ly.V_k, ly.V
+        log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
+        log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
+        log["Vdot_real"][row] = vdot - ly.Vdot_cmd
+        log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in res.tasks]
+        log["task_force_cmd_err"][row] = max(
+            float(np.abs(tt.f_passive - tt.ts.T.dot(res.tau)).max()) for tt in res.tasks)
+        log["com"][row] = ct.com
+        if com_task is not None:
+            log["com_ref"][row] = com_task.reference(t)[0]
+        meas = sim.contact_wrenches(frames)
+        for k, c in enumerate(contacts):
+            R = model.frame(c.frame_id).placement.rotation
+            w_world = meas[c.frame]
+            w_local = np.concatenate((R.T.dot(w_world[:3]), R.T.dot(w_world[3:])))
+            log["wrench_meas"][row, k] = w_local
+            fz = w_local[2]
+            log["cop_meas"][row, k] = (-w_local[4] / fz, w_local[3] / fz) if fz > 1.0 else np.nan
+            w_cmd = np.zeros(6)
+            w_cmd[: c.dim] = res.wrenches[k]
+            log["wrench_cmd"][row, k] = w_cmd
+            log["contact_pos"][row, k] = model.frame(c.frame_id).placement.translation
+            log["activation"][row, k] = c.activation(t)
+        log["qp_ok"][row] = res.status == "ok"
+        log["base_height"][row] = q[2]
+        log["other_contact"][row] = bool(sim.touching_floor() - sim.sole_bodies)
+        log["tick_us"][row] = tick
+        row += 1
+        bar.update(1)
+        if q[2] < sc.fall_height:  # fallen: nothing more to learn from this run
+            break
+    bar.close()
+    wall = time.perf_counter() - wall0
+    for k in list(log):
+        log[k] = log[k][:row]
+    log["wall_time_s"] = np.array(wall)
+    log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
+    return log
+
+
+def floating_metrics(built, log: Log) -> dict:  # noqa: ANN001
+    """Metrics of a floating-base run (see :mod:`mptc.metrics`)."""
+    model, sc = built.model, built.scenario
+    t = log["t"]
+    weight = model.mass * 9.81
+    fz = log["wrench_meas"][:, :, 2].sum(axis=1)
+    slip = 0.0
+    if len(t):
+        p0 = log["contact_pos"][0]
+        act = log["activation"] >= 1.0
+        d = np.linalg.norm((log["contact_pos"] - p0)[:, :, :2], axis=2)
+        slip = float(d[act].max()) if act.any() else 0.0
+    fell = bool(len(t) == 0 or (log["base_height"] < sc.fall_height).any()
+                or log["other_contact"].any() or np.isfinite(log["diverged_at_s"]))
+    com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
+    return {
+        "fell": fell,
+        "fall_height_m": sc.fall_height,
+        "max_com_error_m": float(com_err.max()) if len(t) else None,
+        "max_foot_slip_m": slip,
+        "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
+        "qp_failures": int((log["qp_ok"] == 0).sum()),
+        "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
+        "simulated_s": float(t[-1]) if len(t) else 0.0,
+    }

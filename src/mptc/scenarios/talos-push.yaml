@@ -1,0 +1,66 @@
+# Talos standing in MuJoCo; the pelvis is pushed with impulses of increasing size (one run
+# per impulse and direction) until it falls; the run reports the largest push it survived
+# in each direction. Same stack and QP as talos-stand. Compare with --controller id.
+name: talos-push
+description: >
+  Talos standing in MuJoCo; the pelvis is pushed frontally (push_test: frame, direction,
+  impulses) with increasing impulses; reports the largest survived push.
+robot: talos
+duration: 3.0
+weighting: pwow
+initial_state: {q: reference}
+simulator:
+  type: mujoco
+  dt: 0.001          # control period [s]
+  substeps: 1
+  ground: {friction: 1.0}
+solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true}
+contacts:
+  # Talos soles are about 0.21 m x 0.13 m (foot plate of talos_reduced.urdf); the QP uses a
+  # slightly smaller sole so the centre of pressure keeps a margin from the edges
+  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+tasks:
+  - name: com
+    type: com
+    K: 3000                # [N/m]
+    D: 1000                # [Ns/m]
+    weight: 10.0
+    reference: {type: constant, value: reference}
+  - name: angular_momentum
+    type: angular_momentum
+    K: 1
+    D: 5
+    weight: 0.1
+    id_gains: {kp: 1, kd: 5}
+  - name: torso
+    type: cartesian
+    frame: torso_2_link
+    axes: [rx, ry, rz]
+    K: 300                 # [Nm/rad]
+    D: 40
+    weight: 1.0
+  - name: posture
+    type: joint
+    joints: all
+    K: 50                  # [Nm/rad]
+    D: 5
+    weight: 0.1
+  - name: left_foot
+    type: cartesian
+    frame: left_sole_link
+    K: [3000, 3000, 3000, 300, 300, 300]
+    D: [300, 300, 300, 30, 30, 30]
+    weight: 100.0
+  - name: right_foot
+    type: cartesian
+    frame: right_sole_link
+    K: [3000, 3000, 3000, 300, 300, 300]
+    D: [300, 300, 300, 30, 30, 30]
+    weight: 100.0
+push_test:
+  frame: base_link            # the pelvis
+  directions: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]   # frontal, lateral (world axes)
+  at: 1.0                     # [s]
+  duration: 0.1               # [s]
+  impulses: [10, 20, 30, 40, 50, 60, 80, 100]   # [Ns]

@@ -1,0 +1,61 @@
+# Talos (nv = 38) standing in MuJoCo on both feet, 1 kHz control, the CoM swaying +-5 cm
+# laterally at 0.5 Hz. QP of eq. (50) over joint torques and the two sole wrenches, PWOW
+# weighting; the feet are strongly weighted 6-D MPTC tasks (soft stance, as in the paper).
+# Compare with --controller id.
+name: talos-stand
+description: >
+  Talos standing in MuJoCo, CoM sways +-5 cm laterally at 0.5 Hz for 10 s, feet fixed;
+  CoM, angular momentum, torso, posture and both feet in one QP with sole contacts.
+robot: talos
+duration: 10.0
+weighting: pwow
+initial_state: {q: reference}
+simulator:
+  type: mujoco
+  dt: 0.001          # control period [s]
+  substeps: 1
+  ground: {friction: 1.0}
+solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true}
+contacts:
+  # Talos soles are about 0.21 m x 0.13 m (foot plate of talos_reduced.urdf); the QP uses a
+  # slightly smaller sole so the centre of pressure keeps a margin from the edges
+  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+tasks:
+  - name: com
+    type: com
+    K: 3000                # [N/m]
+    D: 1000                # [Ns/m]
+    weight: 10.0
+    reference: {type: sine, offset: reference, amplitude: [0.0, 0.05, 0.0], frequency: 0.5}
+  - name: angular_momentum
+    type: angular_momentum
+    K: 1
+    D: 5
+    weight: 0.1
+    id_gains: {kp: 1, kd: 5}
+  - name: torso
+    type: cartesian
+    frame: torso_2_link
+    axes: [rx, ry, rz]
+    K: 300                 # [Nm/rad]
+    D: 40
+    weight: 1.0
+  - name: posture
+    type: joint
+    joints: all
+    K: 50                  # [Nm/rad]
+    D: 5
+    weight: 0.1
+  - name: left_foot
+    type: cartesian
+    frame: left_sole_link
+    K: [3000, 3000, 3000, 300, 300, 300]
+    D: [300, 300, 300, 30, 30, 30]
+    weight: 100.0
+  - name: right_foot
+    type: cartesian
+    frame: right_sole_link
+    K: [3000, 3000, 3000, 300, 300, 300]
+    D: [300, 300, 300, 30, 30, 30]
+    weight: 100.0

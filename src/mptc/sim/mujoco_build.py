@@ -1,0 +1,661 @@
+"""Build a MuJoCo model (``mujoco.MjModel``) that is the same multibody as a :class:`RobotModel`.
+
+:func:`build_mjmodel` turns a robot of :mod:`mptc.robots` (URDF or MJCF source) into a MuJoCo
+plant for contact simulation:
+
+* **Same dynamics as Pinocchio.** Link inertials are taken exactly as written in the URDF
+  (``inertiafromgeom="false"``, ``balanceinertia="false"``, ``fusestatic="false"``,
+  ``alignfree="false"``); joint damping, dry friction (``frictionloss``) and armature from the
+  URDF ``<dynamics>`` tags are set to zero unless asked for (``joint_damping`` ...), because the
+  controller's Pinocchio model has none. A floating-base robot gets a free joint
+  ``root_joint`` on its root body. Joints that the Pinocchio model has *locked*
+  (:meth:`RobotModel.reduced`, e.g. ``talos_legs``) are removed and their bodies welded at the
+  locked angle, which is recovered from the reduced Pinocchio model itself (so any ``q_lock``
+  works). ``tests/test_mujoco.py`` proves M and the bias forces equal Pinocchio's to 1e-8.
+* **Actuators.** One torque motor per actuated joint, in ``robot.joint_names`` order
+  (actuator ``i`` drives ``robot.joint_names[i]``), gear 1, ``ctrlrange = +-effort limit``
+  (``ctrllimited``; a zero or infinite limit leaves the motor unlimited).
+* **Feet.** A box contact geom under each named sole frame (``sole_boxes``), its bottom face
+  in the sole frame's xy plane (z = 0), plus a site at the sole frame origin.
+  Talos default: 0.214 m x 0.134 m x 0.02 m, centre 6.6 mm behind the sole frame origin; this
+  is the footprint of the bottom centimetre of Talos's own foot collision mesh
+  (``ankle_X_collision.stl``: x in [-0.1134, 0.1003] m, y in [-0.0672, 0.0672] m in the sole
+  frame), i.e. the real foot plate (~0.20 m x 0.13 m).
+* **Floor and collisions.** A plane at z = 0 (``floor=True``). Contacts: floor <-> sole boxes
+  and floor <-> every other robot collision geom (the URDF collision meshes, loaded with
+  ``package://`` paths rewritten to the example-robot-data folder; meshes that cannot be found
+  are dropped), so that a fall is both physical and detectable; no robot self-collision.
+  The foot's own collision mesh is disabled: the sole box stands for the foot.
+* **Ground contact.** Friction ``mu`` (sliding; MuJoCo combines geom frictions by max, both
+  sides get ``mu``), ``condim`` 3 (point contacts with friction; a box on a plane gets up to
+  4 corner contacts, which also resist yaw torque) and an elliptic cone by default. Stiffness:
+  ``ground_solref=(timeconst [s], dampratio)`` (MuJoCo's own form) or
+  ``ground_stiffness`` [N/m per unit of impedance] with ``ground_damping`` [N s/m], passed as
+  MuJoCo's direct form ``solref=(-stiffness, -damping)``.
+
+Integrator: ``"implicitfast"`` (default) or ``"rk4"``, ``"euler"``, ``"implicit"``; timestep
+default 1 ms. Measured for a standing Talos with a stiff joint PD (Kp 1000 Nm/rad, 1 ms):
+see ``MujocoSimulator`` and ``tests/test_mujoco.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from mptc.errors import ConfigurationError, ModelError, UnknownFrameError
+from mptc.model import RobotModel
+
+#: Talos sole box: (length x [m], width y [m], thickness z [m], centre x [m], centre y [m])
+#: in the sole frame; see the module docstring for where the numbers come from.
+TALOS_SOLE_BOX: tuple[float, float, float, float, float] = (0.214, 0.134, 0.02, -0.0066, 0.0)
+
+#: Name of the free joint added to the root body of a floating-base robot (as in Pinocchio).
+FREE_JOINT_NAME = "root_joint"
+
+#: Name of the floor geom.
+FLOOR_NAME = "floor"
+
+INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+}
+
+# collision bits: the floor has contype 1; robot geoms that may touch the floor have
+# conaffinity 1 and contype 0, so robot geoms never collide with each other.
+_FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 0
+_ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 0, 1
+
+
+@dataclass
+class MjBuildInfo:
+    """What :func:`build_mjmodel` built, with the indices the simulator needs.
+
+    All index arrays follow ``robot.joint_names`` (actuated joints, Pinocchio velocity order).
+    """
+
+    robot_name: str
+    floating_base: bool
+    joint_names: list[str]
+    qpos_adr: np.ndarray  # (n_act,) MuJoCo qpos index of each actuated joint
+    dof_adr: np.ndarray  # (n_act,) MuJoCo qvel/dof index of each actuated joint
+    actuator_ids: np.ndarray  # (n_act,) actuator driving each actuated joint
+    free_qpos_adr: int | None  # qpos index of the free joint (7 entries) or None
+    free_dof_adr: int | None  # dof index of the free joint (6 entries) or None
+    root_body: int  # MuJoCo body id of the robot's root body
+    floor_geom: int | None
+    sole_frames: list[str] = field(default_factory=list)
+    sole_geoms: dict[str, int] = field(default_factory=dict)  # frame -> box geom id
+    sole_sites: dict[str, int] = field(default_factory=dict)  # frame -> site id at frame origin
+    sole_bodies: dict[str, int] = field(default_factory=dict)  # frame -> body id
+    sole_boxes: dict[str, tuple[float, ...]] = field(default_factory=dict)  # frame -> (lx,ly,lz,ox,oy)
+    locked_joints: dict[str, float] = field(default_factory=dict)  # removed joint -> value
+    timestep: float = 1e-3
+    integrator: str = "implicitfast"
+    friction: float = 1.0
+    ground_solref: tuple[float, float] = (0.0, 0.0)
+    mass_mujoco: float = 0.0  # total mass of the moving bodies [kg]
+    mass_pinocchio: float = 0.0
+    dropped_meshes: list[str] = field(default_factory=list)  # collision meshes not found
+
+
+# ---------------------------------------------------------------------------- helpers
+def _positive(name: str, value: float) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"build_mjmodel: {name} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise ConfigurationError(f"build_mjmodel: {name} must be a finite number > 0, got {value!r}")
+    return x
+
+
+def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | None:
+    if filename.startswith("package://"):
+        rel = filename[len("package://"):]
+        for root in search:
+            p = root / rel
+            if p.is_file():
+                return p
+        # package://<pkg>/rest with <pkg> unknown: try rest under each root
+        parts = rel.split("/", 1)
+        if len(parts) == 2:
+            for root in search:
+                p = root / parts[1]
+                if p.is_file():
+                    return p
+        return None
+    if filename.startswith("file://"):
+        filename = filename[len("file://"):]
+    p = Path(filename)
+    if not p.is_absolute():
+        p = urdf_dir / p
+    return p if p.is_file() else None
+
+
+def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
+    """URDF text MuJoCo can compile: no visuals, collision mesh paths absolute (or dropped),
+    and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc."""
+    try:
+        tree = ET.parse(path)
+    except (ET.ParseError, OSError) as exc:
+        raise ModelError(f"could not read URDF {path}: {exc}") from exc
+    root = tree.getroot()
+    search: list[Path] = []
+    try:
+        from mptc.robots import robots_dir
+
+        rd = robots_dir()
+        search += [rd.parent.parent, rd.parent, rd]  # share/, example-robot-data/, robots/
+    except ModelError:
+        pass
+    for env in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH"):
+        search += [Path(p) for p in os.environ.get(env, "").split(os.pathsep) if p]
+    search.append(path.parent)
+    dropped: list[str] = []
+    for link in root.iter("link"):
+        for vis in list(link.findall("visual")):
+            link.remove(vis)
+        for col in list(link.findall("collision")):
+            mesh = col.find("geometry/mesh")
+            if mesh is None:
+                continue
+            found = _resolve_mesh(mesh.get("filename", ""), path.parent, search) if collision_meshes else None
+            if found is None:
+                if collision_meshes:
+                    dropped.append(mesh.get("filename", ""))
+                link.remove(col)
+            else:
+                mesh.set("filename", str(found))
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = ET.Element("mujoco")
+    ET.SubElement(mj, "compiler", {
+        "strippath": "false", "discardvisual": "true", "fusestatic": "false",
+        "inertiafromgeom": "false", "balanceinertia": "false", "alignfree": "false",
+        "angle": "radian",
+    })
+    root.insert(0, mj)
+    return ET.tostring(root, encoding="unicode"), dropped
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
+    return out
+
+
+def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, np.asarray(v, float), np.asarray(q, float))
+    return out
+
+
+def _joint_type_name(jnt) -> str:
+    return str(jnt.type).rsplit(".", 1)[-1]
+
+
+def _lock_joint(spec: mujoco.MjSpec, jnt, value: float) -> None:
+    """Weld the joint's body to its parent at joint value ``value`` and delete the joint."""
+    body = jnt.parent
+    if _joint_type_name(jnt) not in ("mjJNT_HINGE", "mjJNT_SLIDE"):
+        raise ModelError(f"cannot lock MuJoCo joint {jnt.name!r} of type {jnt.type}: only hinge/slide")
+    axis = np.asarray(jnt.axis, float)
+    axis = axis / np.linalg.norm(axis)
+    p = np.asarray(jnt.pos, float)
+    bq = np.asarray(body.quat, float)
+    bq = bq / np.linalg.norm(bq)
+    bp = np.asarray(body.pos, float)
+    if _joint_type_name(jnt) == "mjJNT_HINGE":
+        ang = value - float(np.asarray(jnt.ref).ravel()[0]) if np.size(jnt.ref) else value
+        dq = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(dq, axis, ang)
+        dp = p - _quat_rotate(dq, p)
+    else:
+        ang = value - float(np.asarray(jnt.ref).ravel()[0]) if np.size(jnt.ref) else value
+        dq = np.array([1.0, 0.0, 0.0, 0.0])
+        dp = ang * axis
+    body.pos = bp + _quat_rotate(bq, dp)
+    body.quat = _quat_mul(bq, dq)
+    spec.delete(jnt)
+
+
+def _locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
+    """Values at which ``robot`` (a reduced Pinocchio model) locks the joints of ``full``.
+
+    For each joint of ``full`` not in ``robot`` the reduced model keeps a frame of the same name
+    whose world placement at ``robot.q_reference`` fixes the joint value; solved joint by joint
+    from the root outwards (Pinocchio's joint order is topological).
+    """
+    red = robot.model
+    rdata = red.createData()
+    pin.framesForwardKinematics(red, rdata, robot.q_reference)
+    fdata = full.createData()
+    q = pin.neutral(full)
+    first = 2 if robot.floating_base else 1
+    if robot.floating_base:
+        q[:7] = robot.q_reference[:7]
+    for jid in range(first, full.njoints):
+        name = full.names[jid]
+        if name in robot._joint_v_index:
+            q[full.idx_qs[jid]] = robot.q_reference[robot.joint_q_index(name)]
+    out: dict[str, float] = {}
+    for jid in range(first, full.njoints):
+        name = full.names[jid]
+        if name in robot._joint_v_index:
+            continue
+        if full.nqs[jid] != 1 or full.nvs[jid] != 1:
+            raise ModelError(f"{robot.name}: locked joint {name!r} is not a 1-DoF joint")
+        if not red.existFrame(name):
+            raise ModelError(
+                f"{robot.name}: joint {name!r} of {robot.source} is neither in the model nor a "
+                "locked-joint frame; pass locked_joints={name: value} to build_mjmodel")
+        iq = full.idx_qs[jid]
+        pin.forwardKinematics(full, fdata, q)
+        oMj0 = fdata.oMi[full.parents[jid]] * full.jointPlacements[jid]
+        target = oMj0.actInv(rdata.oMf[red.getFrameId(name)])
+        q1 = q.copy()
+        q1[iq] = 1.0
+        pin.forwardKinematics(full, fdata, q1)
+        s = pin.log6(oMj0.actInv(fdata.oMi[jid])).vector  # motion for a unit joint value
+        val = float(pin.log6(target).vector @ s / (s @ s))
+        out[name] = val
+        q[iq] = val
+    return out
+
+
+def _sole_box_tuple(frame: str, box) -> tuple[float, float, float, float, float]:
+    vals = tuple(float(x) for x in box)
+    if len(vals) not in (3, 5):
+        raise ConfigurationError(
+            f"sole box of {frame!r} must be (length_x, width_y, thickness_z) or "
+            f"(length_x, width_y, thickness_z, centre_x, centre_y) [m], got {box!r}")
+    for lbl, x in zip(("length_x", "width_y", "thickness_z"), vals[:3], strict=True):
+        if not (math.isfinite(x) and x > 0):
+            raise ConfigurationError(f"sole box of {frame!r}: {lbl} must be > 0 m, got {x}")
+    if not all(math.isfinite(x) for x in vals):
+        raise ConfigurationError(f"sole box of {frame!r}: entries must be finite, got {box!r}")
+    return vals if len(vals) == 5 else (*vals, 0.0, 0.0)
+
+
+def default_sole_boxes(robot: RobotModel) -> dict[str, tuple[float, ...]]:
+    """Sole boxes used when ``sole_boxes`` is None: Talos's two feet, if present; else none."""
+    names = set(robot.frame_names)
+    if robot.floating_base and {"left_sole_link", "right_sole_link"} <= names:
+        return {"left_sole_link": TALOS_SOLE_BOX, "right_sole_link": TALOS_SOLE_BOX}
+    return {}
+
+
+# ---------------------------------------------------------------------------- main entry
+def build_mjmodel(
+    robot: RobotModel,
+    *,
+    floor: bool = True,
+    sole_boxes: dict[str, tuple[float, ...]] | None = None,
+    friction: float = 1.0,
+    ground_solref: tuple[float, float] | None = (0.005, 1.0),
+    ground_stiffness: float | None = None,
+    ground_damping: float | None = None,
+    ground_solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0),
+    mass_scale: float = 1.0,
+    inertia_scale: float | None = None,
+    timestep: float = 1e-3,
+    integrator: str = "implicitfast",
+    cone: str = "elliptic",
+    joint_limits: bool = True,
+    joint_damping: float = 0.0,
+    joint_frictionloss: float = 0.0,
+    joint_armature: float = 0.0,
+    collision_meshes: bool = True,
+    locked_joints: dict[str, float] | None = None,
+) -> tuple[mujoco.MjModel, MjBuildInfo]:
+    """A MuJoCo model of ``robot`` with motors, sole boxes and a floor (see the module doc).
+
+    Parameters
+    ----------
+    robot: the controller's model; ``robot.source`` must be the URDF or MJCF (.xml) file.
+    floor: add the plane z = 0.
+    sole_boxes: ``{frame: (length_x, width_y, thickness_z[, centre_x, centre_y])}`` [m] in the
+        sole frame; the box's bottom face lies in the frame's z = 0 plane. None: Talos's feet
+        (:data:`TALOS_SOLE_BOX`) when the robot has them, else no boxes; ``{}``: none.
+    friction: sliding friction coefficient mu > 0 of floor and robot geoms.
+    ground_solref: (timeconst [s], dampratio) of the floor contacts (MuJoCo's default form);
+        keep timeconst >= 2 timestep. Ignored when ``ground_stiffness`` is given.
+    ground_stiffness, ground_damping: direct form, solref = (-stiffness, -damping) [N/m, N s/m].
+    ground_solimp: MuJoCo solimp of the floor contacts (dmin, dmax, width [m], mid, power).
+    mass_scale, inertia_scale: multiply every body's mass / rotational inertia (inertia_scale
+        defaults to mass_scale), as :meth:`RobotModel.scaled`: a plant with model error.
+    timestep: MuJoCo timestep [s]; integrator: "implicitfast" | "rk4" | "euler" | "implicit";
+    cone: "elliptic" | "pyramidal" friction cone.
+    joint_limits: keep the URDF joint ranges as MuJoCo limit constraints.
+    joint_damping [Nm s/rad], joint_frictionloss [Nm], joint_armature [kg m^2]: set on every
+        actuated joint (default 0 so that the dynamics equal Pinocchio's).
+    collision_meshes: load the URDF collision meshes (for falls); False drops them.
+    locked_joints: values of joints the Pinocchio model has locked; None infers them.
+
+    Raises ModelError (unusable robot source, unknown joint) and ConfigurationError / an
+    UnknownFrameError (a ModelError) listing the valid frames for bad options.
+    """
+    # ---------------- validate options before any work
+    mu = _positive("friction (mu)", friction)
+    timestep = _positive("timestep [s]", timestep)
+    mass_scale = _positive("mass_scale", mass_scale)
+    inertia_scale = mass_scale if inertia_scale is None else _positive("inertia_scale", inertia_scale)
+    if integrator not in INTEGRATORS:
+        raise ConfigurationError(f"build_mjmodel: unknown integrator {integrator!r}; use one of {list(INTEGRATORS)}")
+    if cone not in ("elliptic", "pyramidal"):
+        raise ConfigurationError(f"build_mjmodel: cone must be 'elliptic' or 'pyramidal', got {cone!r}")
+    if ground_stiffness is not None:
+        k = _positive("ground_stiffness [N/m]", ground_stiffness)
+        c = 0.0 if ground_damping is None else float(ground_damping)
+        if not (math.isfinite(c) and c >= 0):
+            raise ConfigurationError(f"build_mjmodel: ground_damping must be >= 0 N s/m, got {ground_damping!r}")
+        solref = (-k, -c)
+    else:
+        if ground_damping is not None:
+            raise ConfigurationError("build_mjmodel: ground_damping needs ground_stiffness (direct solref form)")
+        if ground_solref is None:
+            solref = (0.02, 1.0)
+        else:
+            if len(ground_solref) != 2:
+                raise ConfigurationError(f"build_mjmodel: ground_solref must be (timeconst, dampratio), got {ground_solref!r}")
+            solref = (_positive("ground_solref timeconst [s]", ground_solref[0]),
+                      _positive("ground_solref dampratio", ground_solref[1]))
+    for lbl, x in (("joint_damping", joint_damping), ("joint_frictionloss", joint_frictionloss),
+                   ("joint_armature", joint_armature)):
+        if not (math.isfinite(float(x)) and float(x) >= 0):
+            raise ConfigurationError(f"build_mjmodel: {lbl} must be >= 0, got {x!r}")
+    boxes_in = default_sole_boxes(robot) if sole_boxes is None else dict(sole_boxes)
+    boxes: dict[str, tuple[float, ...]] = {}
+    for frame, box in boxes_in.items():
+        if frame not in robot.frame_names:
+            raise UnknownFrameError(frame, robot.frame_names, what="sole frame")
+        boxes[frame] = _sole_box_tuple(frame, box)
+
+    # ---------------- parse the source
+    src = Path(robot.source) if robot.source else None
+    if src is None or not src.is_file():
+        raise ModelError(
+            f"{robot.name}: robot.source {robot.source!r} is not a URDF/MJCF file; the MuJoCo "
+            "backend builds its plant from the robot's source file")
+    dropped: list[str] = []
+    try:
+        if src.suffix.lower() == ".urdf":
+            text, dropped = _urdf_text(src, collision_meshes)
+            spec = mujoco.MjSpec.from_string(text)
+            is_urdf = True
+        elif src.suffix.lower() in (".xml", ".mjcf"):
+            spec = mujoco.MjSpec.from_file(str(src))
+            is_urdf = False
+        else:
+            raise ModelError(f"{robot.name}: source {src} is neither .urdf nor .xml (MJCF)")
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo could not parse {src}: {exc}") from exc
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE \
+        if is_urdf else spec.compiler.inertiafromgeom
+    spec.compiler.balanceinertia = False
+    spec.compiler.alignfree = False
+
+    # ---------------- root body and free joint
+    root = spec.worldbody.first_body()
+    if root is None:
+        raise ModelError(f"{src}: no body under the world body")
+    free = [j for j in spec.joints if _joint_type_name(j) == "mjJNT_FREE"]
+    if robot.floating_base:
+        if not free:
+            fj = root.add_freejoint()
+            fj.name = FREE_JOINT_NAME
+        elif len(free) > 1:
+            raise ModelError(f"{src}: {len(free)} free joints; one floating robot is supported")
+    elif free:
+        raise ModelError(f"{robot.name}: fixed-base model but {src} has a free joint {free[0].name!r}")
+
+    # ---------------- joints: keep the actuated ones, lock the rest
+    mj_joints = {j.name: j for j in spec.joints if _joint_type_name(j) != "mjJNT_FREE"}
+    missing = [n for n in robot.joint_names if n not in mj_joints]
+    if missing:
+        raise ModelError(
+            f"{robot.name}: joints {missing} of the Pinocchio model are not in {src} "
+            f"(MuJoCo joints: {sorted(mj_joints)})")
+    to_lock = [n for n in mj_joints if n not in robot._joint_v_index]
+    locked: dict[str, float] = {}
+    if to_lock:
+        if locked_joints is not None:
+            unknown = [n for n in locked_joints if n not in mj_joints]
+            if unknown:
+                raise ModelError(f"locked_joints {unknown} are not joints of {src}")
+            locked = {n: float(locked_joints[n]) for n in to_lock if n in locked_joints}
+        rest = [n for n in to_lock if n not in locked]
+        if rest:
+            if is_urdf:
+                full = pin.buildModelFromUrdf(str(src), pin.JointModelFreeFlyer()) if robot.floating_base \
+                    else pin.buildModelFromUrdf(str(src))
+            else:
+                full = pin.buildModelFromMJCF(str(src), pin.JointModelFreeFlyer()) if (
+                    robot.floating_base and not free) else pin.buildModelFromMJCF(str(src))
+            inferred = _locked_values(robot, full)
+            for n in rest:
+                if n not in inferred:
+                    raise ModelError(f"{robot.name}: cannot infer the locked value of joint {n!r}; "
+                                     "pass locked_joints={name: value}")
+                locked[n] = inferred[n]
+        for n in to_lock:
+            _lock_joint(spec, mj_joints[n], locked[n])
+    for n in robot.joint_names:
+        j = mj_joints[n]
+        j.damping = joint_damping
+        j.frictionloss = joint_frictionloss
+        j.armature = joint_armature
+        j.stiffness = 0.0
+        if not joint_limits:
+            j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+    # ---------------- masses
+    if mass_scale != 1.0 or inertia_scale != 1.0:
+        for b in spec.bodies:
+            if b.name == "world" or b is spec.worldbody:
+                continue
+            b.mass = b.mass * mass_scale
+            fi = np.asarray(b.fullinertia, float)
+            if np.all(np.isfinite(fi)) and np.any(fi != 0):
+                b.fullinertia = fi * inertia_scale
+            b.inertia = np.asarray(b.inertia, float) * inertia_scale
+
+    # ---------------- actuators (existing MJCF actuators are replaced)
+    for a in list(spec.actuators):
+        spec.delete(a)
+    for i, n in enumerate(robot.joint_names):
+        a = spec.add_actuator()
+        a.name = f"motor_{n}"
+        a.target = n
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.biastype = mujoco.mjtBias.mjBIAS_NONE
+        gp = np.zeros(len(a.gainprm))
+        gp[0] = 1.0
+        a.gainprm = gp
+        a.biasprm = np.zeros(len(a.biasprm))
+        g = np.zeros(6)
+        g[0] = 1.0
+        a.gear = g
+        lim = float(robot.effort_limit[i])
+        if math.isfinite(lim) and lim > 0:
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.ctrlrange = np.array([-lim, lim])
+        else:
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+    # ---------------- collision filtering of the robot geoms
+    sole_body_names: dict[str, str] = {}
+    for frame in boxes:
+        sole_body_names[frame] = _sole_body_name(spec, robot, frame)
+    foot_bodies = set()
+    for bname in sole_body_names.values():
+        b = spec.body(bname)
+        # the foot: the sole body up to (and including) its nearest jointed ancestor, and
+        # every joint-free body hanging from that ancestor
+        while b is not None and not list(b.joints) and b.parent is not None and b.parent.name != "world":
+            b = b.parent
+        if b is not None:
+            foot_bodies |= _rigid_subtree(b)
+    for g in spec.geoms:
+        if g.parent is spec.worldbody:
+            continue
+        if g.parent.name in foot_bodies:
+            g.contype, g.conaffinity = 0, 0
+        else:
+            g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+        g.friction = np.array([mu, 0.005, 0.0001])
+        g.solref = np.array(solref)
+        g.solimp = np.array(ground_solimp)
+
+    # ---------------- sole boxes and sites
+    for frame, (lx, ly, lz, ox, oy) in boxes.items():
+        body = spec.body(sole_body_names[frame])
+        pos, quat = _frame_in_body(spec, robot, frame, sole_body_names[frame])
+        g = body.add_geom()
+        g.name = f"sole_{frame}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = np.array([lx / 2, ly / 2, lz / 2])
+        g.pos = pos + _quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        g.quat = quat
+        g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+        g.condim = 3
+        g.friction = np.array([mu, 0.005, 0.0001])
+        g.solref = np.array(solref)
+        g.solimp = np.array(ground_solimp)
+        g.mass = 0.0
+        g.group = 3
+        g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
+        s = body.add_site()
+        s.name = f"site_{frame}"
+        s.pos = pos
+        s.quat = quat
+
+    if floor:
+        g = spec.worldbody.add_geom()
+        g.name = FLOOR_NAME
+        g.type = mujoco.mjtGeom.mjGEOM_PLANE
+        g.size = np.array([0.0, 0.0, 0.05])
+        g.contype, g.conaffinity = _FLOOR_CONTYPE, _FLOOR_CONAFFINITY
+        g.friction = np.array([mu, 0.005, 0.0001])
+        g.solref = np.array(solref)
+        g.solimp = np.array(ground_solimp)
+        g.condim = 3
+
+    # ---------------- options
+    opt = spec.option
+    opt.timestep = timestep
+    opt.integrator = INTEGRATORS[integrator]
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    opt.gravity = np.asarray(robot.model.gravity.linear, float)
+
+    try:
+        m = spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}") from exc
+
+    info = _make_info(m, robot, boxes, locked, timestep, integrator, mu, solref, dropped)
+    return m, info
+
+
+def _rigid_subtree(body) -> set[str]:
+    """Names of ``body`` and of the descendants welded to it (no joint in between)."""
+    out = {body.name}
+    for child in body.bodies:
+        if not list(child.joints):
+            out |= _rigid_subtree(child)
+    return out
+
+
+def _sole_body_name(spec: mujoco.MjSpec, robot: RobotModel, frame: str) -> str:
+    """The MuJoCo body a sole frame moves with: the body of the same name (URDF links and MJCF
+    bodies), else the body of the frame's parent joint."""
+    if spec.body(frame) is not None:
+        return frame
+    fr = robot.model.frames[robot.frame_id(frame)]
+    jname = robot.model.names[fr.parentJoint]
+    j = spec.joint(jname) if fr.parentJoint > 0 else None
+    if j is None:
+        if robot.floating_base and fr.parentJoint == 1:
+            return spec.worldbody.first_body().name
+        raise ModelError(f"{robot.name}: no MuJoCo body found for sole frame {frame!r}")
+    return j.parent.name
+
+
+def _frame_in_body(spec: mujoco.MjSpec, robot: RobotModel, frame: str, body: str) -> tuple[np.ndarray, np.ndarray]:
+    """Placement (pos, quat w,x,y,z) of a Pinocchio frame in a MuJoCo body's frame."""
+    if body == frame:
+        return np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    # compare both forward kinematics at the reference posture
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    from mptc.sim.mujoco_sim import _index_map, pin_to_mj_state
+
+    imap = _index_map(m, robot)
+    d.qpos[:], d.qvel[:] = pin_to_mj_state(imap, robot.q_reference, np.zeros(robot.nv), m.qpos0)
+    mujoco.mj_kinematics(m, d)
+    bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_reference)
+    oMf = data.oMf[robot.frame_id(frame)]
+    Rb = d.xmat[bid].reshape(3, 3)
+    pos = Rb.T @ (oMf.translation - d.xpos[bid])
+    R = Rb.T @ oMf.rotation
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, R.ravel())
+    return pos, quat
+
+
+def _make_info(m: mujoco.MjModel, robot: RobotModel, boxes, locked, timestep, integrator, mu,
+               solref, dropped) -> MjBuildInfo:
+    from mptc.sim.mujoco_sim import _index_map
+
+    imap = _index_map(m, robot)
+    act_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor_{n}")
+                        for n in robot.joint_names], dtype=int)
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME)
+    info = MjBuildInfo(
+        robot_name=robot.name,
+        floating_base=robot.floating_base,
+        joint_names=list(robot.joint_names),
+        qpos_adr=imap.qpos_adr,
+        dof_adr=imap.dof_adr,
+        actuator_ids=act_ids,
+        free_qpos_adr=imap.free_qpos_adr,
+        free_dof_adr=imap.free_dof_adr,
+        root_body=imap.root_body,
+        floor_geom=floor if floor >= 0 else None,
+        sole_frames=list(boxes),
+        sole_geoms={f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"sole_{f}") for f in boxes},
+        sole_sites={f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"site_{f}") for f in boxes},
+        sole_bodies={},
+        sole_boxes=dict(boxes),
+        locked_joints=dict(locked),
+        timestep=timestep,
+        integrator=integrator,
+        friction=mu,
+        ground_solref=tuple(solref),
+        mass_mujoco=float(m.body_mass[m.body_weldid != 0].sum()),
+        mass_pinocchio=robot.mass,
+        dropped_meshes=list(dropped),
+    )
+    info.sole_bodies = {f: int(m.geom_bodyid[g]) for f, g in info.sole_geoms.items()}
+    return info
+
+
+def mj_body_name(m: mujoco.MjModel, body_id: int) -> str:
+    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(body_id)) or f"body{body_id}"
+
+
+__all__ = ["build_mjmodel", "MjBuildInfo", "TALOS_SOLE_BOX", "FREE_JOINT_NAME", "FLOOR_NAME",
+           "INTEGRATORS", "default_sole_boxes", "mj_body_name"]

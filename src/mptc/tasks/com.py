@@ -1,0 +1,50 @@
+"""Centre-of-mass task: the CoM position [m] in world axes, any of its axes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mptc.errors import TaskReferenceError
+from mptc.model import RobotModel, centroidal
+from mptc.references import Constant, VectorReference
+from mptc.tasks.base import Task, TaskEval
+
+_AXES = ("x", "y", "z")
+
+
+class CoMTask(Task):
+    """x_k = com(q) (rows ``axes`` of x, y, z); J_k = J_com, Jdot_k = d/dt J_com from the
+    centroidal momentum matrix (h_lin = m J_com v). Default reference: the CoM at
+    ``model.q_reference``."""
+
+    def __init__(self, model: RobotModel, reference: VectorReference | None = None,
+                 axes: list[str] | tuple[str, ...] = _AXES, name: str = "com") -> None:
+        bad = [a for a in axes if a not in _AXES]
+        if bad or not axes or len(set(axes)) != len(axes):
+            raise TaskReferenceError(f"task {name!r}: axes must be distinct entries of {list(_AXES)}")
+        self.name = name
+        self.axes = [a for a in _AXES if a in axes]
+        self.rows = np.array([_AXES.index(a) for a in self.axes])
+        self.dim = len(self.rows)
+        if reference is None:
+            import pinocchio as pin
+
+            reference = Constant(pin.centerOfMass(model.model, model.model.createData(),
+                                                  model.q_reference))
+        self.set_reference(reference)
+
+    def set_reference(self, reference: object) -> None:
+        if not isinstance(reference, VectorReference) or reference.size != 3:
+            raise TaskReferenceError(f"task {self.name!r}: reference must be a VectorReference of size 3")
+        self.reference = reference
+
+    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+        ct = centroidal(model)
+        x_ref, xd_ref, xdd_ref = self.reference(t)
+        r = self.rows
+        J = ct.Jcom[r]
+        return TaskEval(x_err=(x_ref - ct.com)[r], xd_err=xd_ref[r] - J.dot(model.v),
+                        xd_ref=xd_ref[r], xdd_ref=xdd_ref[r], J=J, Jdot=ct.Jdot_com[r])
+
+    def row_labels(self) -> list[str]:
+        return [f"{self.name}.{a}" for a in self.axes]

@@ -1,0 +1,181 @@
+"""QP over joint torques and contact wrenches (eqs. 48-50), contacts, floating-base tasks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mptc import CartesianTask, Controller, IDLaw, JointTask, MPTCLaw, PostureTask, TaskStack, robots
+from mptc.contacts import PointContact, SurfaceContact
+from mptc.controller import QPController
+from mptc.errors import ConfigurationError, UnknownFrameError
+from mptc.model import centroidal
+from mptc.tasks import AngularMomentumTask, CoMTask
+
+SOLE = (0.18, 0.11)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return robots.load("talos")
+
+
+def _talos_stack(model):
+    s = TaskStack(model)
+    s.add(CoMTask(model), MPTCLaw(3000, 1000), 10.0)
+    s.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), 0.1)
+    s.add(CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"), MPTCLaw(300, 40))
+    s.add(PostureTask(model), MPTCLaw(50, 5), 0.1)
+    for side in ("left", "right"):
+        s.add(CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
+              MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3), 100.0)
+    return s
+
+
+def _contacts(model, **kw):
+    return [SurfaceContact(model, f"{s}_sole_link", *SOLE, name=f"{s}_sole", **kw)
+            for s in ("left", "right")]
+
+
+def test_com_task_jacobians_match_finite_differences(talos, rng):
+    q = pin.integrate(talos.model, talos.q_reference, 0.1 * rng.standard_normal(talos.nv))
+    v = rng.standard_normal(talos.nv)
+    talos.update(q, v)
+    ct = centroidal(talos)
+    data = talos.model.createData()
+    assert np.allclose(ct.com, pin.centerOfMass(talos.model, data, q), atol=1e-12)
+    h = 1e-6
+
+    def Jc(qq):
+        return pin.jacobianCenterOfMass(talos.model, talos.model.createData(), qq)
+
+    fd = (Jc(pin.integrate(talos.model, q, h * v)) - Jc(pin.integrate(talos.model, q, -h * v))) / (2 * h)
+    assert np.allclose(ct.Jcom, Jc(q), atol=1e-12)
+    assert np.abs(ct.Jdot_com - fd).max() < 1e-6 * max(1.0, np.abs(fd).max())
+    # angular momentum of the task equals Pinocchio's centroidal momentum
+    hg = pin.computeCentroidalMomentum(talos.model, talos.model.createData(), q, v)
+    ev = AngularMomentumTask(talos).evaluate(talos, 0.0)
+    assert np.allclose(-ev.xd_err, hg.angular, atol=1e-9)
+
+
+def test_qp_without_active_inequality_equals_pseudo_inverse(rng):
+    """Fully actuated robot, no contacts, generous torque limits: QP (eq. 50) = eq. (36)."""
+    model = robots.load("panda")
+    s = TaskStack(model)
+    s.add(CartesianTask(model, "panda_hand", name="hand"), MPTCLaw([800] * 3 + [50] * 3, [80] * 3 + [5] * 3))
+    s.add(JointTask(model, model.joint_names[:4], name="j4"), MPTCLaw(100, 10), 0.5)
+    s.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
+    pinv = Controller(s)
+    qp = QPController(s, [], torque_limits=np.full(model.n_act, 1e4), eps=1e-14)
+    for _ in range(5):
+        q = model.q_reference + 0.2 * rng.standard_normal(model.nq)
+        v = rng.standard_normal(model.nv)
+        a = pinv.compute(q, v, 0.3).tau
+        b = qp.compute(q, v, 0.3)
+        assert b.status == "ok"
+        assert np.abs(a - b.tau).max() <= 1e-6 * max(1.0, np.abs(a).max())
+
+
+def _check_constraints(sol, contacts, tau_max, tol=1e-6):
+    for c, w in zip(contacts, sol.wrenches, strict=True):
+        fx, fy, fz, mx, my, mz = w
+        assert fz >= c.f_min - tol
+        assert abs(fx) <= c.mu * fz + tol and abs(fy) <= c.mu * fz + tol
+        assert abs(my) <= c.half_length * fz + tol and abs(mx) <= c.half_width * fz + tol
+        assert abs(mz) <= c.mu_yaw * fz + tol
+    assert (np.abs(sol.tau_j) <= tau_max + tol).all()
+
+
+def test_contact_and_torque_limits_hold_in_every_solution(talos, rng):
+    model = talos
+    contacts = _contacts(model)
+    ctrl = QPController(_talos_stack(model), contacts)
+    n_active_limits = 0
+    for i in range(25):
+        q = pin.integrate(model.model, model.q_reference, 0.05 * rng.standard_normal(model.nv))
+        v = 0.5 * rng.standard_normal(model.nv)
+        res = ctrl.compute(q, v, 0.01 * i)
+        assert res.status == "ok"
+        assert np.isfinite(res.tau).all()
+        _check_constraints(res, contacts, model.effort_limit)
+        n_active_limits += int((np.abs(res.tau_j) >= model.effort_limit - 1e-6).any())
+    # generalized force = S^T tau_j + sum L^T w (eq. 48)
+    U = ctrl.qp.actuation(0.0)
+    assert np.allclose(res.tau, U.dot(np.concatenate([res.tau_j, *res.wrenches])))
+
+
+def test_contact_forces_carry_the_weight_at_rest(talos):
+    ctrl = QPController(_talos_stack(talos), _contacts(talos))
+    res = ctrl.compute(talos.q_reference, np.zeros(talos.nv), 0.0)
+    fz = sum(w[2] for w in res.wrenches)
+    assert abs(fz / (talos.mass * 9.81) - 1.0) < 0.02
+
+
+#: largest torque change per 1 ms tick while a contact ramps out over 0.2 s and back in [Nm]
+RAMP_STEP_BOUND_NM = 5.0
+
+
+def test_release_and_reactivate_contact_without_torque_jump(talos):
+    contacts = _contacts(talos)
+    ctrl = QPController(_talos_stack(talos), contacts)
+    q, v = talos.q_reference, np.zeros(talos.nv)
+    contacts[1].ramp_to(0.0, t0=0.1, duration=0.2)
+    taus, fz = [], []
+    for i in range(700):
+        t = 0.001 * i
+        if i == 400:
+            contacts[1].ramp_to(1.0, t0=t, duration=0.2)
+        res = ctrl.compute(q, v, t)
+        assert res.status == "ok"
+        taus.append(res.tau_j.copy())
+        fz.append(res.wrenches[1][2])
+    steps = np.abs(np.diff(np.array(taus), axis=0)).max()
+    assert steps <= RAMP_STEP_BOUND_NM
+    assert abs(fz[350]) < 1e-6  # released: the right sole carries nothing
+    assert fz[-1] > 100.0  # re-activated
+    # an instantaneous release jumps by far more than the bound: the ramp is what helps
+    contacts[1].ramp_to(0.0, t0=1.0, duration=0.0)
+    a = ctrl.compute(q, v, 0.999).tau_j
+    b = ctrl.compute(q, v, 1.0).tau_j
+    assert np.abs(a - b).max() > RAMP_STEP_BOUND_NM
+
+
+def test_rigid_contact_rows_keep_the_soles_still(talos):
+    ctrl = QPController(_talos_stack(talos), _contacts(talos), rigid_contacts=True)
+    q, v = talos.q_reference, np.zeros(talos.nv)
+    res = ctrl.compute(q, v, 0.0)
+    assert res.status == "ok"
+    terms = talos.terms
+    qdd = terms.Minv.dot(res.tau - terms.C.dot(v) - terms.tau_g)
+    for side in ("left", "right"):
+        ft = talos.frame(talos.frame_id(f"{side}_sole_link"))
+        assert np.abs(ft.J.dot(qdd) + ft.Jdot.dot(v)).max() < 1e-6
+
+
+def test_contact_input_errors(talos):
+    with pytest.raises(UnknownFrameError, match="left_sole_link"):
+        SurfaceContact(talos, "left_soul_link", *SOLE)
+    with pytest.raises(ConfigurationError, match="length and width"):
+        SurfaceContact(talos, "left_sole_link", 0.0, 0.1)
+    with pytest.raises(ConfigurationError, match="mu"):
+        SurfaceContact(talos, "left_sole_link", *SOLE, mu=0.0)
+    with pytest.raises(ConfigurationError, match="mu"):
+        PointContact(talos, "left_sole_link", mu=-1.0)
+    with pytest.raises(ConfigurationError, match="backend"):
+        QPController(_talos_stack(talos), _contacts(talos), backend="nope")
+
+
+def test_qp_failure_holds_previous_command_and_is_counted(talos):
+    contacts = _contacts(talos)
+    ctrl = QPController(_talos_stack(talos), contacts)
+    q, v = talos.q_reference, np.zeros(talos.nv)
+    good = ctrl.compute(q, v, 0.0)
+    # infeasible: a normal force of at least 1e5 N with f_max = 5e3 N
+    for c in contacts:
+        c.f_min = 1e5
+    bad = ctrl.compute(q, v, 0.001)
+    assert bad.status.startswith("failed")
+    assert np.isfinite(bad.tau).all()
+    assert np.allclose(bad.tau_j, good.tau_j)
+    assert ctrl.qp.failures == 1
