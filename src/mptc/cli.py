@@ -12,6 +12,12 @@ from mptc.errors import MptcError
 
 SUMMARY_KEYS = (
     "diverged_at_s",
+    "fell",
+    "largest_survived_push_Ns",
+    "max_com_error_m",
+    "max_foot_slip_m",
+    "contact_force_sum_over_weight",
+    "qp_failures",
     "max_untouched_group_deviation_rad",
     "max_lyapunov_rate_between_events",
     "max_lyapunov_increase_between_events",

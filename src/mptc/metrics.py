@@ -66,7 +66,9 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
     checks = []
     for chk in sc.decoupling_checks:
         spec = next(x for x in sc.tasks if x.name == chk.group)
-        joints = model.joint_names if getattr(spec, "joints", None) == "all" else spec.joints
+        from mptc.scenarios.loader import expand_joints
+
+        joints = expand_joints(spec.joints, model)
         qi, _ = model.joint_indices(list(joints))
         twin = twins[chk.event]
         n = min(len(twin["t"]), len(t))

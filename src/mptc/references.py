@@ -77,20 +77,36 @@ class MinimumJerk(VectorReference):
 
 
 class Sinusoid(VectorReference):
-    """x_ref = offset + amplitude * sin(2 pi f t + phase), per component (f in Hz)."""
+    """x_ref = offset + r(t) amplitude sin(2 pi f t + phase), per component (f in Hz).
 
-    def __init__(self, offset: object, amplitude: object, frequency: object, phase: object = 0.0) -> None:
+    ``ramp`` [s] > 0 fades the amplitude in with the minimum-jerk profile r(t) (r = 1 after
+    ``ramp``), so a robot at rest can start following without a velocity step.
+    """
+
+    def __init__(self, offset: object, amplitude: object, frequency: object, phase: object = 0.0,
+                 ramp: float = 0.0) -> None:
         self.offset = _vec("sine offset", offset)
         n = self.offset.size
         self.amplitude = _vec("sine amplitude", amplitude, n)
         self.omega = 2 * np.pi * _vec("sine frequency", frequency, n)
         self.phase = _vec("sine phase", phase, n)
+        if not ramp >= 0:
+            raise TaskReferenceError(f"sine ramp must be >= 0 s, got {ramp}")
+        self.ramp = float(ramp)
         self.size = n
 
     def __call__(self, t: float) -> Triple:
         arg = self.omega * t + self.phase
         s, c = np.sin(arg), np.cos(arg)
         a, w = self.amplitude, self.omega
+        if self.ramp > 0.0 and t < self.ramp:
+            T = self.ramp
+            u = max(t, 0.0) / T
+            r = u**3 * (10 - 15 * u + 6 * u**2)
+            dr = 30 * u**2 * (1 - u) ** 2 / T
+            ddr = 60 * u * (1 - 3 * u + 2 * u**2) / T**2
+            return (self.offset + r * a * s, a * (dr * s + r * w * c),
+                    a * (ddr * s + 2 * dr * w * c - r * w * w * s))
         return self.offset + a * s, a * w * c, -a * w * w * s
 
 

@@ -43,6 +43,9 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
     by_name = {e.task.name: e.task for e in built.stack.entries}
     frames = [c.frame for c in contacts]
     perturb = [e for e in sched.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+    from mptc.sim.mujoco_build import mj_body_name
+
+    sole_bodies = {mj_body_name(sim.model, b) for b in sim.info.sole_bodies.values()}
     sim.reset(built.q0, built.v0)
     bar = tqdm(total=n, desc=label or sc.name, unit="tick", delay=1.0, disable=not progress,
                leave=False)
@@ -107,7 +110,7 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
             log["activation"][row, k] = c.activation(t)
         log["qp_ok"][row] = res.status == "ok"
         log["base_height"][row] = q[2]
-        log["other_contact"][row] = bool(sim.touching_floor() - sim.sole_bodies)
+        log["other_contact"][row] = bool(sim.touching_floor() - sole_bodies)
         log["tick_us"][row] = tick
         row += 1
         bar.update(1)

@@ -148,6 +148,9 @@ class _Layout:
             psimask[a:b, a:b] = e.weight
             S[a:b, k] = 1.0
         self.mask, self.psimask, self.S = mask, psimask, S
+        # row i belongs to task row_task[i]: flat index of (i, row_task[i]) in an (n x m) array
+        row_task = S.argmax(axis=1) if n else np.zeros(0, dtype=int)
+        self.row_task_flat = np.arange(n) * m + row_task
         self.K = block_diag([e.law.K for e in entries])
         self.D = block_diag([e.law.D for e in entries])
         self.KD = np.hstack((self.K, self.D))
@@ -158,6 +161,19 @@ class _Layout:
         self.all_fast = all(self.fast)
         self.passive_law = [isinstance(e.law, MPTCLaw) for e in entries]
         self.all_passive = all(self.passive_law)
+        # ID laws with IDLaw's own desired_force: evaluated for all their rows at once
+        self.id_vec = [not p and isinstance(e.law, IDLaw)
+                       and type(e.law).desired_force is IDLaw.desired_force
+                       for p, e in zip(self.passive_law, entries, strict=True)]
+        self.id_tasks = [(k, a, b, e.law) for k, ((a, b), e, iv)
+                         in enumerate(zip(self.bounds, entries, self.id_vec, strict=True)) if iv]
+        self.id_rows = np.array([i for (_, a, b, _) in self.id_tasks for i in range(a, b)],
+                                dtype=int)
+        self.other_nonpassive = [not p and not iv for p, iv
+                                 in zip(self.passive_law, self.id_vec, strict=True)]
+        self.any_other_nonpassive = any(self.other_nonpassive)
+        self._id_key: list[tuple[object, object]] | None = None
+        self._id_gains: np.ndarray | None = None
         if self.W_user is not None:
             if self.W_user.shape != (n, n):
                 raise GainError(f"user weighting matrix must be {n}x{n}, got {self.W_user.shape}")
@@ -170,6 +186,21 @@ class _Layout:
             self.W_const.setflags(write=False)
         for arr in (self.mask, self.psimask, self.S, self.K, self.D, self.KD, self.zeros, self.psi):
             arr.setflags(write=False)
+
+    def id_gains(self) -> np.ndarray:
+        """[P_ID | D_ID] of the vectorised ID laws' rows (zeros elsewhere), (n x 2n); rebuilt
+        when a law's kp or kd is replaced (e.g. by IDLaw.match_gains)."""
+        key = [(law.kp, law.kd) for (_, _, _, law) in self.id_tasks]
+        old = self._id_key
+        if (old is None or any(kp is not kp0 or kd is not kd0
+                               for (kp, kd), (kp0, kd0) in zip(key, old, strict=True))):
+            n = self.n
+            G = np.zeros((n, 2 * n))
+            for (_, a, b, _), (kp, kd) in zip(self.id_tasks, key, strict=True):
+                G[a:b, a:b] = kp
+                G[a:b, n + a : n + b] = kd
+            self._id_key, self._id_gains = key, G
+        return self._id_gains
 
     def matches(self, stack: TaskStack) -> bool:
         entries = stack.entries
@@ -243,20 +274,39 @@ class StackedTerms:
         self.ts = ts = stacked_task_space(terms.Minv, terms.C, J, self.Jdot, v, lay.bounds,
                                           lay.mask)
         # eq. (17) for all tasks: T tau_g + Mk (Qv + xdd_ref) + (Ck + D) xd_err + K x_err,
-        # with K x_err + D xd_err = [K | D] [x_err; xd_err] in one product
-        f = lay.KD.dot(buf[: 2 * n])
-        f += ts.T.dot(terms.tau_g)
-        f += ts.Mk.dot(ts.Qv + xdd_ref)
-        f += (ts.Ck * lay.mask).dot(xd)
+        # with K x_err + D xd_err = [K | D] [x_err; xd_err] in one product. Only the diagonal
+        # blocks of Ck = Mk Q T^T act: C_k xd_k = M_k y_k with y_k = Q_k (T_k^T xd_k), all
+        # T_k^T xd_k in one product (column k: task k's rows of xd), so
+        # Mk (Qv + xdd_ref) + C xd = Mk (Qv + xdd_ref + y) (Mk is block diagonal).
+        T = ts.T
+        xs2 = buf[: 2 * n]
+        f = lay.KD.dot(xs2)
+        Ttau_g = T.dot(terms.tau_g)
+        f += Ttau_g
+        base = ts.Qv + xdd_ref
+        y = ts.Q.dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
+        y += base
+        f += ts.Mk.dot(y)
         self.f_passive = f
         if lay.all_passive:
             self.f_des = f
         else:
             f_des = f.copy()
-            for k, (e, passive) in enumerate(zip(entries, lay.passive_law, strict=True)):
-                if not passive:
-                    a, b = lay.bounds[k]
-                    f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
+            if lay.id_tasks:
+                # eq. (52) as a force: T tau_g + Mk (Qv + xdd_ref + D_ID xd_err + P_ID x_err)
+                for _, a, b, law in lay.id_tasks:
+                    if law.kp is None or law.kd is None:
+                        law.match_gains(ts.Li[a:b, a:b])
+                base += lay.id_gains().dot(xs2)
+                f_id = ts.Mk.dot(base)
+                f_id += Ttau_g
+                rows = lay.id_rows
+                f_des[rows] = f_id[rows]
+            if lay.any_other_nonpassive:
+                for k, (e, other) in enumerate(zip(entries, lay.other_nonpassive, strict=True)):
+                    if other:
+                        a, b = lay.bounds[k]
+                        f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
             self.f_des = f_des
         mode = lay.mode
         if mode == "pwow":

@@ -52,19 +52,32 @@ class StackedTaskSpace:
     * ``Mk`` is block diagonal: block k is the task's M_k (eq. 9), from one Cholesky solve
       of the block-diagonal Li, with the same conditioning test and damping as
       :func:`mptc.linalg.damped_spd_inverse` applied per block;
-    * ``Ck = Mk G T^T`` with G = J M^-1 C - Jdot is the full product: its diagonal blocks
-      are the tasks' C_k (eq. 11).
+    * ``Ck = Mk Q T^T`` with Q = J M^-1 C - Jdot (``Q``, the stacked Q_k of eq. 6) is the
+      full product: its diagonal blocks are the tasks' C_k (eq. 11). It is computed on first
+      access (the control tick itself only needs its diagonal blocks applied to a vector,
+      see :class:`mptc.stack.StackedTerms`) when ``Q`` is given instead of ``Ck``.
 
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
 
-    __slots__ = ("JMinv", "Li", "Mk", "T", "Qv", "Ck", "damped", "bounds")
+    __slots__ = ("JMinv", "Li", "Mk", "T", "Qv", "Q", "_Ck", "damped", "bounds")
 
     def __init__(self, JMinv: np.ndarray, Li: np.ndarray, Mk: np.ndarray, T: np.ndarray,
-                 Qv: np.ndarray, Ck: np.ndarray, damped: list[bool],
-                 bounds: list[tuple[int, int]]) -> None:
-        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self.Ck = JMinv, Li, Mk, T, Qv, Ck
+                 Qv: np.ndarray, Ck: np.ndarray | None, damped: list[bool],
+                 bounds: list[tuple[int, int]], Q: np.ndarray | None = None) -> None:
+        if Ck is None and Q is None:
+            raise ValueError("StackedTaskSpace needs Ck or Q")
+        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self._Ck = JMinv, Li, Mk, T, Qv, Ck
+        self.Q = Q
         self.damped, self.bounds = damped, bounds
+
+    @property
+    def Ck(self) -> np.ndarray:
+        """Mk Q T^T (n_T,all x n_T,all), computed once, on first access."""
+        Ck = self._Ck
+        if Ck is None:
+            Ck = self._Ck = self.Mk.dot(self.Q).dot(self.T.T)
+        return Ck
 
     def block(self, k: int) -> TaskSpace:
         """Task k's terms (views into the stacked arrays)."""
@@ -111,4 +124,4 @@ def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.
     T = Mk.dot(JMinv)
     G = JMinv.dot(C)
     G -= Jdot  # Q_k = J M^-1 C - Jdot (eq. 6), all rows
-    return StackedTaskSpace(JMinv, Li, Mk, T, G.dot(v), Mk.dot(G).dot(T.T), damped, bounds)
+    return StackedTaskSpace(JMinv, Li, Mk, T, G.dot(v), None, damped, bounds, Q=G)

@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import yaml
+import fnmatch
 from pydantic import ValidationError
 
 from mptc import references as refs
 from mptc.controller import Controller
-from mptc.errors import MptcError, ScenarioError
+from mptc.errors import MptcError, ScenarioError, UnknownJointError
 from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.robots import load as load_robot
@@ -162,14 +163,22 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
         if sim_spec.type == "mujoco":
             from mptc.sim.mujoco_sim import MujocoSimulator
 
-            sim = MujocoSimulator.from_scenario(plant, sim_spec, contacts, scenario)
+            g = sim_spec.ground
+            ground = {k: v for k, v in (("ground_stiffness", g.stiffness),
+                                        ("ground_damping", g.damping)) if v is not None}
+            sim = MujocoSimulator(load_robot(scenario.robot), sim_spec.dt, sim_spec.substeps,
+                                  friction=g.friction, mass_scale=p.mass_scale,
+                                  inertia_scale=p.inertia_scale,
+                                  joint_damping=p.viscous_friction,
+                                  joint_frictionloss=p.coulomb_friction, **ground)
         else:
             sim = PinocchioSimulator(plant, sim_spec.dt, sim_spec.integrator,
                                      p.viscous_friction, p.coulomb_friction)
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "simulator") from None
     schedule = EventSchedule(events)
-    sim.set_perturbations([e for e in events if isinstance(e, (TorqueOffset, ExternalWrench))])
+    if sim_spec.type == "pinocchio":
+        sim.set_perturbations([e for e in events if isinstance(e, (TorqueOffset, ExternalWrench))])
     return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname)
 
 
@@ -224,14 +233,31 @@ def vector_reference(spec: object, at_ref: np.ndarray, at_init: np.ndarray, file
     assert isinstance(spec, S.SineRef)
     off = _resolve(spec.offset, at_ref, at_init, n, file, f"{key}.offset")
     try:
-        return refs.Sinusoid(off, spec.amplitude, spec.frequency, spec.phase)
+        return refs.Sinusoid(off, spec.amplitude, spec.frequency, spec.phase, spec.ramp)
     except MptcError as exc:
         raise ScenarioError(str(exc), file, key) from None
 
 
+def expand_joints(joints: list[str] | str, model: RobotModel) -> list[str]:
+    """Joint names from a list that may hold shell-style patterns ("leg_*"), or "all"."""
+    if joints == "all":
+        return list(model.joint_names)
+    out: list[str] = []
+    for pat in joints:
+        if any(ch in pat for ch in "*?["):
+            hit = [j for j in model.joint_names if fnmatch.fnmatchcase(j, pat)]
+            if not hit:
+                raise UnknownJointError(pat, model.joint_names)
+            out += [j for j in hit if j not in out]
+        else:
+            model.joint_v_index(pat)
+            out.append(pat)
+    return out
+
+
 def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: str) -> Task:
     if isinstance(spec, S.JointTaskSpec):
-        joints = model.joint_names if spec.joints == "all" else spec.joints
+        joints = expand_joints(spec.joints, model)
         task = JointTask(model, list(joints), name=spec.name)
         task.set_reference(vector_reference(spec.reference, model.q_reference[task.q_idx],
                                             q0[task.q_idx], file, f"{key}.reference"))
@@ -316,7 +342,7 @@ def _event(ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndar
             if not isinstance(spec, S.JointTaskSpec):
                 raise ScenarioError("a velocity jump by task needs a joint task; give 'joints'", file,
                                     f"{key}.task")
-            joints = model.joint_names if spec.joints == "all" else spec.joints
+            joints = expand_joints(spec.joints, model)
         else:
             joints = ev.joints or []
         _, vi = model.joint_indices(list(joints))
@@ -327,7 +353,7 @@ def _event(ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndar
                                 f"{key}.task")
         spec = next(t for t in scenario.tasks if t.name == ev.task)
         if isinstance(spec, S.JointTaskSpec):
-            joints = model.joint_names if spec.joints == "all" else spec.joints
+            joints = expand_joints(spec.joints, model)
             qi, _ = model.joint_indices(list(joints))
             ref = vector_reference(ev.reference, model.q_reference[qi], q0[qi], file, f"{key}.reference")
         else:

@@ -48,6 +48,7 @@ class SineRef(Strict):
     amplitude: Vector | float
     frequency: Vector | float = Field(description="[Hz]")
     phase: Vector | float = 0.0
+    ramp: float = Field(0.0, ge=0, description="[s] fade the amplitude in (minimum jerk)")
 
 
 VectorRef = Annotated[ConstantRef | MinJerkRef | SineRef, Field(discriminator="type")]

@@ -27,7 +27,8 @@ tasks:
     K: 3000                # [N/m]
     D: 1000                # [Ns/m]
     weight: 10.0
-    reference: {type: sine, offset: reference, amplitude: [0.0, 0.05, 0.0], frequency: 0.5}
+    reference: {type: sine, offset: reference, amplitude: [0.0, 0.05, 0.0], frequency: 0.5,
+                ramp: 1.0}
   - name: angular_momentum
     type: angular_momentum
     K: 1
@@ -41,11 +42,19 @@ tasks:
     K: 300                 # [Nm/rad]
     D: 40
     weight: 1.0
-  - name: posture
+  # posture in two tasks (like the paper's TORO experiment): the light upper-body joints
+  # (grippers: (M^-1)_jj ~ 900 1/(kg m^2)) need small damping for a 1 kHz sampled loop
+  - name: posture_legs
     type: joint
-    joints: all
+    joints: ["leg_*"]
     K: 50                  # [Nm/rad]
-    D: 5
+    D: 5                   # [Nms/rad]
+    weight: 0.1
+  - name: posture_upper
+    type: joint
+    joints: ["torso_*", "arm_*", "gripper_*", "head_*"]
+    K: 30
+    D: 0.5
     weight: 0.1
   - name: left_foot
     type: cartesian

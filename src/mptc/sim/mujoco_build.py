@@ -21,10 +21,11 @@ plant for contact simulation:
   is the footprint of the bottom centimetre of Talos's own foot collision mesh
   (``ankle_X_collision.stl``: x in [-0.1134, 0.1003] m, y in [-0.0672, 0.0672] m in the sole
   frame), i.e. the real foot plate (~0.20 m x 0.13 m).
-* **Floor and collisions.** A plane at z = 0 (``floor=True``). Contacts: floor <-> sole boxes
-  and floor <-> every other robot collision geom (the URDF collision meshes, loaded with
-  ``package://`` paths rewritten to the example-robot-data folder; meshes that cannot be found
-  are dropped), so that a fall is both physical and detectable; no robot self-collision.
+* **Floor and collisions.** A plane at z = 0 (default for floating-base robots). Contacts:
+  floor <-> sole boxes and floor <-> every other robot collision geom (the URDF collision
+  meshes, loaded with ``package://`` paths rewritten to the example-robot-data folder; meshes
+  that cannot be found are dropped), so that a fall is both physical and detectable; no robot
+  self-collision.
   The foot's own collision mesh is disabled: the sole box stands for the foot.
 * **Ground contact.** Friction ``mu`` (sliding; MuJoCo combines geom frictions by max, both
   sides get ``mu``), ``condim`` 3 (point contacts with friction; a box on a plane gets up to
@@ -34,8 +35,14 @@ plant for contact simulation:
   MuJoCo's direct form ``solref=(-stiffness, -damping)``.
 
 Integrator: ``"implicitfast"`` (default) or ``"rk4"``, ``"euler"``, ``"implicit"``; timestep
-default 1 ms. Measured for a standing Talos with a stiff joint PD (Kp 1000 Nm/rad, 1 ms):
-see ``MujocoSimulator`` and ``tests/test_mujoco.py``.
+default 1 ms. Measured (2 s of a standing Talos, joint PD Kp 1000 Nm/rad on legs and torso plus
+gravity compensation, 1 kHz): implicitfast, euler and rk4 all keep both feet flat with the
+same contact force (sum 1.001 x weight, step-to-step jitter 0.7 N at solref 0.005 s; 1.3 N at
+0.002 s; 0.3 N at 0.02 s) and the same penetration (0.18 mm at 0.005 s; 0.8 mm at 0.02 s);
+rk4 costs ~3-4x more per step (~130-190 us vs ~40-60 us), so implicitfast is the default.
+Elliptic and pyramidal cones behave the same here. (Joint damping lives in the controller, not
+in MuJoCo, so implicitfast's implicit damping does not help it: a 1 kHz PD with Kd dt / M_ii > 2
+on light joints -- Talos grippers and wrists with Kd = 63 -- chatters in every integrator.)
 """
 
 from __future__ import annotations
@@ -97,7 +104,9 @@ class MjBuildInfo:
     sole_geoms: dict[str, int] = field(default_factory=dict)  # frame -> box geom id
     sole_sites: dict[str, int] = field(default_factory=dict)  # frame -> site id at frame origin
     sole_bodies: dict[str, int] = field(default_factory=dict)  # frame -> body id
-    sole_boxes: dict[str, tuple[float, ...]] = field(default_factory=dict)  # frame -> (lx,ly,lz,ox,oy)
+    sole_boxes: dict[str, tuple[float, ...]] = field(
+        default_factory=dict
+    )  # frame -> (lx,ly,lz,ox,oy)
     locked_joints: dict[str, float] = field(default_factory=dict)  # removed joint -> value
     timestep: float = 1e-3
     integrator: str = "implicitfast"
@@ -113,15 +122,19 @@ def _positive(name: str, value: float) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"build_mjmodel: {name} must be a positive number, got {value!r}") from None
+        raise ConfigurationError(
+            f"build_mjmodel: {name} must be a positive number, got {value!r}"
+        ) from None
     if not (math.isfinite(x) and x > 0):
-        raise ConfigurationError(f"build_mjmodel: {name} must be a finite number > 0, got {value!r}")
+        raise ConfigurationError(
+            f"build_mjmodel: {name} must be a finite number > 0, got {value!r}"
+        )
     return x
 
 
 def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | None:
     if filename.startswith("package://"):
-        rel = filename[len("package://"):]
+        rel = filename[len("package://") :]
         for root in search:
             p = root / rel
             if p.is_file():
@@ -135,7 +148,7 @@ def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | N
                     return p
         return None
     if filename.startswith("file://"):
-        filename = filename[len("file://"):]
+        filename = filename[len("file://") :]
     p = Path(filename)
     if not p.is_absolute():
         p = urdf_dir / p
@@ -169,7 +182,11 @@ def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
             mesh = col.find("geometry/mesh")
             if mesh is None:
                 continue
-            found = _resolve_mesh(mesh.get("filename", ""), path.parent, search) if collision_meshes else None
+            found = (
+                _resolve_mesh(mesh.get("filename", ""), path.parent, search)
+                if collision_meshes
+                else None
+            )
             if found is None:
                 if collision_meshes:
                     dropped.append(mesh.get("filename", ""))
@@ -179,11 +196,19 @@ def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
     for old in root.findall("mujoco"):
         root.remove(old)
     mj = ET.Element("mujoco")
-    ET.SubElement(mj, "compiler", {
-        "strippath": "false", "discardvisual": "true", "fusestatic": "false",
-        "inertiafromgeom": "false", "balanceinertia": "false", "alignfree": "false",
-        "angle": "radian",
-    })
+    ET.SubElement(
+        mj,
+        "compiler",
+        {
+            "strippath": "false",
+            "discardvisual": "true",
+            "fusestatic": "false",
+            "inertiafromgeom": "false",
+            "balanceinertia": "false",
+            "alignfree": "false",
+            "angle": "radian",
+        },
+    )
     root.insert(0, mj)
     return ET.tostring(root, encoding="unicode"), dropped
 
@@ -208,7 +233,9 @@ def _lock_joint(spec: mujoco.MjSpec, jnt, value: float) -> None:
     """Weld the joint's body to its parent at joint value ``value`` and delete the joint."""
     body = jnt.parent
     if _joint_type_name(jnt) not in ("mjJNT_HINGE", "mjJNT_SLIDE"):
-        raise ModelError(f"cannot lock MuJoCo joint {jnt.name!r} of type {jnt.type}: only hinge/slide")
+        raise ModelError(
+            f"cannot lock MuJoCo joint {jnt.name!r} of type {jnt.type}: only hinge/slide"
+        )
     axis = np.asarray(jnt.axis, float)
     axis = axis / np.linalg.norm(axis)
     p = np.asarray(jnt.pos, float)
@@ -258,7 +285,8 @@ def _locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
         if not red.existFrame(name):
             raise ModelError(
                 f"{robot.name}: joint {name!r} of {robot.source} is neither in the model nor a "
-                "locked-joint frame; pass locked_joints={name: value} to build_mjmodel")
+                "locked-joint frame; pass locked_joints={name: value} to build_mjmodel"
+            )
         iq = full.idx_qs[jid]
         pin.forwardKinematics(full, fdata, q)
         oMj0 = fdata.oMi[full.parents[jid]] * full.jointPlacements[jid]
@@ -273,18 +301,30 @@ def _locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
     return out
 
 
+def _link_frames(robot: RobotModel) -> list[str]:
+    """Frames that can carry a sole: links and operational frames (not joint frames)."""
+    skip = (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+    return [f.name for f in robot.model.frames if f.type not in skip and f.name != "universe"]
+
+
 def _sole_box_tuple(frame: str, box) -> tuple[float, float, float, float, float]:
-    vals = tuple(float(x) for x in box)
+    try:
+        vals = tuple(float(x) for x in box)
+    except (TypeError, ValueError):
+        vals = ()
     if len(vals) not in (3, 5):
         raise ConfigurationError(
             f"sole box of {frame!r} must be (length_x, width_y, thickness_z) or "
-            f"(length_x, width_y, thickness_z, centre_x, centre_y) [m], got {box!r}")
+            f"(length_x, width_y, thickness_z, centre_x, centre_y) [m], got {box!r}"
+        )
     for lbl, x in zip(("length_x", "width_y", "thickness_z"), vals[:3], strict=True):
         if not (math.isfinite(x) and x > 0):
             raise ConfigurationError(f"sole box of {frame!r}: {lbl} must be > 0 m, got {x}")
     if not all(math.isfinite(x) for x in vals):
         raise ConfigurationError(f"sole box of {frame!r}: entries must be finite, got {box!r}")
-    return vals if len(vals) == 5 else (*vals, 0.0, 0.0)
+    lx, ly, lz = vals[:3]
+    ox, oy = vals[3:] if len(vals) == 5 else (0.0, 0.0)
+    return lx, ly, lz, ox, oy
 
 
 def default_sole_boxes(robot: RobotModel) -> dict[str, tuple[float, ...]]:
@@ -299,7 +339,7 @@ def default_sole_boxes(robot: RobotModel) -> dict[str, tuple[float, ...]]:
 def build_mjmodel(
     robot: RobotModel,
     *,
-    floor: bool = True,
+    floor: bool | None = None,
     sole_boxes: dict[str, tuple[float, ...]] | None = None,
     friction: float = 1.0,
     ground_solref: tuple[float, float] | None = (0.005, 1.0),
@@ -323,7 +363,8 @@ def build_mjmodel(
     Parameters
     ----------
     robot: the controller's model; ``robot.source`` must be the URDF or MJCF (.xml) file.
-    floor: add the plane z = 0.
+    floor: add the plane z = 0; None (default): for floating-base robots only (a fixed-base
+        robot such as ``talos_left_leg`` hangs from its base at the world origin, below z = 0).
     sole_boxes: ``{frame: (length_x, width_y, thickness_z[, centre_x, centre_y])}`` [m] in the
         sole frame; the box's bottom face lies in the frame's z = 0 plane. None: Talos's feet
         (:data:`TALOS_SOLE_BOX`) when the robot has them, else no boxes; ``{}``: none.
@@ -346,39 +387,59 @@ def build_mjmodel(
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
     """
     # ---------------- validate options before any work
+    if floor is None:
+        floor = robot.floating_base
     mu = _positive("friction (mu)", friction)
     timestep = _positive("timestep [s]", timestep)
     mass_scale = _positive("mass_scale", mass_scale)
-    inertia_scale = mass_scale if inertia_scale is None else _positive("inertia_scale", inertia_scale)
+    inertia_scale = (
+        mass_scale if inertia_scale is None else _positive("inertia_scale", inertia_scale)
+    )
     if integrator not in INTEGRATORS:
-        raise ConfigurationError(f"build_mjmodel: unknown integrator {integrator!r}; use one of {list(INTEGRATORS)}")
+        raise ConfigurationError(
+            f"build_mjmodel: unknown integrator {integrator!r}; use one of {list(INTEGRATORS)}"
+        )
     if cone not in ("elliptic", "pyramidal"):
-        raise ConfigurationError(f"build_mjmodel: cone must be 'elliptic' or 'pyramidal', got {cone!r}")
+        raise ConfigurationError(
+            f"build_mjmodel: cone must be 'elliptic' or 'pyramidal', got {cone!r}"
+        )
     if ground_stiffness is not None:
         k = _positive("ground_stiffness [N/m]", ground_stiffness)
         c = 0.0 if ground_damping is None else float(ground_damping)
         if not (math.isfinite(c) and c >= 0):
-            raise ConfigurationError(f"build_mjmodel: ground_damping must be >= 0 N s/m, got {ground_damping!r}")
+            raise ConfigurationError(
+                f"build_mjmodel: ground_damping must be >= 0 N s/m, got {ground_damping!r}"
+            )
         solref = (-k, -c)
     else:
         if ground_damping is not None:
-            raise ConfigurationError("build_mjmodel: ground_damping needs ground_stiffness (direct solref form)")
+            raise ConfigurationError(
+                "build_mjmodel: ground_damping needs ground_stiffness (direct solref form)"
+            )
         if ground_solref is None:
             solref = (0.02, 1.0)
         else:
             if len(ground_solref) != 2:
-                raise ConfigurationError(f"build_mjmodel: ground_solref must be (timeconst, dampratio), got {ground_solref!r}")
-            solref = (_positive("ground_solref timeconst [s]", ground_solref[0]),
-                      _positive("ground_solref dampratio", ground_solref[1]))
-    for lbl, x in (("joint_damping", joint_damping), ("joint_frictionloss", joint_frictionloss),
-                   ("joint_armature", joint_armature)):
+                raise ConfigurationError(
+                    "build_mjmodel: ground_solref must be (timeconst, dampratio), "
+                    f"got {ground_solref!r}"
+                )
+            solref = (
+                _positive("ground_solref timeconst [s]", ground_solref[0]),
+                _positive("ground_solref dampratio", ground_solref[1]),
+            )
+    for lbl, x in (
+        ("joint_damping", joint_damping),
+        ("joint_frictionloss", joint_frictionloss),
+        ("joint_armature", joint_armature),
+    ):
         if not (math.isfinite(float(x)) and float(x) >= 0):
             raise ConfigurationError(f"build_mjmodel: {lbl} must be >= 0, got {x!r}")
     boxes_in = default_sole_boxes(robot) if sole_boxes is None else dict(sole_boxes)
     boxes: dict[str, tuple[float, ...]] = {}
     for frame, box in boxes_in.items():
         if frame not in robot.frame_names:
-            raise UnknownFrameError(frame, robot.frame_names, what="sole frame")
+            raise UnknownFrameError(frame, _link_frames(robot), what="sole frame")
         boxes[frame] = _sole_box_tuple(frame, box)
 
     # ---------------- parse the source
@@ -386,7 +447,8 @@ def build_mjmodel(
     if src is None or not src.is_file():
         raise ModelError(
             f"{robot.name}: robot.source {robot.source!r} is not a URDF/MJCF file; the MuJoCo "
-            "backend builds its plant from the robot's source file")
+            "backend builds its plant from the robot's source file"
+        )
     dropped: list[str] = []
     try:
         if src.suffix.lower() == ".urdf":
@@ -400,8 +462,11 @@ def build_mjmodel(
             raise ModelError(f"{robot.name}: source {src} is neither .urdf nor .xml (MJCF)")
     except ValueError as exc:
         raise ModelError(f"MuJoCo could not parse {src}: {exc}") from exc
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE \
-        if is_urdf else spec.compiler.inertiafromgeom
+    spec.compiler.inertiafromgeom = (
+        mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+        if is_urdf
+        else spec.compiler.inertiafromgeom
+    )
     spec.compiler.balanceinertia = False
     spec.compiler.alignfree = False
 
@@ -417,7 +482,9 @@ def build_mjmodel(
         elif len(free) > 1:
             raise ModelError(f"{src}: {len(free)} free joints; one floating robot is supported")
     elif free:
-        raise ModelError(f"{robot.name}: fixed-base model but {src} has a free joint {free[0].name!r}")
+        raise ModelError(
+            f"{robot.name}: fixed-base model but {src} has a free joint {free[0].name!r}"
+        )
 
     # ---------------- joints: keep the actuated ones, lock the rest
     mj_joints = {j.name: j for j in spec.joints if _joint_type_name(j) != "mjJNT_FREE"}
@@ -425,7 +492,8 @@ def build_mjmodel(
     if missing:
         raise ModelError(
             f"{robot.name}: joints {missing} of the Pinocchio model are not in {src} "
-            f"(MuJoCo joints: {sorted(mj_joints)})")
+            f"(MuJoCo joints: {sorted(mj_joints)})"
+        )
     to_lock = [n for n in mj_joints if n not in robot._joint_v_index]
     locked: dict[str, float] = {}
     if to_lock:
@@ -437,25 +505,40 @@ def build_mjmodel(
         rest = [n for n in to_lock if n not in locked]
         if rest:
             if is_urdf:
-                full = pin.buildModelFromUrdf(str(src), pin.JointModelFreeFlyer()) if robot.floating_base \
+                full = (
+                    pin.buildModelFromUrdf(str(src), pin.JointModelFreeFlyer())
+                    if robot.floating_base
                     else pin.buildModelFromUrdf(str(src))
+                )
             else:
-                full = pin.buildModelFromMJCF(str(src), pin.JointModelFreeFlyer()) if (
-                    robot.floating_base and not free) else pin.buildModelFromMJCF(str(src))
+                full = (
+                    pin.buildModelFromMJCF(str(src), pin.JointModelFreeFlyer(), FREE_JOINT_NAME)
+                    if (robot.floating_base and not free)
+                    else pin.buildModelFromMJCF(str(src))
+                )
+                if isinstance(full, tuple):  # Pinocchio 4 with a root joint: (model, constraints)
+                    full = full[0]
             inferred = _locked_values(robot, full)
             for n in rest:
                 if n not in inferred:
-                    raise ModelError(f"{robot.name}: cannot infer the locked value of joint {n!r}; "
-                                     "pass locked_joints={name: value}")
+                    raise ModelError(
+                        f"{robot.name}: cannot infer the locked value of joint {n!r}; "
+                        "pass locked_joints={name: value}"
+                    )
                 locked[n] = inferred[n]
+        lock_set = set(to_lock)
+        for eq in list(spec.equalities):  # e.g. URDF <mimic> couplings of a locked joint
+            if eq.name1 in lock_set or eq.name2 in lock_set:
+                spec.delete(eq)
         for n in to_lock:
             _lock_joint(spec, mj_joints[n], locked[n])
     for n in robot.joint_names:
         j = mj_joints[n]
-        j.damping = joint_damping
-        j.frictionloss = joint_frictionloss
-        j.armature = joint_armature
-        j.stiffness = 0.0
+        # MuJoCo 4: damping and stiffness are polynomial coefficient vectors
+        j.damping = _poly(j.damping, joint_damping)
+        j.stiffness = _poly(j.stiffness, 0.0)
+        j.frictionloss = float(joint_frictionloss)
+        j.armature = float(joint_armature)
         if not joint_limits:
             j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
 
@@ -464,6 +547,8 @@ def build_mjmodel(
         for b in spec.bodies:
             if b.name == "world" or b is spec.worldbody:
                 continue
+            if not b.explicitinertial and list(b.geoms):
+                spec.adopt_inertial(b)  # MJCF inertia from geoms: make it explicit first
             b.mass = b.mass * mass_scale
             fi = np.asarray(b.fullinertia, float)
             if np.all(np.isfinite(fi)) and np.any(fi != 0):
@@ -503,7 +588,12 @@ def build_mjmodel(
         b = spec.body(bname)
         # the foot: the sole body up to (and including) its nearest jointed ancestor, and
         # every joint-free body hanging from that ancestor
-        while b is not None and not list(b.joints) and b.parent is not None and b.parent.name != "world":
+        while (
+            b is not None
+            and not list(b.joints)
+            and b.parent is not None
+            and b.parent.name != "world"
+        ):
             b = b.parent
         if b is not None:
             foot_bodies |= _rigid_subtree(b)
@@ -556,16 +646,33 @@ def build_mjmodel(
     opt = spec.option
     opt.timestep = timestep
     opt.integrator = INTEGRATORS[integrator]
-    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    opt.cone = (
+        mujoco.mjtCone.mjCONE_ELLIPTIC if cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    )
     opt.gravity = np.asarray(robot.model.gravity.linear, float)
+    # a diverging simulation must show NaN (like the Pinocchio simulator), not silently
+    # restart from qpos0 as MuJoCo's auto-reset would
+    opt.disableflags = int(opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
 
     try:
         m = spec.compile()
     except ValueError as exc:
-        raise ModelError(f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}") from exc
+        raise ModelError(
+            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
+        ) from exc
 
     info = _make_info(m, robot, boxes, locked, timestep, integrator, mu, solref, dropped)
     return m, info
+
+
+def _poly(old, first: float):
+    """A coefficient vector shaped like ``old`` (scalar in MuJoCo < 4) with only ``first``."""
+    arr = np.asarray(old, float)
+    if arr.ndim == 0:
+        return float(first)
+    out = np.zeros(arr.shape)
+    out[0] = first
+    return out
 
 
 def _rigid_subtree(body) -> set[str]:
@@ -592,7 +699,9 @@ def _sole_body_name(spec: mujoco.MjSpec, robot: RobotModel, frame: str) -> str:
     return j.parent.name
 
 
-def _frame_in_body(spec: mujoco.MjSpec, robot: RobotModel, frame: str, body: str) -> tuple[np.ndarray, np.ndarray]:
+def _frame_in_body(
+    spec: mujoco.MjSpec, robot: RobotModel, frame: str, body: str
+) -> tuple[np.ndarray, np.ndarray]:
     """Placement (pos, quat w,x,y,z) of a Pinocchio frame in a MuJoCo body's frame."""
     if body == frame:
         return np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
@@ -616,13 +725,19 @@ def _frame_in_body(spec: mujoco.MjSpec, robot: RobotModel, frame: str, body: str
     return pos, quat
 
 
-def _make_info(m: mujoco.MjModel, robot: RobotModel, boxes, locked, timestep, integrator, mu,
-               solref, dropped) -> MjBuildInfo:
+def _make_info(
+    m: mujoco.MjModel, robot: RobotModel, boxes, locked, timestep, integrator, mu, solref, dropped
+) -> MjBuildInfo:
     from mptc.sim.mujoco_sim import _index_map
 
     imap = _index_map(m, robot)
-    act_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor_{n}")
-                        for n in robot.joint_names], dtype=int)
+    act_ids = np.array(
+        [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor_{n}")
+            for n in robot.joint_names
+        ],
+        dtype=int,
+    )
     floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME)
     info = MjBuildInfo(
         robot_name=robot.name,
@@ -631,8 +746,8 @@ def _make_info(m: mujoco.MjModel, robot: RobotModel, boxes, locked, timestep, in
         qpos_adr=imap.qpos_adr,
         dof_adr=imap.dof_adr,
         actuator_ids=act_ids,
-        free_qpos_adr=imap.free_qpos_adr,
-        free_dof_adr=imap.free_dof_adr,
+        free_qpos_adr=imap.free_qpos_adr if imap.floating_base else None,
+        free_dof_adr=imap.free_dof_adr if imap.floating_base else None,
         root_body=imap.root_body,
         floor_geom=floor if floor >= 0 else None,
         sole_frames=list(boxes),
@@ -657,5 +772,13 @@ def mj_body_name(m: mujoco.MjModel, body_id: int) -> str:
     return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(body_id)) or f"body{body_id}"
 
 
-__all__ = ["build_mjmodel", "MjBuildInfo", "TALOS_SOLE_BOX", "FREE_JOINT_NAME", "FLOOR_NAME",
-           "INTEGRATORS", "default_sole_boxes", "mj_body_name"]
+__all__ = [
+    "build_mjmodel",
+    "MjBuildInfo",
+    "TALOS_SOLE_BOX",
+    "FREE_JOINT_NAME",
+    "FLOOR_NAME",
+    "INTEGRATORS",
+    "default_sole_boxes",
+    "mj_body_name",
+]

@@ -12,23 +12,38 @@ default) that makes the problem strictly convex: it picks the smallest-norm u am
 equally good ones (e.g. the internal force between two feet, which no task sees). With no
 active inequality and a fully actuated robot the QP returns the pseudo-inverse solution.
 
-Solvers (through ``qpsolvers``): ``daqp`` (default, dual active set; fastest here) or
-``proxqp``. When the solver fails, the previous successful command is held (or zero torques
-if there is none), the result's ``status`` says so and the run counts it -- never NaN.
+Solvers: ``daqp`` (default, dual active set; fastest here) or ``proxqp`` (through
+``qpsolvers``). The default backend calls ``daqp.solve`` directly with exactly the arrays
+``qpsolvers`` would pass it (the torque limits as simple bounds, then the contact rows, then
+any rigid-contact equality rows), which gives the same solution without its per-call overhead.
+When the solver fails, the previous successful command is held (or zero torques if there is
+none), the result's ``status`` says so and the run counts it -- never NaN.
+
+Per tick the QP is assembled without forming T U densely: T_u = [T S^T, T L^T] with
+T S^T = T[:, n_base:], and the contact rows' matrix (constant while each contact's
+``constraints`` returns the same matrix) is built once; only the bounds h(s) change.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+from ctypes import c_int
+
 import numpy as np
 import qpsolvers
 
-from mptc.contacts import Contact
+from mptc.contacts import Contact, PointContact, SurfaceContact
 from mptc.errors import ConfigurationError
 from mptc.model import DynamicsTerms, RobotModel
 
 BACKENDS = ("daqp", "proxqp")
+
+#: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
+_DAQP_NO_LOWER = -1e30
+
+_BUILTIN_CONSTRAINTS = (SurfaceContact.constraints, PointContact.constraints)
 
 
 @dataclass
@@ -76,67 +91,165 @@ class ContactQP:
         self.ub = -self.lb
         self._last: np.ndarray | None = None
         self.failures = 0
+        self._direct_daqp = backend == "daqp"
+        if self._direct_daqp:
+            import daqp
+
+            self._daqp_solve = daqp.solve
+        nv, n_act = model.nv, model.n_act
+        # U = [S^T, L^T]: the S^T block is constant, the L^T columns change every tick
+        self._U0 = np.zeros((nv, self.n_u))
+        self._U0[model.n_base :, :n_act] = np.eye(n_act)
+        self._n_w = self.n_u - n_act
+        self._diag = slice(None, None, self.n_u + 1)  # the diagonal of a C-ordered H.ravel()
+        # contact rows G u <= h: G (rebuilt when a contact returns another matrix), and the
+        # daqp bound vectors [ub; h] / [lb; -inf] with h filled in place each tick
+        self._G_key: list[np.ndarray] | None = None
+        self._G: np.ndarray | None = None
+        self._bupper: np.ndarray | None = None
+        self._blower: np.ndarray | None = None
+        self._sense: np.ndarray | None = None
 
     def actuation(self, t: float) -> np.ndarray:
         """U = [S^T, L_1^T, ...] (nv x n_u) at the last model update (eq. 48)."""
-        m = self.model
-        U = np.zeros((m.nv, self.n_u))
-        U[m.n_base:, : m.n_act] = np.eye(m.n_act)
-        i = m.n_act
-        for c in self.contacts:
-            U[:, i : i + c.dim] = c.generator(m).T
-            i += c.dim
+        U, _ = self._actuation()
         return U
+
+    def _actuation(self) -> tuple[np.ndarray, np.ndarray]:
+        """(U, L) with L = [L_1; ...; L_nc] (n_w x nv), U's columns after S^T being L^T."""
+        m = self.model
+        L = np.empty((self._n_w, m.nv))
+        i = 0
+        for c in self.contacts:
+            k = c.dim
+            if type(c).generator is Contact.generator:
+                # Contact.generator without the stacking: R^T J_lin, R^T J_ang, in place
+                ft = m.frame(c.frame_id)
+                Rt = ft.placement.rotation.T
+                J = ft.J
+                np.dot(Rt, J[:3], out=L[i : i + 3])
+                if k == 6:
+                    np.dot(Rt, J[3:], out=L[i + 3 : i + 6])
+            else:
+                L[i : i + k] = c.generator(m)
+            i += k
+        U = self._U0.copy()
+        U[:, m.n_act :] = L.T
+        return U, L
+
+    def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
+        """G (cached) with the current h written into the bound buffers; the fully active
+        contacts (for rigid-contact rows)."""
+        ms = self.n_u
+        G, key, bu = self._G, self._G_key, self._bupper
+        pieces = []
+        full = []
+        for c in self.contacts:
+            s = c.activation(t)
+            if s >= 1.0:
+                full.append(c)
+            if type(c).constraints in _BUILTIN_CONSTRAINTS:
+                lo, hi = c.normal_bounds(s)
+                pieces.append((c._G, None, -lo, hi))
+            else:
+                Gc, hc = c.constraints(s)
+                pieces.append((Gc, np.asarray(hc, dtype=float), 0.0, 0.0))
+        if key is None or len(key) != len(pieces) or any(
+                Gc is not k for (Gc, _, _, _), k in zip(pieces, key, strict=False)):
+            G, bu = self._build_rows([p[0] for p in pieces])
+        r = ms
+        for Gc, hc, lo, hi in pieces:
+            nr = Gc.shape[0]
+            if hc is None:  # built-in contacts: h = [-s f_min, s f_max, 0, ...]
+                bu[r] = lo
+                bu[r + 1] = hi
+            else:
+                bu[r : r + nr] = hc
+            r += nr
+        return G, full
+
+    def _build_rows(self, blocks: list[np.ndarray]) -> tuple[np.ndarray | None, np.ndarray]:
+        n_ineq = sum(b.shape[0] for b in blocks)
+        G = np.zeros((n_ineq, self.n_u)) if blocks else None
+        r, i = 0, self.model.n_act
+        for c, Gc in zip(self.contacts, blocks, strict=True):
+            nr = Gc.shape[0]
+            G[r : r + nr, i : i + c.dim] = Gc
+            r += nr
+            i += c.dim
+        m = self.n_u + n_ineq
+        bu = np.zeros(m)
+        bu[: self.n_u] = self.ub
+        bl = np.full(m, _DAQP_NO_LOWER)
+        bl[: self.n_u] = self.lb
+        self._G, self._G_key, self._bupper, self._blower = G, list(blocks), bu, bl
+        self._sense = np.zeros(m, dtype=c_int)
+        return G, bu
 
     def solve(self, T: np.ndarray, f_des: np.ndarray, W: np.ndarray, terms: DynamicsTerms,
               t: float) -> QPSolution:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
         m = self.model
-        U = self.actuation(t)
-        Tu = T.dot(U)
-        TuW = Tu.T.dot(W)
-        H = TuW.dot(Tu)
-        H = 0.5 * (H + H.T)
-        H[np.diag_indices_from(H)] += self.eps * max(H.trace() / self.n_u, 1e-12)
-        g = -TuW.dot(f_des)
-        Gs, hs = [], []
-        i = m.n_act
+        n_act, n_u = m.n_act, self.n_u
+        U, L = self._actuation()
+        # T_u^T = [T S^T, T L^T]^T, row blocks written in place (C-ordered, n_u x n_T)
+        TuT = np.empty((n_u, T.shape[0]))
+        TT = T.T
+        TuT[:n_act] = TT[m.n_base :]
+        if n_u > n_act:
+            np.dot(L, TT, out=TuT[n_act:])
+        TuW = TuT.dot(W)
+        H = TuW.dot(TuT.T)
+        H += H.T  # H = 0.5 (H + H^T): exactly symmetric
+        H *= 0.5
+        H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
+        g = TuW.dot(f_des)
+        np.negative(g, out=g)
+        G, full = self._contact_rows(t)
         A_eq = b_eq = None
-        rigid_rows = []
-        for c in self.contacts:
-            s = c.activation(t)
-            Gc, hc = c.constraints(s)
-            G = np.zeros((Gc.shape[0], self.n_u))
-            G[:, i : i + c.dim] = Gc
-            Gs.append(G)
-            hs.append(hc)
-            i += c.dim
-            if self.rigid_contacts and s >= 1.0:
-                rigid_rows.append(c)
-        if rigid_rows:
-            A_eq, b_eq = self._rigid_contact_rows(rigid_rows, U, terms)
-        G = np.vstack(Gs) if Gs else None
-        h = np.concatenate(hs) if hs else None
+        if self.rigid_contacts and full:
+            A_eq, b_eq = self._rigid_contact_rows(full, U, terms)
         u = None
         try:
-            u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub, solver=self.backend)
+            if self._direct_daqp:
+                u = self._solve_daqp(H, g, G, A_eq, b_eq)
+            else:
+                h = None if G is None else self._bupper[n_u:].copy()
+                u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub, solver=self.backend)
         except Exception:  # a solver error is a failed tick, handled below
             u = None
-        if u is None or not np.isfinite(u).all():
+        # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
+        if u is None or (not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all()):
             self.failures += 1
             if self._last is not None:
                 u, status = self._last.copy(), "failed (holding previous command)"
             else:
-                u, status = np.zeros(self.n_u), "failed (zero torque)"
+                u, status = np.zeros(n_u), "failed (zero torque)"
         else:
             status = "ok"
             self._last = u.copy()
         wrenches = []
-        i = m.n_act
+        i = n_act
         for c in self.contacts:
             wrenches.append(u[i : i + c.dim])
             i += c.dim
-        return QPSolution(u=u, tau=U.dot(u), tau_j=u[: m.n_act], wrenches=wrenches, status=status, U=U)
+        return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
+
+    def _solve_daqp(self, H: np.ndarray, g: np.ndarray, G: np.ndarray | None,
+                    A_eq: np.ndarray | None, b_eq: np.ndarray | None) -> np.ndarray | None:
+        """daqp.solve on the arrays qpsolvers' daqp wrapper builds: simple bounds first."""
+        bu, bl, sense = self._bupper, self._blower, self._sense
+        A = G
+        if A_eq is not None:
+            meq = A_eq.shape[0]
+            A = A_eq if G is None else np.vstack((G, A_eq))
+            bu = np.concatenate((bu, b_eq))
+            bl = np.concatenate((bl, np.full(meq, _DAQP_NO_LOWER)))
+            sense = np.concatenate((sense, np.full(meq, 5, dtype=c_int)))
+        elif A is None:
+            A = np.zeros((0, self.n_u))
+        x, _, exitflag, _ = self._daqp_solve(H, g, A, bu, bl, sense)
+        return x if exitflag > 0 else None
 
     def _rigid_contact_rows(self, contacts: list[Contact], U: np.ndarray,
                             terms: DynamicsTerms) -> tuple[np.ndarray, np.ndarray]:

@@ -26,6 +26,7 @@ class CoMTask(Task):
         self.axes = [a for a in _AXES if a in axes]
         self.rows = np.array([_AXES.index(a) for a in self.axes])
         self.dim = len(self.rows)
+        self._all_axes = self.dim == 3  # rows [0, 1, 2]: no row selection needed
         if reference is None:
             import pinocchio as pin
 
@@ -45,6 +46,27 @@ class CoMTask(Task):
         J = ct.Jcom[r]
         return TaskEval(x_err=(x_ref - ct.com)[r], xd_err=xd_ref[r] - J.dot(model.v),
                         xd_ref=xd_ref[r], xdd_ref=xdd_ref[r], J=J, Jdot=ct.Jdot_com[r])
+
+    _fast_evaluate = evaluate
+
+    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
+                     J: list, Jdot: list) -> None:
+        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
+        ct = centroidal(model)
+        x_r, xd_r, xdd_r = self.reference(t)
+        if self._all_axes:
+            x_err.append(x_r - ct.com)
+            xd_ref.append(xd_r)
+            xdd_ref.append(xdd_r)
+            J.append(ct.Jcom)
+            Jdot.append(ct.Jdot_com)
+        else:
+            r = self.rows
+            x_err.append((x_r - ct.com)[r])
+            xd_ref.append(xd_r[r])
+            xdd_ref.append(xdd_r[r])
+            J.append(ct.Jcom[r])
+            Jdot.append(ct.Jdot_com[r])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

@@ -38,5 +38,18 @@ class AngularMomentumTask(Task):
         return TaskEval(x_err=self._zero, xd_err=L_ref - J.dot(model.v), xd_ref=L_ref,
                         xdd_ref=Ld_ref, J=J, Jdot=ct.dAg[3:])
 
+    _fast_evaluate = evaluate
+
+    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
+                     J: list, Jdot: list) -> None:
+        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
+        ct = centroidal(model)
+        L_ref, Ld_ref, _ = self.reference(t)
+        x_err.append(self._zero)
+        xd_ref.append(L_ref)
+        xdd_ref.append(Ld_ref)
+        J.append(ct.Ag[3:])
+        Jdot.append(ct.dAg[3:])
+
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in ("Lx", "Ly", "Lz")]
