@@ -318,7 +318,8 @@ def test_a_fall_is_detected_by_touching_floor(talos, talos_built):
     assert touching - {"left_sole_link", "right_sole_link"}, touching
 
 
-def test_divergence_shows_as_nan_not_as_a_silent_reset(talos, talos_built):
+def test_divergence_shows_as_nan_not_as_a_silent_reset(talos, talos_built, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to ./MUJOCO_LOG.TXT
     sim = MujocoSimulator(talos, model=talos_built[0], info=talos_built[1])
     q = talos.q_reference.copy()
     q[2] += 2.0

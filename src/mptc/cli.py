@@ -50,6 +50,7 @@ def _parser() -> argparse.ArgumentParser:
         epilog="examples:\n  mptc run fixed-base-conflicting\n"
         "  mptc run fixed-base-conflicting --weighting pwow,identity\n"
         "  mptc run fixed-base-regulation --controller mptc,id,pdplus --out runs/reg\n"
+        "  mptc run talos-stand --controller mptc,id --set simulator.plant.mass_scale=1.1\n"
         "  mptc run my_scenario.yaml",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("scenario", help="built-in scenario name (see `mptc list`) or path of a YAML file")
@@ -61,6 +62,10 @@ def _parser() -> argparse.ArgumentParser:
                    "comma-separated to compare; default: as in the file")
     r.add_argument("--out", default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="override a scenario key before validation, value in YAML, e.g. "
+                   "--set simulator.plant.mass_scale=1.1 --set simulator.ground.timeconst=0.02 "
+                   "(repeatable)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -95,13 +100,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from mptc import runner
     from mptc.scenarios import loader
 
-    scenario, _ = loader.load(args.scenario)
+    scenario, _ = loader.load(args.scenario, args.overrides)
     combos = [(c, w) for c in _split(args.controller) for w in _split(args.weighting)]
     base = Path(args.out) if args.out else Path("runs") / scenario.name
     results = []
     for c, w in combos:
         out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
-        res = runner.run(args.scenario, c, w, out, progress=not args.quiet, plots=not args.no_plots)
+        res = runner.run(args.scenario, c, w, out, progress=not args.quiet, plots=not args.no_plots,
+                         overrides=args.overrides)
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
     width = max(12, *(len(x) for x in labels))

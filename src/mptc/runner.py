@@ -137,9 +137,12 @@ def _leaves(task: object) -> list:
 
 
 def run(name_or_path: str, controller: str | None = None, weighting: str | None = None,
-        out_dir: str | Path | None = None, progress: bool = True, plots: bool = True) -> RunResult:
-    """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``."""
-    scenario, file = loader.load(name_or_path)
+        out_dir: str | Path | None = None, progress: bool = True, plots: bool = True,
+        overrides: list[str] | None = None) -> RunResult:
+    """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``.
+
+    ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`)."""
+    scenario, file = loader.load(name_or_path, overrides)
     built = loader.build(scenario, file, controller, weighting)
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:

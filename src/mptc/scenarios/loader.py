@@ -52,8 +52,12 @@ def scenario_path(name_or_path: str) -> Path:
         "or the path of a scenario file")
 
 
-def load(name_or_path: str) -> tuple[S.Scenario, str]:
-    """Validate a scenario file; returns (scenario, file path as text)."""
+def load(name_or_path: str, overrides: list[str] | None = None) -> tuple[S.Scenario, str]:
+    """Validate a scenario file; returns (scenario, file path as text).
+
+    ``overrides``: ``"dotted.key=value"`` strings applied before validation, the value read as
+    YAML (e.g. ``"simulator.plant.mass_scale=1.1"``, ``"tasks.0.K=[100, 100, 100]"``).
+    """
     path = scenario_path(name_or_path)
     try:
         raw = yaml.safe_load(path.read_text())
@@ -61,6 +65,8 @@ def load(name_or_path: str) -> tuple[S.Scenario, str]:
         raise ScenarioError(f"not valid YAML: {exc}", str(path)) from None
     if not isinstance(raw, dict):
         raise ScenarioError("a scenario file must be a mapping of keys to values", str(path))
+    for item in overrides or []:
+        _override(raw, item, str(path))
     try:
         return S.Scenario.model_validate(raw), str(path)
     except ValidationError as exc:
@@ -73,6 +79,32 @@ def load(name_or_path: str) -> tuple[S.Scenario, str]:
         else:
             msg = f"{err['msg']} (got {err.get('input')!r})"
         raise ScenarioError(msg, str(path), key) from None
+
+
+def _override(raw: dict, item: str, file: str) -> None:
+    key, sep, text = item.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"an override must look like key.path=value, got {item!r}", file)
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"override value is not valid YAML: {exc}", file, key) from None
+    parts = key.strip().split(".")
+    node: object = raw
+    for i, p in enumerate(parts[:-1]):
+        if isinstance(node, list) and p.isdigit() and int(p) < len(node):
+            node = node[int(p)]
+        elif isinstance(node, dict):
+            node = node.setdefault(p, {})
+        else:
+            raise ScenarioError(f"cannot descend into {'.'.join(parts[: i + 1])!r}", file, key)
+    last = parts[-1]
+    if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise ScenarioError(f"cannot set {key!r}", file, key)
 
 
 @dataclass
@@ -167,7 +199,7 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
             ground = {k: v for k, v in (("ground_stiffness", g.stiffness),
                                         ("ground_damping", g.damping)) if v is not None}
             sim = MujocoSimulator(load_robot(scenario.robot), sim_spec.dt, sim_spec.substeps,
-                                  friction=g.friction, mass_scale=p.mass_scale,
+                                  friction=g.friction, ground_solref=(g.timeconst, g.dampratio), mass_scale=p.mass_scale,
                                   inertia_scale=p.inertia_scale,
                                   joint_damping=p.viscous_friction,
                                   joint_frictionloss=p.coulomb_friction, **ground)

@@ -185,9 +185,13 @@ class PlantSpec(Strict):
 
 
 class GroundSpec(Strict):
-    """MuJoCo ground contact: stiffness [N/m] and damping [Ns/m] (solref), friction."""
+    """MuJoCo floor contact. ``timeconst`` [s] and ``dampratio`` are MuJoCo's solref (a larger
+    time constant is a softer ground); or the direct form ``stiffness``/``damping``
+    (solref = (-stiffness, -damping)), which overrides them. ``friction``: sliding friction."""
 
-    stiffness: float | None = Field(None, gt=0, description="default: MuJoCo's stiff default")
+    timeconst: float = Field(0.005, gt=0, description="[s] contact time constant (softness)")
+    dampratio: float = Field(1.0, gt=0)
+    stiffness: float | None = Field(None, gt=0)
     damping: float | None = Field(None, ge=0)
     friction: float = Field(1.0, gt=0)
 

@@ -123,13 +123,13 @@ class ContactQP:
         for c in self.contacts:
             k = c.dim
             if type(c).generator is Contact.generator:
-                # Contact.generator without the stacking: R^T J_lin, R^T J_ang, in place
+                # Contact.generator without the stacking: R^T J_lin (and R^T J_ang), in place
                 ft = m.frame(c.frame_id)
                 Rt = ft.placement.rotation.T
-                J = ft.J
-                np.dot(Rt, J[:3], out=L[i : i + 3])
                 if k == 6:
-                    np.dot(Rt, J[3:], out=L[i + 3 : i + 6])
+                    np.matmul(Rt, ft.J.reshape(2, 3, -1), out=L[i : i + 6].reshape(2, 3, -1))
+                else:
+                    np.dot(Rt, ft.J[:3], out=L[i : i + 3])
             else:
                 L[i : i + k] = c.generator(m)
             i += k
@@ -200,7 +200,7 @@ class ContactQP:
             np.dot(L, TT, out=TuT[n_act:])
         TuW = TuT.dot(W)
         H = TuW.dot(TuT.T)
-        H += H.T  # H = 0.5 (H + H^T): exactly symmetric
+        H = H + H.T  # H = 0.5 (H + H^T): exactly symmetric
         H *= 0.5
         H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         g = TuW.dot(f_des)
