@@ -73,3 +73,18 @@ def test_plant_model_error_shows_in_vdot_real(tmp_path: Path):
                      progress=False)
     assert np.abs(res.log["Vdot_real"]).max() > 1e-3
     assert all(e < 0.5 for e in res.metrics["final_task_errors"].values())
+
+
+HOPPER = """<mujoco model="hop"><worldbody><body name="torso" pos="0 0 1">
+<geom type="sphere" size="0.1" mass="5"/><body name="leg"><joint name="knee" type="hinge" axis="0 1 0"/>
+<geom type="capsule" fromto="0 0 0 0 0 -0.5" size="0.03" mass="1"/></body></body></worldbody></mujoco>
+"""
+
+
+def test_floating_base_mjcf_robot(tmp_path: Path):
+    f = tmp_path / "hop.xml"
+    f.write_text(HOPPER)
+    model = robots.load(str(f), floating_base=True)
+    assert model.floating_base and (model.nq, model.nv) == (8, 7)
+    assert model.joint_names == ["knee"]
+    assert abs(model.mass - 6.0) < 1e-9

@@ -146,7 +146,10 @@ class RobotModel:
         """Load an MJCF file (no ``<include>``); ``floating_base`` adds a free-flyer root."""
         try:
             if floating_base:
-                model = pin.buildModelFromMJCF(str(path), pin.JointModelFreeFlyer())
+                # Pinocchio 4: a root joint needs its name, and the call also returns the
+                # MJCF's constraint models
+                built = pin.buildModelFromMJCF(str(path), pin.JointModelFreeFlyer(), "root_joint")
+                model = built[0] if isinstance(built, tuple) else built
             else:
                 model = pin.buildModelFromMJCF(str(path))
         except Exception as exc:
