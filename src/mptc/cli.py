@@ -111,7 +111,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
     width = max(12, *(len(x) for x in labels))
-    print(f"\n{scenario.name}: {scenario.duration:g} s on {scenario.robot}")
+    print(f"\n{scenario.name}: {results[0].scenario.duration:g} s on {scenario.robot}")
     print(f"{'metric':40s}" + "".join(f"{x:>{width + 2}s}" for x in labels))
     for key in SUMMARY_KEYS:
         if any(key in r.metrics for r in results):

@@ -40,6 +40,8 @@ class Contact:
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
         self.f_ramp: float | None = None  # set by the QP to the robot weight when None
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
+        #: optional activation schedule s(t) (e.g. a walking contact schedule); replaces ramps
+        self.schedule = None
 
     # ------------------------------------------------------------------ activation
     def ramp_to(self, target: float, t0: float, duration: float) -> None:
@@ -49,6 +51,9 @@ class Contact:
         self._ramp = (float(t0), self.activation(t0), float(target), max(float(duration), 0.0))
 
     def activation(self, t: float) -> float:
+        """Activation s(t) in [0, 1]: from ``schedule`` if set, else from the last ramp."""
+        if self.schedule is not None:
+            return float(self.schedule(t))
         t0, s0, s1, d = self._ramp
         if d <= 0.0 or t >= t0 + d:
             return s1 if t >= t0 else s0

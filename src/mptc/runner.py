@@ -154,7 +154,7 @@ def run(name_or_path: str, controller: str | None = None, weighting: str | None 
             twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
             twins[chk.event] = _simulate(twin, progress, f"{label} twin without {chk.event}")
     metrics = _metrics(built, log, twins)
-    result = RunResult(scenario, built.controller_kind, built.weighting, metrics, log)
+    result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
     return result
@@ -215,7 +215,7 @@ def _push_sweep(scenario: Scenario, file: str, controller: str | None, weighting
     metrics["largest_survived_push_Ns"] = min(d["largest_survived_push_Ns"] for d in per_direction)
     metrics["push_directions"] = per_direction
     metrics["push_trials"] = trials
-    result = RunResult(scenario, built.controller_kind, built.weighting, metrics, log)
+    result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
     return result

@@ -39,6 +39,12 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
     for k in ("t", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
               "qp_ok", "base_height", "other_contact", "regularization", "task_force_cmd_err"):
         log[k] = np.zeros(n)
+    walk = built.walk
+    if walk is not None:
+        for k, shape in (("foot_pos", (2, 3)), ("foot_ref", (2, 3)), ("dcm", (3,)),
+                         ("dcm_ref", (3,)), ("vrp_ref", (3,))):
+            log[k] = np.zeros((n, *shape))
+        foot_ids = [model.frame_id(walk.frames[s]) for s in ("left", "right")]
     com_task = next((e.task for e in built.stack.entries if isinstance(e.task, CoMTask)), None)
     by_name = {e.task.name: e.task for e in built.stack.entries}
     frames = [c.frame for c in contacts]
@@ -108,6 +114,13 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
             log["wrench_cmd"][row, k] = w_cmd
             log["contact_pos"][row, k] = model.frame(c.frame_id).placement.translation
             log["activation"][row, k] = c.activation(t)
+        if walk is not None:
+            for j, side in enumerate(("left", "right")):
+                log["foot_pos"][row, j] = model.frame(foot_ids[j]).placement.translation
+                log["foot_ref"][row, j] = walk.foot_position[side](t)[0]
+            log["dcm"][row] = ct.com + walk.plan.b * ct.Jcom.dot(v)
+            log["dcm_ref"][row] = walk.plan.dcm(t)[0]
+            log["vrp_ref"][row] = walk.plan.vrp(t)
         log["qp_ok"][row] = res.status == "ok"
         log["base_height"][row] = q[2]
         log["other_contact"][row] = bool(sim.touching_floor() - sole_bodies)
@@ -140,7 +153,26 @@ def floating_metrics(built, log: Log) -> dict:  # noqa: ANN001
     fell = bool(len(t) == 0 or (log["base_height"] < sc.fall_height).any()
                 or log["other_contact"].any() or np.isfinite(log["diverged_at_s"]))
     com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
-    return {
+    out = {}
+    if built.walk is not None and len(t):
+        walk = built.walk
+        t_end = float(t[-1])
+        touches = [e.t for e in walk.schedule.contact_events() if e.kind == "touch"]
+        # a step counts once its foot has touched down (and carried load for 0.1 s) unfallen
+        done = [tt for tt in touches if tt + 0.1 <= t_end] if not fell else \
+            [tt for tt in touches if tt + 0.1 <= t_end - 0.5]
+        ferr = np.linalg.norm(log["foot_pos"] - log["foot_ref"], axis=2)
+        act = log["activation"] >= 1.0
+        slip = float(np.linalg.norm((log["foot_pos"] - log["foot_ref"])[:, :, :2], axis=2)[act].max())
+        out = {
+            "steps_planned": len(touches),
+            "steps_completed": len(done),
+            "distance_m": float(np.linalg.norm(log["com"][-1, :2] - log["com"][0, :2])),
+            "max_foot_position_error_m": float(ferr.max()),
+            "max_dcm_error_m": float(np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1).max()),
+        }
+        com_err = np.linalg.norm(log["com"] - np.array([walk.plan.com(x)[0] for x in t]), axis=1)
+    return out | {
         "fell": fell,
         "fall_height_m": sc.fall_height,
         "max_com_error_m": float(com_err.max()) if len(t) else None,

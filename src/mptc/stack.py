@@ -165,15 +165,17 @@ class _Layout:
         self.id_vec = [not p and isinstance(e.law, IDLaw)
                        and type(e.law).desired_force is IDLaw.desired_force
                        for p, e in zip(self.passive_law, entries, strict=True)]
-        self.id_tasks = [(k, a, b, e.law) for k, ((a, b), e, iv)
-                         in enumerate(zip(self.bounds, entries, self.id_vec, strict=True)) if iv]
-        self.id_rows = np.array([i for (_, a, b, _) in self.id_tasks for i in range(a, b)],
-                                dtype=int)
+        self.id_tasks = [(a, b, e.law) for (a, b), e, iv
+                         in zip(self.bounds, entries, self.id_vec, strict=True) if iv]
         self.other_nonpassive = [not p and not iv for p, iv
                                  in zip(self.passive_law, self.id_vec, strict=True)]
         self.any_other_nonpassive = any(self.other_nonpassive)
+        # rows of non-ID tasks (1) and of vectorised ID tasks (0)
+        self.pmask = np.ones(n)
+        for a, b, _ in self.id_tasks:
+            self.pmask[a:b] = 0.0
         self._id_key: list[tuple[object, object]] | None = None
-        self._id_gains: np.ndarray | None = None
+        self._KD2: np.ndarray | None = None
         if self.W_user is not None:
             if self.W_user.shape != (n, n):
                 raise GainError(f"user weighting matrix must be {n}x{n}, got {self.W_user.shape}")
@@ -184,23 +186,28 @@ class _Layout:
         if self.mode == "identity":
             self.W_const = psimask * eye(n)
             self.W_const.setflags(write=False)
-        for arr in (self.mask, self.psimask, self.S, self.K, self.D, self.KD, self.zeros, self.psi):
+        for arr in (self.mask, self.psimask, self.S, self.K, self.D, self.KD, self.zeros, self.psi,
+                    self.pmask):
             arr.setflags(write=False)
 
-    def id_gains(self) -> np.ndarray:
-        """[P_ID | D_ID] of the vectorised ID laws' rows (zeros elsewhere), (n x 2n); rebuilt
-        when a law's kp or kd is replaced (e.g. by IDLaw.match_gains)."""
-        key = [(law.kp, law.kd) for (_, _, _, law) in self.id_tasks]
+    def mixed_gains(self) -> np.ndarray:
+        """[[K | D] with the vectorised ID rows zeroed; [P_ID | D_ID] on those rows, zeros
+        elsewhere] (2n x 2n), for :class:`StackedTerms`; rebuilt when an ID law's kp or kd is
+        replaced (e.g. by IDLaw.match_gains)."""
+        key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
         old = self._id_key
         if (old is None or any(kp is not kp0 or kd is not kd0
                                for (kp, kd), (kp0, kd0) in zip(key, old, strict=True))):
             n = self.n
-            G = np.zeros((n, 2 * n))
-            for (_, a, b, _), (kp, kd) in zip(self.id_tasks, key, strict=True):
-                G[a:b, a:b] = kp
-                G[a:b, n + a : n + b] = kd
-            self._id_key, self._id_gains = key, G
-        return self._id_gains
+            G = np.zeros((2 * n, 2 * n))
+            G[:n] = self.KD
+            for (a, b, _), (kp, kd) in zip(self.id_tasks, key, strict=True):
+                G[a:b] = 0.0
+                G[n + a : n + b, a:b] = kp
+                G[n + a : n + b, n + a : n + b] = kd
+            G.setflags(write=False)
+            self._id_key, self._KD2 = key, G
+        return self._KD2
 
     def matches(self, stack: TaskStack) -> bool:
         entries = stack.entries
@@ -279,29 +286,32 @@ class StackedTerms:
         # T_k^T xd_k in one product (column k: task k's rows of xd), so
         # Mk (Qv + xdd_ref) + C xd = Mk (Qv + xdd_ref + y) (Mk is block diagonal).
         T = ts.T
-        xs2 = buf[: 2 * n]
-        f = lay.KD.dot(xs2)
-        Ttau_g = T.dot(terms.tau_g)
-        f += Ttau_g
-        base = ts.Qv + xdd_ref
-        y = ts.Q.dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
-        y += base
-        f += ts.Mk.dot(y)
-        self.f_passive = f
+        self._xs2 = xs2 = buf[: 2 * n]
+        self._Ttau_g = Ttau_g = T.dot(terms.tau_g)
+        self._base = base = ts.Qv + xdd_ref
+        self._y = y = ts.Q.dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
         if lay.all_passive:
-            self.f_des = f
+            f = lay.KD.dot(xs2)
+            f += Ttau_g
+            f += ts.Mk.dot(base + y)
+            self._f_passive = self.f_des = f
         else:
-            f_des = f.copy()
+            self._f_passive = None
             if lay.id_tasks:
-                # eq. (52) as a force: T tau_g + Mk (Qv + xdd_ref + D_ID xd_err + P_ID x_err)
-                for _, a, b, law in lay.id_tasks:
+                # ID rows, eq. (52) as a force: T tau_g + Mk (Qv + xdd_ref + D_ID xd_err +
+                # P_ID x_err); the other rows as above, in the same products
+                for a, b, law in lay.id_tasks:
                     if law.kp is None or law.kd is None:
                         law.match_gains(ts.Li[a:b, a:b])
-                base += lay.id_gains().dot(xs2)
-                f_id = ts.Mk.dot(base)
-                f_id += Ttau_g
-                rows = lay.id_rows
-                f_des[rows] = f_id[rows]
+                g2 = lay.mixed_gains().dot(xs2)
+                z = y * lay.pmask
+                z += base
+                z += g2[n:]
+                f_des = g2[:n]
+                f_des += Ttau_g
+                f_des += ts.Mk.dot(z)
+            else:
+                f_des = self.f_passive.copy()
             if lay.any_other_nonpassive:
                 for k, (e, other) in enumerate(zip(entries, lay.other_nonpassive, strict=True)):
                     if other:
@@ -322,6 +332,18 @@ class StackedTerms:
     def T(self) -> np.ndarray:
         """Stacked T of eq. (21)."""
         return self.ts.T
+
+    @property
+    def f_passive(self) -> np.ndarray:
+        """Eq. (17) with each task's impedance, all rows (``f_des`` itself when every law is
+        MPTC; otherwise computed on first access)."""
+        f = self._f_passive
+        if f is None:
+            f = self.layout.KD.dot(self._xs2)
+            f += self._Ttau_g
+            f += self.ts.Mk.dot(self._base + self._y)
+            self._f_passive = f
+        return f
 
     def task_eval(self, k: int) -> TaskEval:
         """Task k's :class:`TaskEval` (the task's own for tasks without a fast path)."""

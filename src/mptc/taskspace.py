@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,26 +89,90 @@ class StackedTaskSpace:
 
 
 
+#: cost model of one Cholesky-inverse group of size n [us]: per-call overhead + n^3 term
+#: (scipy LAPACK potrf + trtri + U^-1 U^-T on this kind of machine)
+_GROUP_COST_CALL = 3.0
+_GROUP_COST_CUBIC = 1.8e-4
+_GROUPS: dict[tuple[tuple[int, int], ...], list[tuple[int, int, list[int]]]] = {}
+
+
+def _cholesky_groups(bounds: list[tuple[int, int]]) -> list[tuple[int, int, list[int]]]:
+    """Contiguous groups of task blocks (a, b, block indices) to invert with one LAPACK
+    call each: the partition of least modelled cost (one group unless a large block makes
+    splitting cheaper). Cached per row layout."""
+    key = tuple(bounds)
+    groups = _GROUPS.get(key)
+    if groups is None:
+        m = len(bounds)
+        best = [0.0] + [math.inf] * m
+        prev = [0] * (m + 1)
+        for j in range(1, m + 1):
+            for i in range(j):
+                size = bounds[j - 1][1] - bounds[i][0]
+                c = best[i] + _GROUP_COST_CALL + _GROUP_COST_CUBIC * size**3
+                if c < best[j]:
+                    best[j], prev[j] = c, i
+        groups = []
+        j = m
+        while j > 0:
+            i = prev[j]
+            groups.append((bounds[i][0], bounds[j - 1][1], list(range(i, j))))
+            j = i
+        groups.reverse()
+        if len(_GROUPS) > 64:
+            _GROUPS.clear()
+        _GROUPS[key] = groups
+    return groups
+
+
 def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.ndarray,
                        v: np.ndarray, bounds: list[tuple[int, int]], mask: np.ndarray,
                        eps_rel: float = TASK_INERTIA_EPS) -> StackedTaskSpace:
     """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``.
 
     ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
-    through one Cholesky factorisation; a block that fails the
+    through one Cholesky factorisation (or one per group of consecutive blocks when a large
+    block makes that cheaper, see :func:`_cholesky_groups`); a block that fails the
     conditioning test of :func:`mptc.linalg.damped_spd_inverse` (or is not positive definite)
     is redone by that function, so every block gets exactly its damping semantics.
     """
     JMinv = J.dot(Minv)
     Li = JMinv.dot(J.T)
     Lb = Li * mask  # block-diagonal part; exact zeros elsewhere
-    # Cholesky Lb = U^T U, then Lb^-1 = U^-1 U^-T (block diagonal, exactly symmetric)
-    U, info = _dpotrf(Lb)
-    if info == 0:
-        Ui, info = _dtrtri(U)
+    groups = _cholesky_groups(bounds)
     damped = [False] * len(bounds)
-    if info == 0:
-        Mk = Ui.dot(Ui.T)
+    done = None  # blocks already inverted by damped_spd_inverse (their test is done)
+    if len(groups) == 1:
+        # Cholesky Lb = U^T U, then Lb^-1 = U^-1 U^-T (block diagonal, exactly symmetric)
+        U, info = _dpotrf(Lb)
+        if info == 0:
+            Ui, info = _dtrtri(U)
+        if info == 0:
+            Mk = Ui.dot(Ui.T)
+        else:  # some block is not numerically positive definite: per-block damped inverses
+            Mk = np.zeros_like(Lb)
+            for k, (a, b) in enumerate(bounds):
+                Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
+            done = True
+    else:
+        # the same, group by group (a Cholesky of a block-diagonal matrix is block diagonal):
+        # small blocks share one LAPACK call, a large block gets its own (fewer flops)
+        Mk = np.zeros_like(Lb)
+        for a, b, ks in groups:
+            U, info = _dpotrf(Lb[a:b, a:b])
+            if info == 0:
+                Ui, info = _dtrtri(U)
+            if info == 0:
+                Mk[a:b, a:b] = Ui.dot(Ui.T)
+            else:
+                if done is None:
+                    done = set()
+                for k in ks:
+                    a2, b2 = bounds[k]
+                    Mk[a2:b2, a2:b2], damped[k] = damped_spd_inverse(Li[a2:b2, a2:b2].copy(),
+                                                                     eps_rel)
+                    done.add(k)
+    if done is not True:
         # per block: cond <= trace(Li_k) trace(Li_k^-1), as in damped_spd_inverse. All terms
         # are positive, so trace(Lb) trace(Mk) >= every block's product: one test suffices
         # unless it fails, then each block is tested on its own.
@@ -115,12 +180,10 @@ def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.
         dm = Mk.diagonal().tolist()
         if sum(dl) * sum(dm) * eps_rel >= 1.0:
             for k, (a, b) in enumerate(bounds):
+                if done is not None and k in done:
+                    continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-    else:  # some block is not numerically positive definite: per-block damped inverses
-        Mk = np.zeros_like(Lb)
-        for k, (a, b) in enumerate(bounds):
-            Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
     T = Mk.dot(JMinv)
     G = JMinv.dot(C)
     G -= Jdot  # Q_k = J M^-1 C - Jdot (eq. 6), all rows

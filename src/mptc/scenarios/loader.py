@@ -31,6 +31,10 @@ from mptc.sim.events import (EventSchedule, ExternalWrench, ReferenceChange, Tor
 from mptc.sim.pinocchio_sim import PinocchioSimulator
 from mptc.stack import TaskStack, fully_coupled
 from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
+from mptc.tasks.dcm import DCMTask
+from mptc.walking import DCMPlan, WalkSchedule, plan_footsteps
+from mptc.walking.references import (FootOrientationReference, FootPositionReference,
+                                     HeadingReference)
 
 CONTROLLERS = ("mptc", "id", "pdplus")
 
@@ -122,6 +126,7 @@ class Built:
     v0: np.ndarray
     controller_kind: str
     weighting: str
+    walk: Walk | None = None
 
 
 def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None = None,
@@ -137,11 +142,19 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "robot") from None
     q0, v0 = _initial_state(scenario.initial_state, model, file)
+    walk = None
+    if scenario.walking is not None:
+        try:
+            walk = Walk.build(scenario.walking, model, q0)
+        except MptcError as exc:
+            raise ScenarioError(str(exc), file, "walking") from None
+        if scenario.duration is None:
+            scenario = scenario.model_copy(update={"duration": walk.schedule.duration + 0.5})
     stack = TaskStack(model, weighting=wname)
     for i, spec in enumerate(scenario.tasks):
         key = f"tasks[{i}] ({spec.name})"
         try:
-            task = _task(spec, model, q0, key, file)
+            task = _task(spec, model, q0, key, file, walk)
             stack.add(task, _law(spec, override), spec.weight)
         except ScenarioError:
             raise
@@ -174,6 +187,8 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
     if p.mass_scale != 1.0 or (p.inertia_scale not in (None, 1.0)):
         plant = plant.scaled(p.mass_scale, p.inertia_scale)
     contacts = contacts_from(scenario.contacts, model, file)
+    if walk is not None:
+        walk.attach_contacts(contacts)
     solver = scenario.solver.type or ("qp" if contacts or model.floating_base else "pinv")
     try:
         if solver == "qp":
@@ -211,7 +226,7 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
     schedule = EventSchedule(events)
     if sim_spec.type == "pinocchio":
         sim.set_perturbations([e for e in events if isinstance(e, (TorqueOffset, ExternalWrench))])
-    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname)
+    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -287,7 +302,18 @@ def expand_joints(joints: list[str] | str, model: RobotModel) -> list[str]:
     return out
 
 
-def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: str) -> Task:
+def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: str,
+          walk: Walk | None = None) -> Task:
+    if isinstance(spec, (S.DCMTaskSpec, S.FootTaskSpec)) or (
+            isinstance(spec, S.CartesianTaskSpec) and spec.orientation.follow_heading):
+        if walk is None:
+            raise ScenarioError(f"a task of type {spec.type!r} or with follow_heading needs a "
+                                "'walking' section", file, key)
+        if isinstance(spec, S.DCMTaskSpec):
+            return DCMTask(model, walk.plan, spec.k_xi, name=spec.name)
+        if isinstance(spec, S.FootTaskSpec):
+            return CartesianTask(model, walk.frames[spec.side], position=walk.foot_position[spec.side],
+                                 orientation=walk.foot_orientation[spec.side], name=spec.name)
     if isinstance(spec, S.JointTaskSpec):
         joints = expand_joints(spec.joints, model)
         task = JointTask(model, list(joints), name=spec.name)
@@ -319,7 +345,12 @@ def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: s
             raise ScenarioError("an orientation 'angle' trajectory needs an 'axis'", file,
                                 f"{key}.orientation.axis")
         angle = vector_reference(o.angle, np.zeros(1), np.zeros(1), file, f"{key}.orientation.angle")
-    orient = refs.OrientationReference(R0, o.axis, angle)
+    if o.follow_heading:
+        assert walk is not None
+        orient: refs.OrientationReference = HeadingReference(
+            R0, [walk.foot_orientation["left"], walk.foot_orientation["right"]])
+    else:
+        orient = refs.OrientationReference(R0, o.axis, angle)
     return CartesianTask(model, spec.frame, spec.axes, pos, orient, name=spec.name)
 
 
@@ -329,6 +360,44 @@ def _law(spec: S.TaskSpec, override: str | None) -> Law:
         g = spec.id_gains
         return IDLaw(spec.K, spec.D, None if g is None else g.kp, None if g is None else g.kd)
     return MPTCLaw(spec.K, spec.D)
+
+
+class Walk:
+    """The walking plan of a scenario: footsteps, schedule, DCM plan and foot references."""
+
+    def __init__(self, spec: S.WalkingSpec, schedule: WalkSchedule, plan: DCMPlan,
+                 frames: dict[str, str]) -> None:
+        self.spec, self.schedule, self.plan, self.frames = spec, schedule, plan, frames
+        a = spec.apex_height
+        self.foot_position = {s: FootPositionReference(schedule, s, a) for s in ("left", "right")}
+        self.foot_orientation = {s: FootOrientationReference(schedule, s, a) for s in ("left", "right")}
+
+    @classmethod
+    def build(cls, spec: S.WalkingSpec, model: RobotModel, q0: np.ndarray) -> Walk:
+        frames = {"left": spec.left_foot, "right": spec.right_foot}
+        poses = {s: _placement(model, model.frame_id(f), q0) for s, f in frames.items()}
+
+        def start(side: str) -> tuple[float, float, float]:
+            p, R = poses[side].translation, poses[side].rotation
+            return float(p[0]), float(p[1]), float(np.arctan2(R[1, 0], R[0, 0]))
+
+        width = spec.step_width or float(np.linalg.norm(
+            poses["left"].translation[:2] - poses["right"].translation[:2]))
+        steps = plan_footsteps(spec.steps, spec.step_length, width, spec.turn, spec.lateral,
+                               start("left"), start("right"), spec.first_side)
+        schedule = WalkSchedule(steps, spec.t_ss, spec.t_ds, spec.t_init, spec.t_final)
+        com0 = _com(model, q0)
+        sole_z = 0.5 * (poses["left"].translation[2] + poses["right"].translation[2])
+        z0 = spec.z0 or float(com0[2] - sole_z)
+        return cls(spec, schedule, DCMPlan(schedule, z0, com_init=com0), frames)
+
+    def attach_contacts(self, contacts: list) -> None:
+        """Let the contacts on the feet follow the schedule (ramped release / activation)."""
+        ramp = self.spec.contact_ramp
+        for c in contacts:
+            for side, frame in self.frames.items():
+                if c.frame == frame:
+                    c.schedule = (lambda t, s=side: self.schedule.contact_activation(s, t, ramp))
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:

@@ -61,6 +61,7 @@ class OrientationRef(Strict):
     rpy_offset: Vector | None = Field(None, description="applied in world axes after rpy")
     axis: Vector | None = None
     angle: VectorRef | None = None
+    follow_heading: bool = Field(False, description="turn with the walking heading (mean foot yaw)")
 
 
 class IdGains(Strict):
@@ -97,14 +98,29 @@ class CoMTaskSpec(TaskBase):
     reference: VectorRef = Field(default_factory=ConstantRef)
 
 
+class DCMTaskSpec(TaskBase):
+    """DCM tracking of the walking plan (needs ``walking``): commands the CoM acceleration of
+    the DCM law r_vrp = r_vrp,ref + (1 + k_xi b)(xi - xi_ref) (use ``law: id``)."""
+
+    type: Literal["dcm"]
+    k_xi: float = Field(3.0, gt=0, description="DCM error gain [1/s]")
+
+
+class FootTaskSpec(TaskBase):
+    """6-D task of a sole following the walking plan (foothold in stance, swing in the air)."""
+
+    type: Literal["foot"]
+    side: Literal["left", "right"]
+
+
 class AngularMomentumTaskSpec(TaskBase):
     """Centroidal angular momentum regulation (x_err = 0; with law id: dL/dt = -kd L)."""
 
     type: Literal["angular_momentum"]
 
 
-TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec | CoMTaskSpec | AngularMomentumTaskSpec,
-                     Field(discriminator="type")]
+TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec | CoMTaskSpec | AngularMomentumTaskSpec
+                     | DCMTaskSpec | FootTaskSpec, Field(discriminator="type")]
 
 
 class ContactSpec(Strict):
@@ -232,11 +248,31 @@ class PushTest(Strict):
     impulses: list[float] = Field(min_length=1, description="[Ns], increasing")
 
 
+class WalkingSpec(Strict):
+    """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height."""
+
+    steps: int = Field(ge=1, description="walking steps (a closing step is added)")
+    step_length: float = Field(0.15, description="[m] forward advance per step")
+    step_width: float | None = Field(None, gt=0, description="[m] default: initial feet distance")
+    turn: float = Field(0.0, description="[rad] total yaw change of the walk")
+    lateral: float = Field(0.0, description="[m] sideways advance per step")
+    first_side: Literal["left", "right"] | None = None
+    t_ss: float = Field(0.8, gt=0, description="[s] single support")
+    t_ds: float = Field(0.12, gt=0, description="[s] double support")
+    t_init: float = Field(0.5, gt=0, description="[s] initial double support")
+    t_final: float = Field(1.0, gt=0, description="[s] final double support")
+    apex_height: float = Field(0.05, gt=0, description="[m] swing foot clearance")
+    z0: float | None = Field(None, gt=0, description="[m] CoM height; default: initial")
+    contact_ramp: float = Field(0.04, gt=0, description="[s] contact release/activation ramps")
+    left_foot: str = "left_sole_link"
+    right_foot: str = "right_sole_link"
+
+
 class Scenario(Strict):
     name: str
     description: str = ""
     robot: str
-    duration: float = Field(gt=0, description="[s]")
+    duration: float | None = Field(None, gt=0, description="[s]; default: the walk + 0.5 s")
     controller: Literal["mptc", "id", "pdplus"] | None = Field(
         None, description="override every task's law; None keeps each task's 'law'")
     weighting: Literal["pwow", "identity", "acceleration"] = "pwow"
@@ -249,4 +285,11 @@ class Scenario(Strict):
     solver: SolverSpec = Field(default_factory=SolverSpec)
     push_test: PushTest | None = None
     fall_height: float = Field(0.6, gt=0, description="[m] base below this height = fallen")
+    walking: WalkingSpec | None = None
+
+    @model_validator(mode="after")
+    def _duration(self) -> Scenario:
+        if self.duration is None and self.walking is None:
+            raise ValueError("'duration' is required (it defaults to the walk only with 'walking')")
+        return self
     log_every: int = Field(1, ge=1, description="log every n-th step")
