@@ -126,6 +126,47 @@ def plot_floating(log: dict, names: dict, out: Path, contacts: list[str], title:
     return files
 
 
+def plot_walking(log: dict, out: Path, footsteps: list, sole: tuple[float, float] = (0.21, 0.13),
+                 title: str = "", windows: list[tuple[float, float]] | None = None) -> list[Path]:
+    """walk_top.png (footprints, DCM, CoM and VRP, reference and actual) and foot_errors.png."""
+    from matplotlib.patches import Polygon
+
+    windows = windows or []
+    files = []
+    fig, ax = plt.subplots(figsize=(8, 5))
+    L, W = sole
+    corners = np.array([[L / 2, W / 2], [-L / 2, W / 2], [-L / 2, -W / 2], [L / 2, -W / 2]])
+    for fs in footsteps:
+        c, s_ = np.cos(fs.yaw), np.sin(fs.yaw)
+        pts = corners @ np.array([[c, s_], [-s_, c]]) + fs.position[:2]
+        ax.add_patch(Polygon(pts, closed=True, fill=False,
+                             ec="tab:blue" if fs.side == "left" else "tab:red", lw=0.8))
+    ax.plot(log["vrp_ref"][:, 0], log["vrp_ref"][:, 1], color="0.6", lw=0.8, label="VRP reference")
+    ax.plot(log["dcm_ref"][:, 0], log["dcm_ref"][:, 1], "--", color="tab:green", lw=1.0,
+            label="DCM reference")
+    ax.plot(log["dcm"][:, 0], log["dcm"][:, 1], color="tab:green", lw=1.2, label="DCM")
+    ax.plot(log["com"][:, 0], log["com"][:, 1], color="k", lw=1.2, label="CoM")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{title}\nfootprints (blue left, red right), DCM, CoM, VRP")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    files.append(_save(fig, out / "walk_top.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    t = log["t"]
+    for j, side in enumerate(("left", "right")):
+        ax.plot(t, 1e3 * np.linalg.norm(log["foot_pos"][:, j] - log["foot_ref"][:, j], axis=1), lw=1.0,
+                label=f"{side} foot")
+    ax.plot(t, 1e3 * np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1), lw=1.0, label="DCM")
+    _mark(ax, windows, [])
+    ax.set(xlabel="t [s]", ylabel="error [mm]", title=f"{title}\nfoot position and DCM errors "
+           "(grey: push window)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    files.append(_save(fig, out / "foot_errors.png"))
+    return files
+
+
 def plot_comparison(runs: list[tuple[str, dict, dict]], out: Path, title: str = "") -> Path:
     """Side-by-side V(t) and joint errors of several runs: (label, log, names) each."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))

@@ -234,9 +234,12 @@ def write(result: RunResult, built: loader.Built, out: Path, plots: bool = True)
     if plots and result.scenario.simulator.type == "mujoco":
         from mptc import plots as P
 
+        title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
         P.plot_floating(result.log, names, out, [c.name for c in built.controller.contacts],
-                        title=f"{result.scenario.name} ({result.controller}, {result.weighting})",
-                        windows=built.schedule.windows())
+                        title=title, windows=built.schedule.windows())
+        if built.walk is not None:
+            P.plot_walking(result.log, out, list(built.walk.schedule.footsteps), title=title,
+                           windows=built.schedule.windows())
     elif plots:
         from mptc import plots as P
 

@@ -1,0 +1,47 @@
+"""Talos walks in MuJoCo with the hybrid ID / MPTC stack (shortened walks)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mptc import runner
+from mptc.scenarios import loader
+
+
+@pytest.fixture(scope="module")
+def walk4():
+    return runner.run("talos-walk", progress=False, plots=False, overrides=["walking.steps=4"])
+
+
+def test_short_walk_does_not_fall(walk4):
+    m = walk4.metrics
+    assert m["fell"] is False
+    assert m["qp_failures"] == 0
+    assert m["steps_planned"] == 5  # 4 steps and the closing step
+    assert m["steps_completed"] == m["steps_planned"]
+    # the robot really moved forward by about 4 x 0.15 m
+    assert 0.45 < m["distance_m"] < 0.75
+    assert m["max_foot_position_error_m"] < 0.01
+    assert m["max_dcm_error_m"] < 0.02
+
+
+def test_contacts_follow_the_schedule(walk4):
+    log = walk4.log
+    act, fz = log["activation"], log["wrench_cmd"][:, :, 2]
+    # a released contact commands no force, an active one carries at least f_min
+    assert np.abs(fz[act == 0.0]).max() < 1e-6
+    assert (fz[act >= 1.0] >= 10.0 - 1e-6).all()
+    # the swing foot really leaves the ground (apex 5 cm)
+    assert log["foot_pos"][:, :, 2].max() > 0.04
+
+
+def test_push_hits_the_swinging_left_foot():
+    sc, f = loader.load("talos-walk-push")
+    built = loader.build(sc, f)
+    push = next(e for e in built.schedule.events if e.name == "foot_push")
+    sched = built.walk.schedule
+    for t in np.linspace(push.start, push.end, 7):
+        sw = sched.swing(float(t))
+        assert sw is not None and sw.side == "left"
+    assert push.frame == "left_sole_link" and push.wrench[0] == -60.0
