@@ -24,9 +24,11 @@ CONDITIONS = {
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="shorter runs (stand 3 s, fewer pushes)")
+    ap.add_argument("--scenarios", default="talos-stand,talos-push",
+                    help="comma-separated, e.g. talos-walk,talos-walk-push")
     args = ap.parse_args()
     rows = []
-    for scenario in ("talos-stand", "talos-push"):
+    for scenario in args.scenarios.split(","):
         for cond, overrides in CONDITIONS.items():
             extra = list(overrides)
             if args.quick:
@@ -39,15 +41,23 @@ def main() -> int:
                 print(f"{scenario:12s} {cond:32s} {controller:5s} done in {rows[-1][4]:.0f} s",
                       file=sys.stderr)
     print("| scenario | condition | controller | fell | max CoM error [mm] | max foot slip [mm] "
-          "| contact force / weight | largest survived push [Ns] | QP failures | tick median [us] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| contact force / weight | largest survived push [Ns] | steps | max foot error [mm] "
+          "| max DCM error [mm] | QP failures | tick median [us] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+    def mm(x: float | None) -> str:
+        return "-" if x is None else f"{1e3 * x:.1f}"
+
     for scenario, cond, controller, m, _ in rows:
         push = m.get("largest_survived_push_Ns")
-        print(f"| {scenario} | {cond} | {controller} | {m['fell']} | {1e3 * m['max_com_error_m']:.1f} "
-              f"| {1e3 * m['max_foot_slip_m']:.2f} | {m['contact_force_sum_over_weight']:.3f} "
-              f"| {'-' if push is None else f'{push:g}'} | {m['qp_failures']} "
-              f"| {m['controller_tick_median_us']:.0f} |")
-    print(f"\ncommand: python bench/robustness.py{' --quick' if args.quick else ''}")
+        steps = f"{m['steps_completed']}/{m['steps_planned']}" if "steps_planned" in m else "-"
+        print(f"| {scenario} | {cond} | {controller} | {m['fell']} | {mm(m['max_com_error_m'])} "
+              f"| {mm(m['max_foot_slip_m'])} | {m['contact_force_sum_over_weight']:.3f} "
+              f"| {'-' if push is None else f'{push:g}'} | {steps} "
+              f"| {mm(m.get('max_foot_position_error_m'))} | {mm(m.get('max_dcm_error_m'))} "
+              f"| {m['qp_failures']} | {m['controller_tick_median_us']:.0f} |")
+    print(f"\ncommand: python bench/robustness.py --scenarios {args.scenarios}"
+          f"{' --quick' if args.quick else ''}")
     return 0
 
 
