@@ -179,3 +179,144 @@ def test_qp_failure_holds_previous_command_and_is_counted(talos):
     assert np.isfinite(bad.tau).all()
     assert np.allclose(bad.tau_j, good.tau_j)
     assert ctrl.qp.failures == 1
+
+
+# ------------------------------------------------------------------ fast paths of the QP tick
+def _talos_state(model, rng, q_scale=0.05, v_scale=0.5):
+    q = pin.integrate(model.model, model.q_reference, q_scale * rng.standard_normal(model.nv))
+    return q, v_scale * rng.standard_normal(model.nv)
+
+
+def _rel(a, b):
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+
+
+def test_stacked_terms_of_the_talos_stack_equal_per_task_evaluation(talos, rng):
+    """The stacked fast paths (CoM / angular momentum rows, Cholesky by groups of blocks,
+    vectorised ID law, C_k applied through its diagonal blocks) give, task by task, what
+    each task's evaluate, task_space and law.desired_force give on their own."""
+    from mptc.taskspace import _cholesky_groups, task_space
+
+    stack = _talos_stack(talos)
+    for _ in range(3):
+        q, v = _talos_state(talos, rng)
+        terms = talos.update(q, v)
+        st = stack.evaluate_stacked(0.2)
+        assert len(_cholesky_groups(st.layout.bounds)) > 1  # the grouped path is exercised
+        for k, tt in enumerate(st.task_terms()):
+            ev = tt.entry.task.evaluate(talos, 0.2)
+            for f in ("x_err", "xd_err", "xd_ref", "xdd_ref", "J", "Jdot"):
+                assert _rel(getattr(tt.ev, f), getattr(ev, f)) < 1e-12, (tt.entry.task.name, f)
+            ts = task_space(terms, ev.J, ev.Jdot, v, terms.C @ v)
+            assert tt.ts.damped == ts.damped
+            for f in ("Li", "Mk", "T", "Qv", "Ck"):
+                assert _rel(getattr(tt.ts, f), getattr(ts, f)) < 1e-9, (tt.entry.task.name, f)
+            f_des = tt.entry.law.desired_force(ts, ev, terms)
+            assert _rel(tt.f_des, f_des) < 1e-9, tt.entry.task.name
+            K, D = tt.entry.law.K, tt.entry.law.D
+            f_pas = ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref) + (ts.Ck + D) @ ev.xd_err \
+                + K @ ev.x_err
+            assert _rel(tt.f_passive, f_pas) < 1e-9, tt.entry.task.name
+            assert np.array_equal(tt.W, st.W[st.layout.bounds[k][0]:st.layout.bounds[k][1],
+                                              st.layout.bounds[k][0]:st.layout.bounds[k][1]])
+
+
+def test_id_gains_matched_lazily_in_the_vectorised_path(talos, rng):
+    """An ID law without kp, kd gets them matched at its first tick (as IDLaw.desired_force
+    does), and the stacked rows follow a later change of its gains."""
+    stack = TaskStack(talos)
+    stack.add(CoMTask(talos), IDLaw(3000, 1000), 10.0)
+    stack.add(PostureTask(talos), MPTCLaw(50, 5), 0.1)
+    law = stack.entries[0].law
+    q, v = _talos_state(talos, rng)
+    talos.update(q, v)
+    st = stack.evaluate_stacked(0.0)
+    assert law.kp is not None
+    assert np.allclose(law.kp, st.ts.Li[:3, :3] @ law.K)
+    for kp in (None, 2.0 * law.kp):
+        law.kp = kp if kp is not None else law.kp
+        st = stack.evaluate_stacked(0.0)
+        tt = st.task_terms()[0]
+        assert _rel(tt.f_des, law.desired_force(tt.ts, tt.ev, talos.terms)) < 1e-12
+
+
+def test_grouped_cholesky_keeps_the_damping_of_each_block(rng):
+    """stacked_task_space by groups of blocks: a rank-deficient block is damped exactly as
+    damped_spd_inverse damps it alone; the other blocks are exact inverses."""
+    from mptc.linalg import damped_spd_inverse
+    from mptc.taskspace import _cholesky_groups, stacked_task_space
+
+    nv = 38
+    A = rng.standard_normal((nv, nv))
+    Minv = A @ A.T / nv + np.eye(nv)
+    C = rng.standard_normal((nv, nv))
+    J = rng.standard_normal((44, nv))
+    J[2] = J[1]  # block 0 (rows 0:3) singular
+    Jdot = rng.standard_normal((44, nv))
+    v = rng.standard_normal(nv)
+    bounds = [(0, 3), (3, 6), (6, 38), (38, 44)]
+    mask = np.zeros((44, 44))
+    for a, b in bounds:
+        mask[a:b, a:b] = 1.0
+    assert len(_cholesky_groups(bounds)) > 1
+    ts = stacked_task_space(Minv, C, J, Jdot, v, bounds, mask)
+    assert ts.damped == [True, False, False, False]
+    Li = J @ Minv @ J.T
+    for (a, b) in bounds:
+        Mk, _ = damped_spd_inverse(Li[a:b, a:b].copy())
+        assert _rel(ts.Mk[a:b, a:b], Mk) < 1e-9
+    assert np.array_equal(ts.Mk * (1 - mask), np.zeros_like(mask))
+    assert _rel(ts.Ck, ts.Mk @ (J @ Minv @ C - Jdot) @ ts.T.T) < 1e-12
+
+
+def test_direct_daqp_equals_qpsolvers_daqp(talos, rng):
+    """The default backend calls daqp directly: same solution as through qpsolvers."""
+    import qpsolvers
+
+    contacts = _contacts(talos)
+    ctrl = QPController(_talos_stack(talos), contacts)
+    qp = ctrl.qp
+    for i in range(5):
+        q, v = _talos_state(talos, rng)
+        res = ctrl.compute(q, v, 0.01 * i)
+        # the same problem through qpsolvers: rebuild H, g, G, h as documented (eq. 50)
+        st = res.stacked_terms
+        U = qp.actuation(0.01 * i)
+        Tu = st.T @ U
+        H = Tu.T @ st.W @ Tu
+        H = 0.5 * (H + H.T)
+        H += qp.eps * np.trace(H) / qp.n_u * np.eye(qp.n_u)
+        g = -(Tu.T @ st.W @ st.f_des)
+        G = np.zeros((24, qp.n_u))
+        hs = []
+        for k, c in enumerate(contacts):
+            Gc, hc = c.constraints(c.activation(0.01 * i))
+            G[12 * k : 12 * k + 12, talos.n_act + 6 * k : talos.n_act + 6 * k + 6] = Gc
+            hs.append(hc)
+        u = qpsolvers.solve_qp(H, g, G, np.concatenate(hs), lb=qp.lb, ub=qp.ub, solver="daqp")
+        assert res.status == "ok"
+        assert _rel(np.concatenate([res.tau_j, *res.wrenches]), u) < 1e-6
+        assert _rel(res.tau, U @ u) < 1e-8
+
+
+def test_qp_contact_rows_follow_changed_constraints(talos):
+    """The contact-row matrix is cached; a contact whose constraints() returns another
+    matrix (a subclass) or whose bounds change (ramps, f_min) is picked up at once."""
+
+    class Tight(SurfaceContact):
+        def constraints(self, s):
+            G, h = super().constraints(s)
+            return G.copy(), h  # a new matrix every call
+
+    contacts = [Tight(talos, "left_sole_link", *SOLE, name="l"),
+                SurfaceContact(talos, "right_sole_link", *SOLE, name="r")]
+    ctrl = QPController(_talos_stack(talos), contacts)
+    q, v = talos.q_reference, np.zeros(talos.nv)
+    a = ctrl.compute(q, v, 0.0)
+    assert a.status == "ok"
+    contacts[1].ramp_to(0.0, t0=0.0, duration=0.0)
+    b = ctrl.compute(q, v, 0.001)
+    assert b.status == "ok" and np.abs(b.wrenches[1]).max() < 1e-6
+    G, h = contacts[0].constraints(1.0)
+    assert (G @ b.wrenches[0] <= h + 1e-6).all()
+    assert b.wrenches[0][2] > 0.5 * talos.mass * 9.81  # the left foot takes the load

@@ -45,3 +45,12 @@ def test_push_hits_the_swinging_left_foot():
         sw = sched.swing(float(t))
         assert sw is not None and sw.side == "left"
     assert push.frame == "left_sole_link" and push.wrench[0] == -60.0
+
+
+def test_tabulated_contact_activation_equals_the_schedule():
+    sc, f = loader.load("talos-walk", ["walking.steps=4"])
+    built = loader.build(sc, f)
+    ramp = sc.walking.contact_ramp
+    for c, side in zip(built.controller.contacts, ("left", "right"), strict=True):
+        for t in np.linspace(0.0, built.walk.schedule.duration, 4001):
+            assert abs(c.activation(t) - built.walk.schedule.contact_activation(side, t, ramp)) < 1e-12

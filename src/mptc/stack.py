@@ -131,6 +131,9 @@ class _Layout:
         self.weighting = stack.weighting
         self.W_user = stack._W_user
         self.key = [(e, e.task, e.law, e.law.K, e.law.D, e.weight) for e in entries]
+        # the same by id (self.key keeps those objects alive, so no id can be reused)
+        self._key_ids = [(id(e), id(e.task), id(e.law), id(e.law.K), id(e.law.D), e.weight)
+                         for e in entries]
         dims = [e.task.dim for e in entries]
         n = sum(dims)
         self.n = n
@@ -210,16 +213,10 @@ class _Layout:
         return self._KD2
 
     def matches(self, stack: TaskStack) -> bool:
-        entries = stack.entries
-        key = self.key
-        if (len(entries) != len(key) or stack.weighting is not self.weighting
-                or stack._W_user is not self.W_user):
+        if stack.weighting is not self.weighting or stack._W_user is not self.W_user:
             return False
-        for e, (e0, task, law, K, D, w) in zip(entries, key, strict=True):
-            if (e is not e0 or e.task is not task or e.law is not law or law.K is not K
-                    or law.D is not D or e.weight != w):
-                return False
-        return True
+        return [(id(e), id(e.task), id(law := e.law), id(law.K), id(law.D), e.weight)
+                for e in stack.entries] == self._key_ids
 
 
 class StackedTerms:

@@ -95,61 +95,33 @@ _GROUP_COST_CALL = 3.0
 _GROUP_COST_CUBIC = 1.8e-4
 
 
-class _Group:
-    """Task blocks ``ks`` inverted by one LAPACK call: rows a:b when contiguous, else the
-    (sorted) rows ``idx`` (``ix`` = np.ix_(idx, idx))."""
-
-    __slots__ = ("ks", "a", "b", "ix")
-
-    def __init__(self, ks: list[int], bounds: list[tuple[int, int]]) -> None:
-        self.ks = ks
-        rows = [i for k in ks for i in range(*bounds[k])]
-        self.a, self.b = rows[0], rows[-1] + 1
-        contiguous = self.b - self.a == len(rows)
-        self.ix = None if contiguous else np.ix_(np.array(rows), np.array(rows))
+_GROUPS: dict[tuple[tuple[int, int], ...], list[tuple[int, int, list[int]]]] = {}
 
 
-_GROUPS: dict[tuple[tuple[int, int], ...], list[_Group]] = {}
-
-
-def _group_cost(sizes: list[int]) -> float:
-    return sum(_GROUP_COST_CALL + _GROUP_COST_CUBIC * n**3 for n in sizes)
-
-
-def _cholesky_groups(bounds: list[tuple[int, int]]) -> list[_Group]:
-    """Groups of task blocks to invert with one LAPACK call each: the cheapest (by the cost
-    model above) of the best partition into consecutive blocks and of "each block of at
-    least some size alone, the others together". One group unless a large block makes
-    splitting cheaper. Cached per row layout."""
+def _cholesky_groups(bounds: list[tuple[int, int]]) -> list[tuple[int, int, list[int]]]:
+    """Groups of consecutive task blocks (rows a:b, block indices) to invert with one LAPACK
+    call each: the partition of least modelled cost (one group unless a large block makes
+    splitting cheaper). Cached per row layout. (Gathering non-consecutive small blocks into
+    one group costs more in fancy indexing than it saves.)"""
     key = tuple(bounds)
     groups = _GROUPS.get(key)
     if groups is None:
         m = len(bounds)
-        dims = [b - a for a, b in bounds]
-        # consecutive blocks: dynamic programme over split points
         best = [0.0] + [math.inf] * m
         prev = [0] * (m + 1)
         for j in range(1, m + 1):
             for i in range(j):
-                c = best[i] + _group_cost([bounds[j - 1][1] - bounds[i][0]])
+                size = bounds[j - 1][1] - bounds[i][0]
+                c = best[i] + _GROUP_COST_CALL + _GROUP_COST_CUBIC * size**3
                 if c < best[j]:
                     best[j], prev[j] = c, i
-        parts: list[list[int]] = []
+        groups = []
         j = m
         while j > 0:
-            parts.append(list(range(prev[j], j)))
-            j = prev[j]
-        parts.reverse()
-        cost = best[m]
-        # large blocks alone, the small ones in one group (rows gathered)
-        for big in sorted(set(dims)):
-            alone = [[k] for k in range(m) if dims[k] >= big]
-            rest = [k for k in range(m) if dims[k] < big]
-            cand = alone + ([rest] if rest else [])
-            c = _group_cost([sum(dims[k] for k in g) for g in cand]) + 0.5 * (len(rest) > 0)
-            if c < cost:
-                parts, cost = sorted(cand), c
-        groups = [_Group(ks, bounds) for ks in parts]
+            i = prev[j]
+            groups.append((bounds[i][0], bounds[j - 1][1], list(range(i, j))))
+            j = i
+        groups.reverse()
         if len(_GROUPS) > 64:
             _GROUPS.clear()
         _GROUPS[key] = groups
@@ -189,22 +161,16 @@ def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.
         # the same, group by group (a Cholesky of a block-diagonal matrix is block diagonal):
         # small blocks share one LAPACK call, a large block gets its own (fewer flops)
         Mk = np.zeros_like(Lb)
-        for grp in groups:
-            ix = grp.ix
-            if ix is None:
-                sel = (slice(grp.a, grp.b), slice(grp.a, grp.b))
-                U, info = _dpotrf(Lb[sel])
-            else:
-                sel = ix
-                U, info = _dpotrf(Lb[ix])
+        for a, b, ks in groups:
+            U, info = _dpotrf(Lb[a:b, a:b])
             if info == 0:
                 Ui, info = _dtrtri(U)
             if info == 0:
-                Mk[sel] = Ui.dot(Ui.T)
+                Mk[a:b, a:b] = Ui.dot(Ui.T)
             else:
                 if done is None:
                     done = set()
-                for k in grp.ks:
+                for k in ks:
                     a2, b2 = bounds[k]
                     Mk[a2:b2, a2:b2], damped[k] = damped_spd_inverse(Li[a2:b2, a2:b2].copy(),
                                                                      eps_rel)

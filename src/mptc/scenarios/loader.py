@@ -392,12 +392,25 @@ class Walk:
         return cls(spec, schedule, DCMPlan(schedule, z0, com_init=com0), frames)
 
     def attach_contacts(self, contacts: list) -> None:
-        """Let the contacts on the feet follow the schedule (ramped release / activation)."""
+        """Let the contacts on the feet follow the schedule (ramped release / activation):
+        the schedule's activation is piecewise linear, so it is tabulated once and read with
+        an interpolation each tick."""
         ramp = self.spec.contact_ramp
+        windows = self.schedule.ramp_windows(ramp)
         for c in contacts:
             for side, frame in self.frames.items():
-                if c.frame == frame:
-                    c.schedule = (lambda t, s=side: self.schedule.contact_activation(s, t, ramp))
+                if c.frame != frame:
+                    continue
+                knots = sorted({0.0, self.schedule.duration} | {
+                    x for w in windows if w.side == side for x in (w.t_start, w.t_end)})
+                vals = [self.schedule.contact_activation(side, x, ramp) for x in knots]
+                # the activation just before a ramp's end equals its target (linear ramps)
+                for k, x in enumerate(knots):
+                    for w in windows:
+                        if w.side == side and abs(x - w.t_end) < 1e-12:
+                            vals[k] = w.target
+                tk, tv = np.array(knots), np.array(vals)
+                c.schedule = (lambda t, tk=tk, tv=tv: float(np.interp(t, tk, tv)))
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:

@@ -109,22 +109,42 @@ class ContactQP:
         self._bupper: np.ndarray | None = None
         self._blower: np.ndarray | None = None
         self._sense: np.ndarray | None = None
+        self._cinfo: list[tuple] | None = None
+        self._cinfo_src: list[Contact] = []
 
     def actuation(self, t: float) -> np.ndarray:
         """U = [S^T, L_1^T, ...] (nv x n_u) at the last model update (eq. 48)."""
         U, _ = self._actuation()
         return U
 
+    def _contact_info(self) -> list[tuple]:
+        """Per contact (rebuilt when the contact list changes): (contact, frame id, dim,
+        first wrench column, uses Contact.generator, uses a built-in constraints)."""
+        info = []
+        i = self.model.n_act
+        for c in self.contacts:
+            info.append((c, c.frame_id, c.dim, i, type(c).generator is Contact.generator,
+                         type(c).constraints in _BUILTIN_CONSTRAINTS))
+            i += c.dim
+        self._cinfo, self._cinfo_src = info, list(self.contacts)
+        return info
+
     def _actuation(self) -> tuple[np.ndarray, np.ndarray]:
         """(U, L) with L = [L_1; ...; L_nc] (n_w x nv), U's columns after S^T being L^T."""
         m = self.model
+        info = self._cinfo
+        if info is None or self._cinfo_src != self.contacts:
+            info = self._contact_info()
         L = np.empty((self._n_w, m.nv))
-        i = 0
-        for c in self.contacts:
-            k = c.dim
-            if type(c).generator is Contact.generator:
+        n_act = m.n_act
+        frames = m.terms.frames
+        for c, fid, k, i, fast_gen, _ in info:
+            i -= n_act
+            if fast_gen:
                 # Contact.generator without the stacking: R^T J_lin (and R^T J_ang), in place
-                ft = m.frame(c.frame_id)
+                ft = frames.get(fid)
+                if ft is None:
+                    ft = m.frame(fid)
                 Rt = ft.placement.rotation.T
                 if k == 6:
                     np.matmul(Rt, ft.J.reshape(2, 3, -1), out=L[i : i + 6].reshape(2, 3, -1))
@@ -132,43 +152,48 @@ class ContactQP:
                     np.dot(Rt, ft.J[:3], out=L[i : i + 3])
             else:
                 L[i : i + k] = c.generator(m)
-            i += k
         U = self._U0.copy()
-        U[:, m.n_act :] = L.T
+        U[:, n_act:] = L.T
         return U, L
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
-        """G (cached) with the current h written into the bound buffers; the fully active
-        contacts (for rigid-contact rows)."""
-        ms = self.n_u
-        G, key, bu = self._G, self._G_key, self._bupper
-        pieces = []
+        """G (cached, rebuilt when a contact's constraints() returns another matrix) with the
+        current h written into the bound buffers; the fully active contacts (for
+        rigid-contact rows)."""
+        info = self._cinfo
+        if info is None or self._cinfo_src != self.contacts:
+            info = self._contact_info()
+        key = self._G_key
+        stale = key is None or len(key) != len(info)
         full = []
-        for c in self.contacts:
+        rows = []
+        for k, (c, _, _, _, _, builtin) in enumerate(info):
             s = c.activation(t)
             if s >= 1.0:
                 full.append(c)
-            if type(c).constraints in _BUILTIN_CONSTRAINTS:
+            if builtin:  # h = [-s f_min, s f_max, 0, ...]
+                Gc = c._G
                 lo, hi = c.normal_bounds(s)
-                pieces.append((c._G, None, -lo, hi))
+                rows.append((Gc, None, -lo, hi))
             else:
                 Gc, hc = c.constraints(s)
-                pieces.append((Gc, np.asarray(hc, dtype=float), 0.0, 0.0))
-        if key is None or len(key) != len(pieces) or any(
-                Gc is not k for (Gc, _, _, _), k in zip(pieces, key, strict=False)):
-            G, bu = self._build_rows([p[0] for p in pieces])
-        r = ms
-        for Gc, hc, lo, hi in pieces:
-            nr = Gc.shape[0]
-            if hc is None:  # built-in contacts: h = [-s f_min, s f_max, 0, ...]
+                rows.append((Gc, hc, 0.0, 0.0))
+            if not stale and Gc is not key[k]:
+                stale = True
+        if stale:
+            self._build_rows([p[0] for p in rows])
+        bu = self._bupper
+        r = self.n_u
+        for Gc, hc, lo, hi in rows:
+            if hc is None:
                 bu[r] = lo
                 bu[r + 1] = hi
             else:
-                bu[r : r + nr] = hc
-            r += nr
-        return G, full
+                bu[r : r + Gc.shape[0]] = hc
+            r += Gc.shape[0]
+        return self._G, full
 
-    def _build_rows(self, blocks: list[np.ndarray]) -> tuple[np.ndarray | None, np.ndarray]:
+    def _build_rows(self, blocks: list[np.ndarray]) -> None:
         n_ineq = sum(b.shape[0] for b in blocks)
         G = np.zeros((n_ineq, self.n_u)) if blocks else None
         r, i = 0, self.model.n_act
@@ -184,22 +209,17 @@ class ContactQP:
         bl[: self.n_u] = self.lb
         self._G, self._G_key, self._bupper, self._blower = G, list(blocks), bu, bl
         self._sense = np.zeros(m, dtype=c_int)
-        return G, bu
 
     def solve(self, T: np.ndarray, f_des: np.ndarray, W: np.ndarray, terms: DynamicsTerms,
               t: float) -> QPSolution:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
-        U, L = self._actuation()
-        # T_u^T = [T S^T, T L^T]^T, row blocks written in place (C-ordered, n_u x n_T)
-        TuT = np.empty((n_u, T.shape[0]))
-        TT = T.T
-        TuT[:n_act] = TT[m.n_base :]
-        if n_u > n_act:
-            np.dot(L, TT, out=TuT[n_act:])
-        TuW = TuT.dot(W)
-        H = TuW.dot(TuT.T)
+        U, _ = self._actuation()
+        # T_u = T U (eq. 24); one product is cheaper here than [T S^T, T L^T] piecewise
+        Tu = T.dot(U)
+        TuW = Tu.T.dot(W)
+        H = TuW.dot(Tu)
         H = H + H.T  # H = 0.5 (H + H^T): exactly symmetric
         H *= 0.5
         H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
@@ -212,7 +232,12 @@ class ContactQP:
         u = None
         try:
             if self._direct_daqp:
-                u = self._solve_daqp(H, g, G, A_eq, b_eq)
+                if A_eq is None and G is not None:
+                    x, _, exitflag, _ = self._daqp_solve(H, g, G, self._bupper, self._blower,
+                                                         self._sense)
+                    u = x if exitflag > 0 else None
+                else:
+                    u = self._solve_daqp(H, g, G, A_eq, b_eq)
             else:
                 h = None if G is None else self._bupper[n_u:].copy()
                 u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub, solver=self.backend)
@@ -228,11 +253,7 @@ class ContactQP:
         else:
             status = "ok"
             self._last = u.copy()
-        wrenches = []
-        i = n_act
-        for c in self.contacts:
-            wrenches.append(u[i : i + c.dim])
-            i += c.dim
+        wrenches = [u[i : i + k] for _, _, k, i, _, _ in self._cinfo]
         return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
 
     def _solve_daqp(self, H: np.ndarray, g: np.ndarray, G: np.ndarray | None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -36,13 +38,19 @@ class FootPositionReference(VectorReference):
     def __init__(self, schedule: WalkSchedule, side: str, apex_height: float = 0.05) -> None:
         self.plan = _FootPlan(schedule, side, apex_height)
         self._zero = np.zeros(3)
+        self._last: tuple[float, Triple] | None = None  # one evaluation per tick
 
     def __call__(self, t: float) -> Triple:
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
         traj = self.plan.swing_at(t)
         if traj is not None:
-            return traj.position(t)
-        p, _ = self.plan.schedule.stance_foot_pose(self.plan.side, t)
-        return p, self._zero, self._zero
+            out = traj.position(t)
+        else:
+            p, _ = self.plan.schedule.stance_foot_pose(self.plan.side, t)
+            out = (p, self._zero, self._zero)
+        self._last = (t, out)
+        return out
 
 
 class FootOrientationReference(OrientationReference):
@@ -52,12 +60,17 @@ class FootOrientationReference(OrientationReference):
         super().__init__(np.eye(3))
         self.plan = _FootPlan(schedule, side, apex_height)
         self._zero = np.zeros(3)
+        self._last: tuple[float, tuple[float, float, float]] | None = None
 
     def yaw(self, t: float) -> tuple[float, float, float]:
+        """(yaw [rad], rate [rad/s], acceleration [rad/s^2]) of the sole at t."""
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
         traj = self.plan.swing_at(t)
-        if traj is not None:
-            return traj.yaw(t)
-        return self.plan.schedule.stance_foot_pose(self.plan.side, t)[1], 0.0, 0.0
+        out = traj.yaw(t) if traj is not None else (
+            self.plan.schedule.stance_foot_pose(self.plan.side, t)[1], 0.0, 0.0)
+        self._last = (t, out)
+        return out
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         psi, wd, wdd = self.yaw(t)
@@ -69,13 +82,15 @@ class HeadingReference(OrientationReference):
 
     def __init__(self, R0: np.ndarray, feet: list[FootOrientationReference]) -> None:
         super().__init__(R0)
+        if len(feet) != 2:
+            raise ValueError("HeadingReference follows exactly two feet")
         self.feet = feet
         self._yaw0 = np.mean([f.yaw(0.0)[0] for f in feet])
         self._R0 = pin.exp3(np.array([0.0, 0.0, -self._yaw0])) @ R0  # R0 without the start yaw
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        ys = np.array([f.yaw(t) for f in self.feet])
-        # mean of angles near each other (feet never differ by more than pi/4)
-        psi = ys[0, 0] + np.mean(np.angle(np.exp(1j * (ys[:, 0] - ys[0, 0]))))
-        return (rot_z(psi) @ self._R0, np.array([0.0, 0.0, ys[:, 1].mean()]),
-                np.array([0.0, 0.0, ys[:, 2].mean()]))
+        (a, da, dda), (b, db, ddb) = (f.yaw(t) for f in self.feet)
+        # mean of two angles near each other (the feet never differ by more than pi/4)
+        psi = a + 0.5 * math.remainder(b - a, math.tau)
+        return (rot_z(psi).dot(self._R0), np.array([0.0, 0.0, 0.5 * (da + db)]),
+                np.array([0.0, 0.0, 0.5 * (dda + ddb)]))
