@@ -12,8 +12,10 @@ and two SurfaceContacts (0.18 x 0.11 m soles): u = [tau_j; w_l; w_r] has 44 vari
 24 contact inequality rows plus the torque bounds. Backend: ``--backend`` (default daqp).
 
 Each tick is timed on its own with ``time.perf_counter`` at 50 fixed-seed perturbed states
-(q = integrate(q_reference, 0.05 N(0,1)), v = 0.5 N(0,1)) visited in turn, t advancing by
-1 ms, after a warm-up. Reported: median, p90 and mean [us] over all timed ticks, and the best
+(q = integrate(q_reference, 0.05 N(0,1)), v = 0.5 N(0,1), as in tests/test_qp.py; at these
+states ~9 torque limits and ~7 contact rows are active, so daqp needs ~30 iterations;
+``--q-scale`` / ``--v-scale`` change the perturbation) visited in turn, t advancing by 1 ms,
+after a warm-up. Reported: median, p90 and mean [us] over all timed ticks, and the best
 of the per-round medians (this 2-core machine's speed drifts by tens of percent over minutes).
 
     python bench/bench_qp_tick.py                       # N=2000 ticks x 3 rounds
@@ -53,20 +55,21 @@ def build(backend: str = "daqp", rigid: bool = False):
     return model, QPController(s, contacts, backend=backend, rigid_contacts=rigid)
 
 
-def states(model, n: int = 50, seed: int = 7):
+def states(model, n: int = 50, seed: int = 7, q_scale: float = 0.05, v_scale: float = 0.5):
     import pinocchio as pin
 
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
-        q = pin.integrate(model.model, model.q_reference, 0.05 * rng.standard_normal(model.nv))
-        out.append((q, 0.5 * rng.standard_normal(model.nv)))
+        q = pin.integrate(model.model, model.q_reference, q_scale * rng.standard_normal(model.nv))
+        out.append((q, v_scale * rng.standard_normal(model.nv)))
     return out
 
 
-def bench(n: int, rounds: int, warmup: int, backend: str, rigid: bool) -> dict:
+def bench(n: int, rounds: int, warmup: int, backend: str, rigid: bool, q_scale: float = 0.05,
+          v_scale: float = 0.5) -> dict:
     model, ctrl = build(backend, rigid)
-    sts = states(model)
+    sts = states(model, q_scale=q_scale, v_scale=v_scale)
     pc = time.perf_counter
     k = len(sts)
     for i in range(warmup):
@@ -106,11 +109,14 @@ def calibration_ms() -> float:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--n", type=int, default=2000, help="timed ticks per round (default 2000, >= 1000)")
+    p.add_argument("--n", type=int, default=2000,
+                   help="timed ticks per round (default 2000, >= 1000)")
     p.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
     p.add_argument("--warmup", type=int, default=300, help="untimed ticks first (default 300)")
     p.add_argument("--backend", default="daqp", choices=["daqp", "proxqp"])
     p.add_argument("--rigid", action="store_true", help="rigid-contact equality rows too")
+    p.add_argument("--q-scale", type=float, default=0.05, help="q perturbation [rad] (0.05)")
+    p.add_argument("--v-scale", type=float, default=0.5, help="v perturbation [rad/s] (0.5)")
     a = p.parse_args(argv)
     if a.n < 1000:
         p.error("--n must be >= 1000")
@@ -120,12 +126,14 @@ def main(argv: list[str] | None = None) -> int:
     print("command: python " + " ".join([sys.argv[0], *args]))
     print(f"mptc {mptc.__file__}  python {platform.python_version()}  numpy {np.__version__}")
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
-    r = bench(a.n, a.rounds, a.warmup, a.backend, a.rigid)
+    r = bench(a.n, a.rounds, a.warmup, a.backend, a.rigid, a.q_scale, a.v_scale)
     label = f"talos-qp/{a.backend}" + ("/rigid" if a.rigid else "")
-    print(f"{'setup':18s} {'nv':>3s} {'rows':>4s} {'n_u':>4s} {'median':>8s} {'p90':>8s} {'mean':>8s} "
-          f"{'best-round':>10s}   [us per QPController.compute; {a.rounds} x {a.n} ticks]")
-    print(f"{label:18s} {r['nv']:3d} {r['rows']:4d} {r['n_u']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
-          f"{r['mean']:8.1f} {r['best_round_median']:10.1f}   (status ok: {100 * r['ok']:.1f} %)")
+    print(f"{'setup':18s} {'nv':>3s} {'rows':>4s} {'n_u':>4s} {'median':>8s} {'p90':>8s} "
+          f"{'mean':>8s} {'best-round':>10s}   [us per QPController.compute; "
+          f"{a.rounds} x {a.n} ticks]")
+    print(f"{label:18s} {r['nv']:3d} {r['rows']:4d} {r['n_u']:4d} {r['median']:8.1f} "
+          f"{r['p90']:8.1f} {r['mean']:8.1f} {r['best_round_median']:10.1f}   "
+          f"(status ok: {100 * r['ok']:.1f} %)")
     return 0
 
 

@@ -320,3 +320,16 @@ def test_qp_contact_rows_follow_changed_constraints(talos):
     G, h = contacts[0].constraints(1.0)
     assert (G @ b.wrenches[0] <= h + 1e-6).all()
     assert b.wrenches[0][2] > 0.5 * talos.mass * 9.81  # the left foot takes the load
+
+
+def test_actuation_columns_are_the_contact_generators(talos, rng):
+    """U = [S^T, L_1^T, L_2^T] (eq. 48): the cached S^T block and each contact's L."""
+    contacts = _contacts(talos) + [PointContact(talos, "arm_left_7_link", name="hand")]
+    qp = QPController(_talos_stack(talos), contacts).qp
+    q, v = _talos_state(talos, rng)
+    talos.update(q, v)
+    U = qp.actuation(0.0)
+    assert np.array_equal(U[:6, : talos.n_act], np.zeros((6, talos.n_act)))
+    assert np.array_equal(U[6:, : talos.n_act], np.eye(talos.n_act))
+    L = np.vstack([c.generator(talos) for c in contacts])
+    assert np.abs(U[:, talos.n_act :] - L.T).max() < 1e-12 * max(1.0, np.abs(L).max())

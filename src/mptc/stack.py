@@ -27,7 +27,7 @@ from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.linalg import block_diag, eye
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.tasks.base import Task, TaskEval
-from mptc.taskspace import TaskSpace, stacked_task_space
+from mptc.taskspace import TaskSpace, _cholesky_groups, stacked_task_space
 
 WEIGHTINGS = ("pwow", "identity", "acceleration")
 
@@ -131,9 +131,6 @@ class _Layout:
         self.weighting = stack.weighting
         self.W_user = stack._W_user
         self.key = [(e, e.task, e.law, e.law.K, e.law.D, e.weight) for e in entries]
-        # the same by id (self.key keeps those objects alive, so no id can be reused)
-        self._key_ids = [(id(e), id(e.task), id(e.law), id(e.law.K), id(e.law.D), e.weight)
-                         for e in entries]
         dims = [e.task.dim for e in entries]
         n = sum(dims)
         self.n = n
@@ -151,6 +148,7 @@ class _Layout:
             psimask[a:b, a:b] = e.weight
             S[a:b, k] = 1.0
         self.mask, self.psimask, self.S = mask, psimask, S
+        self.groups = _cholesky_groups(self.bounds)  # Cholesky groups of stacked_task_space
         # row i belongs to task row_task[i]: flat index of (i, row_task[i]) in an (n x m) array
         row_task = S.argmax(axis=1) if n else np.zeros(0, dtype=int)
         self.row_task_flat = np.arange(n) * m + row_task
@@ -213,10 +211,17 @@ class _Layout:
         return self._KD2
 
     def matches(self, stack: TaskStack) -> bool:
-        if stack.weighting is not self.weighting or stack._W_user is not self.W_user:
+        entries = stack.entries
+        key = self.key
+        if (len(entries) != len(key) or stack.weighting is not self.weighting
+                or stack._W_user is not self.W_user):
             return False
-        return [(id(e), id(e.task), id(law := e.law), id(law.K), id(law.D), e.weight)
-                for e in stack.entries] == self._key_ids
+        for e, k in zip(entries, key):  # noqa: B905 (same lengths, checked above)
+            law = e.law
+            if (e is not k[0] or e.task is not k[1] or law is not k[2] or law.K is not k[3]
+                    or law.D is not k[4] or e.weight != k[5]):
+                return False
+        return True
 
 
 class StackedTerms:
@@ -276,7 +281,7 @@ class StackedTerms:
                 if ev is not None:
                     xd[a:b] = ev.xd_err
         self.ts = ts = stacked_task_space(terms.Minv, terms.C, J, self.Jdot, v, lay.bounds,
-                                          lay.mask)
+                                          lay.mask, groups=lay.groups)
         # eq. (17) for all tasks: T tau_g + Mk (Qv + xdd_ref) + (Ck + D) xd_err + K x_err,
         # with K x_err + D xd_err = [K | D] [x_err; xd_err] in one product. Only the diagonal
         # blocks of Ck = Mk Q T^T act: C_k xd_k = M_k y_k with y_k = Q_k (T_k^T xd_k), all

@@ -130,19 +130,22 @@ def _cholesky_groups(bounds: list[tuple[int, int]]) -> list[tuple[int, int, list
 
 def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.ndarray,
                        v: np.ndarray, bounds: list[tuple[int, int]], mask: np.ndarray,
-                       eps_rel: float = TASK_INERTIA_EPS) -> StackedTaskSpace:
+                       eps_rel: float = TASK_INERTIA_EPS,
+                       groups: list[tuple[int, int, list[int]]] | None = None) -> StackedTaskSpace:
     """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``.
 
     ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
     through one Cholesky factorisation (or one per group of consecutive blocks when a large
-    block makes that cheaper, see :func:`_cholesky_groups`); a block that fails the
-    conditioning test of :func:`mptc.linalg.damped_spd_inverse` (or is not positive definite)
-    is redone by that function, so every block gets exactly its damping semantics.
+    block makes that cheaper: ``groups``, by default :func:`_cholesky_groups`); a block that
+    fails the conditioning test of :func:`mptc.linalg.damped_spd_inverse` (or is not
+    positive definite) is redone by that function, so every block gets exactly its damping
+    semantics.
     """
     JMinv = J.dot(Minv)
     Li = JMinv.dot(J.T)
     Lb = Li * mask  # block-diagonal part; exact zeros elsewhere
-    groups = _cholesky_groups(bounds)
+    if groups is None:
+        groups = _cholesky_groups(bounds)
     damped = [False] * len(bounds)
     done = None  # blocks already inverted by damped_spd_inverse (their test is done)
     if len(groups) == 1:
@@ -160,7 +163,7 @@ def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.
     else:
         # the same, group by group (a Cholesky of a block-diagonal matrix is block diagonal):
         # small blocks share one LAPACK call, a large block gets its own (fewer flops)
-        Mk = np.zeros_like(Lb)
+        Mk = np.zeros(Lb.shape)
         for a, b, ks in groups:
             U, info = _dpotrf(Lb[a:b, a:b])
             if info == 0:

@@ -19,19 +19,20 @@ any rigid-contact equality rows), which gives the same solution without its per-
 When the solver fails, the previous successful command is held (or zero torques if there is
 none), the result's ``status`` says so and the run counts it -- never NaN.
 
-Per tick the QP is assembled without forming T U densely: T_u = [T S^T, T L^T] with
-T S^T = T[:, n_base:], and the contact rows' matrix (constant while each contact's
-``constraints`` returns the same matrix) is built once; only the bounds h(s) change.
+Per tick only what changes is rebuilt: U's S^T block is a cached constant (the L_c^T columns
+are the contact frames' LOCAL Jacobians), and the contact rows' matrix G is built once
+(again only when a contact's ``constraints`` returns another matrix): only the bounds h(s)
+are written each tick.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
 from ctypes import c_int
+from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import qpsolvers
 
 from mptc.contacts import Contact, PointContact, SurfaceContact
@@ -44,6 +45,7 @@ BACKENDS = ("daqp", "proxqp")
 _DAQP_NO_LOWER = -1e30
 
 _BUILTIN_CONSTRAINTS = (SurfaceContact.constraints, PointContact.constraints)
+_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 @dataclass
@@ -100,7 +102,6 @@ class ContactQP:
         # U = [S^T, L^T]: the S^T block is constant, the L^T columns change every tick
         self._U0 = np.zeros((nv, self.n_u))
         self._U0[model.n_base :, :n_act] = np.eye(n_act)
-        self._n_w = self.n_u - n_act
         self._diag = slice(None, None, self.n_u + 1)  # the diagonal of a C-ordered H.ravel()
         # contact rows G u <= h: G (rebuilt when a contact returns another matrix), and the
         # daqp bound vectors [ub; h] / [lb; -inf] with h filled in place each tick
@@ -114,8 +115,7 @@ class ContactQP:
 
     def actuation(self, t: float) -> np.ndarray:
         """U = [S^T, L_1^T, ...] (nv x n_u) at the last model update (eq. 48)."""
-        U, _ = self._actuation()
-        return U
+        return self._actuation()
 
     def _contact_info(self) -> list[tuple]:
         """Per contact (rebuilt when the contact list changes): (contact, frame id, dim,
@@ -129,32 +129,23 @@ class ContactQP:
         self._cinfo, self._cinfo_src = info, list(self.contacts)
         return info
 
-    def _actuation(self) -> tuple[np.ndarray, np.ndarray]:
-        """(U, L) with L = [L_1; ...; L_nc] (n_w x nv), U's columns after S^T being L^T."""
+    def _actuation(self) -> np.ndarray:
+        """U = [S^T, L_1^T, ...]: the constant S^T block copied, the L_c^T columns filled."""
         m = self.model
         info = self._cinfo
         if info is None or self._cinfo_src != self.contacts:
             info = self._contact_info()
-        L = np.empty((self._n_w, m.nv))
-        n_act = m.n_act
-        frames = m.terms.frames
-        for c, fid, k, i, fast_gen, _ in info:
-            i -= n_act
-            if fast_gen:
-                # Contact.generator without the stacking: R^T J_lin (and R^T J_ang), in place
-                ft = frames.get(fid)
-                if ft is None:
-                    ft = m.frame(fid)
-                Rt = ft.placement.rotation.T
-                if k == 6:
-                    np.matmul(Rt, ft.J.reshape(2, 3, -1), out=L[i : i + 6].reshape(2, 3, -1))
-                else:
-                    np.dot(Rt, ft.J[:3], out=L[i : i + 3])
-            else:
-                L[i : i + k] = c.generator(m)
         U = self._U0.copy()
-        U[:, n_act:] = L.T
-        return U, L
+        pm, pd = m.model, m.data
+        for c, fid, k, i, fast_gen, _ in info:
+            if fast_gen:
+                # Contact.generator's L = [R^T J_lin; R^T J_ang] (J world-aligned) is the
+                # frame's LOCAL Jacobian: one Pinocchio call (equal to round-off)
+                J = pin.getFrameJacobian(pm, pd, fid, _LOCAL)
+                U[:, i : i + k] = (J[:3] if k == 3 else J).T
+            else:
+                U[:, i : i + k] = c.generator(m).T
+        return U
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (cached, rebuilt when a contact's constraints() returns another matrix) with the
@@ -215,9 +206,8 @@ class ContactQP:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
-        U, _ = self._actuation()
-        # T_u = T U (eq. 24); one product is cheaper here than [T S^T, T L^T] piecewise
-        Tu = T.dot(U)
+        U = self._actuation()
+        Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         H = TuW.dot(Tu)
         H = H + H.T  # H = 0.5 (H + H^T): exactly symmetric
@@ -240,7 +230,8 @@ class ContactQP:
                     u = self._solve_daqp(H, g, G, A_eq, b_eq)
             else:
                 h = None if G is None else self._bupper[n_u:].copy()
-                u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub, solver=self.backend)
+                u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub,
+                                       solver=self.backend)
         except Exception:  # a solver error is a failed tick, handled below
             u = None
         # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
