@@ -94,19 +94,9 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
             diverged_at = t
             break
         if i % every == 0:
-            ly = res.lyapunov
-            vdot = lyapunov.actual_rate(res.tasks, qdd, v)
-            log["t"][row] = t
-            log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+            log_tick(log, row, t, q, v, qdd, res)
             log["tau_cmd"][row] = res.tau[nb:]
             log["tau_applied"][row] = res.tau + sim.disturbance(q, v, t)
-            log["V_k"][row], log["V"][row] = ly.V_k, ly.V
-            log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
-            log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
-            log["Vdot_real"][row] = vdot - ly.Vdot_cmd
-            log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in res.tasks]
-            log["task_force_cmd_err"][row] = max(
-                float(np.abs(tt.f_passive - tt.ts.T @ res.tau).max()) for tt in res.tasks)
             jr = np.full(na, np.nan)
             for jt in joint_tasks:
                 jr[jt.v_idx - nb] = jt.reference(t)[0]
@@ -128,6 +118,25 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
         tqdm.write(f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
                    f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then")
     return log
+
+
+def log_tick(log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray,
+             res: object) -> None:
+    """Row ``row`` of the state and the Lyapunov analysis (eqs. 26-33) of one control tick;
+    ``qdd`` are the simulated accelerations the actual Vdot is computed from."""
+    ly = res.lyapunov  # type: ignore[attr-defined]
+    tasks = res.tasks  # type: ignore[attr-defined]
+    vdot = lyapunov.actual_rate(tasks, qdd, v)
+    log["t"][row] = t
+    log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+    log["V_k"][row], log["V"][row] = ly.V_k, ly.V
+    log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
+    log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
+    log["Vdot_real"][row] = vdot - ly.Vdot_cmd
+    log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in tasks]
+    tau = res.tau  # type: ignore[attr-defined]
+    log["task_force_cmd_err"][row] = max(
+        float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks)
 
 
 def _leaves(task: object) -> list:

@@ -12,7 +12,6 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from mptc import lyapunov
 from mptc.errors import SolverError, StateError
 from mptc.model import centroidal
 from mptc.sim.events import ExternalWrench, ReferenceChange, TorqueOffset, VelocityJump, active
@@ -23,6 +22,8 @@ Log = dict[str, np.ndarray]
 
 def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # noqa: ANN001
     """Run a built MuJoCo scenario; returns the log."""
+    from mptc.runner import log_tick
+
     sc, model, ctrl, sim, sched = (built.scenario, built.model, built.controller, built.simulator,
                                    built.schedule)
     dt = sim.dt
@@ -85,19 +86,9 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
                     sim.apply_wrench(e.frame, e.wrench)
         sim.step(tau_act)
         qdd = sim.acceleration()
-        ly = res.lyapunov
-        vdot = lyapunov.actual_rate(res.tasks, qdd, v)
+        log_tick(log, row, t, q, v, qdd, res)
         ct = centroidal(model)
-        log["t"][row] = t
-        log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
         log["tau_cmd"][row] = res.tau_j
-        log["V_k"][row], log["V"][row] = ly.V_k, ly.V
-        log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
-        log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
-        log["Vdot_real"][row] = vdot - ly.Vdot_cmd
-        log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in res.tasks]
-        log["task_force_cmd_err"][row] = max(
-            float(np.abs(tt.f_passive - tt.ts.T.dot(res.tau)).max()) for tt in res.tasks)
         log["com"][row] = ct.com
         if com_task is not None:
             log["com_ref"][row] = com_task.reference(t)[0]

@@ -7,7 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
+from mptc.references import VectorReference
 
 
 @dataclass
@@ -23,6 +25,13 @@ class TaskEval:
     xdd_ref: np.ndarray
     J: np.ndarray
     Jdot: np.ndarray
+
+
+def checked_vector_reference(task: str, reference: object, size: int) -> VectorReference:
+    """``reference`` if it is a VectorReference of ``size``, else TaskReferenceError."""
+    if not isinstance(reference, VectorReference) or reference.size != size:
+        raise TaskReferenceError(f"task {task!r}: reference must be a VectorReference of size {size}")
+    return reference
 
 
 class Task(ABC):

@@ -7,7 +7,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskEval, checked_vector_reference
 
 _AXES = ("x", "y", "z")
 
@@ -35,9 +35,7 @@ class CoMTask(Task):
         self.set_reference(reference)
 
     def set_reference(self, reference: object) -> None:
-        if not isinstance(reference, VectorReference) or reference.size != 3:
-            raise TaskReferenceError(f"task {self.name!r}: reference must be a VectorReference of size 3")
-        self.reference = reference
+        self.reference = checked_vector_reference(self.name, reference, 3)
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         ct = centroidal(model)

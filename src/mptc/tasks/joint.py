@@ -7,7 +7,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskEval, checked_vector_reference
 
 
 class JointTask(Task):
@@ -37,11 +37,7 @@ class JointTask(Task):
         self.set_reference(reference if reference is not None else Constant(model.q_reference[self.q_idx]))
 
     def set_reference(self, reference: object) -> None:
-        if not isinstance(reference, VectorReference) or reference.size != self.dim:
-            raise TaskReferenceError(
-                f"task {self.name!r}: reference must be a VectorReference of size {self.dim}"
-            )
-        self.reference = reference
+        self.reference = checked_vector_reference(self.name, reference, self.dim)
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         x_ref, xd_ref, xdd_ref = self.reference(t)

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskEval, checked_vector_reference
 
 
 class AngularMomentumTask(Task):
@@ -27,9 +26,7 @@ class AngularMomentumTask(Task):
         self.set_reference(reference if reference is not None else Constant(np.zeros(3)))
 
     def set_reference(self, reference: object) -> None:
-        if not isinstance(reference, VectorReference) or reference.size != 3:
-            raise TaskReferenceError(f"task {self.name!r}: reference must be a VectorReference of size 3")
-        self.reference = reference
+        self.reference = checked_vector_reference(self.name, reference, 3)
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         ct = centroidal(model)
