@@ -61,3 +61,24 @@ def test_push_sweep_reports_largest_survived_push(tmp_path):
     trials = [(t["impulse_Ns"], t["fell"]) for t in m["push_trials"]]
     assert trials == [(10.0, False), (200.0, True)]  # 200 Ns (2000 N for 0.1 s) topples Talos
     assert m["largest_survived_push_Ns"] == 10.0
+
+
+@pytest.mark.parametrize(("edit", "expect"), [
+    (("frame: left_sole_link, type: surface", "frame: left_soul_link, type: surface"), "unknown frame"),
+    (("length: 0.18, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
+      "length: 0.0, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right"), "length and width"),
+    (("width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right", "width: 0.11, mu: 0.0, f_min: 10}\n  - {name: right"),
+     "mu"),
+    (('joints: ["leg_*"]', 'joints: ["leg_*", "wheel_joint"]'), "unknown joint"),
+])
+def test_bad_floating_scenarios_fail_before_the_simulation(tmp_path, capsys, edit, expect):
+    from mptc.cli import main
+
+    text = loader.scenario_path("talos-stand").read_text()
+    assert edit[0] in text, edit[0]
+    f = tmp_path / "bad.yaml"
+    f.write_text(text.replace(*edit))
+    assert main(["run", str(f), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert expect in err and str(f) in err
+    assert not (tmp_path / "o" / "metrics.json").exists()
