@@ -16,7 +16,8 @@ from mptc.scenarios import loader
 BASE = Path(loader.scenario_path("fixed-base-regulation")).read_text()
 
 
-@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"]])
+@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"],
+                                  ["check", "--help"], ["new", "--help"]])
 def test_help_works_for_every_subcommand(args):
     out = subprocess.run([sys.executable, "-m", "mptc.cli", *args], capture_output=True, text=True)
     assert out.returncode == 0
@@ -91,3 +92,22 @@ def test_unknown_frame_lists_valid_frames(tmp_path):
 def test_unknown_scenario_name(capsys):
     assert main(["run", "no-such-scenario"]) == 2
     assert "fixed-base-regulation" in capsys.readouterr().err
+
+
+def test_check_validates_without_running(tmp_path, capsys):
+    assert main(["check", "fixed-base-conflicting"]) == 0
+    assert "ok" in capsys.readouterr().out
+    f = _bad(tmp_path, BASE.replace("duration: 5.0", "duraton: 5.0"))
+    assert main(["check", str(f)]) == 2
+    assert "unknown key 'duraton'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("robot", ["panda", "talos"])
+def test_new_writes_a_starter_that_checks(tmp_path, monkeypatch, capsys, robot):
+    monkeypatch.chdir(tmp_path)
+    assert main(["new", "mine", "--robot", robot]) == 0
+    text = (tmp_path / "mine.yaml").read_text()
+    assert text.startswith("# mine:") and f"robot: {robot}" in text
+    assert main(["check", "mine.yaml"]) == 0
+    assert main(["new", "mine", "--robot", robot]) == 2  # no silent overwrite
+    assert main(["new", "mine", "--robot", robot, "--force"]) == 0

@@ -42,6 +42,25 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list built-in scenarios and robots",
                    description="List the built-in scenarios and robot names.")
 
+    c = sub.add_parser(
+        "check", help="validate a scenario file without running it",
+        description="Validate a scenario file (keys, types, robot, frames, joints, gains) and "
+        "build its controller and simulator without simulating. Exit code 0 when it is "
+        "usable, 2 with one message naming the file, the key and the fix otherwise.")
+    c.add_argument("scenario", help="built-in scenario name or path of a YAML file")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="override a key before validation (as for `mptc run`)")
+
+    n = sub.add_parser(
+        "new", help="write a commented starter scenario file",
+        description="Write NAME.yaml, a commented starter scenario for a robot, to edit and run.",
+        epilog="example:\n  mptc new my_arm --robot panda && mptc run my_arm.yaml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    n.add_argument("name", help="scenario name; the file NAME.yaml is written")
+    n.add_argument("--robot", required=True,
+                   help="built-in robot (see `mptc list`) or path of a .urdf / MJCF .xml file")
+    n.add_argument("--force", action="store_true", help="overwrite an existing file")
+
     r = sub.add_parser(
         "run", help="run a scenario (built-in name or YAML file)",
         description="Simulate a scenario and write metrics.json, log.npz and PNG plots into "
@@ -96,6 +115,32 @@ def _fmt(v: object) -> str:
     return "-" if v is None else str(v)
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from mptc.scenarios import loader
+
+    scenario, file = loader.load(args.scenario, args.overrides)
+    built = loader.build(scenario, file)
+    sc = built.scenario
+    print(f"{file}: ok -- {sc.name}: robot {sc.robot} (nv {built.model.nv}), "
+          f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
+          f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s")
+    return 0
+
+
+def _cmd_new(args: argparse.Namespace) -> int:
+    from mptc import robots
+    from mptc.starter import starter_scenario
+
+    path = Path(f"{args.name}.yaml")
+    if path.exists() and not args.force:
+        print(f"mptc: error: {path} exists; use --force to overwrite it", file=sys.stderr)
+        return 2
+    robot = robots.load(args.robot)
+    path.write_text(starter_scenario(args.name, args.robot, robot))
+    print(f"wrote {path}; check it with `mptc check {path}` and run it with `mptc run {path}`")
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mptc import runner
     from mptc.scenarios import loader
@@ -142,6 +187,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "list":
             return _cmd_list()
+        if args.command == "check":
+            return _cmd_check(args)
+        if args.command == "new":
+            return _cmd_new(args)
         return _cmd_run(args)
     except MptcError as exc:
         if args.debug:
