@@ -4,7 +4,8 @@ Shows: mptc.with_law(stack, "mptc" | "id") keeps each task's impedance and weigh
 the law; TaskStack(weighting="pwow" | "identity") changes how the conflicting tasks are
 traded off. One figure (hand error and V = result.lyapunov.V over time) and a small table.
 
-Run:  python examples/02_compare_laws_and_weightings.py [--duration 2.0] [--out examples_out/compare.png]
+Run:  python examples/02_compare_laws_and_weightings.py [--duration 2.0] \
+          [--out examples_out/compare.png]
 """
 from __future__ import annotations
 
@@ -18,7 +19,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from mptc import CartesianTask, Controller, MPTCLaw, PostureTask, TaskStack, robots, with_law  # noqa: E402
+from mptc import (  # noqa: E402
+    CartesianTask,
+    Controller,
+    MPTCLaw,
+    PostureTask,
+    TaskStack,
+    robots,
+    with_law,
+)
 from mptc.errors import SolverError  # noqa: E402
 from mptc.references import MinimumJerk  # noqa: E402
 
@@ -72,7 +81,10 @@ def run(duration: float = 2.0, dt: float = 1e-3, out: str = "examples_out/compar
     fig.savefig(out, dpi=100)
     plt.close(fig)
     table = {f"{law}/{w}": {"final_error_m": float(r["err"][-1]), "final_V": float(r["V"][-1]),
-                            "max_V": float(np.nanmax(r["V"])), "diverged_at": r["diverged_at"]}
+                            "max_V": float(np.nanmax(r["V"])), "diverged_at": r["diverged_at"],
+                            # largest rise of V per tick once the reference is at rest (t >= 1 s)
+                            "max_V_rise_after_1s": float(np.nanmax(np.diff(r["V"][r["t"] >= 1.0]),
+                                                         initial=0.0))}
              for (law, w), r in runs.items()}
     return {"table": table, "figure": str(out)}
 
@@ -84,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="examples_out/compare.png", help="figure path")
     a = p.parse_args(argv)
     r = run(a.duration, a.dt, a.out)
-    print(f"{'law / weighting':<16} {'final error [mm]':>17} {'final V [J]':>12} {'max V [J]':>10}  diverged")
+    print(f"{'law / weighting':<16} {'final error [mm]':>17} {'final V [J]':>12} "
+          f"{'max V [J]':>10}  diverged")
     for k, row in r["table"].items():
         div = "-" if row["diverged_at"] is None else f"at {row['diverged_at']:.3f} s"
         print(f"{k:<16} {row['final_error_m'] * 1e3:>17.3f} {row['final_V']:>12.3e} "
