@@ -17,7 +17,7 @@ BASE = Path(loader.scenario_path("fixed-base-regulation")).read_text()
 
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"],
-                                  ["check", "--help"], ["new", "--help"]])
+                                  ["check", "--help"], ["new", "--help"], ["compare", "--help"]])
 def test_help_works_for_every_subcommand(args):
     out = subprocess.run([sys.executable, "-m", "mptc.cli", *args], capture_output=True, text=True)
     assert out.returncode == 0
@@ -48,6 +48,12 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
     assert (out / "comparison.png").is_file()
     table = capsys.readouterr().out
     assert "mptc/pwow" in table and "id/pwow" in table
+    # the finished runs compare side by side
+    assert main(["compare", str(out / "mptc-file"), str(out / "id-file"), "--out", str(tmp_path / "c")]) == 0
+    table = capsys.readouterr().out
+    assert "mptc-file: mptc/pwow" in table and "max_abs_commanded_lyapunov_rate_error" in table
+    assert (tmp_path / "c" / "comparison.png").is_file()
+    assert main(["compare", str(tmp_path)]) == 2  # not a run folder
 
 
 def _bad(tmp_path: Path, text: str) -> Path:

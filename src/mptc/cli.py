@@ -61,6 +61,17 @@ def _parser() -> argparse.ArgumentParser:
                    help="built-in robot (see `mptc list`) or path of a .urdf / MJCF .xml file")
     n.add_argument("--force", action="store_true", help="overwrite an existing file")
 
+    cmp_ = sub.add_parser(
+        "compare", help="compare finished runs side by side",
+        description="Print the metrics of several run folders (written by `mptc run`) side by "
+        "side and write overlay plots (V and |Vdot_cmd_err|; CoM and foot errors when logged).",
+        epilog="example:\n  mptc run talos-stand --controller mptc --out runs/a\n"
+        "  mptc run talos-stand --controller id --out runs/b\n  mptc compare runs/a runs/b",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    cmp_.add_argument("runs", nargs="+", metavar="RUN_DIR", help="folders holding metrics.json and log.npz")
+    cmp_.add_argument("--out", default=None, metavar="DIR",
+                      help="where to write comparison.png (default: the first run's parent)")
+
     r = sub.add_parser(
         "run", help="run a scenario (built-in name or YAML file)",
         description="Simulate a scenario and write metrics.json, log.npz and PNG plots into "
@@ -141,6 +152,41 @@ def _cmd_new(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_table(labels: list[str], metrics: list[dict]) -> None:
+    width = max(12, *(len(x) for x in labels))
+    print(f"{'metric':40s}" + "".join(f"{x:>{width + 2}s}" for x in labels))
+    for key in SUMMARY_KEYS:
+        if any(key in m for m in metrics):
+            print(f"{key:40s}" + "".join(f"{_fmt(m.get(key)):>{width + 2}s}" for m in metrics))
+    names = list(dict.fromkeys(n for m in metrics for n in m.get("final_task_errors", {})))
+    for name in names:
+        row = [m.get("final_task_errors", {}).get(name) for m in metrics]
+        print(f"{'final_task_error.' + name:40s}" + "".join(f"{_fmt(x):>{width + 2}s}" for x in row))
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from mptc import plots
+    from mptc.errors import ConfigurationError
+
+    runs = []
+    for d in map(Path, args.runs):
+        if not (d / "metrics.json").is_file() or not (d / "log.npz").is_file():
+            raise ConfigurationError(f"{d} is not a run folder: it needs metrics.json and log.npz "
+                                     "(written by `mptc run ... --out DIR`)")
+        m = json.loads((d / "metrics.json").read_text())
+        runs.append((f"{d.name}: {m.get('controller')}/{m.get('weighting')}", m,
+                     dict(np.load(d / "log.npz"))))
+    _print_table([r[0] for r in runs], [r[1] for r in runs])
+    out = Path(args.out) if args.out else Path(args.runs[0]).parent
+    out.mkdir(parents=True, exist_ok=True)
+    path = plots.plot_comparison([(lab, log, {}) for lab, _, log in runs], out,
+                                 title=" vs ".join(sorted({str(r[1].get("scenario")) for r in runs})))
+    print(f"wrote {path}")
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mptc import runner
     from mptc.scenarios import loader
@@ -155,15 +201,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                          overrides=args.overrides)
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
-    width = max(12, *(len(x) for x in labels))
     print(f"\n{scenario.name}: {results[0].scenario.duration:g} s on {scenario.robot}")
-    print(f"{'metric':40s}" + "".join(f"{x:>{width + 2}s}" for x in labels))
-    for key in SUMMARY_KEYS:
-        if any(key in r.metrics for r in results):
-            print(f"{key:40s}" + "".join(f"{_fmt(r.metrics.get(key)):>{width + 2}s}" for r in results))
-    for name in results[0].metrics["final_task_errors"]:
-        row = [r.metrics["final_task_errors"].get(name) for r in results]
-        print(f"{'final_task_error.' + name:40s}" + "".join(f"{_fmt(x):>{width + 2}s}" for x in row))
+    _print_table(labels, [r.metrics for r in results])
     if len(results) > 1:
         summary = {lab: r.metrics for lab, r in zip(labels, results, strict=True)}
         (base / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -191,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_check(args)
         if args.command == "new":
             return _cmd_new(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
         return _cmd_run(args)
     except MptcError as exc:
         if args.debug:
