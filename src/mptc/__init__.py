@@ -10,7 +10,14 @@ Quick start::
     tau = Controller(stack).compute(q, v, t).tau
 """
 
-from mptc import errors, references, robots
+import os as _os
+
+# offscreen rendering on machines with no display: EGL through Mesa (see mptc.video);
+# MuJoCo reads this when it is first imported
+if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+    _os.environ["MUJOCO_GL"] = "egl"
+
+from mptc import errors, references, robots  # noqa: E402
 from mptc.controller import ControlResult, Controller
 from mptc.laws import IDLaw, MPTCLaw
 from mptc.model import RobotModel

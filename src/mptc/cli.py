@@ -96,6 +96,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a scenario key before validation, value in YAML, e.g. "
                    "--set simulator.plant.mass_scale=1.1 --set simulator.ground.timeconst=0.02 "
                    "(repeatable)")
+    r.add_argument("--video", default=None, metavar="OUT.mp4",
+                   help="render the run offscreen into an MP4 (MuJoCo renderer; no GPU or display "
+                   "needed: EGL through Mesa, see the README)")
+    r.add_argument("--view", action="store_true",
+                   help="show the run in MuJoCo's interactive viewer (needs a display)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -197,8 +202,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     results = []
     for c, w in combos:
         out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
+        video = args.video
+        if video and len(combos) > 1:
+            video = str(Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4"))
         res = runner.run(args.scenario, c, w, out, progress=not args.quiet, plots=not args.no_plots,
-                         overrides=args.overrides)
+                         overrides=args.overrides, video=video, view=args.view)
+        if video:
+            print(f"wrote {video}")
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
     print(f"\n{scenario.name}: {results[0].scenario.duration:g} s on {scenario.robot}")

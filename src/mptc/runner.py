@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mptc import lyapunov
-from mptc.errors import SolverError, StateError
+from mptc.errors import ConfigurationError, SolverError, StateError
 from mptc.metrics import compute_metrics
 from mptc.scenarios import loader
 from mptc.scenarios.schema import Scenario
@@ -33,8 +34,14 @@ class RunResult:
     out_dir: Path | None = None
 
 
-def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log:
-    """Closed-loop simulation of a built scenario; returns the log (one row per logged step)."""
+FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
+
+
+def simulate(built: loader.Built, progress: bool = True, label: str = "",
+             on_tick: FrameCallback | None = None) -> Log:
+    """Closed-loop simulation of a built scenario; returns the log (one row per logged step).
+
+    ``on_tick(t, q, v, metrics)`` is called after every logged step (videos, viewers)."""
     sc, model, ctrl, sim, sched = built.scenario, built.model, built.controller, built.simulator, \
         built.schedule
     dt = sim.dt
@@ -95,6 +102,8 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "") -> Log
             break
         if i % every == 0:
             log_tick(log, row, t, q, v, qdd, res)
+            if on_tick is not None:
+                on_tick(t, q, v, {"V": log["V"][row]})
             log["tau_cmd"][row] = res.tau[nb:]
             log["tau_applied"][row] = res.tau + sim.disturbance(q, v, t)
             jr = np.full(na, np.nan)
@@ -147,16 +156,28 @@ def _leaves(task: object) -> list:
 
 def run(name_or_path: str, controller: str | None = None, weighting: str | None = None,
         out_dir: str | Path | None = None, progress: bool = True, plots: bool = True,
-        overrides: list[str] | None = None) -> RunResult:
+        overrides: list[str] | None = None, video: str | Path | None = None,
+        view: bool = False) -> RunResult:
     """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``.
 
-    ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`)."""
+    ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
+    ``video``: an .mp4 path to render the run offscreen (:mod:`mptc.video`); ``view``: show
+    it in MuJoCo's interactive viewer (needs a display)."""
     scenario, file = loader.load(name_or_path, overrides)
     built = loader.build(scenario, file, controller, weighting)
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
+        if video or view:
+            raise ConfigurationError(
+                "--video/--view show one run; a push_test sweep makes many: remove push_test "
+                "(--set push_test=null) and add an external_wrench event instead")
         return _push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
-    log = _simulate(built, progress, label)
+    show = _Show(built, video, view) if (video or view) else None
+    try:
+        log = _simulate(built, progress, label, show.tick if show else None)
+    finally:
+        if show is not None:
+            show.close()
     twins = {}
     for chk in scenario.decoupling_checks:
         if chk.event not in twins:
@@ -169,12 +190,59 @@ def run(name_or_path: str, controller: str | None = None, weighting: str | None 
     return result
 
 
-def _simulate(built: loader.Built, progress: bool, label: str) -> Log:
+def _simulate(built: loader.Built, progress: bool, label: str,
+              on_tick: FrameCallback | None = None) -> Log:
     if built.scenario.simulator.type == "mujoco":
         from mptc.runner_mujoco import simulate_mujoco
 
-        return simulate_mujoco(built, progress, label)
-    return simulate(built, progress, label)
+        return simulate_mujoco(built, progress, label, on_tick)
+    return simulate(built, progress, label, on_tick)
+
+
+class _Show:
+    """Video and/or viewer of one run. MuJoCo runs show the simulator's own model; Pinocchio
+    runs a MuJoCo model of the same robot whose state is set from the simulation."""
+
+    def __init__(self, built: loader.Built, video: str | Path | None, view: bool) -> None:
+        from mptc.sim.mujoco_sim import MujocoSimulator
+        from mptc.video import VideoRecorder, open_viewer
+
+        sim = built.simulator
+        self.mirror = not isinstance(sim, MujocoSimulator)
+        if self.mirror:
+            sim = MujocoSimulator(built.model)
+        self.sim = sim
+        self.viewer = open_viewer(sim.model, sim.data) if view else None
+        self.video = None
+        if video:
+            lookat = None
+            if not built.model.floating_base:  # look at the middle of the moving chain
+                import mujoco
+
+                sim.reset(built.q0, built.v0)
+                mujoco.mj_forward(sim.model, sim.data)
+                tip = sim.data.xpos[sim.model.nbody - 1]
+                lookat = 0.5 * (sim.data.xpos[sim.info.root_body] + tip)
+            self.video = VideoRecorder(sim.model, sim.data, video, track_body=sim.info.root_body,
+                                       distance=3.0 if lookat is None else 1.8, lookat=lookat,
+                                       title=f"{built.scenario.name} ({built.controller_kind})")
+
+    def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
+        if self.mirror:
+            import mujoco
+
+            self.sim.reset(q, v, t)
+            mujoco.mj_forward(self.sim.model, self.sim.data)
+        if self.video is not None:
+            self.video.capture(t, "  ".join(f"{k} = {x:.3g}" for k, x in info.items()))
+        if self.viewer is not None:
+            self.viewer.sync()
+
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.close()
+        if self.viewer is not None:
+            self.viewer.close()
 
 
 def _metrics(built: loader.Built, log: Log, twins: dict) -> dict:

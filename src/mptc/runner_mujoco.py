@@ -20,8 +20,9 @@ from mptc.tasks import CoMTask
 Log = dict[str, np.ndarray]
 
 
-def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # noqa: ANN001
-    """Run a built MuJoCo scenario; returns the log."""
+def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None) -> Log:  # noqa: ANN001
+    """Run a built MuJoCo scenario; returns the log. ``on_tick(t, q, v, metrics)`` is called
+    after every tick (videos, viewers)."""
     from mptc.runner import log_tick
 
     sc, model, ctrl, sim, sched = (built.scenario, built.model, built.controller, built.simulator,
@@ -116,6 +117,13 @@ def simulate_mujoco(built, progress: bool = True, label: str = "") -> Log:  # no
         log["base_height"][row] = q[2]
         log["other_contact"][row] = bool(sim.touching_floor() - sole_bodies)
         log["tick_us"][row] = tick
+        if on_tick is not None:
+            info = {"CoM err [mm]": 1e3 * float(np.linalg.norm(log["com"][row] - log["com_ref"][row]))}
+            if walk is not None:
+                info = {"DCM err [mm]": 1e3 * float(np.linalg.norm(log["dcm"][row] - log["dcm_ref"][row])),
+                        "foot err [mm]": 1e3 * float(np.linalg.norm(
+                            log["foot_pos"][row] - log["foot_ref"][row], axis=1).max())}
+            on_tick(t, q, v, info)
         row += 1
         bar.update(1)
         if q[2] < sc.fall_height:  # fallen: nothing more to learn from this run
