@@ -39,12 +39,16 @@ def main() -> int:
         t2 = time.perf_counter()
         tick[i], step[i] = (t1 - t0) * 1e6, (t2 - t1) * 1e6
     wall = time.perf_counter() - wall0
-    print(f"{args.scenario} ({args.controller}), {n} ticks at {1 / sim.dt:.0f} Hz, nv = {built.model.nv}")
+    print(
+        f"{args.scenario} ({args.controller}), {n} ticks at {1 / sim.dt:.0f} Hz, nv = {built.model.nv}"
+    )
     print(f"controller tick: median {np.median(tick):.0f} us, p90 {np.percentile(tick, 90):.0f} us")
     print(f"MuJoCo step:     median {np.median(step):.0f} us")
     print(f"closed loop:     {args.duration / wall:.2f}x real time (without logging)")
-    print(f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
-          f" --scenario {args.scenario} --controller {args.controller}")
+    print(
+        f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
+        f" --scenario {args.scenario} --controller {args.controller}"
+    )
     return 0
 
 

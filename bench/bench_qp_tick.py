@@ -44,14 +44,21 @@ def build(backend: str = "daqp", rigid: bool = False):
     s = TaskStack(model)
     s.add(CoMTask(model), MPTCLaw(3000, 1000), 10.0)
     s.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), 0.1)
-    s.add(CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
-          MPTCLaw(300, 40))
+    s.add(
+        CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
+        MPTCLaw(300, 40),
+    )
     s.add(PostureTask(model), MPTCLaw(50, 5), 0.1)
     for side in ("left", "right"):
-        s.add(CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
-              MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3), 100.0)
-    contacts = [SurfaceContact(model, f"{side}_sole_link", *SOLE, name=f"{side}_sole")
-                for side in ("left", "right")]
+        s.add(
+            CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
+            MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3),
+            100.0,
+        )
+    contacts = [
+        SurfaceContact(model, f"{side}_sole_link", *SOLE, name=f"{side}_sole")
+        for side in ("left", "right")
+    ]
     return model, QPController(s, contacts, backend=backend, rigid_contacts=rigid)
 
 
@@ -66,8 +73,15 @@ def states(model, n: int = 50, seed: int = 7, q_scale: float = 0.05, v_scale: fl
     return out
 
 
-def bench(n: int, rounds: int, warmup: int, backend: str, rigid: bool, q_scale: float = 0.05,
-          v_scale: float = 0.5) -> dict:
+def bench(
+    n: int,
+    rounds: int,
+    warmup: int,
+    backend: str,
+    rigid: bool,
+    q_scale: float = 0.05,
+    v_scale: float = 0.5,
+) -> dict:
     model, ctrl = build(backend, rigid)
     sts = states(model, q_scale=q_scale, v_scale=v_scale)
     pc = time.perf_counter
@@ -89,10 +103,16 @@ def bench(n: int, rounds: int, warmup: int, backend: str, rigid: bool, q_scale: 
         samples.append(ts)
         medians.append(float(np.median(ts)))
     all_ = np.concatenate(samples)
-    return {"nv": model.nv, "rows": ctrl.stack.dim, "n_u": ctrl.qp.n_u,
-            "median": float(np.median(all_)), "p90": float(np.percentile(all_, 90)),
-            "mean": float(all_.mean()), "best_round_median": min(medians),
-            "ok": n_ok / all_.size}
+    return {
+        "nv": model.nv,
+        "rows": ctrl.stack.dim,
+        "n_u": ctrl.qp.n_u,
+        "median": float(np.median(all_)),
+        "p90": float(np.percentile(all_, 90)),
+        "mean": float(all_.mean()),
+        "best_round_median": min(medians),
+        "ok": n_ok / all_.size,
+    }
 
 
 def calibration_ms() -> float:
@@ -109,8 +129,9 @@ def calibration_ms() -> float:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--n", type=int, default=2000,
-                   help="timed ticks per round (default 2000, >= 1000)")
+    p.add_argument(
+        "--n", type=int, default=2000, help="timed ticks per round (default 2000, >= 1000)"
+    )
     p.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
     p.add_argument("--warmup", type=int, default=300, help="untimed ticks first (default 300)")
     p.add_argument("--backend", default="daqp", choices=["daqp", "proxqp"])
@@ -128,12 +149,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
     r = bench(a.n, a.rounds, a.warmup, a.backend, a.rigid, a.q_scale, a.v_scale)
     label = f"talos-qp/{a.backend}" + ("/rigid" if a.rigid else "")
-    print(f"{'setup':18s} {'nv':>3s} {'rows':>4s} {'n_u':>4s} {'median':>8s} {'p90':>8s} "
-          f"{'mean':>8s} {'best-round':>10s}   [us per QPController.compute; "
-          f"{a.rounds} x {a.n} ticks]")
-    print(f"{label:18s} {r['nv']:3d} {r['rows']:4d} {r['n_u']:4d} {r['median']:8.1f} "
-          f"{r['p90']:8.1f} {r['mean']:8.1f} {r['best_round_median']:10.1f}   "
-          f"(status ok: {100 * r['ok']:.1f} %)")
+    print(
+        f"{'setup':18s} {'nv':>3s} {'rows':>4s} {'n_u':>4s} {'median':>8s} {'p90':>8s} "
+        f"{'mean':>8s} {'best-round':>10s}   [us per QPController.compute; "
+        f"{a.rounds} x {a.n} ticks]"
+    )
+    print(
+        f"{label:18s} {r['nv']:3d} {r['rows']:4d} {r['n_u']:4d} {r['median']:8.1f} "
+        f"{r['p90']:8.1f} {r['mean']:8.1f} {r['best_round_median']:10.1f}   "
+        f"(status ok: {100 * r['ok']:.1f} %)"
+    )
     return 0
 
 

@@ -40,11 +40,15 @@ def build(name: str):
     if name == "talos_left_leg":
         stack.add(JointTask(model, joints[:3], name="A"), MPTCLaw(300, [40, 20, 10]))
         stack.add(JointTask(model, joints[3:], name="B"), MPTCLaw(40, 2))
-        stack.add(CartesianTask(model, "left_sole_link", name="foot"),
-                  MPTCLaw([2000] * 3 + [100] * 3, [500] * 3 + [20] * 3))
+        stack.add(
+            CartesianTask(model, "left_sole_link", name="foot"),
+            MPTCLaw([2000] * 3 + [100] * 3, [500] * 3 + [20] * 3),
+        )
     elif name == "panda":
-        stack.add(CartesianTask(model, "panda_hand", name="hand"),
-                  MPTCLaw([1000] * 3 + [100] * 3, [60] * 3 + [10] * 3))
+        stack.add(
+            CartesianTask(model, "panda_hand", name="hand"),
+            MPTCLaw([1000] * 3 + [100] * 3, [60] * 3 + [10] * 3),
+        )
         stack.add(JointTask(model, joints[:4], name="j4"), MPTCLaw(50, 5), weight=0.5)
         stack.add(PostureTask(model), MPTCLaw(10, 1), weight=0.1)
     else:
@@ -54,8 +58,10 @@ def build(name: str):
 
 def states(model, n: int = 50, seed: int = 7):
     rng = np.random.default_rng(seed)
-    return [(model.q_reference + 0.3 * rng.standard_normal(model.nq), rng.standard_normal(model.nv))
-            for _ in range(n)]
+    return [
+        (model.q_reference + 0.3 * rng.standard_normal(model.nq), rng.standard_normal(model.nv))
+        for _ in range(n)
+    ]
 
 
 def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
@@ -87,9 +93,15 @@ def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
         samples.append(ts)
         medians.append(float(np.median(ts)))
     all_ = np.concatenate(samples)
-    return {"setup": name, "nv": model.nv, "rows": sum(e.task.dim for e in ctrl.stack.entries),
-            "median": float(np.median(all_)), "p90": float(np.percentile(all_, 90)),
-            "mean": float(all_.mean()), "best_round_median": min(medians)}
+    return {
+        "setup": name,
+        "nv": model.nv,
+        "rows": sum(e.task.dim for e in ctrl.stack.entries),
+        "median": float(np.median(all_)),
+        "p90": float(np.percentile(all_, 90)),
+        "mean": float(all_.mean()),
+        "best_round_median": min(medians),
+    }
 
 
 def calibration_ms() -> float:
@@ -109,8 +121,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--n", type=int, default=2000, help="timed ticks per round (default 2000)")
     p.add_argument("--rounds", type=int, default=3, help="rounds per setup (default 3)")
     p.add_argument("--warmup", type=int, default=500, help="untimed ticks first (default 500)")
-    p.add_argument("--full", action="store_true",
-                   help="also build result.lyapunov and result.tasks inside the timed region")
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="also build result.lyapunov and result.tasks inside the timed region",
+    )
     p.add_argument("--setups", nargs="+", default=["talos_left_leg", "panda"])
     a = p.parse_args(argv)
     import mptc
@@ -120,12 +135,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"mptc {mptc.__file__}  python {platform.python_version()}  numpy {np.__version__}")
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
     what = "compute + lyapunov + tasks" if a.full else "compute"
-    print(f"{'setup':16s} {'nv':>3s} {'rows':>4s} {'median':>8s} {'p90':>8s} {'mean':>8s} "
-          f"{'best-round':>10s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]")
+    print(
+        f"{'setup':16s} {'nv':>3s} {'rows':>4s} {'median':>8s} {'p90':>8s} {'mean':>8s} "
+        f"{'best-round':>10s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]"
+    )
     for name in a.setups:
         r = bench(name, a.n, a.rounds, a.warmup, a.full)
-        print(f"{r['setup']:16s} {r['nv']:3d} {r['rows']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
-              f"{r['mean']:8.1f} {r['best_round_median']:10.1f}")
+        print(
+            f"{r['setup']:16s} {r['nv']:3d} {r['rows']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
+            f"{r['mean']:8.1f} {r['best_round_median']:10.1f}"
+        )
     return 0
 
 

@@ -6,6 +6,7 @@ integrated by hand (pinocchio.aba, semi-implicit Euler, 1 kHz) -- no mptc simula
 
 Run:  python examples/01_panda_stack.py [--duration 2.0] [--dt 0.001]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,7 +22,7 @@ def run(duration: float = 2.0, dt: float = 1e-3) -> dict:
     model = robots.load("panda")
     hand = CartesianTask(model, "panda_hand", axes=["x", "y", "z"])
     p0 = hand.position(0.0)[0]
-    goal = p0 + np.array([0.0, 0.10, 0.0])                       # 10 cm to the side
+    goal = p0 + np.array([0.0, 0.10, 0.0])  # 10 cm to the side
     hand.set_reference(MinimumJerk(p0, goal, t_start=0.0, duration=1.0))
     stack = TaskStack(model, weighting="pwow")
     stack.add(hand, MPTCLaw(K=800, D=80))
@@ -32,8 +33,8 @@ def run(duration: float = 2.0, dt: float = 1e-3) -> dict:
     q, v = model.q_reference.copy(), np.zeros(model.nv)
     for i in range(int(round(duration / dt))):
         res = ctrl.compute(q, v, t=i * dt)
-        a = pin.aba(pm, data, q, v, res.tau)                     # your own plant
-        v = v + dt * a                                           # semi-implicit Euler
+        a = pin.aba(pm, data, q, v, res.tau)  # your own plant
+        v = v + dt * a  # semi-implicit Euler
         q = pin.integrate(pm, q, dt * v)
     pin.framesForwardKinematics(pm, data, q)
     err = float(np.linalg.norm(goal - data.oMf[hand.frame_id].translation))

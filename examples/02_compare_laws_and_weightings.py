@@ -7,6 +7,7 @@ traded off. One figure (hand error and V = result.lyapunov.V over time) and a sm
 Run:  python examples/02_compare_laws_and_weightings.py [--duration 2.0] \
           [--out examples_out/compare.png]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -65,8 +66,11 @@ def simulate(model, law: str, weighting: str, duration: float, dt: float) -> dic
 
 def run(duration: float = 2.0, dt: float = 1e-3, out: str = "examples_out/compare.png") -> dict:
     model = robots.load("panda")
-    runs = {(law, w): simulate(model, law, w, duration, dt)
-            for law in ("mptc", "id") for w in ("pwow", "identity")}
+    runs = {
+        (law, w): simulate(model, law, w, duration, dt)
+        for law in ("mptc", "id")
+        for w in ("pwow", "identity")
+    }
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
     for (law, w), r in runs.items():
         ax1.plot(r["t"], 1e3 * r["err"], label=f"{law} / {w}")
@@ -80,12 +84,17 @@ def run(duration: float = 2.0, dt: float = 1e-3, out: str = "examples_out/compar
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)
-    table = {f"{law}/{w}": {"final_error_m": float(r["err"][-1]), "final_V": float(r["V"][-1]),
-                            "max_V": float(np.nanmax(r["V"])), "diverged_at": r["diverged_at"],
-                            # largest rise of V per tick once the reference is at rest (t >= 1 s)
-                            "max_V_rise_after_1s": float(np.nanmax(np.diff(r["V"][r["t"] >= 1.0]),
-                                                         initial=0.0))}
-             for (law, w), r in runs.items()}
+    table = {
+        f"{law}/{w}": {
+            "final_error_m": float(r["err"][-1]),
+            "final_V": float(r["V"][-1]),
+            "max_V": float(np.nanmax(r["V"])),
+            "diverged_at": r["diverged_at"],
+            # largest rise of V per tick once the reference is at rest (t >= 1 s)
+            "max_V_rise_after_1s": float(np.nanmax(np.diff(r["V"][r["t"] >= 1.0]), initial=0.0)),
+        }
+        for (law, w), r in runs.items()
+    }
     return {"table": table, "figure": str(out)}
 
 
@@ -96,12 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="examples_out/compare.png", help="figure path")
     a = p.parse_args(argv)
     r = run(a.duration, a.dt, a.out)
-    print(f"{'law / weighting':<16} {'final error [mm]':>17} {'final V [J]':>12} "
-          f"{'max V [J]':>10}  diverged")
+    print(
+        f"{'law / weighting':<16} {'final error [mm]':>17} {'final V [J]':>12} "
+        f"{'max V [J]':>10}  diverged"
+    )
     for k, row in r["table"].items():
         div = "-" if row["diverged_at"] is None else f"at {row['diverged_at']:.3f} s"
-        print(f"{k:<16} {row['final_error_m'] * 1e3:>17.3f} {row['final_V']:>12.3e} "
-              f"{row['max_V']:>10.3e}  {div}")
+        print(
+            f"{k:<16} {row['final_error_m'] * 1e3:>17.3f} {row['final_V']:>12.3e} "
+            f"{row['max_V']:>10.3e}  {div}"
+        )
     print(f"figure: {r['figure']}")
     return 0
 

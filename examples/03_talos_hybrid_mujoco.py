@@ -10,6 +10,7 @@ translational 300).
 
 Run:  python examples/03_talos_hybrid_mujoco.py [--duration 2.0]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,17 +35,28 @@ def build(model):
     stack = TaskStack(model, weighting="pwow")
     stack.add(CoMTask(model), IDLaw(K=3000, D=1000), weight=10.0)
     stack.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), weight=0.1)
-    stack.add(CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
-              IDLaw(K=300, D=40), weight=1.0)
-    stack.add(JointTask(model, joints("leg_*"), name="posture_legs"),
-              MPTCLaw(K=50, D=5), weight=0.1)
+    stack.add(
+        CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
+        IDLaw(K=300, D=40),
+        weight=1.0,
+    )
+    stack.add(
+        JointTask(model, joints("leg_*"), name="posture_legs"), MPTCLaw(K=50, D=5), weight=0.1
+    )
     upper = joints("torso_*", "arm_*", "gripper_*", "head_*")
     stack.add(JointTask(model, upper, name="posture_upper"), MPTCLaw(K=30, D=0.5), weight=0.1)
     for side in ("left", "right"):
-        stack.add(CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
-                  MPTCLaw(K=foot_K, D=foot_D), weight=100.0)
-    contacts = [SurfaceContact(model, f"{s}_sole_link", length=0.18, width=0.11, mu=0.7, f_min=10,
-                               name=f"{s}_sole") for s in ("left", "right")]
+        stack.add(
+            CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
+            MPTCLaw(K=foot_K, D=foot_D),
+            weight=100.0,
+        )
+    contacts = [
+        SurfaceContact(
+            model, f"{s}_sole_link", length=0.18, width=0.11, mu=0.7, f_min=10, name=f"{s}_sole"
+        )
+        for s in ("left", "right")
+    ]
     return QPController(stack, contacts)
 
 
@@ -67,9 +79,14 @@ def run(duration: float = 2.0) -> dict:
         fz = sum(w[2] for w in sim.contact_wrenches().values())
         ratios.append(fz / weight)
     q, _ = sim.state()
-    return {"stayed_up": bool(min_height >= FALL_HEIGHT), "base_height_m": float(q[2]),
-            "min_base_height_m": min_height, "force_over_weight": float(np.mean(ratios[-100:])),
-            "qp_failures": int(qp_fail), "steps": steps}
+    return {
+        "stayed_up": bool(min_height >= FALL_HEIGHT),
+        "base_height_m": float(q[2]),
+        "min_base_height_m": min_height,
+        "force_over_weight": float(np.mean(ratios[-100:])),
+        "qp_failures": int(qp_fail),
+        "steps": steps,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,10 +94,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=2.0, help="[s]")
     a = p.parse_args(argv)
     r = run(a.duration)
-    print(f"stayed up: {r['stayed_up']}  (base height {r['base_height_m']:.3f} m, "
-          f"min {r['min_base_height_m']:.3f} m)")
-    print(f"contact force sum / weight (last 0.1 s): {r['force_over_weight']:.3f}   "
-          f"QP failures: {r['qp_failures']}")
+    print(
+        f"stayed up: {r['stayed_up']}  (base height {r['base_height_m']:.3f} m, "
+        f"min {r['min_base_height_m']:.3f} m)"
+    )
+    print(
+        f"contact force sum / weight (last 0.1 s): {r['force_over_weight']:.3f}   "
+        f"QP failures: {r['qp_failures']}"
+    )
     return 0
 
 

@@ -6,6 +6,7 @@ At rest (v = 0) with one task covering all joints, tau = gravity torque + K (q_r
 
 Run:  python examples/04_own_robot.py [--K 50] [--target 0.4 -0.3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -72,29 +73,34 @@ def torques(path: Path, K: float, target: np.ndarray) -> dict:
     return {"joints": list(model.joint_names), "tau": tau, "expected": g + K * (target - q)}
 
 
-def run(K: float = 50.0, target: tuple[float, float] = (0.4, -0.3),
-        folder: str | None = None) -> dict:
+def run(
+    K: float = 50.0, target: tuple[float, float] = (0.4, -0.3), folder: str | None = None
+) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(folder or tmp)
         d.mkdir(parents=True, exist_ok=True)
         (d / "two_link.xml").write_text(MJCF)
         (d / "two_link.urdf").write_text(URDF)
         tgt = np.asarray(target, float)
-        return {"mjcf": torques(d / "two_link.xml", K, tgt),
-                "urdf": torques(d / "two_link.urdf", K, tgt)}
+        return {
+            "mjcf": torques(d / "two_link.xml", K, tgt),
+            "urdf": torques(d / "two_link.urdf", K, tgt),
+        }
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--K", type=float, default=50.0, help="joint stiffness [Nm/rad]")
-    p.add_argument("--target", type=float, nargs=2, default=[0.4, -0.3],
-                   help="joint targets [rad]")
-    p.add_argument("--folder", default=None,
-                   help="write the model files here (default: a temp dir)")
+    p.add_argument("--target", type=float, nargs=2, default=[0.4, -0.3], help="joint targets [rad]")
+    p.add_argument(
+        "--folder", default=None, help="write the model files here (default: a temp dir)"
+    )
     a = p.parse_args(argv)
     for kind, r in run(a.K, tuple(a.target), a.folder).items():
-        print(f"{kind:4s} joints {r['joints']}: tau = {np.round(r['tau'], 4).tolist()} Nm "
-              f"(gravity + K e = {np.round(r['expected'], 4).tolist()})")
+        print(
+            f"{kind:4s} joints {r['joints']}: tau = {np.round(r['tau'], 4).tolist()} Nm "
+            f"(gravity + K e = {np.round(r['expected'], 4).tolist()})"
+        )
     return 0
 
 

@@ -16,8 +16,17 @@ from mptc.scenarios import loader
 BASE = Path(loader.scenario_path("fixed-base-regulation")).read_text()
 
 
-@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"],
-                                  ["check", "--help"], ["new", "--help"], ["compare", "--help"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--help"],
+        ["run", "--help"],
+        ["list", "--help"],
+        ["check", "--help"],
+        ["new", "--help"],
+        ["compare", "--help"],
+    ],
+)
 def test_help_works_for_every_subcommand(args):
     out = subprocess.run([sys.executable, "-m", "mptc.cli", *args], capture_output=True, text=True)
     assert out.returncode == 0
@@ -27,8 +36,14 @@ def test_help_works_for_every_subcommand(args):
 def test_list_names_scenarios_and_robots(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    for name in ("fixed-base-regulation", "fixed-base-conflicting", "fixed-base-tracking",
-                 "talos_left_leg", "panda", "talos"):
+    for name in (
+        "fixed-base-regulation",
+        "fixed-base-conflicting",
+        "fixed-base-tracking",
+        "talos_left_leg",
+        "panda",
+        "talos",
+    ):
         assert name in out
 
 
@@ -40,8 +55,12 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
     assert main(["run", str(f), "--controller", "mptc,id", "--out", str(out), "--quiet"]) == 0
     for sub in ("mptc-file", "id-file"):
         m = json.loads((out / sub / "metrics.json").read_text())
-        for key in ("max_lyapunov_rate_between_events", "max_abs_commanded_lyapunov_rate_error",
-                    "final_task_errors", "controller_tick_median_us"):
+        for key in (
+            "max_lyapunov_rate_between_events",
+            "max_abs_commanded_lyapunov_rate_error",
+            "final_task_errors",
+            "controller_tick_median_us",
+        ):
             assert key in m
         assert (out / sub / "log.npz").is_file()
         assert (out / sub / "joints.png").is_file()
@@ -49,7 +68,12 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
     table = capsys.readouterr().out
     assert "mptc/pwow" in table and "id/pwow" in table
     # the finished runs compare side by side
-    assert main(["compare", str(out / "mptc-file"), str(out / "id-file"), "--out", str(tmp_path / "c")]) == 0
+    assert (
+        main(
+            ["compare", str(out / "mptc-file"), str(out / "id-file"), "--out", str(tmp_path / "c")]
+        )
+        == 0
+    )
     table = capsys.readouterr().out
     assert "mptc-file: mptc/pwow" in table and "max_abs_commanded_lyapunov_rate_error" in table
     assert (tmp_path / "c" / "comparison.png").is_file()
@@ -85,8 +109,11 @@ def test_bad_scenario_gives_one_clear_message_and_exit_2(tmp_path, capsys, edit,
 
 
 def test_unknown_frame_lists_valid_frames(tmp_path):
-    text = loader.scenario_path("fixed-base-conflicting").read_text().replace(
-        "frame: left_sole_link", "frame: left_soul_link")
+    text = (
+        loader.scenario_path("fixed-base-conflicting")
+        .read_text()
+        .replace("frame: left_sole_link", "frame: left_soul_link")
+    )
     f = _bad(tmp_path, text)
     sc, path = loader.load(str(f))
     with pytest.raises(ScenarioError) as exc:

@@ -14,7 +14,9 @@ from mptc.scenarios import loader
 def _short(tmp_path: Path, name: str, duration: float, extra: dict[str, str] | None = None) -> str:
     text = loader.scenario_path(name).read_text()
     text = "\n".join(
-        f"duration: {duration}" if line.startswith("duration:") else line for line in text.splitlines())
+        f"duration: {duration}" if line.startswith("duration:") else line
+        for line in text.splitlines()
+    )
     for a, b in (extra or {}).items():
         assert a in text, a
         text = text.replace(a, b)
@@ -54,23 +56,45 @@ def test_commanded_wrenches_respect_the_sole_constraints(stand_runs):
 
 
 def test_push_sweep_reports_largest_survived_push(tmp_path):
-    path = _short(tmp_path, "talos-push", 2.0, {
-        "impulses: [10, 20, 30, 40, 50, 60, 80, 100]": "impulses: [10, 200]",
-        "directions: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]": "directions: [[1.0, 0.0, 0.0]]"})
+    path = _short(
+        tmp_path,
+        "talos-push",
+        2.0,
+        {
+            "impulses: [10, 20, 30, 40, 50, 60, 80, 100]": "impulses: [10, 200]",
+            "directions: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]": "directions: [[1.0, 0.0, 0.0]]",
+        },
+    )
     m = runner.run(path, progress=False).metrics
     trials = [(t["impulse_Ns"], t["fell"]) for t in m["push_trials"]]
     assert trials == [(10.0, False), (200.0, True)]  # 200 Ns (2000 N for 0.1 s) topples Talos
     assert m["largest_survived_push_Ns"] == 10.0
 
 
-@pytest.mark.parametrize(("edit", "expect"), [
-    (("frame: left_sole_link, type: surface", "frame: left_soul_link, type: surface"), "unknown frame"),
-    (("length: 0.18, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
-      "length: 0.0, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right"), "length and width"),
-    (("width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right", "width: 0.11, mu: 0.0, f_min: 10}\n  - {name: right"),
-     "mu"),
-    (('joints: ["leg_*"]', 'joints: ["leg_*", "wheel_joint"]'), "unknown joint"),
-])
+@pytest.mark.parametrize(
+    ("edit", "expect"),
+    [
+        (
+            ("frame: left_sole_link, type: surface", "frame: left_soul_link, type: surface"),
+            "unknown frame",
+        ),
+        (
+            (
+                "length: 0.18, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
+                "length: 0.0, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
+            ),
+            "length and width",
+        ),
+        (
+            (
+                "width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
+                "width: 0.11, mu: 0.0, f_min: 10}\n  - {name: right",
+            ),
+            "mu",
+        ),
+        (('joints: ["leg_*"]', 'joints: ["leg_*", "wheel_joint"]'), "unknown joint"),
+    ],
+)
 def test_bad_floating_scenarios_fail_before_the_simulation(tmp_path, capsys, edit, expect):
     from mptc.cli import main
 

@@ -55,8 +55,10 @@ def _scenario(tmp_path: Path, extra_events: str, plant: str) -> Path:
     return f
 
 
-WRENCH = ("  - {type: external_wrench, name: push, start: 0.2, end: 0.4, frame: left_sole_link,"
-          " wrench: [40, 0, 0, 0, 0, 0]}")
+WRENCH = (
+    "  - {type: external_wrench, name: push, start: 0.2, end: 0.4, frame: left_sole_link,"
+    " wrench: [40, 0, 0, 0, 0, 0]}"
+)
 
 
 def test_external_wrench_moves_the_foot_and_shows_in_vdot_real(tmp_path: Path):
@@ -69,8 +71,9 @@ def test_external_wrench_moves_the_foot_and_shows_in_vdot_real(tmp_path: Path):
 
 
 def test_plant_model_error_shows_in_vdot_real(tmp_path: Path):
-    res = runner.run(str(_scenario(tmp_path, "", "{mass_scale: 1.2, viscous_friction: 0.5}")),
-                     progress=False)
+    res = runner.run(
+        str(_scenario(tmp_path, "", "{mass_scale: 1.2, viscous_friction: 0.5}")), progress=False
+    )
     assert np.abs(res.log["Vdot_real"]).max() > 1e-3
     assert all(e < 0.5 for e in res.metrics["final_task_errors"].values())
 

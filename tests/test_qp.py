@@ -6,7 +6,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mptc import CartesianTask, Controller, IDLaw, JointTask, MPTCLaw, PostureTask, TaskStack, robots
+from mptc import (
+    CartesianTask,
+    Controller,
+    IDLaw,
+    JointTask,
+    MPTCLaw,
+    PostureTask,
+    TaskStack,
+    robots,
+)
 from mptc.contacts import PointContact, SurfaceContact
 from mptc.controller import QPController
 from mptc.errors import ConfigurationError, UnknownFrameError
@@ -25,17 +34,25 @@ def _talos_stack(model):
     s = TaskStack(model)
     s.add(CoMTask(model), MPTCLaw(3000, 1000), 10.0)
     s.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), 0.1)
-    s.add(CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"), MPTCLaw(300, 40))
+    s.add(
+        CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
+        MPTCLaw(300, 40),
+    )
     s.add(PostureTask(model), MPTCLaw(50, 5), 0.1)
     for side in ("left", "right"):
-        s.add(CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
-              MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3), 100.0)
+        s.add(
+            CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
+            MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3),
+            100.0,
+        )
     return s
 
 
 def _contacts(model, **kw):
-    return [SurfaceContact(model, f"{s}_sole_link", *SOLE, name=f"{s}_sole", **kw)
-            for s in ("left", "right")]
+    return [
+        SurfaceContact(model, f"{s}_sole_link", *SOLE, name=f"{s}_sole", **kw)
+        for s in ("left", "right")
+    ]
 
 
 def test_com_task_jacobians_match_finite_differences(talos, rng):
@@ -50,7 +67,9 @@ def test_com_task_jacobians_match_finite_differences(talos, rng):
     def Jc(qq):
         return pin.jacobianCenterOfMass(talos.model, talos.model.createData(), qq)
 
-    fd = (Jc(pin.integrate(talos.model, q, h * v)) - Jc(pin.integrate(talos.model, q, -h * v))) / (2 * h)
+    fd = (Jc(pin.integrate(talos.model, q, h * v)) - Jc(pin.integrate(talos.model, q, -h * v))) / (
+        2 * h
+    )
     assert np.allclose(ct.Jcom, Jc(q), atol=1e-12)
     assert np.abs(ct.Jdot_com - fd).max() < 1e-6 * max(1.0, np.abs(fd).max())
     # angular momentum of the task equals Pinocchio's centroidal momentum
@@ -63,7 +82,10 @@ def test_qp_without_active_inequality_equals_pseudo_inverse(rng):
     """Fully actuated robot, no contacts, generous torque limits: QP (eq. 50) = eq. (36)."""
     model = robots.load("panda")
     s = TaskStack(model)
-    s.add(CartesianTask(model, "panda_hand", name="hand"), MPTCLaw([800] * 3 + [50] * 3, [80] * 3 + [5] * 3))
+    s.add(
+        CartesianTask(model, "panda_hand", name="hand"),
+        MPTCLaw([800] * 3 + [50] * 3, [80] * 3 + [5] * 3),
+    )
     s.add(JointTask(model, model.joint_names[:4], name="j4"), MPTCLaw(100, 10), 0.5)
     s.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
     pinv = Controller(s)
@@ -214,11 +236,20 @@ def test_stacked_terms_of_the_talos_stack_equal_per_task_evaluation(talos, rng):
             f_des = tt.entry.law.desired_force(ts, ev, terms)
             assert _rel(tt.f_des, f_des) < 1e-9, tt.entry.task.name
             K, D = tt.entry.law.K, tt.entry.law.D
-            f_pas = ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref) + (ts.Ck + D) @ ev.xd_err \
+            f_pas = (
+                ts.T @ terms.tau_g
+                + ts.Mk @ (ts.Qv + ev.xdd_ref)
+                + (ts.Ck + D) @ ev.xd_err
                 + K @ ev.x_err
+            )
             assert _rel(tt.f_passive, f_pas) < 1e-9, tt.entry.task.name
-            assert np.array_equal(tt.W, st.W[st.layout.bounds[k][0]:st.layout.bounds[k][1],
-                                              st.layout.bounds[k][0]:st.layout.bounds[k][1]])
+            assert np.array_equal(
+                tt.W,
+                st.W[
+                    st.layout.bounds[k][0] : st.layout.bounds[k][1],
+                    st.layout.bounds[k][0] : st.layout.bounds[k][1],
+                ],
+            )
 
 
 def test_id_gains_matched_lazily_in_the_vectorised_path(talos, rng):
@@ -262,7 +293,7 @@ def test_grouped_cholesky_keeps_the_damping_of_each_block(rng):
     ts = stacked_task_space(Minv, C, J, Jdot, v, bounds, mask)
     assert ts.damped == [True, False, False, False]
     Li = J @ Minv @ J.T
-    for (a, b) in bounds:
+    for a, b in bounds:
         Mk, _ = damped_spd_inverse(Li[a:b, a:b].copy())
         assert _rel(ts.Mk[a:b, a:b], Mk) < 1e-9
     assert np.array_equal(ts.Mk * (1 - mask), np.zeros_like(mask))
@@ -308,8 +339,10 @@ def test_qp_contact_rows_follow_changed_constraints(talos):
             G, h = super().constraints(s)
             return G.copy(), h  # a new matrix every call
 
-    contacts = [Tight(talos, "left_sole_link", *SOLE, name="l"),
-                SurfaceContact(talos, "right_sole_link", *SOLE, name="r")]
+    contacts = [
+        Tight(talos, "left_sole_link", *SOLE, name="l"),
+        SurfaceContact(talos, "right_sole_link", *SOLE, name="r"),
+    ]
     ctrl = QPController(_talos_stack(talos), contacts)
     q, v = talos.q_reference, np.zeros(talos.nv)
     a = ctrl.compute(q, v, 0.0)

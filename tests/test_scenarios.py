@@ -47,7 +47,9 @@ def test_regulation_untouched_group_is_decoupled(regulation):
     m = regulation.metrics
     checks = {c["event"]: c for c in m["decoupling"]}
     assert set(checks) == {"kick_A", "move_B"}
-    assert m["max_untouched_group_deviation_rad"] == max(c["max_deviation_rad"] for c in checks.values())
+    assert m["max_untouched_group_deviation_rad"] == max(
+        c["max_deviation_rad"] for c in checks.values()
+    )
     # B has settled to ~3e-4 rad when A is kicked: it stays within ~1e-6 rad of its twin
     assert checks["kick_A"]["max_deviation_rad"] < 3e-6
     # A is still recovering from the kick (slowest closed-loop mode ~5.4/s on this leg) when
@@ -86,8 +88,9 @@ def test_conflicting_settles_to_a_tradeoff(conflicting_pwow):
 
 @pytest.mark.parametrize("controller", ["id", "pdplus"])
 def test_other_controllers_run_on_regulation(controller, tmp_path):
-    res = runner.run("fixed-base-conflicting", controller=controller, out_dir=tmp_path,
-                     progress=False)
+    res = runner.run(
+        "fixed-base-conflicting", controller=controller, out_dir=tmp_path, progress=False
+    )
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["controller"] == controller
     assert all(np.isfinite(v) for v in m["final_task_errors"].values())

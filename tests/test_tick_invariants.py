@@ -26,16 +26,20 @@ EE = {"talos_left_leg": "left_sole_link", "panda": "panda_hand"}
 def _stack(model, weighting="pwow"):
     j = model.joint_names
     s = TaskStack(model, weighting)
-    s.add(CartesianTask(model, EE[model.name], name="ee"),
-          MPTCLaw([1000.0] * 3 + [100.0] * 3, [60.0] * 3 + [10.0] * 3))
+    s.add(
+        CartesianTask(model, EE[model.name], name="ee"),
+        MPTCLaw([1000.0] * 3 + [100.0] * 3, [60.0] * 3 + [10.0] * 3),
+    )
     s.add(JointTask(model, j[:3], name="A"), MPTCLaw(300.0, [40.0, 20.0, 10.0]), weight=0.5)
     s.add(PostureTask(model), MPTCLaw(10.0, 1.0), weight=0.1)
     return s
 
 
 def _lyap_fields(ly):
-    return [np.atleast_1d(np.asarray(getattr(ly, f), float)) for f in
-            ("V_k", "psi", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot_k_cmd_err")]
+    return [
+        np.atleast_1d(np.asarray(getattr(ly, f), float))
+        for f in ("V_k", "psi", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot_k_cmd_err")
+    ]
 
 
 @pytest.mark.parametrize("weighting", ["pwow", "identity", "acceleration"])
@@ -75,8 +79,9 @@ def test_lyapunov_is_of_the_returned_torque_even_if_edited(panda, rng):
     res = ctrl.compute(q, v)
     want = lyapunov.commanded(res.tasks, res.tau.copy())
     res.tau[:] = 0.0  # a caller clipping or zeroing the torque in place
-    assert_rel_close(res.lyapunov.Vdot_cmd_err, want.Vdot_cmd_err, ID_RTOL,
-                     scale=max(abs(want.Vdot_des), 1.0))
+    assert_rel_close(
+        res.lyapunov.Vdot_cmd_err, want.Vdot_cmd_err, ID_RTOL, scale=max(abs(want.Vdot_des), 1.0)
+    )
 
 
 def test_stack_edits_take_effect_at_the_next_tick(panda, rng):
@@ -156,8 +161,9 @@ def test_requested_frame_placement_is_current(robot, rng):
     for q, v in random_states(robot, rng, 2):
         robot.update(q, v)
         pin.framesForwardKinematics(robot.model, d, q)
-        assert np.allclose(robot.frame(fid).placement.homogeneous, d.oMf[fid].homogeneous,
-                           atol=1e-12)
+        assert np.allclose(
+            robot.frame(fid).placement.homogeneous, d.oMf[fid].homogeneous, atol=1e-12
+        )
         assert np.allclose(robot.data.oMf[fid].homogeneous, d.oMf[fid].homogeneous, atol=1e-12)
 
 

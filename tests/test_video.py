@@ -10,8 +10,20 @@ from mptc.cli import main
 
 def test_video_of_talos_stand_shows_the_robot(tmp_path, capsys):
     video = tmp_path / "stand.mp4"
-    code = main(["run", "talos-stand", "--set", "duration=0.5", "--video", str(video), "--quiet",
-                 "--no-plots", "--out", str(tmp_path / "run")])
+    code = main(
+        [
+            "run",
+            "talos-stand",
+            "--set",
+            "duration=0.5",
+            "--video",
+            str(video),
+            "--quiet",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "run"),
+        ]
+    )
     assert code == 0
     frames = [f.to_ndarray(format="rgb24") for f in av.open(str(video)).decode(video=0)]
     assert len(frames) >= 14  # 30 frames per simulated second
@@ -32,7 +44,22 @@ def test_view_without_display_says_why(monkeypatch, capsys):
 
 def test_video_of_a_pinocchio_run(tmp_path):
     video = tmp_path / "reg.mp4"
-    assert main(["run", "fixed-base-regulation", "--set", "duration=0.3", "--video", str(video),
-                 "--quiet", "--no-plots", "--out", str(tmp_path / "run")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "fixed-base-regulation",
+                "--set",
+                "duration=0.3",
+                "--video",
+                str(video),
+                "--quiet",
+                "--no-plots",
+                "--out",
+                str(tmp_path / "run"),
+            ]
+        )
+        == 0
+    )
     frames = [f.to_ndarray(format="rgb24") for f in av.open(str(video)).decode(video=0)]
     assert len(frames) >= 9 and np.asarray(frames[-1]).std() > 10

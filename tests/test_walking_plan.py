@@ -75,8 +75,9 @@ def test_straight_walk_positions_widths_and_closing_step() -> None:
     np.testing.assert_allclose(steps[1].position, [0.0, W / 2, 0.0])
     for j in range(1, n + 1):  # step j lands at x = j L on its own side
         f = steps[j + 1]
-        np.testing.assert_allclose(f.position, [j * L, W / 2 if f.side == "left" else -W / 2, 0.0],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            f.position, [j * L, W / 2 if f.side == "left" else -W / 2, 0.0], atol=1e-12
+        )
         assert f.yaw == 0.0
     a, b = steps[-2], steps[-1]  # closing step: side by side, width W apart
     assert a.side != b.side
@@ -87,8 +88,9 @@ def test_straight_walk_positions_widths_and_closing_step() -> None:
 
 def test_backward_walk() -> None:
     steps = plan_footsteps(3, -0.1, W)
-    np.testing.assert_allclose([f.position[0] for f in steps], [0, 0, -0.1, -0.2, -0.3, -0.3],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        [f.position[0] for f in steps], [0, 0, -0.1, -0.2, -0.3, -0.3], atol=1e-12
+    )
 
 
 def test_turning_walk_follows_an_arc_and_keeps_width() -> None:
@@ -117,8 +119,14 @@ def test_turning_walk_follows_an_arc_and_keeps_width() -> None:
     offset = _local_offset(b, a.position[:2], a.yaw)
     np.testing.assert_allclose(np.abs(offset), [0.0, W], atol=1e-12)
     # the outer (right) foot strides further than the inner (left) one: radii R +- W/2
-    stride = {side: [np.linalg.norm(steps[k + 2].position - steps[k].position)
-                     for k in range(2, n) if steps[k].side == side] for side in ("left", "right")}
+    stride = {
+        side: [
+            np.linalg.norm(steps[k + 2].position - steps[k].position)
+            for k in range(2, n)
+            if steps[k].side == side
+        ]
+        for side in ("left", "right")
+    }
     chord = 2.0 * math.sin(dth)  # two steps of dth per stride
     np.testing.assert_allclose(stride["left"], (radius - W / 2) * chord, atol=1e-12)
     np.testing.assert_allclose(stride["right"], (radius + W / 2) * chord, atol=1e-12)
@@ -139,8 +147,19 @@ def test_sideways_walk_never_narrows_the_stance() -> None:
     steps = plan_footsteps(4, 0.0, W, lateral=lat)
     assert steps[0].side == "left"
     ys = [f.position[1] for f in steps]
-    np.testing.assert_allclose(ys, [W / 2, -W / 2, W / 2 + 2 * lat, -W / 2 + 2 * lat,
-                                    W / 2 + 4 * lat, -W / 2 + 4 * lat, W / 2 + 4 * lat], atol=1e-12)
+    np.testing.assert_allclose(
+        ys,
+        [
+            W / 2,
+            -W / 2,
+            W / 2 + 2 * lat,
+            -W / 2 + 2 * lat,
+            W / 2 + 4 * lat,
+            -W / 2 + 4 * lat,
+            W / 2 + 4 * lat,
+        ],
+        atol=1e-12,
+    )
     for k in range(len(steps) - 1):  # every stance (consecutive footsteps) is >= W wide
         assert abs(steps[k].position[1] - steps[k + 1].position[1]) >= W - 1e-12
     assert all(abs(f.position[0]) < 1e-12 and f.yaw == 0.0 for f in steps)
@@ -150,24 +169,28 @@ def test_sideways_walk_never_narrows_the_stance() -> None:
 
 
 def test_custom_start_poses() -> None:
-    steps = plan_footsteps(2, 0.2, W, start_left=(1.0, 2.0 + W / 2, 0.0),
-                           start_right=(1.0, 2.0 - W / 2, 0.0))
+    steps = plan_footsteps(
+        2, 0.2, W, start_left=(1.0, 2.0 + W / 2, 0.0), start_right=(1.0, 2.0 - W / 2, 0.0)
+    )
     np.testing.assert_allclose(steps[2].position, [1.2, 2.0 - W / 2, 0.0], atol=1e-12)
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [
-    (dict(n_steps=0), "n_steps"),
-    (dict(n_steps=2.5), "n_steps"),
-    (dict(step_width=0.0), "step_width"),
-    (dict(step_width=-0.1), "step_width"),
-    (dict(step_length=1.2), "step_length"),
-    (dict(step_length=float("nan")), "step_length"),
-    (dict(turn=4.0), "turn"),
-    (dict(lateral=0.6), "lateral"),
-    (dict(lateral=0.1, first_side="right"), "first_side"),
-    (dict(first_side="middle"), "first_side"),
-    (dict(start_left=(0.0, 0.1)), "start_left"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        (dict(n_steps=0), "n_steps"),
+        (dict(n_steps=2.5), "n_steps"),
+        (dict(step_width=0.0), "step_width"),
+        (dict(step_width=-0.1), "step_width"),
+        (dict(step_length=1.2), "step_length"),
+        (dict(step_length=float("nan")), "step_length"),
+        (dict(turn=4.0), "turn"),
+        (dict(lateral=0.6), "lateral"),
+        (dict(lateral=0.1, first_side="right"), "first_side"),
+        (dict(first_side="middle"), "first_side"),
+        (dict(start_left=(0.0, 0.1)), "start_left"),
+    ],
+)
 def test_footstep_planner_rejects_bad_parameters(kwargs: dict, name: str) -> None:
     args = dict(n_steps=4, step_length=L, step_width=W) | kwargs
     with pytest.raises(ConfigurationError) as err:
@@ -266,8 +289,12 @@ def test_contact_events_and_ramps() -> None:
 
 def test_schedule_rejects_bad_inputs() -> None:
     steps = _straight(2)
-    for name, kw in [("t_ss", dict(t_ss=0.0)), ("t_ds", dict(t_ds=-0.1)),
-                     ("t_init", dict(t_init=float("inf"))), ("t_final", dict(t_final=0.0))]:
+    for name, kw in [
+        ("t_ss", dict(t_ss=0.0)),
+        ("t_ds", dict(t_ds=-0.1)),
+        ("t_init", dict(t_init=float("inf"))),
+        ("t_final", dict(t_final=0.0)),
+    ]:
         args = dict(t_ss=T_SS, t_ds=T_DS, t_init=T_INIT, t_final=T_FINAL) | kw
         with pytest.raises(ConfigurationError, match=repr(name)):
             WalkSchedule(steps, **args)
@@ -366,8 +393,9 @@ def test_dcm_backward_recursion(plan: DCMPlan) -> None:
     T = s.t_ss + s.t_ds
     np.testing.assert_allclose(eos[-1], r[-1])
     for j in range(1, s.n_steps):
-        np.testing.assert_allclose(eos[j - 1], r[j] + math.exp(-T / plan.b) * (eos[j] - r[j]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            eos[j - 1], r[j] + math.exp(-T / plan.b) * (eos[j] - r[j]), atol=1e-12
+        )
         # the single-support exponential would reach xi_eos,j at the virtual transition
         _, t_end = s.step_times(j)
         xi, _ = plan.dcm(t_end - EPS_T)
@@ -411,9 +439,13 @@ def test_vrp_stays_near_the_feet(plan: DCMPlan) -> None:
 def test_dcm_plan_rejects_bad_parameters() -> None:
     s = _schedule(_straight(2))
     cases: list[tuple[dict[str, Any], str]] = [
-        (dict(z0=0.0), "z0"), (dict(z0=-1.0), "z0"), (dict(g=float("nan")), "g"),
-        (dict(ds_polynomial="linear"), "ds_polynomial"), (dict(ds_split=1.5), "ds_split"),
-        (dict(com_init=[0.0, 0.0]), "com_init")]
+        (dict(z0=0.0), "z0"),
+        (dict(z0=-1.0), "z0"),
+        (dict(g=float("nan")), "g"),
+        (dict(ds_polynomial="linear"), "ds_polynomial"),
+        (dict(ds_split=1.5), "ds_split"),
+        (dict(com_init=[0.0, 0.0]), "com_init"),
+    ]
     for kw, name in cases:
         with pytest.raises(ConfigurationError, match=repr(name)):
             DCMPlan(s, **kw)
@@ -427,8 +459,18 @@ def test_dcm_plan_rejects_bad_parameters() -> None:
 
 # ============================================================================ swing
 def _swing(**kw: Any) -> SwingTrajectory:
-    args = dict(p0=np.array([0.0, -0.085, 0.0]), yaw0=0.1, p1=np.array([0.4, -0.06, 0.0]),
-                yaw1=0.5, t0=1.0, duration=T_SS, apex_height=0.05) | kw
+    args = (
+        dict(
+            p0=np.array([0.0, -0.085, 0.0]),
+            yaw0=0.1,
+            p1=np.array([0.4, -0.06, 0.0]),
+            yaw1=0.5,
+            t0=1.0,
+            duration=T_SS,
+            apex_height=0.05,
+        )
+        | kw
+    )
     return SwingTrajectory(**args)  # type: ignore[arg-type]
 
 
@@ -488,8 +530,11 @@ def test_swing_yaw_takes_the_short_way() -> None:
 
 def test_swing_rejects_bad_parameters() -> None:
     cases: list[tuple[dict[str, Any], str]] = [
-        (dict(duration=0.0), "duration"), (dict(apex_height=-0.01), "apex_height"),
-        (dict(p0=np.zeros(2)), "p0"), (dict(yaw1=float("inf")), "yaw1")]
+        (dict(duration=0.0), "duration"),
+        (dict(apex_height=-0.01), "apex_height"),
+        (dict(p0=np.zeros(2)), "p0"),
+        (dict(yaw1=float("inf")), "yaw1"),
+    ]
     for kw, name in cases:
         with pytest.raises(ConfigurationError, match=repr(name)):
             _swing(**kw)

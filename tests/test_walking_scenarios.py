@@ -53,4 +53,6 @@ def test_tabulated_contact_activation_equals_the_schedule():
     ramp = sc.walking.contact_ramp
     for c, side in zip(built.controller.contacts, ("left", "right"), strict=True):
         for t in np.linspace(0.0, built.walk.schedule.duration, 4001):
-            assert abs(c.activation(t) - built.walk.schedule.contact_activation(side, t, ramp)) < 1e-12
+            assert (
+                abs(c.activation(t) - built.walk.schedule.contact_activation(side, t, ramp)) < 1e-12
+            )

@@ -18,7 +18,7 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
 from mptc import errors, references, robots  # noqa: E402
-from mptc.controller import ControlResult, Controller
+from mptc.controller import Controller, ControlResult
 from mptc.laws import IDLaw, MPTCLaw
 from mptc.model import RobotModel
 from mptc.stack import TaskStack, fully_coupled, fully_decoupled, with_law
@@ -27,7 +27,21 @@ from mptc.tasks import CartesianTask, JointTask, PostureTask, Task, TaskEval
 __version__ = "0.1.0"
 
 __all__ = [
-    "errors", "references", "robots", "RobotModel", "Task", "TaskEval", "JointTask",
-    "PostureTask", "CartesianTask", "MPTCLaw", "IDLaw", "TaskStack", "Controller",
-    "ControlResult", "fully_coupled", "fully_decoupled", "with_law",
+    "errors",
+    "references",
+    "robots",
+    "RobotModel",
+    "Task",
+    "TaskEval",
+    "JointTask",
+    "PostureTask",
+    "CartesianTask",
+    "MPTCLaw",
+    "IDLaw",
+    "TaskStack",
+    "Controller",
+    "ControlResult",
+    "fully_coupled",
+    "fully_decoupled",
+    "with_law",
 ]

@@ -39,41 +39,66 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    sub.add_parser("list", help="list built-in scenarios and robots",
-                   description="List the built-in scenarios and robot names.")
+    sub.add_parser(
+        "list",
+        help="list built-in scenarios and robots",
+        description="List the built-in scenarios and robot names.",
+    )
 
     c = sub.add_parser(
-        "check", help="validate a scenario file without running it",
+        "check",
+        help="validate a scenario file without running it",
         description="Validate a scenario file (keys, types, robot, frames, joints, gains) and "
         "build its controller and simulator without simulating. Exit code 0 when it is "
-        "usable, 2 with one message naming the file, the key and the fix otherwise.")
+        "usable, 2 with one message naming the file, the key and the fix otherwise.",
+    )
     c.add_argument("scenario", help="built-in scenario name or path of a YAML file")
-    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="override a key before validation (as for `mptc run`)")
+    c.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="overrides",
+        help="override a key before validation (as for `mptc run`)",
+    )
 
     n = sub.add_parser(
-        "new", help="write a commented starter scenario file",
+        "new",
+        help="write a commented starter scenario file",
         description="Write NAME.yaml, a commented starter scenario for a robot, to edit and run.",
         epilog="example:\n  mptc new my_arm --robot panda && mptc run my_arm.yaml",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     n.add_argument("name", help="scenario name; the file NAME.yaml is written")
-    n.add_argument("--robot", required=True,
-                   help="built-in robot (see `mptc list`) or path of a .urdf / MJCF .xml file")
+    n.add_argument(
+        "--robot",
+        required=True,
+        help="built-in robot (see `mptc list`) or path of a .urdf / MJCF .xml file",
+    )
     n.add_argument("--force", action="store_true", help="overwrite an existing file")
 
     cmp_ = sub.add_parser(
-        "compare", help="compare finished runs side by side",
+        "compare",
+        help="compare finished runs side by side",
         description="Print the metrics of several run folders (written by `mptc run`) side by "
         "side and write overlay plots (V and |Vdot_cmd_err|; CoM and foot errors when logged).",
         epilog="example:\n  mptc run talos-stand --controller mptc --out runs/a\n"
         "  mptc run talos-stand --controller id --out runs/b\n  mptc compare runs/a runs/b",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    cmp_.add_argument("runs", nargs="+", metavar="RUN_DIR", help="folders holding metrics.json and log.npz")
-    cmp_.add_argument("--out", default=None, metavar="DIR",
-                      help="where to write comparison.png (default: the first run's parent)")
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cmp_.add_argument(
+        "runs", nargs="+", metavar="RUN_DIR", help="folders holding metrics.json and log.npz"
+    )
+    cmp_.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="where to write comparison.png (default: the first run's parent)",
+    )
 
     r = sub.add_parser(
-        "run", help="run a scenario (built-in name or YAML file)",
+        "run",
+        help="run a scenario (built-in name or YAML file)",
         description="Simulate a scenario and write metrics.json, log.npz and PNG plots into "
         "--out. Several comma-separated controllers or weightings run one after the other, "
         "each into its own sub-folder, with a side-by-side table and comparison.png.",
@@ -82,25 +107,50 @@ def _parser() -> argparse.ArgumentParser:
         "  mptc run fixed-base-regulation --controller mptc,id,pdplus --out runs/reg\n"
         "  mptc run talos-stand --controller mptc,id --set simulator.plant.mass_scale=1.1\n"
         "  mptc run my_scenario.yaml",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("scenario", help="built-in scenario name (see `mptc list`) or path of a YAML file")
-    r.add_argument("--controller", default=None, metavar="mptc|id|pdplus",
-                   help="control law for every task: mptc (eq. 17), id (eq. 52) or pdplus "
-                   "(FC-PTC, Sec. IV-B); comma-separated to compare; default: as in the file")
-    r.add_argument("--weighting", default=None, metavar="pwow|identity|acceleration",
-                   help="stack weighting: pwow (eq. 41), identity (W = Psi), acceleration (ID-style); "
-                   "comma-separated to compare; default: as in the file")
-    r.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder (default: runs/<scenario>)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="override a scenario key before validation, value in YAML, e.g. "
-                   "--set simulator.plant.mass_scale=1.1 --set simulator.ground.timeconst=0.02 "
-                   "(repeatable)")
-    r.add_argument("--video", default=None, metavar="OUT.mp4",
-                   help="render the run offscreen into an MP4 (MuJoCo renderer; no GPU or display "
-                   "needed: EGL through Mesa, see the README)")
-    r.add_argument("--view", action="store_true",
-                   help="show the run in MuJoCo's interactive viewer (needs a display)")
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    r.add_argument(
+        "scenario", help="built-in scenario name (see `mptc list`) or path of a YAML file"
+    )
+    r.add_argument(
+        "--controller",
+        default=None,
+        metavar="mptc|id|pdplus",
+        help="control law for every task: mptc (eq. 17), id (eq. 52) or pdplus "
+        "(FC-PTC, Sec. IV-B); comma-separated to compare; default: as in the file",
+    )
+    r.add_argument(
+        "--weighting",
+        default=None,
+        metavar="pwow|identity|acceleration",
+        help="stack weighting: pwow (eq. 41), identity (W = Psi), acceleration (ID-style); "
+        "comma-separated to compare; default: as in the file",
+    )
+    r.add_argument(
+        "--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario>)"
+    )
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="overrides",
+        help="override a scenario key before validation, value in YAML, e.g. "
+        "--set simulator.plant.mass_scale=1.1 --set simulator.ground.timeconst=0.02 "
+        "(repeatable)",
+    )
+    r.add_argument(
+        "--video",
+        default=None,
+        metavar="OUT.mp4",
+        help="render the run offscreen into an MP4 (MuJoCo renderer; no GPU or display "
+        "needed: EGL through Mesa, see the README)",
+    )
+    r.add_argument(
+        "--view",
+        action="store_true",
+        help="show the run in MuJoCo's interactive viewer (needs a display)",
+    )
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -137,9 +187,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     scenario, file = loader.load(args.scenario, args.overrides)
     built = loader.build(scenario, file)
     sc = built.scenario
-    print(f"{file}: ok -- {sc.name}: robot {sc.robot} (nv {built.model.nv}), "
-          f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
-          f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s")
+    print(
+        f"{file}: ok -- {sc.name}: robot {sc.robot} (nv {built.model.nv}), "
+        f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
+        f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s"
+    )
     return 0
 
 
@@ -166,7 +218,9 @@ def _print_table(labels: list[str], metrics: list[dict]) -> None:
     names = list(dict.fromkeys(n for m in metrics for n in m.get("final_task_errors", {})))
     for name in names:
         row = [m.get("final_task_errors", {}).get(name) for m in metrics]
-        print(f"{'final_task_error.' + name:40s}" + "".join(f"{_fmt(x):>{width + 2}s}" for x in row))
+        print(
+            f"{'final_task_error.' + name:40s}" + "".join(f"{_fmt(x):>{width + 2}s}" for x in row)
+        )
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -178,16 +232,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     runs = []
     for d in map(Path, args.runs):
         if not (d / "metrics.json").is_file() or not (d / "log.npz").is_file():
-            raise ConfigurationError(f"{d} is not a run folder: it needs metrics.json and log.npz "
-                                     "(written by `mptc run ... --out DIR`)")
+            raise ConfigurationError(
+                f"{d} is not a run folder: it needs metrics.json and log.npz "
+                "(written by `mptc run ... --out DIR`)"
+            )
         m = json.loads((d / "metrics.json").read_text())
-        runs.append((f"{d.name}: {m.get('controller')}/{m.get('weighting')}", m,
-                     dict(np.load(d / "log.npz"))))
+        runs.append(
+            (
+                f"{d.name}: {m.get('controller')}/{m.get('weighting')}",
+                m,
+                dict(np.load(d / "log.npz")),
+            )
+        )
     _print_table([r[0] for r in runs], [r[1] for r in runs])
     out = Path(args.out) if args.out else Path(args.runs[0]).parent
     out.mkdir(parents=True, exist_ok=True)
-    path = plots.plot_comparison([(lab, log, {}) for lab, _, log in runs], out,
-                                 title=" vs ".join(sorted({str(r[1].get("scenario")) for r in runs})))
+    path = plots.plot_comparison(
+        [(lab, log, {}) for lab, _, log in runs],
+        out,
+        title=" vs ".join(sorted({str(r[1].get("scenario")) for r in runs})),
+    )
     print(f"wrote {path}")
     return 0
 
@@ -204,9 +268,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
         video = args.video
         if video and len(combos) > 1:
-            video = str(Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4"))
-        res = runner.run(args.scenario, c, w, out, progress=not args.quiet, plots=not args.no_plots,
-                         overrides=args.overrides, video=video, view=args.view)
+            video = str(
+                Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4")
+            )
+        res = runner.run(
+            args.scenario,
+            c,
+            w,
+            out,
+            progress=not args.quiet,
+            plots=not args.no_plots,
+            overrides=args.overrides,
+            video=video,
+            view=args.view,
+        )
         if video:
             print(f"wrote {video}")
         results.append(res)
@@ -219,8 +294,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if not args.no_plots:
             from mptc import plots
 
-            plots.plot_comparison([(lab, r.log, {}) for lab, r in zip(labels, results, strict=True)],
-                                  base, title=scenario.name)
+            plots.plot_comparison(
+                [(lab, r.log, {}) for lab, r in zip(labels, results, strict=True)],
+                base,
+                title=scenario.name,
+            )
     for r in results:
         print(f"wrote {r.out_dir}")
     return 0

@@ -27,16 +27,20 @@ class Contact:
     name: str
     frame: str
 
-    def __init__(self, model: RobotModel, frame: str, mu: float, f_min: float, f_max: float,
-                 name: str | None) -> None:
+    def __init__(
+        self, model: RobotModel, frame: str, mu: float, f_min: float, f_max: float, name: str | None
+    ) -> None:
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame
         if not (np.isfinite(mu) and mu > 0):
-            raise ConfigurationError(f"contact {self.name!r}: friction coefficient mu must be > 0, got {mu}")
+            raise ConfigurationError(
+                f"contact {self.name!r}: friction coefficient mu must be > 0, got {mu}"
+            )
         if not (0 <= f_min < f_max):
             raise ConfigurationError(
-                f"contact {self.name!r}: need 0 <= f_min < f_max [N], got f_min={f_min}, f_max={f_max}")
+                f"contact {self.name!r}: need 0 <= f_min < f_max [N], got f_min={f_min}, f_max={f_max}"
+            )
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
         self.f_ramp: float | None = None  # set by the QP to the robot weight when None
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
@@ -47,7 +51,9 @@ class Contact:
     def ramp_to(self, target: float, t0: float, duration: float) -> None:
         """Ramp the activation linearly from its value at t0 to ``target`` over ``duration`` [s]."""
         if not 0.0 <= target <= 1.0:
-            raise ConfigurationError(f"contact {self.name!r}: activation must be in [0, 1], got {target}")
+            raise ConfigurationError(
+                f"contact {self.name!r}: activation must be in [0, 1], got {target}"
+            )
         self._ramp = (float(t0), self.activation(t0), float(target), max(float(duration), 0.0))
 
     def activation(self, t: float) -> float:
@@ -94,30 +100,43 @@ class SurfaceContact(Contact):
 
     dim = 6
 
-    def __init__(self, model: RobotModel, frame: str, length: float, width: float, mu: float = 0.7,
-                 f_min: float = 5.0, f_max: float = 5000.0, name: str | None = None) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        frame: str,
+        length: float,
+        width: float,
+        mu: float = 0.7,
+        f_min: float = 5.0,
+        f_max: float = 5000.0,
+        name: str | None = None,
+    ) -> None:
         super().__init__(model, frame, mu, f_min, f_max, name)
         if not (length > 0 and width > 0):
             raise ConfigurationError(
-                f"contact {self.name!r}: sole length and width must be > 0 m, got {length} x {width}")
+                f"contact {self.name!r}: sole length and width must be > 0 m, got {length} x {width}"
+            )
         self.length, self.width = float(length), float(width)
         X, Y, m = 0.5 * length, 0.5 * width, mu
         myaw = m * min(X, Y)
         #                fx   fy    fz   mx   my   mz
-        self._G = np.array([
-            [0, 0, -1, 0, 0, 0],
-            [0, 0, 1, 0, 0, 0],
-            [1, 0, -m, 0, 0, 0],
-            [-1, 0, -m, 0, 0, 0],
-            [0, 1, -m, 0, 0, 0],
-            [0, -1, -m, 0, 0, 0],
-            [0, 0, -Y, 1, 0, 0],
-            [0, 0, -Y, -1, 0, 0],
-            [0, 0, -X, 0, 1, 0],
-            [0, 0, -X, 0, -1, 0],
-            [0, 0, -myaw, 0, 0, 1],
-            [0, 0, -myaw, 0, 0, -1],
-        ], dtype=float)
+        self._G = np.array(
+            [
+                [0, 0, -1, 0, 0, 0],
+                [0, 0, 1, 0, 0, 0],
+                [1, 0, -m, 0, 0, 0],
+                [-1, 0, -m, 0, 0, 0],
+                [0, 1, -m, 0, 0, 0],
+                [0, -1, -m, 0, 0, 0],
+                [0, 0, -Y, 1, 0, 0],
+                [0, 0, -Y, -1, 0, 0],
+                [0, 0, -X, 0, 1, 0],
+                [0, 0, -X, 0, -1, 0],
+                [0, 0, -myaw, 0, 0, 1],
+                [0, 0, -myaw, 0, 0, -1],
+            ],
+            dtype=float,
+        )
         self.half_length, self.half_width, self.mu_yaw = X, Y, myaw
 
     def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -139,12 +158,20 @@ class PointContact(Contact):
 
     dim = 3
 
-    def __init__(self, model: RobotModel, frame: str, mu: float = 0.7, f_min: float = 0.0,
-                 f_max: float = 5000.0, name: str | None = None) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        frame: str,
+        mu: float = 0.7,
+        f_min: float = 0.0,
+        f_max: float = 5000.0,
+        name: str | None = None,
+    ) -> None:
         super().__init__(model, frame, mu, f_min, f_max, name)
         m = mu
-        self._G = np.array([[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]],
-                           dtype=float)
+        self._G = np.array(
+            [[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]], dtype=float
+        )
 
     def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
         h = np.zeros(6)

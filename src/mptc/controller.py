@@ -32,12 +32,28 @@ class ControlResult:
     the solver used (None when the result was built from a task list).
     """
 
-    __slots__ = ("t", "tau", "regularization", "stacked_terms", "_tasks", "_lyapunov",
-                 "_tau_cmd", "_W")
+    __slots__ = (
+        "t",
+        "tau",
+        "regularization",
+        "stacked_terms",
+        "_tasks",
+        "_lyapunov",
+        "_tau_cmd",
+        "_W",
+    )
 
-    def __init__(self, t: float, tau: np.ndarray, tasks: list[TaskTerms] | None = None,
-                 lyapunov: LyapunovSample | None = None, regularization: float = 0.0, *,
-                 stacked_terms: StackedTerms | None = None, W: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        t: float,
+        tau: np.ndarray,
+        tasks: list[TaskTerms] | None = None,
+        lyapunov: LyapunovSample | None = None,
+        regularization: float = 0.0,
+        *,
+        stacked_terms: StackedTerms | None = None,
+        W: np.ndarray | None = None,
+    ) -> None:
         self.t = t
         self.tau = tau
         self.regularization = regularization
@@ -94,8 +110,10 @@ class ControlResult:
 
     def __repr__(self) -> str:
         names = ", ".join(tt.entry.task.name for tt in self.tasks)
-        return (f"ControlResult(t={self.t!r}, tau={self.tau!r}, regularization="
-                f"{self.regularization!r}, tasks=[{names}])")
+        return (
+            f"ControlResult(t={self.t!r}, tau={self.tau!r}, regularization="
+            f"{self.regularization!r}, tasks=[{names}])"
+        )
 
 
 class Controller:
@@ -115,8 +133,9 @@ class Controller:
         terms = self.model.update(q, v)
         st = self.stack.evaluate_stacked(t)
         W_user = self.stack.user_weighting()
-        tau, rho = solve_pinv_stacked(st.T, st.f_des, st.W if W_user is None else W_user,
-                                      terms.tau_g)
+        tau, rho = solve_pinv_stacked(
+            st.T, st.f_des, st.W if W_user is None else W_user, terms.tau_g
+        )
         # the sum is NaN/inf if any entry is (or on overflow: then check exactly)
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
@@ -129,9 +148,19 @@ class QPControlResult(ControlResult):
 
     __slots__ = ("tau_j", "wrenches", "status", "contacts")
 
-    def __init__(self, t: float, tau: np.ndarray, regularization: float, *,
-                 stacked_terms: StackedTerms, W: np.ndarray | None, tau_j: np.ndarray,
-                 wrenches: list[np.ndarray], status: str, contacts: list) -> None:
+    def __init__(
+        self,
+        t: float,
+        tau: np.ndarray,
+        regularization: float,
+        *,
+        stacked_terms: StackedTerms,
+        W: np.ndarray | None,
+        tau_j: np.ndarray,
+        wrenches: list[np.ndarray],
+        status: str,
+        contacts: list,
+    ) -> None:
         super().__init__(t, tau, None, None, regularization, stacked_terms=stacked_terms, W=W)
         self.tau_j, self.wrenches, self.status, self.contacts = tau_j, wrenches, status, contacts
 
@@ -140,15 +169,28 @@ class QPController:
     """MPTC / ID / hybrid stack solved by the QP of eq. (50) over joint torques and contact
     wrenches, with contact and torque-limit constraints (see :mod:`mptc.solvers.qp`)."""
 
-    def __init__(self, stack: TaskStack, contacts: list, *, backend: str = "daqp",
-                 torque_limits: np.ndarray | None = None, rigid_contacts: bool = False,
-                 eps: float = 1e-9) -> None:
+    def __init__(
+        self,
+        stack: TaskStack,
+        contacts: list,
+        *,
+        backend: str = "daqp",
+        torque_limits: np.ndarray | None = None,
+        rigid_contacts: bool = False,
+        eps: float = 1e-9,
+    ) -> None:
         from mptc.solvers.qp import ContactQP
 
         self.stack = stack
         self.model = stack.model
-        self.qp = ContactQP(stack.model, contacts, backend=backend, torque_limits=torque_limits,
-                            rigid_contacts=rigid_contacts, eps=eps)
+        self.qp = ContactQP(
+            stack.model,
+            contacts,
+            backend=backend,
+            torque_limits=torque_limits,
+            rigid_contacts=rigid_contacts,
+            eps=eps,
+        )
 
     @property
     def contacts(self) -> list:
@@ -160,5 +202,14 @@ class QPController:
         st = self.stack.evaluate_stacked(t)
         W_user = self.stack.user_weighting()
         sol = self.qp.solve(st.T, st.f_des, st.W if W_user is None else W_user, terms, t)
-        return QPControlResult(t, sol.tau, 0.0, stacked_terms=st, W=W_user, tau_j=sol.tau_j,
-                               wrenches=sol.wrenches, status=sol.status, contacts=self.qp.contacts)
+        return QPControlResult(
+            t,
+            sol.tau,
+            0.0,
+            stacked_terms=st,
+            W=W_user,
+            tau_j=sol.tau_j,
+            wrenches=sol.wrenches,
+            status=sol.status,
+            contacts=self.qp.contacts,
+        )

@@ -23,7 +23,9 @@ from mptc.tasks.base import TaskEval
 from mptc.taskspace import TaskSpace
 
 
-def gain_matrix(value: object, dim: int, task: str, param: str, *, definite: bool = True) -> np.ndarray:
+def gain_matrix(
+    value: object, dim: int, task: str, param: str, *, definite: bool = True
+) -> np.ndarray:
     """A symmetric gain matrix from a scalar, a diagonal vector or a full (dim x dim) matrix.
 
     Raises GainError naming task and parameter when the shape is wrong, an entry is not finite,
@@ -81,11 +83,13 @@ class MPTCLaw:
         return passive_force(self.K, self.D, ts, ev, terms)
 
 
-def passive_force(K: np.ndarray, D: np.ndarray, ts: TaskSpace, ev: TaskEval,
-                  terms: DynamicsTerms) -> np.ndarray:
+def passive_force(
+    K: np.ndarray, D: np.ndarray, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms
+) -> np.ndarray:
     """The MPTC desired task force of eq. (17)."""
-    return (ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref)
-            + (ts.Ck + D) @ ev.xd_err + K @ ev.x_err)
+    return (
+        ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref) + (ts.Ck + D) @ ev.xd_err + K @ ev.x_err
+    )
 
 
 class IDLaw:
@@ -97,7 +101,9 @@ class IDLaw:
 
     kind = "id"
 
-    def __init__(self, K: object, D: object, kp: object | None = None, kd: object | None = None) -> None:
+    def __init__(
+        self, K: object, D: object, kp: object | None = None, kd: object | None = None
+    ) -> None:
         self._K, self._D, self._kp, self._kd = K, D, kp, kd
         self.K = self.D = np.zeros((0, 0))
         self.kp: np.ndarray | None = None
@@ -124,7 +130,9 @@ class IDLaw:
         if self.kp is None or self.kd is None:
             self.match_gains(ts.Li)
         assert self.kp is not None and self.kd is not None
-        return ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref + self.kd @ ev.xd_err + self.kp @ ev.x_err)
+        return ts.T @ terms.tau_g + ts.Mk @ (
+            ts.Qv + ev.xdd_ref + self.kd @ ev.xd_err + self.kp @ ev.x_err
+        )
 
 
 def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
@@ -134,8 +142,10 @@ def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
     elif arr.ndim == 1 and arr.shape[0] == dim:
         arr = np.diag(arr)
     if arr.shape != (dim, dim) or not np.isfinite(arr).all():
-        raise GainError(f"task {task!r}: {param} must be a finite scalar, vector of {dim} or "
-                        f"{dim}x{dim} matrix, got {np.asarray(value).tolist()}")
+        raise GainError(
+            f"task {task!r}: {param} must be a finite scalar, vector of {dim} or "
+            f"{dim}x{dim} matrix, got {np.asarray(value).tolist()}"
+        )
     if np.linalg.eigvals(arr).real.min() <= 0:
         raise GainError(f"task {task!r}: {param} must have eigenvalues with positive real part")
     return arr

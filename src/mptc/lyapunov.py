@@ -59,8 +59,9 @@ def commanded(terms: list[TaskTerms], tau_cmd: np.ndarray) -> LyapunovSample:
         cmd[i] = xd @ (tt.f_passive - tt.ts.T @ tau_cmd)
     Vdot_des = float(psi @ des)
     Vdot_cmd_err = float(psi @ cmd)
-    return LyapunovSample(V_k, psi, float(psi @ V_k), Vdot_des, Vdot_cmd_err,
-                          Vdot_des + Vdot_cmd_err, cmd)
+    return LyapunovSample(
+        V_k, psi, float(psi @ V_k), Vdot_des, Vdot_cmd_err, Vdot_des + Vdot_cmd_err, cmd
+    )
 
 
 def commanded_stacked(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:

@@ -28,7 +28,9 @@ def _outside(t: np.ndarray, windows: list[tuple[float, float]], dt: float) -> np
     return mask
 
 
-def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]) -> dict:
+def compute_metrics(
+    built: Any, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]
+) -> dict:
     """All metrics of one run; ``twins`` maps an event name to the log of the run without it."""
     sc, model = built.scenario, built.model
     t = log["t"]
@@ -49,7 +51,9 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         "robot": sc.robot,
         "duration_s": float(t[-1]) if t.size else 0.0,
         "diverged": bool(np.isfinite(log["diverged_at_s"])),
-        "diverged_at_s": None if not np.isfinite(log["diverged_at_s"]) else float(log["diverged_at_s"]),
+        "diverged_at_s": None
+        if not np.isfinite(log["diverged_at_s"])
+        else float(log["diverged_at_s"]),
         "max_lyapunov_rate_between_events": float(vdot[outside].max()) if outside.any() else None,
         "max_lyapunov_increase_between_events": float(dV[step_ok].max()) if step_ok.any() else None,
         "max_abs_commanded_lyapunov_rate_error": float(np.abs(log["Vdot_cmd_err"]).max()),
@@ -57,11 +61,15 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         "max_abs_real_lyapunov_rate_error": float(np.abs(log["Vdot_real"]).max()),
         "lyapunov_initial": float(log["V"][0]),
         "lyapunov_final": float(log["V"][-1]),
-        "final_task_errors": {n: float(e) for n, e in zip(names, log["task_error"][-1], strict=True)},
+        "final_task_errors": {
+            n: float(e) for n, e in zip(names, log["task_error"][-1], strict=True)
+        },
         "controller_tick_median_us": float(np.median(log["tick_us"])),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
         "max_regularization": float(log["regularization"].max()),
-        "realtime_factor": float(t[-1] / float(log["wall_time_s"])) if float(log["wall_time_s"]) > 0 else None,
+        "realtime_factor": float(t[-1] / float(log["wall_time_s"]))
+        if float(log["wall_time_s"]) > 0
+        else None,
     }
     checks = []
     for chk in sc.decoupling_checks:
@@ -82,10 +90,16 @@ def compute_metrics(built: Any, log: dict[str, np.ndarray], twins: dict[str, dic
         i = int(np.searchsorted(t, getattr(ev, "at", getattr(ev, "start", 0.0)) - 1e-9))
         _, vi = model.joint_indices(list(joints))
         ref = log["joint_ref"][i, vi - model.n_base]
-        checks.append({"event": chk.event, "group": chk.group, "window": list(chk.window),
-                       "max_deviation_rad": dev,
-                       "group_error_at_event_rad": float(np.linalg.norm(log["q"][i, qi] - ref)),
-                       "group_speed_at_event_rad_s": float(np.linalg.norm(log["v"][i, vi]))})
+        checks.append(
+            {
+                "event": chk.event,
+                "group": chk.group,
+                "window": list(chk.window),
+                "max_deviation_rad": dev,
+                "group_error_at_event_rad": float(np.linalg.norm(log["q"][i, qi] - ref)),
+                "group_speed_at_event_rad_s": float(np.linalg.norm(log["v"][i, vi])),
+            }
+        )
     if checks:
         m["decoupling"] = checks
         m["max_untouched_group_deviation_rad"] = max(c["max_deviation_rad"] for c in checks)

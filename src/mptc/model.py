@@ -49,8 +49,9 @@ class DynamicsTerms:
     frames: dict[int, FrameTerms] = field(default_factory=dict)
 
     @classmethod
-    def _with_lazy_mass_matrix(cls, mass_matrix, Minv: np.ndarray, C: np.ndarray,
-                               tau_g: np.ndarray) -> DynamicsTerms:
+    def _with_lazy_mass_matrix(
+        cls, mass_matrix, Minv: np.ndarray, C: np.ndarray, tau_g: np.ndarray
+    ) -> DynamicsTerms:
         terms = cls.__new__(cls)
         terms.__dict__.update(Minv=Minv, C=C, tau_g=tau_g, frames={}, _mass_matrix=mass_matrix)
         return terms
@@ -85,7 +86,9 @@ class RobotModel:
         self.name = name
         self.source = source
         if floating_base is None:
-            floating_base = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+            floating_base = (
+                model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+            )
         self.floating_base = floating_base
         self.nq = model.nq
         self.nv = model.nv
@@ -142,7 +145,9 @@ class RobotModel:
         return cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
 
     @classmethod
-    def from_mjcf(cls, path: str, *, floating_base: bool = False, name: str | None = None) -> RobotModel:
+    def from_mjcf(
+        cls, path: str, *, floating_base: bool = False, name: str | None = None
+    ) -> RobotModel:
         """Load an MJCF file (no ``<include>``); ``floating_base`` adds a free-flyer root."""
         try:
             if floating_base:
@@ -156,7 +161,9 @@ class RobotModel:
             raise ModelError(f"could not load MJCF {path}: {exc}") from exc
         return cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
 
-    def reduced(self, keep_joints: list[str], q_lock: np.ndarray | None = None, name: str | None = None) -> RobotModel:
+    def reduced(
+        self, keep_joints: list[str], q_lock: np.ndarray | None = None, name: str | None = None
+    ) -> RobotModel:
         """A model with every actuated joint not in ``keep_joints`` locked at ``q_lock``."""
         for j in keep_joints:
             self.joint_v_index(j)
@@ -170,21 +177,33 @@ class RobotModel:
         if self.floating_base:
             q_ref[:7] = q_lock[:7]
         return RobotModel(
-            reduced, name=name or f"{self.name}-reduced", floating_base=self.floating_base,
-            q_reference=q_ref, source=self.source,
+            reduced,
+            name=name or f"{self.name}-reduced",
+            floating_base=self.floating_base,
+            q_reference=q_ref,
+            source=self.source,
         )
 
     def scaled(self, mass_scale: float = 1.0, inertia_scale: float | None = None) -> RobotModel:
         """A copy whose link masses (and rotational inertias) are scaled: a plant with model error."""
         if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
-            raise ModelError(f"mass_scale and inertia_scale must be > 0, got {mass_scale}, {inertia_scale}")
+            raise ModelError(
+                f"mass_scale and inertia_scale must be > 0, got {mass_scale}, {inertia_scale}"
+            )
         inertia_scale = mass_scale if inertia_scale is None else inertia_scale
         model = self.model.copy()
         for i in range(model.njoints):
             Y = model.inertias[i]
-            model.inertias[i] = pin.Inertia(Y.mass * mass_scale, Y.lever.copy(), Y.inertia * inertia_scale)
-        return RobotModel(model, name=f"{self.name}-scaled", floating_base=self.floating_base,
-                          q_reference=self.q_reference, source=self.source)
+            model.inertias[i] = pin.Inertia(
+                Y.mass * mass_scale, Y.lever.copy(), Y.inertia * inertia_scale
+            )
+        return RobotModel(
+            model,
+            name=f"{self.name}-scaled",
+            floating_base=self.floating_base,
+            q_reference=self.q_reference,
+            source=self.source,
+        )
 
     # ------------------------------------------------------------------ names
     def frame_id(self, name: str) -> int:
@@ -207,8 +226,10 @@ class RobotModel:
 
     def joint_indices(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """(q indices, v indices) of the given actuated joints."""
-        return (np.array([self.joint_q_index(n) for n in names], dtype=int),
-                np.array([self.joint_v_index(n) for n in names], dtype=int))
+        return (
+            np.array([self.joint_q_index(n) for n in names], dtype=int),
+            np.array([self.joint_v_index(n) for n in names], dtype=int),
+        )
 
     @property
     def mass(self) -> float:
@@ -241,11 +262,17 @@ class RobotModel:
         for fid in range(model.nframes):
             pin.updateFramePlacement(model, d1, fid)
             pin.updateFramePlacement(model, d2, fid)
-            if not (np.array_equal(d1.oMf[fid].homogeneous, d2.oMf[fid].homogeneous)
-                    and np.array_equal(pin.getFrameJacobian(model, d1, fid, LWA),
-                                       pin.getFrameJacobian(model, d2, fid, LWA))
-                    and np.array_equal(pin.getFrameJacobianTimeVariation(model, d1, fid, LWA),
-                                       pin.getFrameJacobianTimeVariation(model, d2, fid, LWA))):
+            if not (
+                np.array_equal(d1.oMf[fid].homogeneous, d2.oMf[fid].homogeneous)
+                and np.array_equal(
+                    pin.getFrameJacobian(model, d1, fid, LWA),
+                    pin.getFrameJacobian(model, d2, fid, LWA),
+                )
+                and np.array_equal(
+                    pin.getFrameJacobianTimeVariation(model, d1, fid, LWA),
+                    pin.getFrameJacobianTimeVariation(model, d2, fid, LWA),
+                )
+            ):
                 return False
         return True
 
@@ -256,10 +283,12 @@ class RobotModel:
         q1 = pin.neutral(model)
         q2 = pin.integrate(model, q1, np.full(self.nv, 0.3))
         v = np.full(self.nv, 0.7)
-        fns = (lambda q: pin.crba(model, data, q),
-               lambda q: pin.computeMinverse(model, data, q),
-               lambda q: pin.computeCoriolisMatrix(model, data, q, v),
-               lambda q: pin.computeGeneralizedGravity(model, data, q))
+        fns = (
+            lambda q: pin.crba(model, data, q),
+            lambda q: pin.computeMinverse(model, data, q),
+            lambda q: pin.computeCoriolisMatrix(model, data, q, v),
+            lambda q: pin.computeGeneralizedGravity(model, data, q),
+        )
         for fn in fns:
             a = fn(q1)
             a0 = np.array(a, copy=True)
@@ -278,14 +307,19 @@ class RobotModel:
         # fast path: right shapes and a finite sum of all entries (Python floats: no numpy
         # warnings); any NaN/inf entry makes the sum NaN/inf, so a finite sum proves every entry
         # finite. Otherwise (also when huge finite entries overflow) the exact checks decide.
-        if (q.shape == self._q_shape and v.shape == self._v_shape
-                and math.isfinite(sum(q.tolist()) + sum(v.tolist()))):
+        if (
+            q.shape == self._q_shape
+            and v.shape == self._v_shape
+            and math.isfinite(sum(q.tolist()) + sum(v.tolist()))
+        ):
             if self.floating_base:
                 self._check_quaternion(q)
             return q, v
         for label, arr, size in (("q", q, self.nq), ("v", v, self.nv)):
             if arr.ndim != 1 or arr.shape[0] != size:
-                raise StateError(f"{self.name}: {label} must have size {size}, got shape {arr.shape}")
+                raise StateError(
+                    f"{self.name}: {label} must have size {size}, got shape {arr.shape}"
+                )
             if not np.isfinite(arr).all():
                 bad = np.flatnonzero(~np.isfinite(arr)).tolist()
                 raise StateError(f"{self.name}: {label} has NaN/inf entries at indices {bad}")
@@ -319,8 +353,9 @@ class RobotModel:
             pin.computeJointJacobiansTimeVariation(model, data, q, v)
         self._q, self._v = q, v
         # M (crba) only when someone reads terms.M
-        self.terms = DynamicsTerms._with_lazy_mass_matrix(partial(self._mass_matrix, q.copy()),
-                                                          Minv, C, tau_g)
+        self.terms = DynamicsTerms._with_lazy_mass_matrix(
+            partial(self._mass_matrix, q.copy()), Minv, C, tau_g
+        )
         return self.terms
 
     def _mass_matrix(self, q: np.ndarray) -> np.ndarray:

@@ -18,9 +18,14 @@ def _mark(ax: plt.Axes, windows: list[tuple[float, float]], instants: list[float
         ax.axvline(t, color="0.6", lw=0.8, ls=":", zorder=0)
 
 
-def plot_run(log: dict, names: dict, out: Path, title: str = "",
-             windows: list[tuple[float, float]] | None = None,
-             instants: list[float] | None = None) -> list[Path]:
+def plot_run(
+    log: dict,
+    names: dict,
+    out: Path,
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+    instants: list[float] | None = None,
+) -> list[Path]:
     """joints.png (angles vs references), lyapunov.png (V, psi_k V_k; rates), torques.png."""
     windows, instants = windows or [], instants or []
     t = log["t"]
@@ -32,11 +37,15 @@ def plot_run(log: dict, names: dict, out: Path, title: str = "",
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for j, name in enumerate(joints):
-        line, = ax.plot(t, log["q"][:, nb + j], lw=1.2, label=name)
+        (line,) = ax.plot(t, log["q"][:, nb + j], lw=1.2, label=name)
         if np.isfinite(log["joint_ref"][:, j]).any():
             ax.plot(t, log["joint_ref"][:, j], ls="--", lw=1.0, color=line.get_color())
     _mark(ax, windows, instants)
-    ax.set(xlabel="t [s]", ylabel="joint angle [rad]", title=f"{title}\njoint angles (dashed: references)")
+    ax.set(
+        xlabel="t [s]",
+        ylabel="joint angle [rad]",
+        title=f"{title}\njoint angles (dashed: references)",
+    )
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     files.append(_save(fig, out / "joints.png"))
@@ -71,8 +80,14 @@ def plot_run(log: dict, names: dict, out: Path, title: str = "",
     return files
 
 
-def plot_floating(log: dict, names: dict, out: Path, contacts: list[str], title: str = "",
-                  windows: list[tuple[float, float]] | None = None) -> list[Path]:
+def plot_floating(
+    log: dict,
+    names: dict,
+    out: Path,
+    contacts: list[str],
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+) -> list[Path]:
     """com.png (CoM and reference), contacts.png (normal forces, CoP per contact),
     torques.png, lyapunov.png (V and psi_k V_k of the tasks)."""
     windows = windows or []
@@ -92,9 +107,15 @@ def plot_floating(log: dict, names: dict, out: Path, contacts: list[str], title:
 
     fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for k, name in enumerate(contacts):
-        line, = a1.plot(t, log["wrench_meas"][:, k, 2], lw=1.2, label=f"{name} measured")
-        a1.plot(t, log["wrench_cmd"][:, k, 2], ls="--", lw=1.0, color=line.get_color(),
-                label=f"{name} commanded")
+        (line,) = a1.plot(t, log["wrench_meas"][:, k, 2], lw=1.2, label=f"{name} measured")
+        a1.plot(
+            t,
+            log["wrench_cmd"][:, k, 2],
+            ls="--",
+            lw=1.0,
+            color=line.get_color(),
+            label=f"{name} commanded",
+        )
         a2.plot(t, log["cop_meas"][:, k, 0], lw=1.0, label=name)
         a3.plot(t, log["cop_meas"][:, k, 1], lw=1.0, label=name)
     a1.set(ylabel="normal force [N]", title=f"{title}\ncontact forces and centres of pressure")
@@ -126,8 +147,14 @@ def plot_floating(log: dict, names: dict, out: Path, contacts: list[str], title:
     return files
 
 
-def plot_walking(log: dict, out: Path, footsteps: list, sole: tuple[float, float] = (0.21, 0.13),
-                 title: str = "", windows: list[tuple[float, float]] | None = None) -> list[Path]:
+def plot_walking(
+    log: dict,
+    out: Path,
+    footsteps: list,
+    sole: tuple[float, float] = (0.21, 0.13),
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+) -> list[Path]:
     """walk_top.png (footprints, DCM, CoM and VRP, reference and actual) and foot_errors.png."""
     from matplotlib.patches import Polygon
 
@@ -139,14 +166,31 @@ def plot_walking(log: dict, out: Path, footsteps: list, sole: tuple[float, float
     for fs in footsteps:
         c, s_ = np.cos(fs.yaw), np.sin(fs.yaw)
         pts = corners @ np.array([[c, s_], [-s_, c]]) + fs.position[:2]
-        ax.add_patch(Polygon(pts, closed=True, fill=False,
-                             ec="tab:blue" if fs.side == "left" else "tab:red", lw=0.8))
+        ax.add_patch(
+            Polygon(
+                pts,
+                closed=True,
+                fill=False,
+                ec="tab:blue" if fs.side == "left" else "tab:red",
+                lw=0.8,
+            )
+        )
     ax.plot(log["vrp_ref"][:, 0], log["vrp_ref"][:, 1], color="0.6", lw=0.8, label="VRP reference")
-    ax.plot(log["dcm_ref"][:, 0], log["dcm_ref"][:, 1], "--", color="tab:green", lw=1.0,
-            label="DCM reference")
+    ax.plot(
+        log["dcm_ref"][:, 0],
+        log["dcm_ref"][:, 1],
+        "--",
+        color="tab:green",
+        lw=1.0,
+        label="DCM reference",
+    )
     ax.plot(log["dcm"][:, 0], log["dcm"][:, 1], color="tab:green", lw=1.2, label="DCM")
     ax.plot(log["com"][:, 0], log["com"][:, 1], color="k", lw=1.2, label="CoM")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{title}\nfootprints (blue left, red right), DCM, CoM, VRP")
+    ax.set(
+        xlabel="x [m]",
+        ylabel="y [m]",
+        title=f"{title}\nfootprints (blue left, red right), DCM, CoM, VRP",
+    )
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
@@ -155,12 +199,19 @@ def plot_walking(log: dict, out: Path, footsteps: list, sole: tuple[float, float
     fig, ax = plt.subplots(figsize=(7, 3.6))
     t = log["t"]
     for j, side in enumerate(("left", "right")):
-        ax.plot(t, 1e3 * np.linalg.norm(log["foot_pos"][:, j] - log["foot_ref"][:, j], axis=1), lw=1.0,
-                label=f"{side} foot")
+        ax.plot(
+            t,
+            1e3 * np.linalg.norm(log["foot_pos"][:, j] - log["foot_ref"][:, j], axis=1),
+            lw=1.0,
+            label=f"{side} foot",
+        )
     ax.plot(t, 1e3 * np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1), lw=1.0, label="DCM")
     _mark(ax, windows, [])
-    ax.set(xlabel="t [s]", ylabel="error [mm]", title=f"{title}\nfoot position and DCM errors "
-           "(grey: push window)")
+    ax.set(
+        xlabel="t [s]",
+        ylabel="error [mm]",
+        title=f"{title}\nfoot position and DCM errors (grey: push window)",
+    )
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     files.append(_save(fig, out / "foot_errors.png"))
@@ -172,9 +223,13 @@ def plot_comparison(runs: list[tuple[str, dict, dict]], out: Path, title: str = 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for label, log, _names in runs:
         axes[0].semilogy(log["t"], np.maximum(log["V"], 1e-12), lw=1.3, label=label)
-        axes[1].semilogy(log["t"], np.maximum(np.abs(log["Vdot_cmd_err"]), 1e-16), lw=1.0, label=label)
+        axes[1].semilogy(
+            log["t"], np.maximum(np.abs(log["Vdot_cmd_err"]), 1e-16), lw=1.0, label=label
+        )
     axes[0].set(xlabel="t [s]", ylabel="V [J]", title="overall Lyapunov value V")
-    axes[1].set(xlabel="t [s]", ylabel="|Vdot_cmd_err| [W]", title="commanded Lyapunov rate error (eq. 29)")
+    axes[1].set(
+        xlabel="t [s]", ylabel="|Vdot_cmd_err| [W]", title="commanded Lyapunov rate error (eq. 29)"
+    )
     for a in axes:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)

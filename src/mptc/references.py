@@ -83,8 +83,14 @@ class Sinusoid(VectorReference):
     ``ramp``), so a robot at rest can start following without a velocity step.
     """
 
-    def __init__(self, offset: object, amplitude: object, frequency: object, phase: object = 0.0,
-                 ramp: float = 0.0) -> None:
+    def __init__(
+        self,
+        offset: object,
+        amplitude: object,
+        frequency: object,
+        phase: object = 0.0,
+        ramp: float = 0.0,
+    ) -> None:
         self.offset = _vec("sine offset", offset)
         n = self.offset.size
         self.amplitude = _vec("sine amplitude", amplitude, n)
@@ -105,8 +111,11 @@ class Sinusoid(VectorReference):
             r = u**3 * (10 - 15 * u + 6 * u**2)
             dr = 30 * u**2 * (1 - u) ** 2 / T
             ddr = 60 * u * (1 - 3 * u + 2 * u**2) / T**2
-            return (self.offset + r * a * s, a * (dr * s + r * w * c),
-                    a * (ddr * s + 2 * dr * w * c - r * w * w * s))
+            return (
+                self.offset + r * a * s,
+                a * (dr * s + r * w * c),
+                a * (ddr * s + 2 * dr * w * c - r * w * w * s),
+            )
         return self.offset + a * s, a * w * c, -a * w * w * s
 
 
@@ -114,10 +123,14 @@ class OrientationReference:
     """R_ref(t) = exp(axis * angle(t)) R0: a constant rotation, or rotation about one fixed
     world axis driven by a scalar trajectory, so omega_ref = axis angle_dot exactly."""
 
-    def __init__(self, R0: np.ndarray, axis: object = None, angle: VectorReference | None = None) -> None:
+    def __init__(
+        self, R0: np.ndarray, axis: object = None, angle: VectorReference | None = None
+    ) -> None:
         R0 = np.asarray(R0, dtype=float)
         if R0.shape != (3, 3) or not np.allclose(R0 @ R0.T, np.eye(3), atol=1e-6):
-            raise TaskReferenceError(f"orientation reference must be a 3x3 rotation matrix, got {R0!r}")
+            raise TaskReferenceError(
+                f"orientation reference must be a 3x3 rotation matrix, got {R0!r}"
+            )
         self.R0 = R0
         if angle is not None:
             if angle.size != 1:

@@ -49,8 +49,11 @@ def robots_dir() -> Path:
 
 def _load_urdf(rel_urdf: str, floating: bool, name: str) -> pin.Model:
     path = robots_dir() / rel_urdf
-    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer()) if floating else \
-        pin.buildModelFromUrdf(str(path))
+    model = (
+        pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+        if floating
+        else pin.buildModelFromUrdf(str(path))
+    )
     model.name = name
     return model
 
@@ -67,8 +70,13 @@ _TALOS_SRDF = "talos_data/srdf/talos.srdf"
 def _talos() -> RobotModel:
     model = _load_urdf(_TALOS_URDF, True, "talos")
     q0 = _reference(model, _TALOS_SRDF, "half_sitting")
-    return RobotModel(model, name="talos", floating_base=True, q_reference=q0,
-                      source=str(robots_dir() / _TALOS_URDF))
+    return RobotModel(
+        model,
+        name="talos",
+        floating_base=True,
+        q_reference=q0,
+        source=str(robots_dir() / _TALOS_URDF),
+    )
 
 
 def _talos_legs() -> RobotModel:
@@ -80,16 +88,25 @@ def _talos_legs() -> RobotModel:
 def _talos_left_leg() -> RobotModel:
     model = _load_urdf(_TALOS_URDF, False, "talos_fixed")
     q_full = _reference(_load_urdf(_TALOS_URDF, True, "talos"), _TALOS_SRDF, "half_sitting")
-    fixed = RobotModel(model, name="talos_fixed", floating_base=False, q_reference=q_full[7:],
-                       source=str(robots_dir() / _TALOS_URDF))
+    fixed = RobotModel(
+        model,
+        name="talos_fixed",
+        floating_base=False,
+        q_reference=q_full[7:],
+        source=str(robots_dir() / _TALOS_URDF),
+    )
     return fixed.reduced([f"leg_left_{i}_joint" for i in range(1, 7)], name="talos_left_leg")
 
 
 def _panda() -> RobotModel:
     model = _load_urdf("panda_description/urdf/panda.urdf", False, "panda")
     q0 = _reference(model, "panda_description/srdf/panda.srdf", "default")
-    full = RobotModel(model, name="panda", q_reference=q0,
-                      source=str(robots_dir() / "panda_description/urdf/panda.urdf"))
+    full = RobotModel(
+        model,
+        name="panda",
+        q_reference=q0,
+        source=str(robots_dir() / "panda_description/urdf/panda.urdf"),
+    )
     arm = [n for n in full.joint_names if "finger" not in n]
     return full.reduced(arm, name="panda")
 
@@ -104,7 +121,10 @@ def _ur5() -> RobotModel:
 _BUILTIN: dict[str, tuple[Callable[[], RobotModel], str]] = {
     "talos": (_talos, "PAL Talos humanoid, floating base, nv 38"),
     "talos_legs": (_talos_legs, "Talos with upper body locked, floating base, nv 18"),
-    "talos_left_leg": (_talos_left_leg, "Talos left leg fixed at the pelvis, 6 DoF (paper's TORO leg)"),
+    "talos_left_leg": (
+        _talos_left_leg,
+        "Talos left leg fixed at the pelvis, 6 DoF (paper's TORO leg)",
+    ),
     "panda": (_panda, "Franka Panda arm, fingers locked, 7 DoF"),
     "ur5": (_ur5, "Universal Robots UR5, 6 DoF"),
 }

@@ -37,24 +37,53 @@ class RunResult:
 FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
 
 
-def simulate(built: loader.Built, progress: bool = True, label: str = "",
-             on_tick: FrameCallback | None = None) -> Log:
+def simulate(
+    built: loader.Built,
+    progress: bool = True,
+    label: str = "",
+    on_tick: FrameCallback | None = None,
+) -> Log:
     """Closed-loop simulation of a built scenario; returns the log (one row per logged step).
 
     ``on_tick(t, q, v, metrics)`` is called after every logged step (videos, viewers)."""
-    sc, model, ctrl, sim, sched = built.scenario, built.model, built.controller, built.simulator, \
-        built.schedule
+    sc, model, ctrl, sim, sched = (
+        built.scenario,
+        built.model,
+        built.controller,
+        built.simulator,
+        built.schedule,
+    )
     dt = sim.dt
     n_steps = int(round(sc.duration / dt))
     every = sc.log_every
     n_log = n_steps // every + 1
     nt = len(built.stack.entries)
     nq, nv, na, nb = model.nq, model.nv, model.n_act, model.n_base
-    log: Log = {k: np.zeros((n_log, n)) for k, n in (
-        ("q", nq), ("v", nv), ("qdd", nv), ("tau_cmd", na), ("tau_applied", nv),
-        ("V_k", nt), ("task_error", nt), ("joint_ref", na))}
-    for k in ("t", "task_force_cmd_err", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
-              "regularization"):
+    log: Log = {
+        k: np.zeros((n_log, n))
+        for k, n in (
+            ("q", nq),
+            ("v", nv),
+            ("qdd", nv),
+            ("tau_cmd", na),
+            ("tau_applied", nv),
+            ("V_k", nt),
+            ("task_error", nt),
+            ("joint_ref", na),
+        )
+    }
+    for k in (
+        "t",
+        "task_force_cmd_err",
+        "V",
+        "Vdot_des",
+        "Vdot_cmd_err",
+        "Vdot_cmd",
+        "Vdot",
+        "Vdot_real",
+        "tick_us",
+        "regularization",
+    ):
         log[k] = np.zeros(n_log)
     leaves = [leaf for e in built.stack.entries for leaf in _leaves(e.task)]
     joint_tasks = [t for t in leaves if isinstance(t, JointTask)]
@@ -64,8 +93,14 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "",
         return ctrl.compute(q, v, t).tau
 
     q, v = built.q0.copy(), built.v0.copy()
-    bar = tqdm(total=n_steps, desc=label or sc.name, unit="step", delay=1.0, disable=not progress,
-               leave=False)
+    bar = tqdm(
+        total=n_steps,
+        desc=label or sc.name,
+        unit="step",
+        delay=1.0,
+        disable=not progress,
+        leave=False,
+    )
     row = 0
     diverged_at: float | None = None
     wall0 = time.perf_counter()
@@ -124,13 +159,16 @@ def simulate(built: loader.Built, progress: bool = True, label: str = "",
     log["wall_time_s"] = np.array(wall)
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     if diverged_at is not None:
-        tqdm.write(f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
-                   f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then")
+        tqdm.write(
+            f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
+            f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then"
+        )
     return log
 
 
-def log_tick(log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray,
-             res: object) -> None:
+def log_tick(
+    log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, res: object
+) -> None:
     """Row ``row`` of the state and the Lyapunov analysis (eqs. 26-33) of one control tick;
     ``qdd`` are the simulated accelerations the actual Vdot is computed from."""
     ly = res.lyapunov  # type: ignore[attr-defined]
@@ -145,7 +183,8 @@ def log_tick(log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np
     log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in tasks]
     tau = res.tau  # type: ignore[attr-defined]
     log["task_force_cmd_err"][row] = max(
-        float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks)
+        float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks
+    )
 
 
 def _leaves(task: object) -> list:
@@ -154,10 +193,17 @@ def _leaves(task: object) -> list:
     return [task] if sub is None else [leaf for t in sub for leaf in _leaves(t)]
 
 
-def run(name_or_path: str, controller: str | None = None, weighting: str | None = None,
-        out_dir: str | Path | None = None, progress: bool = True, plots: bool = True,
-        overrides: list[str] | None = None, video: str | Path | None = None,
-        view: bool = False) -> RunResult:
+def run(
+    name_or_path: str,
+    controller: str | None = None,
+    weighting: str | None = None,
+    out_dir: str | Path | None = None,
+    progress: bool = True,
+    plots: bool = True,
+    overrides: list[str] | None = None,
+    video: str | Path | None = None,
+    view: bool = False,
+) -> RunResult:
     """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``.
 
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
@@ -170,7 +216,8 @@ def run(name_or_path: str, controller: str | None = None, weighting: str | None 
         if video or view:
             raise ConfigurationError(
                 "--video/--view show one run; a push_test sweep makes many: remove push_test "
-                "(--set push_test=null) and add an external_wrench event instead")
+                "(--set push_test=null) and add an external_wrench event instead"
+            )
         return _push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
     show = _Show(built, video, view) if (video or view) else None
     try:
@@ -190,8 +237,9 @@ def run(name_or_path: str, controller: str | None = None, weighting: str | None 
     return result
 
 
-def _simulate(built: loader.Built, progress: bool, label: str,
-              on_tick: FrameCallback | None = None) -> Log:
+def _simulate(
+    built: loader.Built, progress: bool, label: str, on_tick: FrameCallback | None = None
+) -> Log:
     if built.scenario.simulator.type == "mujoco":
         from mptc.runner_mujoco import simulate_mujoco
 
@@ -223,9 +271,15 @@ class _Show:
                 mujoco.mj_forward(sim.model, sim.data)
                 tip = sim.data.xpos[sim.model.nbody - 1]
                 lookat = 0.5 * (sim.data.xpos[sim.info.root_body] + tip)
-            self.video = VideoRecorder(sim.model, sim.data, video, track_body=sim.info.root_body,
-                                       distance=3.0 if lookat is None else 1.8, lookat=lookat,
-                                       title=f"{built.scenario.name} ({built.controller_kind})")
+            self.video = VideoRecorder(
+                sim.model,
+                sim.data,
+                video,
+                track_body=sim.info.root_body,
+                distance=3.0 if lookat is None else 1.8,
+                lookat=lookat,
+                title=f"{built.scenario.name} ({built.controller_kind})",
+            )
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
         if self.mirror:
@@ -251,13 +305,22 @@ def _metrics(built: loader.Built, log: Log, twins: dict) -> dict:
         from mptc.runner_mujoco import floating_metrics
 
         m.update(floating_metrics(built, log))
-        m["realtime_factor"] = m["simulated_s"] / float(log["wall_time_s"]) if float(
-            log["wall_time_s"]) > 0 else None
+        m["realtime_factor"] = (
+            m["simulated_s"] / float(log["wall_time_s"]) if float(log["wall_time_s"]) > 0 else None
+        )
     return m
 
 
-def _push_sweep(scenario: Scenario, file: str, controller: str | None, weighting: str | None,
-                out_dir: str | Path | None, progress: bool, plots: bool, label: str) -> RunResult:
+def _push_sweep(
+    scenario: Scenario,
+    file: str,
+    controller: str | None,
+    weighting: str | None,
+    out_dir: str | Path | None,
+    progress: bool,
+    plots: bool,
+    label: str,
+) -> RunResult:
     """Per direction of ``scenario.push_test``, one run per impulse until the robot falls."""
     from mptc.sim.events import ExternalWrench
 
@@ -273,19 +336,35 @@ def _push_sweep(scenario: Scenario, file: str, controller: str | None, weighting
             built = loader.build(scenario, file, controller, weighting)
             force = impulse / pt.duration * direction
             built.model.frame_id(pt.frame)
-            built.schedule.events.append(ExternalWrench(
-                f"push_{impulse:g}Ns", pt.at, pt.at + pt.duration, pt.frame,
-                np.concatenate((force, np.zeros(3)))))
-            log = _simulate(built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}")
+            built.schedule.events.append(
+                ExternalWrench(
+                    f"push_{impulse:g}Ns",
+                    pt.at,
+                    pt.at + pt.duration,
+                    pt.frame,
+                    np.concatenate((force, np.zeros(3))),
+                )
+            )
+            log = _simulate(
+                built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}"
+            )
             m = _metrics(built, log, {})
-            trials.append({"direction": direction.tolist(), "impulse_Ns": impulse,
-                           "force_N": float(np.linalg.norm(force)), "fell": m["fell"],
-                           "max_com_error_m": m["max_com_error_m"]})
+            trials.append(
+                {
+                    "direction": direction.tolist(),
+                    "impulse_Ns": impulse,
+                    "force_N": float(np.linalg.norm(force)),
+                    "fell": m["fell"],
+                    "max_com_error_m": m["max_com_error_m"],
+                }
+            )
             if m["fell"]:
                 break
             survived = impulse
             kept = (built, log, m)
-        per_direction.append({"direction": direction.tolist(), "largest_survived_push_Ns": survived})
+        per_direction.append(
+            {"direction": direction.tolist(), "largest_survived_push_Ns": survived}
+        )
     if kept is None:  # fell at the smallest push: keep that run's log
         kept = (built, log, m)
     built, log, metrics = kept
@@ -312,15 +391,31 @@ def write(result: RunResult, built: loader.Built, out: Path, plots: bool = True)
         from mptc import plots as P
 
         title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
-        P.plot_floating(result.log, names, out, [c.name for c in built.controller.contacts],
-                        title=title, windows=built.schedule.windows())
+        P.plot_floating(
+            result.log,
+            names,
+            out,
+            [c.name for c in built.controller.contacts],
+            title=title,
+            windows=built.schedule.windows(),
+        )
         if built.walk is not None:
-            P.plot_walking(result.log, out, list(built.walk.schedule.footsteps), title=title,
-                           windows=built.schedule.windows())
+            P.plot_walking(
+                result.log,
+                out,
+                list(built.walk.schedule.footsteps),
+                title=title,
+                windows=built.schedule.windows(),
+            )
     elif plots:
         from mptc import plots as P
 
-        P.plot_run(result.log, names, out, title=f"{result.scenario.name} "
-                   f"({result.controller}, {result.weighting})",
-                   windows=built.schedule.windows(), instants=built.schedule.instants())
+        P.plot_run(
+            result.log,
+            names,
+            out,
+            title=f"{result.scenario.name} ({result.controller}, {result.weighting})",
+            windows=built.schedule.windows(),
+            instants=built.schedule.instants(),
+        )
     return out

@@ -25,26 +25,62 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
     after every tick (videos, viewers)."""
     from mptc.runner import log_tick
 
-    sc, model, ctrl, sim, sched = (built.scenario, built.model, built.controller, built.simulator,
-                                   built.schedule)
+    sc, model, ctrl, sim, sched = (
+        built.scenario,
+        built.model,
+        built.controller,
+        built.simulator,
+        built.schedule,
+    )
     dt = sim.dt
     n = int(round(sc.duration / dt)) + 1
     contacts = ctrl.contacts
     nc = len(contacts)
     nt = len(built.stack.entries)
     na, nb = model.n_act, model.n_base
-    log: Log = {k: np.zeros((n, *shape)) for k, shape in (
-        ("q", (model.nq,)), ("v", (model.nv,)), ("qdd", (model.nv,)), ("tau_cmd", (na,)),
-        ("V_k", (nt,)), ("task_error", (nt,)), ("com", (3,)), ("com_ref", (3,)),
-        ("wrench_cmd", (nc, 6)), ("wrench_meas", (nc, 6)), ("cop_meas", (nc, 2)),
-        ("contact_pos", (nc, 3)), ("activation", (nc,)))}
-    for k in ("t", "V", "Vdot_des", "Vdot_cmd_err", "Vdot_cmd", "Vdot", "Vdot_real", "tick_us",
-              "qp_ok", "base_height", "other_contact", "regularization", "task_force_cmd_err"):
+    log: Log = {
+        k: np.zeros((n, *shape))
+        for k, shape in (
+            ("q", (model.nq,)),
+            ("v", (model.nv,)),
+            ("qdd", (model.nv,)),
+            ("tau_cmd", (na,)),
+            ("V_k", (nt,)),
+            ("task_error", (nt,)),
+            ("com", (3,)),
+            ("com_ref", (3,)),
+            ("wrench_cmd", (nc, 6)),
+            ("wrench_meas", (nc, 6)),
+            ("cop_meas", (nc, 2)),
+            ("contact_pos", (nc, 3)),
+            ("activation", (nc,)),
+        )
+    }
+    for k in (
+        "t",
+        "V",
+        "Vdot_des",
+        "Vdot_cmd_err",
+        "Vdot_cmd",
+        "Vdot",
+        "Vdot_real",
+        "tick_us",
+        "qp_ok",
+        "base_height",
+        "other_contact",
+        "regularization",
+        "task_force_cmd_err",
+    ):
         log[k] = np.zeros(n)
     walk = built.walk
     if walk is not None:
-        for k, shape in (("foot_pos", (2, 3)), ("foot_ref", (2, 3)), ("dcm", (3,)),
-                         ("dcm_ref", (3,)), ("vrp_ref", (3,))):
+        for k, shape in (
+            ("foot_pos", (2, 3)),
+            ("foot_ref", (2, 3)),
+            ("dcm", (3,)),
+            ("dcm_ref", (3,)),
+            ("vrp_ref", (3,)),
+        ):
             log[k] = np.zeros((n, *shape))
         foot_ids = [model.frame_id(walk.frames[s]) for s in ("left", "right")]
     com_task = next((e.task for e in built.stack.entries if isinstance(e.task, CoMTask)), None)
@@ -55,8 +91,9 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
 
     sole_bodies = {mj_body_name(sim.model, b) for b in sim.info.sole_bodies.values()}
     sim.reset(built.q0, built.v0)
-    bar = tqdm(total=n, desc=label or sc.name, unit="tick", delay=1.0, disable=not progress,
-               leave=False)
+    bar = tqdm(
+        total=n, desc=label or sc.name, unit="tick", delay=1.0, disable=not progress, leave=False
+    )
     diverged_at = None
     row = 0
     wall0 = time.perf_counter()
@@ -118,11 +155,18 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
         log["other_contact"][row] = bool(sim.touching_floor() - sole_bodies)
         log["tick_us"][row] = tick
         if on_tick is not None:
-            info = {"CoM err [mm]": 1e3 * float(np.linalg.norm(log["com"][row] - log["com_ref"][row]))}
+            info = {
+                "CoM err [mm]": 1e3 * float(np.linalg.norm(log["com"][row] - log["com_ref"][row]))
+            }
             if walk is not None:
-                info = {"DCM err [mm]": 1e3 * float(np.linalg.norm(log["dcm"][row] - log["dcm_ref"][row])),
-                        "foot err [mm]": 1e3 * float(np.linalg.norm(
-                            log["foot_pos"][row] - log["foot_ref"][row], axis=1).max())}
+                info = {
+                    "DCM err [mm]": 1e3
+                    * float(np.linalg.norm(log["dcm"][row] - log["dcm_ref"][row])),
+                    "foot err [mm]": 1e3
+                    * float(
+                        np.linalg.norm(log["foot_pos"][row] - log["foot_ref"][row], axis=1).max()
+                    ),
+                }
             on_tick(t, q, v, info)
         row += 1
         bar.update(1)
@@ -149,8 +193,12 @@ def floating_metrics(built, log: Log) -> dict:  # noqa: ANN001
         act = log["activation"] >= 1.0
         d = np.linalg.norm((log["contact_pos"] - p0)[:, :, :2], axis=2)
         slip = float(d[act].max()) if act.any() else 0.0
-    fell = bool(len(t) == 0 or (log["base_height"] < sc.fall_height).any()
-                or log["other_contact"].any() or np.isfinite(log["diverged_at_s"]))
+    fell = bool(
+        len(t) == 0
+        or (log["base_height"] < sc.fall_height).any()
+        or log["other_contact"].any()
+        or np.isfinite(log["diverged_at_s"])
+    )
     com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
     out = {}
     if built.walk is not None and len(t):
@@ -158,11 +206,16 @@ def floating_metrics(built, log: Log) -> dict:  # noqa: ANN001
         t_end = float(t[-1])
         touches = [e.t for e in walk.schedule.contact_events() if e.kind == "touch"]
         # a step counts once its foot has touched down (and carried load for 0.1 s) unfallen
-        done = [tt for tt in touches if tt + 0.1 <= t_end] if not fell else \
-            [tt for tt in touches if tt + 0.1 <= t_end - 0.5]
+        done = (
+            [tt for tt in touches if tt + 0.1 <= t_end]
+            if not fell
+            else [tt for tt in touches if tt + 0.1 <= t_end - 0.5]
+        )
         ferr = np.linalg.norm(log["foot_pos"] - log["foot_ref"], axis=2)
         act = log["activation"] >= 1.0
-        slip = float(np.linalg.norm((log["foot_pos"] - log["foot_ref"])[:, :, :2], axis=2)[act].max())
+        slip = float(
+            np.linalg.norm((log["foot_pos"] - log["foot_ref"])[:, :, :2], axis=2)[act].max()
+        )
         out = {
             "steps_planned": len(touches),
             "steps_completed": len(done),

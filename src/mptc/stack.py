@@ -75,7 +75,9 @@ class TaskStack:
         if any(e.task.name == task.name for e in self.entries):
             raise ConfigurationError(f"a task named {task.name!r} is already in the stack")
         if not (np.isfinite(weight) and weight > 0):
-            raise GainError(f"task {task.name!r}: weight psi must be a finite number > 0, got {weight}")
+            raise GainError(
+                f"task {task.name!r}: weight psi must be a finite number > 0, got {weight}"
+            )
         law.bind(task.dim, task.name)
         entry = StackEntry(task, law, float(weight))
         self.entries.append(entry)
@@ -157,19 +159,27 @@ class _Layout:
         self.KD = np.hstack((self.K, self.D))
         self.zeros = np.zeros(n)
         self.psi = np.array([e.weight for e in entries])
-        self.fast = [type(e.task).evaluate is type(e.task)._fast_evaluate
-                     and type(e.task)._append_rows is not None for e in entries]
+        self.fast = [
+            type(e.task).evaluate is type(e.task)._fast_evaluate
+            and type(e.task)._append_rows is not None
+            for e in entries
+        ]
         self.all_fast = all(self.fast)
         self.passive_law = [isinstance(e.law, MPTCLaw) for e in entries]
         self.all_passive = all(self.passive_law)
         # ID laws with IDLaw's own desired_force: evaluated for all their rows at once
-        self.id_vec = [not p and isinstance(e.law, IDLaw)
-                       and type(e.law).desired_force is IDLaw.desired_force
-                       for p, e in zip(self.passive_law, entries, strict=True)]
-        self.id_tasks = [(a, b, e.law) for (a, b), e, iv
-                         in zip(self.bounds, entries, self.id_vec, strict=True) if iv]
-        self.other_nonpassive = [not p and not iv for p, iv
-                                 in zip(self.passive_law, self.id_vec, strict=True)]
+        self.id_vec = [
+            not p and isinstance(e.law, IDLaw) and type(e.law).desired_force is IDLaw.desired_force
+            for p, e in zip(self.passive_law, entries, strict=True)
+        ]
+        self.id_tasks = [
+            (a, b, e.law)
+            for (a, b), e, iv in zip(self.bounds, entries, self.id_vec, strict=True)
+            if iv
+        ]
+        self.other_nonpassive = [
+            not p and not iv for p, iv in zip(self.passive_law, self.id_vec, strict=True)
+        ]
         self.any_other_nonpassive = any(self.other_nonpassive)
         # rows of non-ID tasks (1) and of vectorised ID tasks (0)
         self.pmask = np.ones(n)
@@ -187,8 +197,17 @@ class _Layout:
         if self.mode == "identity":
             self.W_const = psimask * eye(n)
             self.W_const.setflags(write=False)
-        for arr in (self.mask, self.psimask, self.S, self.K, self.D, self.KD, self.zeros, self.psi,
-                    self.pmask):
+        for arr in (
+            self.mask,
+            self.psimask,
+            self.S,
+            self.K,
+            self.D,
+            self.KD,
+            self.zeros,
+            self.psi,
+            self.pmask,
+        ):
             arr.setflags(write=False)
 
     def mixed_gains(self) -> np.ndarray:
@@ -197,8 +216,9 @@ class _Layout:
         replaced (e.g. by IDLaw.match_gains)."""
         key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
         old = self._id_key
-        if (old is None or any(kp is not kp0 or kd is not kd0
-                               for (kp, kd), (kp0, kd0) in zip(key, old, strict=True))):
+        if old is None or any(
+            kp is not kp0 or kd is not kd0 for (kp, kd), (kp0, kd0) in zip(key, old, strict=True)
+        ):
             n = self.n
             G = np.zeros((2 * n, 2 * n))
             G[:n] = self.KD
@@ -213,13 +233,22 @@ class _Layout:
     def matches(self, stack: TaskStack) -> bool:
         entries = stack.entries
         key = self.key
-        if (len(entries) != len(key) or stack.weighting is not self.weighting
-                or stack._W_user is not self.W_user):
+        if (
+            len(entries) != len(key)
+            or stack.weighting is not self.weighting
+            or stack._W_user is not self.W_user
+        ):
             return False
         for e, k in zip(entries, key):  # noqa: B905 (same lengths, checked above)
             law = e.law
-            if (e is not k[0] or e.task is not k[1] or law is not k[2] or law.K is not k[3]
-                    or law.D is not k[4] or e.weight != k[5]):
+            if (
+                e is not k[0]
+                or e.task is not k[1]
+                or law is not k[2]
+                or law.K is not k[3]
+                or law.D is not k[4]
+                or e.weight != k[5]
+            ):
                 return False
         return True
 
@@ -236,8 +265,9 @@ class StackedTerms:
     an earlier tick stays valid (the identity weighting's W is a shared read-only constant).
     """
 
-    def __init__(self, stack: TaskStack, lay: _Layout, model: RobotModel, terms: DynamicsTerms,
-                 t: float) -> None:
+    def __init__(
+        self, stack: TaskStack, lay: _Layout, model: RobotModel, terms: DynamicsTerms, t: float
+    ) -> None:
         self.entries = entries = lay.entries
         self.layout = lay
         self.terms = terms
@@ -280,8 +310,9 @@ class StackedTerms:
             for (a, b), ev in zip(lay.bounds, evs, strict=True):
                 if ev is not None:
                     xd[a:b] = ev.xd_err
-        self.ts = ts = stacked_task_space(terms.Minv, terms.C, J, self.Jdot, v, lay.bounds,
-                                          lay.mask, groups=lay.groups)
+        self.ts = ts = stacked_task_space(
+            terms.Minv, terms.C, J, self.Jdot, v, lay.bounds, lay.mask, groups=lay.groups
+        )
         # eq. (17) for all tasks: T tau_g + Mk (Qv + xdd_ref) + (Ck + D) xd_err + K x_err,
         # with K x_err + D xd_err = [K | D] [x_err; xd_err] in one product. Only the diagonal
         # blocks of Ck = Mk Q T^T act: C_k xd_k = M_k y_k with y_k = Q_k (T_k^T xd_k), all
@@ -352,8 +383,14 @@ class StackedTerms:
         ev = self._evs[k]
         if ev is None:
             a, b = self.layout.bounds[k]
-            ev = self._evs[k] = TaskEval(self.x_err[a:b], self.xd_err[a:b], self.xd_ref[a:b],
-                                         self.xdd_ref[a:b], self.J[a:b], self.Jdot[a:b])
+            ev = self._evs[k] = TaskEval(
+                self.x_err[a:b],
+                self.xd_err[a:b],
+                self.xd_ref[a:b],
+                self.xdd_ref[a:b],
+                self.J[a:b],
+                self.Jdot[a:b],
+            )
         return ev
 
     def task_terms(self) -> list[TaskTerms]:
@@ -364,8 +401,16 @@ class StackedTerms:
             ts, W = self.ts, self.W
             out = []
             for k, (e, (a, b)) in enumerate(zip(self.entries, self.layout.bounds, strict=True)):
-                out.append(TaskTerms(e, self.task_eval(k), ts.block(k), self.f_des[a:b],
-                                     self.f_passive[a:b], W[a:b, a:b]))
+                out.append(
+                    TaskTerms(
+                        e,
+                        self.task_eval(k),
+                        ts.block(k),
+                        self.f_des[a:b],
+                        self.f_passive[a:b],
+                        W[a:b, a:b],
+                    )
+                )
             self._task_terms = out
         return out
 
@@ -389,8 +434,12 @@ class MergedTask(Task):
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         evs = [task.evaluate(model, t) for task in self.tasks]
-        return TaskEval(*(np.concatenate([getattr(e, f) for e in evs]) for f in
-                          ("x_err", "xd_err", "xd_ref", "xdd_ref", "J", "Jdot")))
+        return TaskEval(
+            *(
+                np.concatenate([getattr(e, f) for e in evs])
+                for f in ("x_err", "xd_err", "xd_ref", "xdd_ref", "J", "Jdot")
+            )
+        )
 
     def row_labels(self) -> list[str]:
         return [lab for t in self.tasks for lab in t.row_labels()]
@@ -444,8 +493,12 @@ def fully_decoupled(stack: TaskStack) -> TaskStack:
             law: Law
             if isinstance(e.law, IDLaw):
                 kp, kd = e.law.kp, e.law.kd
-                law = IDLaw(K[i, i], D[i, i], None if kp is None else kp[i, i],
-                            None if kd is None else kd[i, i])
+                law = IDLaw(
+                    K[i, i],
+                    D[i, i],
+                    None if kp is None else kp[i, i],
+                    None if kd is None else kd[i, i],
+                )
             else:
                 law = MPTCLaw(K[i, i], D[i, i])
             out.add(RowTask(e.task, i), law, e.weight)

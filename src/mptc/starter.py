@@ -73,10 +73,14 @@ def starter_scenario(name: str, robot_name: str, robot: RobotModel) -> str:
 
     links = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
     soles = [f.name for f in robot.model.frames if "sole" in f.name and f.type in links] or [
-        "<your_foot_frame>"]
-    contacts = "\n".join(f"  - {{frame: {f}, type: surface, length: 0.18, width: 0.11, mu: 0.7}}"
-                         for f in soles)
+        "<your_foot_frame>"
+    ]
+    contacts = "\n".join(
+        f"  - {{frame: {f}, type: surface, length: 0.18, width: 0.11, mu: 0.7}}" for f in soles
+    )
     feet = "\n".join(
         f"  - {{name: foot_{i}, type: cartesian, frame: {f}, K: [3000, 3000, 3000, 300, 300, 300],\n"
-        f"     D: [300, 300, 300, 5, 5, 5], weight: 100.0}}" for i, f in enumerate(soles))
+        f"     D: [300, 300, 300, 5, 5, 5], weight: 100.0}}"
+        for i, f in enumerate(soles)
+    )
     return _FLOATING.format(name=name, robot=robot_name, contacts=contacts, feet=feet)

@@ -29,8 +29,14 @@ class TaskSpace:
     damped: bool
 
 
-def task_space(terms: DynamicsTerms, J: np.ndarray, Jdot: np.ndarray, v: np.ndarray,
-               Cv: np.ndarray, eps_rel: float = TASK_INERTIA_EPS) -> TaskSpace:
+def task_space(
+    terms: DynamicsTerms,
+    J: np.ndarray,
+    Jdot: np.ndarray,
+    v: np.ndarray,
+    Cv: np.ndarray,
+    eps_rel: float = TASK_INERTIA_EPS,
+) -> TaskSpace:
     """Compute :class:`TaskSpace` for J, Jdot at the state whose terms are given (Cv = C v)."""
     JMinv = J.dot(terms.Minv)
     Li = JMinv.dot(J.T)
@@ -63,9 +69,18 @@ class StackedTaskSpace:
 
     __slots__ = ("JMinv", "Li", "Mk", "T", "Qv", "Q", "_Ck", "damped", "bounds")
 
-    def __init__(self, JMinv: np.ndarray, Li: np.ndarray, Mk: np.ndarray, T: np.ndarray,
-                 Qv: np.ndarray, Ck: np.ndarray | None, damped: list[bool],
-                 bounds: list[tuple[int, int]], Q: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        JMinv: np.ndarray,
+        Li: np.ndarray,
+        Mk: np.ndarray,
+        T: np.ndarray,
+        Qv: np.ndarray,
+        Ck: np.ndarray | None,
+        damped: list[bool],
+        bounds: list[tuple[int, int]],
+        Q: np.ndarray | None = None,
+    ) -> None:
         if Ck is None and Q is None:
             raise ValueError("StackedTaskSpace needs Ck or Q")
         self.JMinv, self.Li, self.Mk, self.T, self.Qv, self._Ck = JMinv, Li, Mk, T, Qv, Ck
@@ -83,10 +98,15 @@ class StackedTaskSpace:
     def block(self, k: int) -> TaskSpace:
         """Task k's terms (views into the stacked arrays)."""
         a, b = self.bounds[k]
-        return TaskSpace(JMinv=self.JMinv[a:b], Li=self.Li[a:b, a:b], Mk=self.Mk[a:b, a:b],
-                         T=self.T[a:b], Qv=self.Qv[a:b], Ck=self.Ck[a:b, a:b],
-                         damped=self.damped[k])
-
+        return TaskSpace(
+            JMinv=self.JMinv[a:b],
+            Li=self.Li[a:b, a:b],
+            Mk=self.Mk[a:b, a:b],
+            T=self.T[a:b],
+            Qv=self.Qv[a:b],
+            Ck=self.Ck[a:b, a:b],
+            damped=self.damped[k],
+        )
 
 
 #: cost model of one Cholesky-inverse group of size n [us]: per-call overhead + n^3 term
@@ -128,10 +148,17 @@ def _cholesky_groups(bounds: list[tuple[int, int]]) -> list[tuple[int, int, list
     return groups
 
 
-def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.ndarray,
-                       v: np.ndarray, bounds: list[tuple[int, int]], mask: np.ndarray,
-                       eps_rel: float = TASK_INERTIA_EPS,
-                       groups: list[tuple[int, int, list[int]]] | None = None) -> StackedTaskSpace:
+def stacked_task_space(
+    Minv: np.ndarray,
+    C: np.ndarray,
+    J: np.ndarray,
+    Jdot: np.ndarray,
+    v: np.ndarray,
+    bounds: list[tuple[int, int]],
+    mask: np.ndarray,
+    eps_rel: float = TASK_INERTIA_EPS,
+    groups: list[tuple[int, int, list[int]]] | None = None,
+) -> StackedTaskSpace:
     """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``.
 
     ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
@@ -175,8 +202,9 @@ def stacked_task_space(Minv: np.ndarray, C: np.ndarray, J: np.ndarray, Jdot: np.
                     done = set()
                 for k in ks:
                     a2, b2 = bounds[k]
-                    Mk[a2:b2, a2:b2], damped[k] = damped_spd_inverse(Li[a2:b2, a2:b2].copy(),
-                                                                     eps_rel)
+                    Mk[a2:b2, a2:b2], damped[k] = damped_spd_inverse(
+                        Li[a2:b2, a2:b2].copy(), eps_rel
+                    )
                     done.add(k)
     if done is not True:
         # per block: cond <= trace(Li_k) trace(Li_k^-1), as in damped_spd_inverse. All terms

@@ -26,9 +26,19 @@ class VideoRecorder:
     new frame is due. The frame shows the time and a caption (e.g. a metric).
     """
 
-    def __init__(self, model: object, data: object, path: str | Path, *, fps: int = 30,
-                 size: tuple[int, int] = (480, 360), track_body: int = 0,
-                 distance: float = 3.0, title: str = "", lookat: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        model: object,
+        data: object,
+        path: str | Path,
+        *,
+        fps: int = 30,
+        size: tuple[int, int] = (480, 360),
+        track_body: int = 0,
+        distance: float = 3.0,
+        title: str = "",
+        lookat: np.ndarray | None = None,
+    ) -> None:
         import mujoco
 
         try:
@@ -48,7 +58,8 @@ class VideoRecorder:
             raise ConfigurationError(
                 f"cannot render offscreen ({exc}); on a machine without display install Debian's "
                 "libegl1 and libegl-mesa0 (MUJOCO_GL=egl) or libosmesa6 (MUJOCO_GL=osmesa) and "
-                "set MUJOCO_GL before Python starts") from None
+                "set MUJOCO_GL before Python starts"
+            ) from None
         self.model, self.data = model, data
         self.cam = mujoco.MjvCamera()
         if lookat is None:  # follow a (floating) body
@@ -101,7 +112,8 @@ def open_viewer(model: object, data: object) -> object:
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         raise ConfigurationError(
             "--view needs a display (DISPLAY is not set); on a machine without one use "
-            "--video out.mp4 to render the run offscreen")
+            "--video out.mp4 to render the run offscreen"
+        )
     import mujoco.viewer
 
     return mujoco.viewer.launch_passive(model, data)

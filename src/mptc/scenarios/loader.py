@@ -8,15 +8,15 @@ state, simulator and events; everything is built fresh, so twin runs share no st
 
 from __future__ import annotations
 
+import fnmatch
 from dataclasses import dataclass
-from typing import Any
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import yaml
-import fnmatch
 from pydantic import ValidationError
 
 from mptc import references as refs
@@ -26,15 +26,23 @@ from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.robots import load as load_robot
 from mptc.scenarios import schema as S
-from mptc.sim.events import (EventSchedule, ExternalWrench, ReferenceChange, TorqueOffset,
-                             VelocityJump)
+from mptc.sim.events import (
+    EventSchedule,
+    ExternalWrench,
+    ReferenceChange,
+    TorqueOffset,
+    VelocityJump,
+)
 from mptc.sim.pinocchio_sim import PinocchioSimulator
 from mptc.stack import TaskStack, fully_coupled
 from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
 from mptc.tasks.dcm import DCMTask
 from mptc.walking import DCMPlan, WalkSchedule, plan_footsteps
-from mptc.walking.references import (FootOrientationReference, FootPositionReference,
-                                     HeadingReference)
+from mptc.walking.references import (
+    FootOrientationReference,
+    FootPositionReference,
+    HeadingReference,
+)
 
 CONTROLLERS = ("mptc", "id", "pdplus")
 
@@ -53,7 +61,8 @@ def scenario_path(name_or_path: str) -> Path:
         return p
     raise ScenarioError(
         f"no scenario {name_or_path!r}: give a built-in name ({', '.join(builtin_names())}) "
-        "or the path of a scenario file")
+        "or the path of a scenario file"
+    )
 
 
 def load(name_or_path: str, overrides: list[str] | None = None) -> tuple[S.Scenario, str]:
@@ -129,8 +138,13 @@ class Built:
     walk: Walk | None = None
 
 
-def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None = None,
-          weighting: str | None = None, without_event: str | None = None) -> Built:
+def build(
+    scenario: S.Scenario,
+    file: str = "<scenario>",
+    controller: str | None = None,
+    weighting: str | None = None,
+    without_event: str | None = None,
+) -> Built:
     """Build a run; ``controller``/``weighting`` override the file, ``without_event`` drops one."""
     override = controller or scenario.controller
     kind = override or ("hybrid" if any(t.law == "id" for t in scenario.tasks) else "mptc")
@@ -176,11 +190,17 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
     names = [e.name for e in scenario.events]
     for i, chk in enumerate(scenario.decoupling_checks):
         if chk.event not in names:
-            raise ScenarioError(f"unknown event {chk.event!r}; events are {names}", file,
-                                f"decoupling_checks[{i}].event")
+            raise ScenarioError(
+                f"unknown event {chk.event!r}; events are {names}",
+                file,
+                f"decoupling_checks[{i}].event",
+            )
         if chk.group not in task_names:
-            raise ScenarioError(f"unknown task {chk.group!r}; tasks are {sorted(task_names)}", file,
-                                f"decoupling_checks[{i}].group")
+            raise ScenarioError(
+                f"unknown task {chk.group!r}; tasks are {sorted(task_names)}",
+                file,
+                f"decoupling_checks[{i}].group",
+            )
     sim_spec = scenario.simulator
     p = sim_spec.plant
     plant = load_robot(scenario.robot)
@@ -195,12 +215,17 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
             from mptc.controller import QPController
 
             ctrl: Controller | QPController = QPController(
-                stack, contacts, backend=scenario.solver.backend,
+                stack,
+                contacts,
+                backend=scenario.solver.backend,
                 torque_limits=None if scenario.solver.torque_limits else np.full(model.n_act, 1e9),
-                rigid_contacts=scenario.solver.rigid_contacts)
+                rigid_contacts=scenario.solver.rigid_contacts,
+            )
         else:
             if contacts:
-                raise ScenarioError("contacts need the QP solver: set solver.type: qp", file, "solver.type")
+                raise ScenarioError(
+                    "contacts need the QP solver: set solver.type: qp", file, "solver.type"
+                )
             ctrl = Controller(stack)
     except ScenarioError:
         raise
@@ -211,16 +236,27 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
             from mptc.sim.mujoco_sim import MujocoSimulator
 
             g = sim_spec.ground
-            ground = {k: v for k, v in (("ground_stiffness", g.stiffness),
-                                        ("ground_damping", g.damping)) if v is not None}
-            sim = MujocoSimulator(load_robot(scenario.robot), sim_spec.dt, sim_spec.substeps,
-                                  friction=g.friction, ground_solref=(g.timeconst, g.dampratio), mass_scale=p.mass_scale,
-                                  inertia_scale=p.inertia_scale,
-                                  joint_damping=p.viscous_friction,
-                                  joint_frictionloss=p.coulomb_friction, **ground)
+            ground = {
+                k: v
+                for k, v in (("ground_stiffness", g.stiffness), ("ground_damping", g.damping))
+                if v is not None
+            }
+            sim = MujocoSimulator(
+                load_robot(scenario.robot),
+                sim_spec.dt,
+                sim_spec.substeps,
+                friction=g.friction,
+                ground_solref=(g.timeconst, g.dampratio),
+                mass_scale=p.mass_scale,
+                inertia_scale=p.inertia_scale,
+                joint_damping=p.viscous_friction,
+                joint_frictionloss=p.coulomb_friction,
+                **ground,
+            )
         else:
-            sim = PinocchioSimulator(plant, sim_spec.dt, sim_spec.integrator,
-                                     p.viscous_friction, p.coulomb_friction)
+            sim = PinocchioSimulator(
+                plant, sim_spec.dt, sim_spec.integrator, p.viscous_friction, p.coulomb_friction
+            )
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "simulator") from None
     schedule = EventSchedule(events)
@@ -230,7 +266,9 @@ def build(scenario: S.Scenario, file: str = "<scenario>", controller: str | None
 
 
 # ----------------------------------------------------------------------------- helpers
-def _initial_state(spec: S.InitialState, model: RobotModel, file: str) -> tuple[np.ndarray, np.ndarray]:
+def _initial_state(
+    spec: S.InitialState, model: RobotModel, file: str
+) -> tuple[np.ndarray, np.ndarray]:
     if spec.q == "reference":
         q = model.q_reference.copy()
     else:
@@ -251,11 +289,15 @@ def _initial_state(spec: S.InitialState, model: RobotModel, file: str) -> tuple[
 def _sized(value: object, n: int, file: str, key: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
-        raise ScenarioError(f"expected a list of {n} numbers, got {len(np.atleast_1d(arr))}", file, key)
+        raise ScenarioError(
+            f"expected a list of {n} numbers, got {len(np.atleast_1d(arr))}", file, key
+        )
     return arr
 
 
-def _resolve(value: object, at_ref: np.ndarray, at_init: np.ndarray, n: int, file: str, key: str) -> np.ndarray:
+def _resolve(
+    value: object, at_ref: np.ndarray, at_init: np.ndarray, n: int, file: str, key: str
+) -> np.ndarray:
     if value == "reference":
         return at_ref.copy()
     if value == "initial":
@@ -263,8 +305,9 @@ def _resolve(value: object, at_ref: np.ndarray, at_init: np.ndarray, n: int, fil
     return _sized(value, n, file, key)
 
 
-def vector_reference(spec: object, at_ref: np.ndarray, at_init: np.ndarray, file: str,
-                     key: str) -> refs.VectorReference:
+def vector_reference(
+    spec: object, at_ref: np.ndarray, at_init: np.ndarray, file: str, key: str
+) -> refs.VectorReference:
     """A VectorReference from its spec; "reference"/"initial" resolve to the given values."""
     n = at_ref.size
     if isinstance(spec, S.ConstantRef):
@@ -275,8 +318,9 @@ def vector_reference(spec: object, at_ref: np.ndarray, at_init: np.ndarray, file
     if isinstance(spec, S.MinJerkRef):
         start = _resolve(spec.start, at_ref, at_init, n, file, f"{key}.start")
         goal = _sized(spec.goal, n, file, f"{key}.goal")
-        return refs.MinimumJerk(start, start + goal if spec.goal_is_offset else goal,
-                                spec.t_start, spec.duration)
+        return refs.MinimumJerk(
+            start, start + goal if spec.goal_is_offset else goal, spec.t_start, spec.duration
+        )
     assert isinstance(spec, S.SineRef)
     off = _resolve(spec.offset, at_ref, at_init, n, file, f"{key}.offset")
     try:
@@ -302,23 +346,45 @@ def expand_joints(joints: list[str] | str, model: RobotModel) -> list[str]:
     return out
 
 
-def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: str,
-          walk: Walk | None = None) -> Task:
+def _task(
+    spec: S.TaskSpec,
+    model: RobotModel,
+    q0: np.ndarray,
+    key: str,
+    file: str,
+    walk: Walk | None = None,
+) -> Task:
     if isinstance(spec, (S.DCMTaskSpec, S.FootTaskSpec)) or (
-            isinstance(spec, S.CartesianTaskSpec) and spec.orientation.follow_heading):
+        isinstance(spec, S.CartesianTaskSpec) and spec.orientation.follow_heading
+    ):
         if walk is None:
-            raise ScenarioError(f"a task of type {spec.type!r} or with follow_heading needs a "
-                                "'walking' section", file, key)
+            raise ScenarioError(
+                f"a task of type {spec.type!r} or with follow_heading needs a 'walking' section",
+                file,
+                key,
+            )
         if isinstance(spec, S.DCMTaskSpec):
             return DCMTask(model, walk.plan, spec.k_xi, name=spec.name)
         if isinstance(spec, S.FootTaskSpec):
-            return CartesianTask(model, walk.frames[spec.side], position=walk.foot_position[spec.side],
-                                 orientation=walk.foot_orientation[spec.side], name=spec.name)
+            return CartesianTask(
+                model,
+                walk.frames[spec.side],
+                position=walk.foot_position[spec.side],
+                orientation=walk.foot_orientation[spec.side],
+                name=spec.name,
+            )
     if isinstance(spec, S.JointTaskSpec):
         joints = expand_joints(spec.joints, model)
         task = JointTask(model, list(joints), name=spec.name)
-        task.set_reference(vector_reference(spec.reference, model.q_reference[task.q_idx],
-                                            q0[task.q_idx], file, f"{key}.reference"))
+        task.set_reference(
+            vector_reference(
+                spec.reference,
+                model.q_reference[task.q_idx],
+                q0[task.q_idx],
+                file,
+                f"{key}.reference",
+            )
+        )
         return task
     if isinstance(spec, S.CoMTaskSpec):
         c_ref, c_init = _com(model, model.q_reference), _com(model, q0)
@@ -328,8 +394,9 @@ def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: s
         return AngularMomentumTask(model, name=spec.name)
     fid = model.frame_id(spec.frame)
     at_ref, at_init = _placement(model, fid, model.q_reference), _placement(model, fid, q0)
-    pos = vector_reference(spec.position, at_ref.translation, at_init.translation, file,
-                           f"{key}.position")
+    pos = vector_reference(
+        spec.position, at_ref.translation, at_init.translation, file, f"{key}.position"
+    )
     o = spec.orientation
     if o.rpy == "reference":
         R0 = at_ref.rotation.copy()
@@ -342,13 +409,17 @@ def _task(spec: S.TaskSpec, model: RobotModel, q0: np.ndarray, key: str, file: s
     angle = None
     if o.angle is not None:
         if o.axis is None:
-            raise ScenarioError("an orientation 'angle' trajectory needs an 'axis'", file,
-                                f"{key}.orientation.axis")
-        angle = vector_reference(o.angle, np.zeros(1), np.zeros(1), file, f"{key}.orientation.angle")
+            raise ScenarioError(
+                "an orientation 'angle' trajectory needs an 'axis'", file, f"{key}.orientation.axis"
+            )
+        angle = vector_reference(
+            o.angle, np.zeros(1), np.zeros(1), file, f"{key}.orientation.angle"
+        )
     if o.follow_heading:
         assert walk is not None
         orient: refs.OrientationReference = HeadingReference(
-            R0, [walk.foot_orientation["left"], walk.foot_orientation["right"]])
+            R0, [walk.foot_orientation["left"], walk.foot_orientation["right"]]
+        )
     else:
         orient = refs.OrientationReference(R0, o.axis, angle)
     return CartesianTask(model, spec.frame, spec.axes, pos, orient, name=spec.name)
@@ -365,12 +436,15 @@ def _law(spec: S.TaskSpec, override: str | None) -> Law:
 class Walk:
     """The walking plan of a scenario: footsteps, schedule, DCM plan and foot references."""
 
-    def __init__(self, spec: S.WalkingSpec, schedule: WalkSchedule, plan: DCMPlan,
-                 frames: dict[str, str]) -> None:
+    def __init__(
+        self, spec: S.WalkingSpec, schedule: WalkSchedule, plan: DCMPlan, frames: dict[str, str]
+    ) -> None:
         self.spec, self.schedule, self.plan, self.frames = spec, schedule, plan, frames
         a = spec.apex_height
         self.foot_position = {s: FootPositionReference(schedule, s, a) for s in ("left", "right")}
-        self.foot_orientation = {s: FootOrientationReference(schedule, s, a) for s in ("left", "right")}
+        self.foot_orientation = {
+            s: FootOrientationReference(schedule, s, a) for s in ("left", "right")
+        }
 
     @classmethod
     def build(cls, spec: S.WalkingSpec, model: RobotModel, q0: np.ndarray) -> Walk:
@@ -381,10 +455,19 @@ class Walk:
             p, R = poses[side].translation, poses[side].rotation
             return float(p[0]), float(p[1]), float(np.arctan2(R[1, 0], R[0, 0]))
 
-        width = spec.step_width or float(np.linalg.norm(
-            poses["left"].translation[:2] - poses["right"].translation[:2]))
-        steps = plan_footsteps(spec.steps, spec.step_length, width, spec.turn, spec.lateral,
-                               start("left"), start("right"), spec.first_side)
+        width = spec.step_width or float(
+            np.linalg.norm(poses["left"].translation[:2] - poses["right"].translation[:2])
+        )
+        steps = plan_footsteps(
+            spec.steps,
+            spec.step_length,
+            width,
+            spec.turn,
+            spec.lateral,
+            start("left"),
+            start("right"),
+            spec.first_side,
+        )
         schedule = WalkSchedule(steps, spec.t_ss, spec.t_ds, spec.t_init, spec.t_final)
         com0 = _com(model, q0)
         sole_z = 0.5 * (poses["left"].translation[2] + poses["right"].translation[2])
@@ -401,8 +484,10 @@ class Walk:
             for side, frame in self.frames.items():
                 if c.frame != frame:
                     continue
-                knots = sorted({0.0, self.schedule.duration} | {
-                    x for w in windows if w.side == side for x in (w.t_start, w.t_end)})
+                knots = sorted(
+                    {0.0, self.schedule.duration}
+                    | {x for w in windows if w.side == side for x in (w.t_start, w.t_end)}
+                )
                 vals = [self.schedule.contact_activation(side, x, ramp) for x in knots]
                 # the activation just before a ramp's end equals its target (linear ramps)
                 for k, x in enumerate(knots):
@@ -410,7 +495,7 @@ class Walk:
                         if w.side == side and abs(x - w.t_end) < 1e-12:
                             vals[k] = w.target
                 tk, tv = np.array(knots), np.array(vals)
-                c.schedule = (lambda t, tk=tk, tv=tv: float(np.interp(t, tk, tv)))
+                c.schedule = lambda t, tk=tk, tv=tv: float(np.interp(t, tk, tv))
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
@@ -427,9 +512,14 @@ def contacts_from(specs: list[S.ContactSpec], model: RobotModel, file: str) -> l
         try:
             if c.type == "surface":
                 if c.length is None or c.width is None:
-                    raise ScenarioError("a surface contact needs 'length' and 'width' [m]", file, key)
-                out.append(SurfaceContact(model, c.frame, c.length, c.width, c.mu, c.f_min, c.f_max,
-                                          c.name))
+                    raise ScenarioError(
+                        "a surface contact needs 'length' and 'width' [m]", file, key
+                    )
+                out.append(
+                    SurfaceContact(
+                        model, c.frame, c.length, c.width, c.mu, c.f_min, c.f_max, c.name
+                    )
+                )
             else:
                 out.append(PointContact(model, c.frame, c.mu, c.f_min, c.f_max, c.name))
         except ScenarioError:
@@ -445,17 +535,26 @@ def _placement(model: RobotModel, fid: int, q: np.ndarray) -> pin.SE3:
     return data.oMf[fid].copy()
 
 
-def _event(ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndarray,
-           task_names: set[str], file: str, key: str) -> object:
+def _event(
+    ev: S.EventSpec,
+    model: RobotModel,
+    scenario: S.Scenario,
+    q0: np.ndarray,
+    task_names: set[str],
+    file: str,
+    key: str,
+) -> object:
     if isinstance(ev, S.VelocityJumpSpec):
         if ev.task is not None:
             if ev.task not in task_names:
-                raise ScenarioError(f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file,
-                                    f"{key}.task")
+                raise ScenarioError(
+                    f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file, f"{key}.task"
+                )
             spec = next(t for t in scenario.tasks if t.name == ev.task)
             if not isinstance(spec, S.JointTaskSpec):
-                raise ScenarioError("a velocity jump by task needs a joint task; give 'joints'", file,
-                                    f"{key}.task")
+                raise ScenarioError(
+                    "a velocity jump by task needs a joint task; give 'joints'", file, f"{key}.task"
+                )
             joints = expand_joints(spec.joints, model)
         else:
             joints = ev.joints or []
@@ -463,26 +562,36 @@ def _event(ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndar
         return VelocityJump(ev.name, ev.at, vi, _sized(ev.delta, len(vi), file, f"{key}.delta"))
     if isinstance(ev, S.ReferenceChangeSpec):
         if ev.task not in task_names:
-            raise ScenarioError(f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file,
-                                f"{key}.task")
+            raise ScenarioError(
+                f"unknown task {ev.task!r}; tasks are {sorted(task_names)}", file, f"{key}.task"
+            )
         spec = next(t for t in scenario.tasks if t.name == ev.task)
         if isinstance(spec, S.JointTaskSpec):
             joints = expand_joints(spec.joints, model)
             qi, _ = model.joint_indices(list(joints))
-            ref = vector_reference(ev.reference, model.q_reference[qi], q0[qi], file, f"{key}.reference")
+            ref = vector_reference(
+                ev.reference, model.q_reference[qi], q0[qi], file, f"{key}.reference"
+            )
         else:
             fid = model.frame_id(spec.frame)
-            ref = vector_reference(ev.reference, _placement(model, fid, model.q_reference).translation,
-                                   _placement(model, fid, q0).translation, file, f"{key}.reference")
+            ref = vector_reference(
+                ev.reference,
+                _placement(model, fid, model.q_reference).translation,
+                _placement(model, fid, q0).translation,
+                file,
+                f"{key}.reference",
+            )
         return ReferenceChange(ev.name, ev.at, ev.task, ref)
     if isinstance(ev, S.TorqueOffsetSpec):
         if ev.end <= ev.start:
             raise ScenarioError("end must be after start", file, f"{key}.end")
         tau = np.zeros(model.nv)
-        tau[model.n_base:] = _sized(ev.tau, model.n_act, file, f"{key}.tau")
+        tau[model.n_base :] = _sized(ev.tau, model.n_act, file, f"{key}.tau")
         return TorqueOffset(ev.name, ev.start, ev.end, tau)
     assert isinstance(ev, S.ExternalWrenchSpec)
     if ev.end <= ev.start:
         raise ScenarioError("end must be after start", file, f"{key}.end")
     model.frame_id(ev.frame)
-    return ExternalWrench(ev.name, ev.start, ev.end, ev.frame, _sized(ev.wrench, 6, file, f"{key}.wrench"))
+    return ExternalWrench(
+        ev.name, ev.start, ev.end, ev.frame, _sized(ev.wrench, 6, file, f"{key}.wrench")
+    )

@@ -119,8 +119,15 @@ class AngularMomentumTaskSpec(TaskBase):
     type: Literal["angular_momentum"]
 
 
-TaskSpec = Annotated[JointTaskSpec | CartesianTaskSpec | CoMTaskSpec | AngularMomentumTaskSpec
-                     | DCMTaskSpec | FootTaskSpec, Field(discriminator="type")]
+TaskSpec = Annotated[
+    JointTaskSpec
+    | CartesianTaskSpec
+    | CoMTaskSpec
+    | AngularMomentumTaskSpec
+    | DCMTaskSpec
+    | FootTaskSpec,
+    Field(discriminator="type"),
+]
 
 
 class ContactSpec(Strict):
@@ -139,9 +146,13 @@ class ContactSpec(Strict):
 class SolverSpec(Strict):
     """pinv (eq. 36, fully actuated only) or qp (eq. 50: contacts and torque limits)."""
 
-    type: Literal["pinv", "qp"] | None = Field(None, description="default: qp when there are contacts")
+    type: Literal["pinv", "qp"] | None = Field(
+        None, description="default: qp when there are contacts"
+    )
     backend: Literal["daqp", "proxqp"] = "daqp"
-    rigid_contacts: bool = Field(False, description="add J_c qdd + Jdot_c v = 0 for active contacts")
+    rigid_contacts: bool = Field(
+        False, description="add J_c qdd + Jdot_c v = 0 for active contacts"
+    )
     torque_limits: bool = Field(True, description="use the model's effort limits")
 
 
@@ -274,7 +285,8 @@ class Scenario(Strict):
     robot: str
     duration: float | None = Field(None, gt=0, description="[s]; default: the walk + 0.5 s")
     controller: Literal["mptc", "id", "pdplus"] | None = Field(
-        None, description="override every task's law; None keeps each task's 'law'")
+        None, description="override every task's law; None keeps each task's 'law'"
+    )
     weighting: Literal["pwow", "identity", "acceleration"] = "pwow"
     initial_state: InitialState = Field(default_factory=InitialState)
     simulator: SimulatorSpec = Field(default_factory=SimulatorSpec)
@@ -292,4 +304,5 @@ class Scenario(Strict):
         if self.duration is None and self.walking is None:
             raise ValueError("'duration' is required (it defaults to the walk only with 'walking')")
         return self
+
     log_every: int = Field(1, ge=1, description="log every n-th step")

@@ -67,15 +67,20 @@ class EventSchedule:
         """Instantaneous events with at <= t + dt/2 that have not fired yet (fires them)."""
         out: list[VelocityJump | ReferenceChange] = []
         for e in self.events:
-            if isinstance(e, (VelocityJump, ReferenceChange)) and e.name not in self._fired \
-                    and e.at <= t + 0.5 * dt:
+            if (
+                isinstance(e, (VelocityJump, ReferenceChange))
+                and e.name not in self._fired
+                and e.at <= t + 0.5 * dt
+            ):
                 self._fired.add(e.name)
                 out.append(e)
         return out
 
     def windows(self) -> list[tuple[float, float]]:
         """[start, end) windows of the persistent perturbations."""
-        return [(e.start, e.end) for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+        return [
+            (e.start, e.end) for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))
+        ]
 
     def instants(self) -> list[float]:
         return [e.at for e in self.events if isinstance(e, (VelocityJump, ReferenceChange))]
@@ -89,5 +94,13 @@ def active(e: TorqueOffset | ExternalWrench, t: float) -> bool:
     return e.start <= t < e.end
 
 
-__all__ = ["VelocityJump", "ReferenceChange", "TorqueOffset", "ExternalWrench", "Event",
-           "EventSchedule", "active", "VectorReference"]
+__all__ = [
+    "VelocityJump",
+    "ReferenceChange",
+    "TorqueOffset",
+    "ExternalWrench",
+    "Event",
+    "EventSchedule",
+    "active",
+    "VectorReference",
+]

@@ -32,12 +32,19 @@ TorqueFn = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 class PinocchioSimulator:
     """Integrates M qdd + C v + tau_g = tau_cmd + tau_int + tau_friction + J^T w_ext."""
 
-    def __init__(self, plant: RobotModel, dt: float = 1e-3, integrator: str = "rk4",
-                 viscous_friction: float = 0.0, coulomb_friction: float = 0.0) -> None:
+    def __init__(
+        self,
+        plant: RobotModel,
+        dt: float = 1e-3,
+        integrator: str = "rk4",
+        viscous_friction: float = 0.0,
+        coulomb_friction: float = 0.0,
+    ) -> None:
         if plant.floating_base:
             raise ConfigurationError(
                 f"{plant.name} has a floating base; the Pinocchio simulator handles fixed-base "
-                "robots only (use the MuJoCo backend for contacts)")
+                "robots only (use the MuJoCo backend for contacts)"
+            )
         if integrator not in INTEGRATORS:
             raise ConfigurationError(f"unknown integrator {integrator!r}; use one of {INTEGRATORS}")
         if not dt > 0:
@@ -76,8 +83,9 @@ class PinocchioSimulator:
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau_total: np.ndarray) -> np.ndarray:
         return pin.aba(self.plant.model, self.plant.data, q, v, tau_total).copy()
 
-    def step(self, q: np.ndarray, v: np.ndarray, t: float, tau0: np.ndarray,
-             torque: TorqueFn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(
+        self, q: np.ndarray, v: np.ndarray, t: float, tau0: np.ndarray, torque: TorqueFn
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance one step from (q, v, t). ``tau0`` is the commanded torque at (q, v, t),
         ``torque(q, v, t)`` the controller for later RK stages. Returns (q+, v+, qdd0)."""
         dt, m = self.dt, self.plant.model

@@ -63,13 +63,22 @@ class QPSolution:
 class ContactQP:
     """The QP of eq. (50) for a model with a floating base (or a fixed one, U = I)."""
 
-    def __init__(self, model: RobotModel, contacts: list[Contact], *, backend: str = "daqp",
-                 torque_limits: np.ndarray | None = None, rigid_contacts: bool = False,
-                 eps: float = 1e-9) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        contacts: list[Contact],
+        *,
+        backend: str = "daqp",
+        torque_limits: np.ndarray | None = None,
+        rigid_contacts: bool = False,
+        eps: float = 1e-9,
+    ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
         if backend not in qpsolvers.available_solvers:
-            raise ConfigurationError(f"QP backend {backend!r} is not installed (pip install {backend})")
+            raise ConfigurationError(
+                f"QP backend {backend!r} is not installed (pip install {backend})"
+            )
         names = [c.name for c in contacts]
         if len(set(names)) != len(names):
             raise ConfigurationError(f"contact names must be unique, got {names}")
@@ -81,7 +90,8 @@ class ContactQP:
         lim = model.effort_limit if torque_limits is None else np.asarray(torque_limits, float)
         if lim.shape != (model.n_act,) or (lim <= 0).any():
             raise ConfigurationError(
-                f"torque limits must be {model.n_act} positive values [Nm], got {lim.tolist()}")
+                f"torque limits must be {model.n_act} positive values [Nm], got {lim.tolist()}"
+            )
         self.tau_max = lim
         weight = model.mass * 9.81
         for c in self.contacts:
@@ -123,8 +133,16 @@ class ContactQP:
         info = []
         i = self.model.n_act
         for c in self.contacts:
-            info.append((c, c.frame_id, c.dim, i, type(c).generator is Contact.generator,
-                         type(c).constraints in _BUILTIN_CONSTRAINTS))
+            info.append(
+                (
+                    c,
+                    c.frame_id,
+                    c.dim,
+                    i,
+                    type(c).generator is Contact.generator,
+                    type(c).constraints in _BUILTIN_CONSTRAINTS,
+                )
+            )
             i += c.dim
         self._cinfo, self._cinfo_src = info, list(self.contacts)
         return info
@@ -201,8 +219,9 @@ class ContactQP:
         self._G, self._G_key, self._bupper, self._blower = G, list(blocks), bu, bl
         self._sense = np.zeros(m, dtype=c_int)
 
-    def solve(self, T: np.ndarray, f_des: np.ndarray, W: np.ndarray, terms: DynamicsTerms,
-              t: float) -> QPSolution:
+    def solve(
+        self, T: np.ndarray, f_des: np.ndarray, W: np.ndarray, terms: DynamicsTerms, t: float
+    ) -> QPSolution:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
@@ -223,15 +242,17 @@ class ContactQP:
         try:
             if self._direct_daqp:
                 if A_eq is None and G is not None:
-                    x, _, exitflag, _ = self._daqp_solve(H, g, G, self._bupper, self._blower,
-                                                         self._sense)
+                    x, _, exitflag, _ = self._daqp_solve(
+                        H, g, G, self._bupper, self._blower, self._sense
+                    )
                     u = x if exitflag > 0 else None
                 else:
                     u = self._solve_daqp(H, g, G, A_eq, b_eq)
             else:
                 h = None if G is None else self._bupper[n_u:].copy()
-                u = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, self.lb, self.ub,
-                                       solver=self.backend)
+                u = qpsolvers.solve_qp(
+                    H, g, G, h, A_eq, b_eq, self.lb, self.ub, solver=self.backend
+                )
         except Exception:  # a solver error is a failed tick, handled below
             u = None
         # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
@@ -247,8 +268,14 @@ class ContactQP:
         wrenches = [u[i : i + k] for _, _, k, i, _, _ in self._cinfo]
         return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
 
-    def _solve_daqp(self, H: np.ndarray, g: np.ndarray, G: np.ndarray | None,
-                    A_eq: np.ndarray | None, b_eq: np.ndarray | None) -> np.ndarray | None:
+    def _solve_daqp(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        G: np.ndarray | None,
+        A_eq: np.ndarray | None,
+        b_eq: np.ndarray | None,
+    ) -> np.ndarray | None:
         """daqp.solve on the arrays qpsolvers' daqp wrapper builds: simple bounds first."""
         bu, bl, sense = self._bupper, self._blower, self._sense
         A = G
@@ -263,8 +290,9 @@ class ContactQP:
         x, _, exitflag, _ = self._daqp_solve(H, g, A, bu, bl, sense)
         return x if exitflag > 0 else None
 
-    def _rigid_contact_rows(self, contacts: list[Contact], U: np.ndarray,
-                            terms: DynamicsTerms) -> tuple[np.ndarray, np.ndarray]:
+    def _rigid_contact_rows(
+        self, contacts: list[Contact], U: np.ndarray, terms: DynamicsTerms
+    ) -> tuple[np.ndarray, np.ndarray]:
         """J_c M^-1 U u = J_c M^-1 (C v + tau_g) - Jdot_c v: the contacts do not accelerate."""
         m = self.model
         rows_A, rows_b = [], []

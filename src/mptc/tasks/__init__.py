@@ -6,5 +6,12 @@ from mptc.tasks.com import CoMTask
 from mptc.tasks.joint import JointTask, PostureTask
 from mptc.tasks.momentum import AngularMomentumTask
 
-__all__ = ["Task", "TaskEval", "JointTask", "PostureTask", "CartesianTask", "CoMTask",
-           "AngularMomentumTask"]
+__all__ = [
+    "Task",
+    "TaskEval",
+    "JointTask",
+    "PostureTask",
+    "CartesianTask",
+    "CoMTask",
+    "AngularMomentumTask",
+]

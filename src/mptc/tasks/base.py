@@ -30,7 +30,9 @@ class TaskEval:
 def checked_vector_reference(task: str, reference: object, size: int) -> VectorReference:
     """``reference`` if it is a VectorReference of ``size``, else TaskReferenceError."""
     if not isinstance(reference, VectorReference) or reference.size != size:
-        raise TaskReferenceError(f"task {task!r}: reference must be a VectorReference of size {size}")
+        raise TaskReferenceError(
+            f"task {task!r}: reference must be a VectorReference of size {size}"
+        )
     return reference
 
 

@@ -52,14 +52,18 @@ class CartesianTask(Task):
         self.dim = len(self.rows)
         self._needs_rotation = bool((self.rows >= 3).any())
         # fast-path layouts: "pose" (all six rows), "position" (x, y, z), or "rows" (any subset)
-        self._layout = ("pose" if self.dim == 6 else
-                        "position" if self.rows.tolist() == [0, 1, 2] else "rows")
+        self._layout = (
+            "pose" if self.dim == 6 else "position" if self.rows.tolist() == [0, 1, 2] else "rows"
+        )
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
         if self.position.size != 3:
             raise TaskReferenceError(f"task {self.name!r}: position reference must have size 3")
-        self.orientation = orientation if orientation is not None else OrientationReference(
-            placement.rotation.copy())
+        self.orientation = (
+            orientation
+            if orientation is not None
+            else OrientationReference(placement.rotation.copy())
+        )
 
     def set_reference(self, reference: object) -> None:
         """Replace the position (VectorReference) or orientation (OrientationReference) reference."""
@@ -98,8 +102,16 @@ class CartesianTask(Task):
 
     _fast_evaluate = evaluate
 
-    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
-                     J: list, Jdot: list) -> None:
+    def _append_rows(
+        self,
+        model: RobotModel,
+        t: float,
+        x_err: list,
+        xd_ref: list,
+        xdd_ref: list,
+        J: list,
+        Jdot: list,
+    ) -> None:
         """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
         layout = self._layout
         if layout == "rows":

@@ -17,11 +17,18 @@ class CoMTask(Task):
     centroidal momentum matrix (h_lin = m J_com v). Default reference: the CoM at
     ``model.q_reference``."""
 
-    def __init__(self, model: RobotModel, reference: VectorReference | None = None,
-                 axes: list[str] | tuple[str, ...] = _AXES, name: str = "com") -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        reference: VectorReference | None = None,
+        axes: list[str] | tuple[str, ...] = _AXES,
+        name: str = "com",
+    ) -> None:
         bad = [a for a in axes if a not in _AXES]
         if bad or not axes or len(set(axes)) != len(axes):
-            raise TaskReferenceError(f"task {name!r}: axes must be distinct entries of {list(_AXES)}")
+            raise TaskReferenceError(
+                f"task {name!r}: axes must be distinct entries of {list(_AXES)}"
+            )
         self.name = name
         self.axes = [a for a in _AXES if a in axes]
         self.rows = np.array([_AXES.index(a) for a in self.axes])
@@ -30,8 +37,9 @@ class CoMTask(Task):
         if reference is None:
             import pinocchio as pin
 
-            reference = Constant(pin.centerOfMass(model.model, model.model.createData(),
-                                                  model.q_reference))
+            reference = Constant(
+                pin.centerOfMass(model.model, model.model.createData(), model.q_reference)
+            )
         self.set_reference(reference)
 
     def set_reference(self, reference: object) -> None:
@@ -42,13 +50,27 @@ class CoMTask(Task):
         x_ref, xd_ref, xdd_ref = self.reference(t)
         r = self.rows
         J = ct.Jcom[r]
-        return TaskEval(x_err=(x_ref - ct.com)[r], xd_err=xd_ref[r] - J.dot(model.v),
-                        xd_ref=xd_ref[r], xdd_ref=xdd_ref[r], J=J, Jdot=ct.Jdot_com[r])
+        return TaskEval(
+            x_err=(x_ref - ct.com)[r],
+            xd_err=xd_ref[r] - J.dot(model.v),
+            xd_ref=xd_ref[r],
+            xdd_ref=xdd_ref[r],
+            J=J,
+            Jdot=ct.Jdot_com[r],
+        )
 
     _fast_evaluate = evaluate
 
-    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
-                     J: list, Jdot: list) -> None:
+    def _append_rows(
+        self,
+        model: RobotModel,
+        t: float,
+        x_err: list,
+        xd_ref: list,
+        xdd_ref: list,
+        J: list,
+        Jdot: list,
+    ) -> None:
         """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
         ct = centroidal(model)
         x_r, xd_r, xdd_r = self.reference(t)

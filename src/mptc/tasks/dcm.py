@@ -37,8 +37,9 @@ class DCMReference(Protocol):
 class DCMTask(Task):
     """Track a DCM plan with the law of Englsberger et al. (module docstring); k_xi [1/s] > 0."""
 
-    def __init__(self, model: RobotModel, plan: DCMReference, k_xi: float = 3.0,
-                 name: str = "dcm") -> None:
+    def __init__(
+        self, model: RobotModel, plan: DCMReference, k_xi: float = 3.0, name: str = "dcm"
+    ) -> None:
         if not (np.isfinite(k_xi) and k_xi > 0):
             raise ConfigurationError(f"task {name!r}: DCM gain k_xi must be > 0 1/s, got {k_xi}")
         self.name, self.dim = name, 3
@@ -56,8 +57,14 @@ class DCMTask(Task):
         err = xi - xi_ref
         r_cmd = self.plan.vrp(t) + (1.0 + self.k_xi * b) * err
         self.last_dcm, self.last_dcm_error = xi, err
-        return TaskEval(x_err=self._zero, xd_err=self._zero, xd_ref=cd, xdd_ref=(c - r_cmd) / b**2,
-                        J=ct.Jcom, Jdot=ct.Jdot_com)
+        return TaskEval(
+            x_err=self._zero,
+            xd_err=self._zero,
+            xd_ref=cd,
+            xdd_ref=(c - r_cmd) / b**2,
+            J=ct.Jcom,
+            Jdot=ct.Jdot_com,
+        )
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in "xyz"]

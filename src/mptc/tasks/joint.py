@@ -34,7 +34,9 @@ class JointTask(Task):
         self.J = np.zeros((self.dim, model.nv))
         self.J[np.arange(self.dim), self.v_idx] = 1.0
         self.Jdot = np.zeros_like(self.J)
-        self.set_reference(reference if reference is not None else Constant(model.q_reference[self.q_idx]))
+        self.set_reference(
+            reference if reference is not None else Constant(model.q_reference[self.q_idx])
+        )
 
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, self.dim)
@@ -52,8 +54,16 @@ class JointTask(Task):
 
     _fast_evaluate = evaluate
 
-    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
-                     J: list, Jdot: list) -> None:
+    def _append_rows(
+        self,
+        model: RobotModel,
+        t: float,
+        x_err: list,
+        xd_ref: list,
+        xdd_ref: list,
+        J: list,
+        Jdot: list,
+    ) -> None:
         """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
         x_r, xd_r, xdd_r = self.reference(t)
         x_err.append(x_r - model.q[self.q_idx])
@@ -66,6 +76,8 @@ class JointTask(Task):
         return list(self.joints)
 
 
-def PostureTask(model: RobotModel, reference: VectorReference | None = None, name: str = "posture") -> JointTask:
+def PostureTask(
+    model: RobotModel, reference: VectorReference | None = None, name: str = "posture"
+) -> JointTask:
     """A joint task over all actuated joints (default reference: ``model.q_reference``)."""
     return JointTask(model, model.joint_names, reference, name=name)

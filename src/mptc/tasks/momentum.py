@@ -18,8 +18,12 @@ from mptc.tasks.base import Task, TaskEval, checked_vector_reference
 class AngularMomentumTask(Task):
     """Regulate the centroidal angular momentum (see module docstring)."""
 
-    def __init__(self, model: RobotModel, reference: VectorReference | None = None,
-                 name: str = "angular_momentum") -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        reference: VectorReference | None = None,
+        name: str = "angular_momentum",
+    ) -> None:
         self.name = name
         self.dim = 3
         self._zero = np.zeros(3)
@@ -32,13 +36,27 @@ class AngularMomentumTask(Task):
         ct = centroidal(model)
         L_ref, Ld_ref, _ = self.reference(t)
         J = ct.Ag[3:]
-        return TaskEval(x_err=self._zero, xd_err=L_ref - J.dot(model.v), xd_ref=L_ref,
-                        xdd_ref=Ld_ref, J=J, Jdot=ct.dAg[3:])
+        return TaskEval(
+            x_err=self._zero,
+            xd_err=L_ref - J.dot(model.v),
+            xd_ref=L_ref,
+            xdd_ref=Ld_ref,
+            J=J,
+            Jdot=ct.dAg[3:],
+        )
 
     _fast_evaluate = evaluate
 
-    def _append_rows(self, model: RobotModel, t: float, x_err: list, xd_ref: list, xdd_ref: list,
-                     J: list, Jdot: list) -> None:
+    def _append_rows(
+        self,
+        model: RobotModel,
+        t: float,
+        x_err: list,
+        xd_ref: list,
+        xdd_ref: list,
+        J: list,
+        Jdot: list,
+    ) -> None:
         """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
         ct = centroidal(model)
         L_ref, Ld_ref, _ = self.reference(t)

@@ -24,7 +24,19 @@ from mptc.walking.schedule import ContactEvent, Phase, RampWindow, SwingPhase, W
 from mptc.walking.swing import SwingTrajectory
 
 __all__ = [
-    "Footstep", "Side", "plan_footsteps", "other_side", "rot_z", "wrap_angle",
-    "WalkSchedule", "Phase", "SwingPhase", "ContactEvent", "RampWindow",
-    "DCMPlan", "DCMSamples", "GRAVITY", "SwingTrajectory",
+    "Footstep",
+    "Side",
+    "plan_footsteps",
+    "other_side",
+    "rot_z",
+    "wrap_angle",
+    "WalkSchedule",
+    "Phase",
+    "SwingPhase",
+    "ContactEvent",
+    "RampWindow",
+    "DCMPlan",
+    "DCMSamples",
+    "GRAVITY",
+    "SwingTrajectory",
 ]

@@ -76,8 +76,9 @@ _EZ = np.array([0.0, 0.0, 1.0])
 class _ExpSegment:
     """``xi(tau) = r + A e^{tau/b}``; CoM ``x = r + A/2 e^{tau/b} + C e^{-tau/b}``."""
 
-    def __init__(self, t0: float, t1: float, r: np.ndarray, A: np.ndarray, b: float,
-                 x0: np.ndarray) -> None:
+    def __init__(
+        self, t0: float, t1: float, r: np.ndarray, A: np.ndarray, b: float, x0: np.ndarray
+    ) -> None:
         self.t0, self.t1, self.r, self.A, self.b = t0, t1, r, A, b
         self.C = x0 - r - 0.5 * A
 
@@ -120,8 +121,11 @@ class _PolySegment:
     def com(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         b = self.b
         f = math.exp(-tau / b) * self.C
-        return (P.polyval(tau, self.q[0]) + f, P.polyval(tau, self.q[1]) - f / b,
-                P.polyval(tau, self.q[2]) + f / b**2)
+        return (
+            P.polyval(tau, self.q[0]) + f,
+            P.polyval(tau, self.q[1]) - f / b,
+            P.polyval(tau, self.q[2]) + f / b**2,
+        )
 
 
 def _deriv_row(degree: int, order: int, tau: float) -> np.ndarray:
@@ -132,8 +136,12 @@ def _deriv_row(degree: int, order: int, tau: float) -> np.ndarray:
     return row
 
 
-def _hermite(T: float, start: list[np.ndarray], end: list[np.ndarray],
-             extra: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def _hermite(
+    T: float,
+    start: list[np.ndarray],
+    end: list[np.ndarray],
+    extra: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """Polynomial coefficients (deg+1, 3) on [0, T] matching derivatives 0..m-1 at both ends
     (``start``/``end`` lists of m vectors), plus one optional extra linear condition."""
     m = len(start)
@@ -185,9 +193,15 @@ class DCMPlan:
             ``schedule.t_final < 2 b`` (0.6 s for z0 = 0.87 m): too short to stop.
     """
 
-    def __init__(self, schedule: WalkSchedule, z0: float = 0.87, g: float = GRAVITY,
-                 ds_polynomial: Literal["quintic", "cubic"] = "quintic", ds_split: float = 0.5,
-                 com_init: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        schedule: WalkSchedule,
+        z0: float = 0.87,
+        g: float = GRAVITY,
+        ds_polynomial: Literal["quintic", "cubic"] = "quintic",
+        ds_split: float = 0.5,
+        com_init: np.ndarray | None = None,
+    ) -> None:
         ctx = "DCMPlan"
         if not isinstance(schedule, WalkSchedule):
             raise _fail(ctx, "schedule", schedule, "a mptc.walking.WalkSchedule")
@@ -207,9 +221,13 @@ class DCMPlan:
         """DCM time constant b = sqrt(z0 / g) [s]."""
 
         if schedule.t_final < 2.0 * self.b:
-            raise _fail(ctx, "schedule.t_final", schedule.t_final,
-                        f">= 2 b = {2.0 * self.b:.3f} s for z0 = {self.z0} m (a shorter stop needs "
-                        f"a VRP far outside the feet to bring the CoM to rest)")
+            raise _fail(
+                ctx,
+                "schedule.t_final",
+                schedule.t_final,
+                f">= 2 b = {2.0 * self.b:.3f} s for z0 = {self.z0} m (a shorter stop needs "
+                f"a VRP far outside the feet to bring the CoM to rest)",
+            )
         fs = schedule.footsteps
         n = schedule.n_steps
         lift = self.z0 * _EZ
@@ -263,23 +281,36 @@ class DCMPlan:
                 self._segments.append(_ExpSegment(t0, t1, r[k], A[k], b, x))
             elif k < n:
                 start = [x0] + rest if k == 0 else ss_state(k - 1, schedule.t_ss)
-                self._segments.append(_PolySegment(t0, t1, _hermite(T, start, ss_state(k, 0.0)),
-                                                   b, x))
+                self._segments.append(
+                    _PolySegment(t0, t1, _hermite(T, start, ss_state(k, 0.0)), b, x)
+                )
             else:  # final stop, two pieces (see module doc, item 5)
                 t_mid = t0 + min(schedule.t_ds, 0.5 * T)
                 stop = _hermite(t_mid - t0, ss_state(k - 1, schedule.t_ss), [self.dcm_final] + rest)
                 self._segments.append(_PolySegment(t0, t_mid, stop, b, x))
                 x = self._segments[-1].com(t_mid - t0)[0]
                 T2 = t1 - t_mid
-                self._segments.append(_PolySegment(
-                    t_mid, t1, _hermite(T2, [self.dcm_final] + rest, [self.dcm_final] + rest,
-                                        extra=self._com_end_row(2 * m, T2, x)), b, x))
+                self._segments.append(
+                    _PolySegment(
+                        t_mid,
+                        t1,
+                        _hermite(
+                            T2,
+                            [self.dcm_final] + rest,
+                            [self.dcm_final] + rest,
+                            extra=self._com_end_row(2 * m, T2, x),
+                        ),
+                        b,
+                        x,
+                    )
+                )
             x = self._segments[-1].com(self._segments[-1].t1 - self._segments[-1].t0)[0]
         self._starts = [s.t0 for s in self._segments]
         self._after = _ExpSegment(schedule.duration, math.inf, self.dcm_final, np.zeros(3), b, x)
 
-    def _com_end_row(self, degree: int, T: float, x_start: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
+    def _com_end_row(
+        self, degree: int, T: float, x_start: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Linear condition ``row @ coeffs = rhs`` for "CoM = dcm_final at tau = T" on a
         polynomial DCM segment of ``degree`` starting with CoM ``x_start``:
         ``x(T) = q(T) + (x_start - q(0)) e^{-T/b}`` with ``q = sum_k (-b)^k p^(k)``."""
@@ -362,5 +393,7 @@ class DCMPlan:
         return DCMSamples(t, dcm, dcm_dot, vrp, vrp - self.z0 * _EZ, com, com_dot, com_ddot)
 
     def __repr__(self) -> str:
-        return (f"DCMPlan(n_steps={self.schedule.n_steps}, z0={self.z0}, b={self.b:.4f} s, "
-                f"ds_polynomial={self.ds_polynomial!r}, duration={self.duration:.3f} s)")
+        return (
+            f"DCMPlan(n_steps={self.schedule.n_steps}, z0={self.z0}, b={self.b:.4f} s, "
+            f"ds_polynomial={self.ds_polynomial!r}, duration={self.duration:.3f} s)"
+        )

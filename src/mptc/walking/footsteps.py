@@ -43,7 +43,8 @@ MAX_LATERAL = 0.5
 # ---------------------------------------------------------------------------- checks
 def _fail(context: str, name: str, value: object, expected: str) -> ConfigurationError:
     return ConfigurationError(
-        f"{context}: parameter {name!r} = {value!r} is invalid; expected {expected}")
+        f"{context}: parameter {name!r} = {value!r} is invalid; expected {expected}"
+    )
 
 
 def _check_real(context: str, name: str, value: object) -> float:
@@ -128,8 +129,11 @@ class Footstep:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Footstep):
             return NotImplemented
-        return (self.side == other.side and self.yaw == other.yaw
-                and bool(np.array_equal(self.position, other.position)))
+        return (
+            self.side == other.side
+            and self.yaw == other.yaw
+            and bool(np.array_equal(self.position, other.position))
+        )
 
     def __hash__(self) -> int:
         return hash((self.side, self.yaw, tuple(self.position.tolist())))
@@ -150,8 +154,11 @@ def _pose3(context: str, name: str, value: object) -> tuple[float, float, float]
 def _foot_at(side: str, frame: tuple[float, float, float], offset: float) -> Footstep:
     """Foot ``side`` at lateral ``offset`` [m] (local y) from the path frame (x, y, theta)."""
     x, y, th = frame
-    return Footstep(side, np.array([x - math.sin(th) * offset, y + math.cos(th) * offset, 0.0]),  # type: ignore[arg-type]
-                    wrap_angle(th))
+    return Footstep(
+        side,
+        np.array([x - math.sin(th) * offset, y + math.cos(th) * offset, 0.0]),  # type: ignore[arg-type]
+        wrap_angle(th),
+    )
 
 
 def plan_footsteps(
@@ -225,9 +232,13 @@ def plan_footsteps(
     turn_f = _check_real(ctx, "turn", turn)
     dtheta = turn_f / n
     if abs(dtheta) > MAX_YAW_PER_STEP + 1e-12:
-        raise _fail(ctx, "turn", turn,
-                    f"|turn| / n_steps <= pi/4 rad per step (|turn| <= {n * MAX_YAW_PER_STEP:.4f} "
-                    f"rad for n_steps={n}); got {dtheta:.4f} rad per step")
+        raise _fail(
+            ctx,
+            "turn",
+            turn,
+            f"|turn| / n_steps <= pi/4 rad per step (|turn| <= {n * MAX_YAW_PER_STEP:.4f} "
+            f"rad for n_steps={n}); got {dtheta:.4f} rad per step",
+        )
     lat = _check_real(ctx, "lateral", lateral)
     if abs(lat) >= MAX_LATERAL:
         raise _fail(ctx, "lateral", lateral, f"|lateral| < {MAX_LATERAL} [m]")
@@ -237,27 +248,39 @@ def plan_footsteps(
     else:
         first = _check_side(ctx, "first_side", first_side)
         if leading is not None and first != leading:
-            raise _fail(ctx, "first_side", first_side,
-                        f"{leading!r} for lateral = {lat} m (the foot on the side of motion leads; "
-                        f"otherwise the first step would narrow the stance)")
+            raise _fail(
+                ctx,
+                "first_side",
+                first_side,
+                f"{leading!r} for lateral = {lat} m (the foot on the side of motion leads; "
+                f"otherwise the first step would narrow the stance)",
+            )
 
-    left = (_pose3(ctx, "start_left", start_left) if start_left is not None
-            else (0.0, 0.5 * width, 0.0))
-    right = (_pose3(ctx, "start_right", start_right) if start_right is not None
-             else (0.0, -0.5 * width, 0.0))
+    left = (
+        _pose3(ctx, "start_left", start_left) if start_left is not None else (0.0, 0.5 * width, 0.0)
+    )
+    right = (
+        _pose3(ctx, "start_right", start_right)
+        if start_right is not None
+        else (0.0, -0.5 * width, 0.0)
+    )
     th0 = math.atan2(math.sin(left[2]) + math.sin(right[2]), math.cos(left[2]) + math.cos(right[2]))
     frame = (0.5 * (left[0] + right[0]), 0.5 * (left[1] + right[1]), th0)
 
-    start = {"left": Footstep("left", np.array([left[0], left[1], 0.0]), left[2]),
-             "right": Footstep("right", np.array([right[0], right[1], 0.0]), right[2])}
+    start = {
+        "left": Footstep("left", np.array([left[0], left[1], 0.0]), left[2]),
+        "right": Footstep("right", np.array([right[0], right[1], 0.0]), right[2]),
+    }
     steps = [start[first], start[other_side(first)]]
     side = first
     for _ in range(n):
         x, y, th = frame
         mid = th + 0.5 * dtheta
-        frame = (x + math.cos(mid) * length - math.sin(mid) * lat,
-                 y + math.sin(mid) * length + math.cos(mid) * lat,
-                 th + dtheta)
+        frame = (
+            x + math.cos(mid) * length - math.sin(mid) * lat,
+            y + math.sin(mid) * length + math.cos(mid) * lat,
+            th + dtheta,
+        )
         offset = 0.5 * width if side == "left" else -0.5 * width
         if side == leading:
             offset += lat

@@ -67,8 +67,11 @@ class FootOrientationReference(OrientationReference):
         if self._last is not None and self._last[0] == t:
             return self._last[1]
         traj = self.plan.swing_at(t)
-        out = traj.yaw(t) if traj is not None else (
-            self.plan.schedule.stance_foot_pose(self.plan.side, t)[1], 0.0, 0.0)
+        out = (
+            traj.yaw(t)
+            if traj is not None
+            else (self.plan.schedule.stance_foot_pose(self.plan.side, t)[1], 0.0, 0.0)
+        )
         self._last = (t, out)
         return out
 
@@ -92,5 +95,8 @@ class HeadingReference(OrientationReference):
         (a, da, dda), (b, db, ddb) = (f.yaw(t) for f in self.feet)
         # mean of two angles near each other (the feet never differ by more than pi/4)
         psi = a + 0.5 * math.remainder(b - a, math.tau)
-        return (rot_z(psi).dot(self._R0), np.array([0.0, 0.0, 0.5 * (da + db)]),
-                np.array([0.0, 0.0, 0.5 * (dda + ddb)]))
+        return (
+            rot_z(psi).dot(self._R0),
+            np.array([0.0, 0.0, 0.5 * (da + db)]),
+            np.array([0.0, 0.0, 0.5 * (dda + ddb)]),
+        )

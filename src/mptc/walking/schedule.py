@@ -99,24 +99,42 @@ class WalkSchedule:
         ConfigurationError: bad durations or a footstep list whose sides do not alternate.
     """
 
-    def __init__(self, footsteps: Sequence[Footstep], t_ss: float, t_ds: float,
-                 t_init: float = 1.0, t_final: float = 1.0) -> None:
+    def __init__(
+        self,
+        footsteps: Sequence[Footstep],
+        t_ss: float,
+        t_ds: float,
+        t_init: float = 1.0,
+        t_final: float = 1.0,
+    ) -> None:
         ctx = "WalkSchedule"
         steps = list(footsteps)
         if len(steps) < 3:
-            raise _fail(ctx, "footsteps", f"<{len(steps)} footsteps>",
-                        "at least 3 footsteps (two initial feet and one step)")
+            raise _fail(
+                ctx,
+                "footsteps",
+                f"<{len(steps)} footsteps>",
+                "at least 3 footsteps (two initial feet and one step)",
+            )
         for i, f in enumerate(steps):
             if not isinstance(f, Footstep):
                 raise _fail(ctx, f"footsteps[{i}]", f, "a mptc.walking.Footstep")
         if steps[0].side == steps[1].side:
-            raise _fail(ctx, "footsteps[1].side", steps[1].side,
-                        f"the side opposite to footsteps[0].side = {steps[0].side!r}")
+            raise _fail(
+                ctx,
+                "footsteps[1].side",
+                steps[1].side,
+                f"the side opposite to footsteps[0].side = {steps[0].side!r}",
+            )
         for i in range(2, len(steps)):
             if steps[i].side != steps[i - 2].side:
-                raise _fail(ctx, f"footsteps[{i}].side", steps[i].side,
-                            f"{steps[i - 2].side!r} (sides must alternate: step {i - 2} moves the "
-                            f"{steps[i - 2].side} foot)")
+                raise _fail(
+                    ctx,
+                    f"footsteps[{i}].side",
+                    steps[i].side,
+                    f"{steps[i - 2].side!r} (sides must alternate: step {i - 2} moves the "
+                    f"{steps[i - 2].side} foot)",
+                )
         self.footsteps: tuple[Footstep, ...] = tuple(steps)
         self.t_ss = _check_positive(ctx, "t_ss", t_ss, "s")
         self.t_ds = _check_positive(ctx, "t_ds", t_ds, "s")
@@ -166,8 +184,9 @@ class WalkSchedule:
             raise _fail("WalkSchedule.phase_interval", "kind", kind, "'double' or 'single'")
         n = self.n_steps + 1 if kind == "double" else self.n_steps
         if not 0 <= index < n:
-            raise _fail("WalkSchedule.phase_interval", "index", index,
-                        f"an integer in [0, {n - 1}]")
+            raise _fail(
+                "WalkSchedule.phase_interval", "index", index, f"an integer in [0, {n - 1}]"
+            )
         return self._phases[2 * index + (1 if kind == "single" else 0)][2:]  # type: ignore[return-value]
 
     def step_times(self, step: int) -> tuple[float, float]:
@@ -233,9 +252,13 @@ class WalkSchedule:
         r = _check_positive(ctx, "ramp", ramp, "s")
         limit = min(self.t_init, self.t_final, 0.5 * self.t_ds if self.n_steps > 1 else np.inf)
         if r > limit + 1e-12:
-            raise _fail(ctx, "ramp", ramp,
-                        f"0 < ramp <= {limit:g} s (= min(t_init, t_final, t_ds / 2): a release "
-                        f"and an activation ramp must both fit in each double support)")
+            raise _fail(
+                ctx,
+                "ramp",
+                ramp,
+                f"0 < ramp <= {limit:g} s (= min(t_init, t_final, t_ds / 2): a release "
+                f"and an activation ramp must both fit in each double support)",
+            )
         return r
 
     def ramp_windows(self, ramp: float = 0.05) -> list[RampWindow]:
@@ -285,12 +308,18 @@ class WalkSchedule:
         from mptc.walking.swing import SwingTrajectory
 
         if not 0 <= step < self.n_steps:
-            raise _fail("WalkSchedule.swing_trajectory", "step", step,
-                        f"an integer in [0, {self.n_steps - 1}]")
+            raise _fail(
+                "WalkSchedule.swing_trajectory",
+                "step",
+                step,
+                f"an integer in [0, {self.n_steps - 1}]",
+            )
         t_lift, _ = self.step_times(step)
         a, b = self.footsteps[step], self.footsteps[step + 2]
         return SwingTrajectory(a.position, a.yaw, b.position, b.yaw, t_lift, self.t_ss, apex_height)
 
     def __repr__(self) -> str:
-        return (f"WalkSchedule(n_steps={self.n_steps}, t_ss={self.t_ss}, t_ds={self.t_ds}, "
-                f"t_init={self.t_init}, t_final={self.t_final}, duration={self.duration:.3f})")
+        return (
+            f"WalkSchedule(n_steps={self.n_steps}, t_ss={self.t_ss}, t_ds={self.t_ds}, "
+            f"t_init={self.t_init}, t_final={self.t_final}, duration={self.duration:.3f})"
+        )

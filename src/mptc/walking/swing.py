@@ -65,8 +65,16 @@ class SwingTrajectory:
         ConfigurationError: a non-finite input, ``duration <= 0`` or ``apex_height < 0``.
     """
 
-    def __init__(self, p0: np.ndarray, yaw0: float, p1: np.ndarray, yaw1: float,
-                 t0: float, duration: float, apex_height: float = 0.05) -> None:
+    def __init__(
+        self,
+        p0: np.ndarray,
+        yaw0: float,
+        p1: np.ndarray,
+        yaw1: float,
+        t0: float,
+        duration: float,
+        apex_height: float = 0.05,
+    ) -> None:
         ctx = "SwingTrajectory"
         self.p0 = _vec3(ctx, "p0", p0)
         self.p1 = _vec3(ctx, "p1", p1)
@@ -96,14 +104,25 @@ class SwingTrajectory:
         self._sig = [MIN_JERK, P.polyder(MIN_JERK, 1), P.polyder(MIN_JERK, 2)]
 
     @classmethod
-    def from_footsteps(cls, start: Footstep, target: Footstep, t0: float, duration: float,
-                       apex_height: float = 0.05) -> SwingTrajectory:
+    def from_footsteps(
+        cls,
+        start: Footstep,
+        target: Footstep,
+        t0: float,
+        duration: float,
+        apex_height: float = 0.05,
+    ) -> SwingTrajectory:
         """Swing from footstep ``start`` to footstep ``target`` (same foot)."""
         if start.side != target.side:
-            raise _fail("SwingTrajectory.from_footsteps", "target.side", target.side,
-                        f"the side of start, {start.side!r}")
-        return cls(start.position, start.yaw, target.position, target.yaw, t0, duration,
-                   apex_height)
+            raise _fail(
+                "SwingTrajectory.from_footsteps",
+                "target.side",
+                target.side,
+                f"the side of start, {start.side!r}",
+            )
+        return cls(
+            start.position, start.yaw, target.position, target.yaw, t0, duration, apex_height
+        )
 
     @property
     def t1(self) -> float:
@@ -135,8 +154,11 @@ class SwingTrajectory:
         if not inside:
             return psi, 0.0, 0.0
         T = self.duration
-        return (psi, self.delta_yaw * float(P.polyval(s, self._sig[1])) / T,
-                self.delta_yaw * float(P.polyval(s, self._sig[2])) / T**2)
+        return (
+            psi,
+            self.delta_yaw * float(P.polyval(s, self._sig[1])) / T,
+            self.delta_yaw * float(P.polyval(s, self._sig[2])) / T**2,
+        )
 
     def orientation(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sole orientation at ``t`` [s]: ``(R (3x3), omega [rad/s], omega_dot [rad/s^2])``.
@@ -155,8 +177,9 @@ class SwingTrajectory:
         return T
 
     def __repr__(self) -> str:
-        return (f"SwingTrajectory(p0={self.p0.tolist()}, yaw0={self.yaw0:.4f}, "
-                f"p1={self.p1.tolist()}, yaw1={self.yaw1:.4f}, t0={self.t0}, "
-                f"duration={self.duration}, "
-                f"apex_height={self.apex_height})")
-
+        return (
+            f"SwingTrajectory(p0={self.p0.tolist()}, yaw0={self.yaw0:.4f}, "
+            f"p1={self.p1.tolist()}, yaw1={self.yaw1:.4f}, t0={self.t0}, "
+            f"duration={self.duration}, "
+            f"apex_height={self.apex_height})"
+        )
