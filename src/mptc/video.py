@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ class VideoRecorder:
         return self.path
 
 
-def open_viewer(model: object, data: object) -> object:
+def open_viewer(model: Any, data: Any) -> Any:
     """MuJoCo's interactive viewer (passive: the run drives it); needs a display."""
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         raise ConfigurationError(

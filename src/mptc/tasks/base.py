@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +48,8 @@ class Task(ABC):
     #: the pieces (in row order) of exactly what its ``evaluate`` returns, the stack then
     #: computing xd_err = xd_ref - J v (eq. 7) for all rows at once. ``_fast_evaluate`` names
     #: the ``evaluate`` it mirrors: a subclass overriding ``evaluate`` falls back to it.
-    _append_rows = None
-    _fast_evaluate = None
+    _append_rows: Callable[..., None] | None = None
+    _fast_evaluate: Callable[..., TaskEval] | None = None
 
     @abstractmethod
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
