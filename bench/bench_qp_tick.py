@@ -30,6 +30,7 @@ import sys
 import time
 
 import numpy as np
+from _timing import calibration_ms, summary
 
 SOLE = (0.18, 0.11)
 
@@ -102,29 +103,13 @@ def bench(
         ts *= 1e6
         samples.append(ts)
         medians.append(float(np.median(ts)))
-    all_ = np.concatenate(samples)
     return {
         "nv": model.nv,
         "rows": ctrl.stack.dim,
         "n_u": ctrl.qp.n_u,
-        "median": float(np.median(all_)),
-        "p90": float(np.percentile(all_, 90)),
-        "mean": float(all_.mean()),
-        "best_round_median": min(medians),
-        "ok": n_ok / all_.size,
+        **summary(samples, medians),
+        "ok": n_ok / sum(x.size for x in samples),
     }
-
-
-def calibration_ms() -> float:
-    """A fixed pure-Python loop [ms] (best of 5): shows how fast the machine is right now."""
-    best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(200_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best * 1e3
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,6 +29,7 @@ import sys
 import time
 
 import numpy as np
+from _timing import calibration_ms, summary
 
 
 def build(name: str):
@@ -92,28 +93,12 @@ def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
         ts *= 1e6
         samples.append(ts)
         medians.append(float(np.median(ts)))
-    all_ = np.concatenate(samples)
     return {
         "setup": name,
         "nv": model.nv,
         "rows": sum(e.task.dim for e in ctrl.stack.entries),
-        "median": float(np.median(all_)),
-        "p90": float(np.percentile(all_, 90)),
-        "mean": float(all_.mean()),
-        "best_round_median": min(medians),
+        **summary(samples, medians),
     }
-
-
-def calibration_ms() -> float:
-    """A fixed pure-Python loop [ms] (best of 5): shows how fast the machine is right now."""
-    best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(200_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best * 1e3
 
 
 def main(argv: list[str] | None = None) -> int:

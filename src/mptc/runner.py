@@ -14,6 +14,7 @@ from tqdm import tqdm
 from mptc import lyapunov
 from mptc.errors import ConfigurationError, SolverError, StateError
 from mptc.metrics import compute_metrics
+from mptc.model import RobotModel
 from mptc.scenarios import loader
 from mptc.scenarios.schema import Scenario
 from mptc.sim.events import ReferenceChange, VelocityJump
@@ -58,33 +59,8 @@ def simulate(
     every = sc.log_every
     n_log = n_steps // every + 1
     nt = len(built.stack.entries)
-    nq, nv, na, nb = model.nq, model.nv, model.n_act, model.n_base
-    log: Log = {
-        k: np.zeros((n_log, n))
-        for k, n in (
-            ("q", nq),
-            ("v", nv),
-            ("qdd", nv),
-            ("tau_cmd", na),
-            ("tau_applied", nv),
-            ("V_k", nt),
-            ("task_error", nt),
-            ("joint_ref", na),
-        )
-    }
-    for k in (
-        "t",
-        "task_force_cmd_err",
-        "V",
-        "Vdot_des",
-        "Vdot_cmd_err",
-        "Vdot_cmd",
-        "Vdot",
-        "Vdot_real",
-        "tick_us",
-        "regularization",
-    ):
-        log[k] = np.zeros(n_log)
+    nv, na, nb = model.nv, model.n_act, model.n_base
+    log = new_log(n_log, model, nt, {"tau_cmd": (na,), "tau_applied": (nv,), "joint_ref": (na,)})
     leaves = [leaf for e in built.stack.entries for leaf in _leaves(e.task)]
     joint_tasks = [t for t in leaves if isinstance(t, JointTask)]
     by_name = {t.name: t for t in leaves}
@@ -164,6 +140,35 @@ def simulate(
             f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then"
         )
     return log
+
+
+def new_log(
+    n_rows: int, model: RobotModel, n_tasks: int, extra: dict[str, tuple[int, ...]] | None = None
+) -> Log:
+    """Zeroed log arrays for ``n_rows`` ticks: the keys :func:`log_tick` writes, the tick time
+    and the regularisation, plus ``extra`` (key -> shape of one row)."""
+    shapes: dict[str, tuple[int, ...]] = {
+        "q": (model.nq,),
+        "v": (model.nv,),
+        "qdd": (model.nv,),
+        "V_k": (n_tasks,),
+        "task_error": (n_tasks,),
+    }
+    for k in (
+        "t",
+        "task_force_cmd_err",
+        "V",
+        "Vdot_des",
+        "Vdot_cmd_err",
+        "Vdot_cmd",
+        "Vdot",
+        "Vdot_real",
+        "tick_us",
+        "regularization",
+    ):
+        shapes[k] = ()
+    shapes.update(extra or {})
+    return {k: np.zeros((n_rows, *shape)) for k, shape in shapes.items()}
 
 
 def log_tick(

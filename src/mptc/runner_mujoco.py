@@ -23,7 +23,7 @@ Log = dict[str, np.ndarray]
 def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None) -> Log:  # noqa: ANN001
     """Run a built MuJoCo scenario; returns the log. ``on_tick(t, q, v, metrics)`` is called
     after every tick (videos, viewers)."""
-    from mptc.runner import log_tick
+    from mptc.runner import log_tick, new_log
 
     sc, model, ctrl, sim, sched = (
         built.scenario,
@@ -38,40 +38,24 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
     nc = len(contacts)
     nt = len(built.stack.entries)
     na, nb = model.n_act, model.n_base
-    log: Log = {
-        k: np.zeros((n, *shape))
-        for k, shape in (
-            ("q", (model.nq,)),
-            ("v", (model.nv,)),
-            ("qdd", (model.nv,)),
-            ("tau_cmd", (na,)),
-            ("V_k", (nt,)),
-            ("task_error", (nt,)),
-            ("com", (3,)),
-            ("com_ref", (3,)),
-            ("wrench_cmd", (nc, 6)),
-            ("wrench_meas", (nc, 6)),
-            ("cop_meas", (nc, 2)),
-            ("contact_pos", (nc, 3)),
-            ("activation", (nc,)),
-        )
-    }
-    for k in (
-        "t",
-        "V",
-        "Vdot_des",
-        "Vdot_cmd_err",
-        "Vdot_cmd",
-        "Vdot",
-        "Vdot_real",
-        "tick_us",
-        "qp_ok",
-        "base_height",
-        "other_contact",
-        "regularization",
-        "task_force_cmd_err",
-    ):
-        log[k] = np.zeros(n)
+    log = new_log(
+        n,
+        model,
+        nt,
+        {
+            "tau_cmd": (na,),
+            "com": (3,),
+            "com_ref": (3,),
+            "wrench_cmd": (nc, 6),
+            "wrench_meas": (nc, 6),
+            "cop_meas": (nc, 2),
+            "contact_pos": (nc, 3),
+            "activation": (nc,),
+            "qp_ok": (),
+            "base_height": (),
+            "other_contact": (),
+        },
+    )
     walk = built.walk
     if walk is not None:
         for k, shape in (
