@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from mptc import Controller, JointTask, MPTCLaw, TaskStack, robots, runner
+from mptc.errors import ScenarioError
 from mptc.scenarios import loader
 
 ARM = """<mujoco model="arm2">
@@ -91,3 +93,27 @@ def test_floating_base_mjcf_robot(tmp_path: Path):
     assert model.floating_base and (model.nq, model.nv) == (8, 7)
     assert model.joint_names == ["knee"]
     assert abs(model.mass - 6.0) < 1e-9
+
+
+def _stand_with_event(task: str) -> list[str]:
+    event = (
+        f"[{{type: reference_change, name: shift, at: 0.5, task: {task},"
+        " reference: {type: constant, value: reference, offset: [0.0, 0.02, 0.0]}}]"
+    )
+    return [f"events={event}"]
+
+
+def test_reference_change_moves_a_com_task():
+    scenario, file = loader.load("talos-stand", _stand_with_event("com"))
+    built = loader.build(scenario, file)
+    (change,) = built.schedule.events
+    com_ref = loader._com(built.model, built.model.q_reference)
+    assert np.allclose(change.reference(0.0)[0], com_ref + [0.0, 0.02, 0.0], atol=1e-12)
+
+
+def test_reference_change_on_a_task_without_a_reference_is_a_scenario_error():
+    scenario, file = loader.load("talos-stand", _stand_with_event("angular_momentum"))
+    with pytest.raises(ScenarioError) as info:
+        loader.build(scenario, file)
+    msg = str(info.value)
+    assert "angular_momentum task" in msg and "events[0].task" in msg

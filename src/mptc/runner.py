@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -124,7 +125,7 @@ def simulate(
             log["tick_us"][row] = tick
             log["regularization"][row] = res.regularization
             row += 1
-        if q_next is None:
+        if q_next is None or v_next is None:
             break
         q, v = q_next, v_next
         bar.update(1)
@@ -391,7 +392,8 @@ def write(result: RunResult, built: loader.Built, out: Path, plots: bool = True)
         "joint_names": np.array(built.model.joint_names),
         "psi": np.array([e.weight for e in built.stack.entries]),
     }
-    np.savez_compressed(out / "log.npz", **result.log, **names)
+    arrays: dict[str, Any] = {**result.log, **names}
+    np.savez_compressed(out / "log.npz", **arrays)
     if plots and result.scenario.simulator.type == "mujoco":
         from mptc import plots as P
 

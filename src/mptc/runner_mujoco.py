@@ -58,14 +58,14 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
     )
     walk = built.walk
     if walk is not None:
-        for k, shape in (
+        for name, shape in (
             ("foot_pos", (2, 3)),
             ("foot_ref", (2, 3)),
             ("dcm", (3,)),
             ("dcm_ref", (3,)),
             ("vrp_ref", (3,)),
         ):
-            log[k] = np.zeros((n, *shape))
+            log[name] = np.zeros((n, *shape))
         foot_ids = [model.frame_id(walk.frames[s]) for s in ("left", "right")]
     com_task = next((e.task for e in built.stack.entries if isinstance(e.task, CoMTask)), None)
     by_name = {e.task.name: e.task for e in built.stack.entries}
@@ -158,8 +158,8 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
             break
     bar.close()
     wall = time.perf_counter() - wall0
-    for k in list(log):
-        log[k] = log[k][:row]
+    for key in list(log):
+        log[key] = log[key][:row]
     log["wall_time_s"] = np.array(wall)
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     return log

@@ -19,6 +19,7 @@ of tasks. Per-task :class:`TaskTerms` are views into those arrays, built on dema
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -172,8 +173,8 @@ class _Layout:
             not p and isinstance(e.law, IDLaw) and type(e.law).desired_force is IDLaw.desired_force
             for p, e in zip(self.passive_law, entries, strict=True)
         ]
-        self.id_tasks = [
-            (a, b, e.law)
+        self.id_tasks: list[tuple[int, int, IDLaw]] = [
+            (a, b, cast(IDLaw, e.law))
             for (a, b), e, iv in zip(self.bounds, entries, self.id_vec, strict=True)
             if iv
         ]
@@ -185,15 +186,15 @@ class _Layout:
         self.pmask = np.ones(n)
         for a, b, _ in self.id_tasks:
             self.pmask[a:b] = 0.0
-        self._id_key: list[tuple[object, object]] | None = None
+        self._id_key: list[tuple[np.ndarray | None, np.ndarray | None]] | None = None
         self._KD2: np.ndarray | None = None
         if self.W_user is not None:
             if self.W_user.shape != (n, n):
                 raise GainError(f"user weighting matrix must be {n}x{n}, got {self.W_user.shape}")
             self.mode = "pwow"  # per-task blocks psi_k Li_k, as before; the solver uses W_user
         else:
-            self.mode = stack.weighting
-        self.W_const = None
+            self.mode = cast(str, stack.weighting)  # a str whenever W_user is None
+        self.W_const: np.ndarray | None = None
         if self.mode == "identity":
             self.W_const = psimask * eye(n)
             self.W_const.setflags(write=False)
@@ -228,6 +229,8 @@ class _Layout:
                 G[n + a : n + b, n + a : n + b] = kd
             G.setflags(write=False)
             self._id_key, self._KD2 = key, G
+            return G
+        assert self._KD2 is not None  # set together with _id_key
         return self._KD2
 
     def matches(self, stack: TaskStack) -> bool:
@@ -282,11 +285,11 @@ class StackedTerms:
         evs: list[TaskEval | None] = [None] * len(entries)
         if lay.all_fast:
             for e in entries:
-                e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)
+                e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)  # type: ignore[misc]
         else:
             for k, (e, fast) in enumerate(zip(entries, lay.fast, strict=True)):
                 if fast:
-                    e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)
+                    e.task._append_rows(model, t, xs, xds, xdds, Js, Jds)  # type: ignore[misc]
                 else:
                     ev = evs[k] = e.task.evaluate(model, t)
                     xs.append(ev.x_err)
@@ -307,9 +310,9 @@ class StackedTerms:
         self.Jdot = JJ[n:]
         np.subtract(xd_ref, J.dot(v), out=xd)  # eq. (7)
         if not lay.all_fast:
-            for (a, b), ev in zip(lay.bounds, evs, strict=True):
-                if ev is not None:
-                    xd[a:b] = ev.xd_err
+            for (a, b), ev_k in zip(lay.bounds, evs, strict=True):
+                if ev_k is not None:
+                    xd[a:b] = ev_k.xd_err
         self.ts = ts = stacked_task_space(
             terms.Minv, terms.C, J, self.Jdot, v, lay.bounds, lay.mask, groups=lay.groups
         )
@@ -322,6 +325,7 @@ class StackedTerms:
         self._xs2 = xs2 = buf[: 2 * n]
         self._Ttau_g = Ttau_g = T.dot(terms.tau_g)
         self._base = base = ts.Qv + xdd_ref
+        assert ts.Q is not None  # stacked_task_space always keeps Q
         self._y = y = ts.Q.dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
         if lay.all_passive:
             f = lay.KD.dot(xs2)
@@ -355,7 +359,7 @@ class StackedTerms:
         if mode == "pwow":
             self.W = ts.Li * lay.psimask
         elif mode == "identity":
-            self.W = lay.W_const
+            self.W = cast(np.ndarray, lay.W_const)
         else:
             Lb = ts.Li * lay.mask
             self.W = Lb.dot(Lb) * lay.psimask

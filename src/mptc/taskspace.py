@@ -92,6 +92,7 @@ class StackedTaskSpace:
         """Mk Q T^T (n_T,all x n_T,all), computed once, on first access."""
         Ck = self._Ck
         if Ck is None:
+            assert self.Q is not None  # checked in __init__
             Ck = self._Ck = self.Mk.dot(self.Q).dot(self.T.T)
         return Ck
 
@@ -174,7 +175,8 @@ def stacked_task_space(
     if groups is None:
         groups = _cholesky_groups(bounds)
     damped = [False] * len(bounds)
-    done = None  # blocks already inverted by damped_spd_inverse (their test is done)
+    done: set[int] = set()  # blocks already inverted by damped_spd_inverse (test done)
+    all_done = False
     if len(groups) == 1:
         # Cholesky Lb = U^T U, then Lb^-1 = U^-1 U^-T (block diagonal, exactly symmetric)
         U, info = _dpotrf(Lb)
@@ -186,7 +188,7 @@ def stacked_task_space(
             Mk = np.zeros_like(Lb)
             for k, (a, b) in enumerate(bounds):
                 Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-            done = True
+            all_done = True
     else:
         # the same, group by group (a Cholesky of a block-diagonal matrix is block diagonal):
         # small blocks share one LAPACK call, a large block gets its own (fewer flops)
@@ -198,15 +200,13 @@ def stacked_task_space(
             if info == 0:
                 Mk[a:b, a:b] = Ui.dot(Ui.T)
             else:
-                if done is None:
-                    done = set()
                 for k in ks:
                     a2, b2 = bounds[k]
                     Mk[a2:b2, a2:b2], damped[k] = damped_spd_inverse(
                         Li[a2:b2, a2:b2].copy(), eps_rel
                     )
                     done.add(k)
-    if done is not True:
+    if not all_done:
         # per block: cond <= trace(Li_k) trace(Li_k^-1), as in damped_spd_inverse. All terms
         # are positive, so trace(Lb) trace(Mk) >= every block's product: one test suffices
         # unless it fails, then each block is tested on its own.
@@ -214,7 +214,7 @@ def stacked_task_space(
         dm = Mk.diagonal().tolist()
         if sum(dl) * sum(dm) * eps_rel >= 1.0:
             for k, (a, b) in enumerate(bounds):
-                if done is not None and k in done:
+                if k in done:
                     continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)

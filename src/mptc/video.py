@@ -29,7 +29,7 @@ class VideoRecorder:
 
     def __init__(
         self,
-        model: object,
+        model: Any,
         data: object,
         path: str | Path,
         *,

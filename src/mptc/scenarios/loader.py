@@ -12,7 +12,7 @@ import fnmatch
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +27,7 @@ from mptc.model import RobotModel
 from mptc.robots import load as load_robot
 from mptc.scenarios import schema as S
 from mptc.sim.events import (
+    Event,
     EventSchedule,
     ExternalWrench,
     ReferenceChange,
@@ -38,6 +39,10 @@ from mptc.stack import TaskStack, fully_coupled
 from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
 from mptc.tasks.dcm import DCMTask
 from mptc.walking import DCMPlan, WalkSchedule, plan_footsteps
+
+if TYPE_CHECKING:
+    from mptc.contacts import Contact
+    from mptc.sim.mujoco_sim import MujocoSimulator
 from mptc.walking.references import (
     FootOrientationReference,
     FootPositionReference,
@@ -177,7 +182,7 @@ def build(
     if kind == "pdplus":
         stack = fully_coupled(stack)
     task_names = {t.name for t in scenario.tasks}
-    events = []
+    events: list[Event] = []
     for i, ev in enumerate(scenario.events):
         if ev.name == without_event:
             continue
@@ -231,12 +236,13 @@ def build(
         raise
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "solver") from None
+    sim: PinocchioSimulator | MujocoSimulator
     try:
         if sim_spec.type == "mujoco":
             from mptc.sim.mujoco_sim import MujocoSimulator
 
             g = sim_spec.ground
-            ground = {
+            ground: dict[str, Any] = {
                 k: v
                 for k, v in (("ground_stiffness", g.stiffness), ("ground_damping", g.damping))
                 if v is not None
@@ -502,11 +508,11 @@ def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
     return np.array(pin.centerOfMass(model.model, model.model.createData(), q))
 
 
-def contacts_from(specs: list[S.ContactSpec], model: RobotModel, file: str) -> list:
+def contacts_from(specs: list[S.ContactSpec], model: RobotModel, file: str) -> list[Contact]:
     """Contact objects of the QP from their specs (typed errors name the contact key)."""
     from mptc.contacts import PointContact, SurfaceContact
 
-    out = []
+    out: list[Contact] = []
     for i, c in enumerate(specs):
         key = f"contacts[{i}]"
         try:
@@ -543,7 +549,7 @@ def _event(
     task_names: set[str],
     file: str,
     key: str,
-) -> object:
+) -> Event:
     if isinstance(ev, S.VelocityJumpSpec):
         if ev.task is not None:
             if ev.task not in task_names:
@@ -572,7 +578,15 @@ def _event(
             ref = vector_reference(
                 ev.reference, model.q_reference[qi], q0[qi], file, f"{key}.reference"
             )
-        else:
+        elif isinstance(spec, S.CoMTaskSpec):
+            ref = vector_reference(
+                ev.reference,
+                _com(model, model.q_reference),
+                _com(model, q0),
+                file,
+                f"{key}.reference",
+            )
+        elif isinstance(spec, S.CartesianTaskSpec):
             fid = model.frame_id(spec.frame)
             ref = vector_reference(
                 ev.reference,
@@ -580,6 +594,13 @@ def _event(
                 _placement(model, fid, q0).translation,
                 file,
                 f"{key}.reference",
+            )
+        else:
+            raise ScenarioError(
+                f"task {ev.task!r} is a {spec.type} task; reference changes apply to joint, "
+                "cartesian (position) and com tasks",
+                file,
+                f"{key}.task",
             )
         return ReferenceChange(ev.name, ev.at, ev.task, ref)
     if isinstance(ev, S.TorqueOffsetSpec):

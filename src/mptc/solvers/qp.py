@@ -115,12 +115,12 @@ class ContactQP:
         self._diag = slice(None, None, self.n_u + 1)  # the diagonal of a C-ordered H.ravel()
         # contact rows G u <= h: G (rebuilt when a contact returns another matrix), and the
         # daqp bound vectors [ub; h] / [lb; -inf] with h filled in place each tick
-        self._G_key: list[np.ndarray] | None = None
         self._G: np.ndarray | None = None
-        self._bupper: np.ndarray | None = None
-        self._blower: np.ndarray | None = None
-        self._sense: np.ndarray | None = None
-        self._cinfo: list[tuple] | None = None
+        self._G_key: list[np.ndarray] = []
+        # no contact rows until the first tick builds them
+        self._bupper, self._blower = self.ub.copy(), self.lb.copy()
+        self._sense = np.zeros(self.n_u, dtype=c_int)
+        self._cinfo: list[tuple] = []  # valid while _cinfo_src equals the contact list
         self._cinfo_src: list[Contact] = []
 
     def actuation(self, t: float) -> np.ndarray:
@@ -151,7 +151,7 @@ class ContactQP:
         """U = [S^T, L_1^T, ...]: the constant S^T block copied, the L_c^T columns filled."""
         m = self.model
         info = self._cinfo
-        if info is None or self._cinfo_src != self.contacts:
+        if self._cinfo_src != self.contacts:
             info = self._contact_info()
         U = self._U0.copy()
         pm, pd = m.model, m.data
@@ -170,10 +170,10 @@ class ContactQP:
         current h written into the bound buffers; the fully active contacts (for
         rigid-contact rows)."""
         info = self._cinfo
-        if info is None or self._cinfo_src != self.contacts:
+        if self._cinfo_src != self.contacts:
             info = self._contact_info()
         key = self._G_key
-        stale = key is None or len(key) != len(info)
+        stale = len(key) != len(info)
         full = []
         rows = []
         for k, (c, _, _, _, _, builtin) in enumerate(info):
@@ -204,7 +204,7 @@ class ContactQP:
 
     def _build_rows(self, blocks: list[np.ndarray]) -> None:
         n_ineq = sum(b.shape[0] for b in blocks)
-        G = np.zeros((n_ineq, self.n_u)) if blocks else None
+        G = np.zeros((n_ineq, self.n_u))
         r, i = 0, self.model.n_act
         for c, Gc in zip(self.contacts, blocks, strict=True):
             nr = Gc.shape[0]
@@ -216,7 +216,8 @@ class ContactQP:
         bu[: self.n_u] = self.ub
         bl = np.full(m, _DAQP_NO_LOWER)
         bl[: self.n_u] = self.lb
-        self._G, self._G_key, self._bupper, self._blower = G, list(blocks), bu, bl
+        self._G = G if blocks else None
+        self._G_key, self._bupper, self._blower = list(blocks), bu, bl
         self._sense = np.zeros(m, dtype=c_int)
 
     def solve(
@@ -279,7 +280,7 @@ class ContactQP:
         """daqp.solve on the arrays qpsolvers' daqp wrapper builds: simple bounds first."""
         bu, bl, sense = self._bupper, self._blower, self._sense
         A = G
-        if A_eq is not None:
+        if A_eq is not None and b_eq is not None:
             meq = A_eq.shape[0]
             A = A_eq if G is None else np.vstack((G, A_eq))
             bu = np.concatenate((bu, b_eq))

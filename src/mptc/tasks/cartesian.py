@@ -10,6 +10,8 @@ as eq. (13)-(19) assume.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 
@@ -34,7 +36,7 @@ class CartesianTask(Task):
         self,
         model: RobotModel,
         frame: str,
-        axes: list[str] | tuple[str, ...] = AXES,
+        axes: Sequence[str] = AXES,
         position: VectorReference | None = None,
         orientation: OrientationReference | None = None,
         name: str | None = None,

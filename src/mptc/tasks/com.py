@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from mptc.errors import TaskReferenceError
@@ -21,7 +23,7 @@ class CoMTask(Task):
         self,
         model: RobotModel,
         reference: VectorReference | None = None,
-        axes: list[str] | tuple[str, ...] = _AXES,
+        axes: Sequence[str] = _AXES,
         name: str = "com",
     ) -> None:
         bad = [a for a in axes if a not in _AXES]

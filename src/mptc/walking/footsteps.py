@@ -64,13 +64,13 @@ def _check_positive(context: str, name: str, value: object, unit: str) -> float:
     return out
 
 
-def _check_side(context: str, name: str, value: object) -> str:
-    if value not in SIDES:
-        raise _fail(context, name, value, "'left' or 'right'")
-    return str(value)
+def _check_side(context: str, name: str, value: object) -> Side:
+    if value == "left" or value == "right":
+        return value
+    raise _fail(context, name, value, "'left' or 'right'")
 
 
-def other_side(side: str) -> str:
+def other_side(side: str) -> Side:
     """The opposite foot: ``"left"`` <-> ``"right"``."""
     return "right" if side == "left" else "left"
 
@@ -151,12 +151,12 @@ def _pose3(context: str, name: str, value: object) -> tuple[float, float, float]
     return x, y, yaw
 
 
-def _foot_at(side: str, frame: tuple[float, float, float], offset: float) -> Footstep:
+def _foot_at(side: Side, frame: tuple[float, float, float], offset: float) -> Footstep:
     """Foot ``side`` at lateral ``offset`` [m] (local y) from the path frame (x, y, theta)."""
     x, y, th = frame
     return Footstep(
         side,
-        np.array([x - math.sin(th) * offset, y + math.cos(th) * offset, 0.0]),  # type: ignore[arg-type]
+        np.array([x - math.sin(th) * offset, y + math.cos(th) * offset, 0.0]),
         wrap_angle(th),
     )
 
@@ -242,9 +242,9 @@ def plan_footsteps(
     lat = _check_real(ctx, "lateral", lateral)
     if abs(lat) >= MAX_LATERAL:
         raise _fail(ctx, "lateral", lateral, f"|lateral| < {MAX_LATERAL} [m]")
-    leading = "left" if lat > 0 else "right" if lat < 0 else None
+    leading: Side | None = "left" if lat > 0 else "right" if lat < 0 else None
     if first_side is None:
-        first = leading or ("left" if turn_f > 0 else "right")
+        first: Side = leading or ("left" if turn_f > 0 else "right")
     else:
         first = _check_side(ctx, "first_side", first_side)
         if leading is not None and first != leading:
@@ -272,7 +272,7 @@ def plan_footsteps(
         "right": Footstep("right", np.array([right[0], right[1], 0.0]), right[2]),
     }
     steps = [start[first], start[other_side(first)]]
-    side = first
+    side: Side = first
     for _ in range(n):
         x, y, th = frame
         mid = th + 0.5 * dtheta
