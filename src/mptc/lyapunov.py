@@ -91,3 +91,20 @@ def actual_rate(terms: list[TaskTerms], qdd: np.ndarray, v: np.ndarray) -> float
         xdd_err = ev.xdd_ref - ev.J @ qdd - ev.Jdot @ v
         total += tt.entry.weight * (xd @ ts.Mk @ xdd_err + xd @ ts.Ck @ xd + ev.x_err @ law.K @ xd)
     return float(total)
+
+
+def actual_rate_stacked(st: StackedTerms, qdd: np.ndarray, v: np.ndarray) -> float:
+    """:func:`actual_rate` on the stacked rows of one tick (same value, a few numpy calls).
+
+    C_k xd_k = M_k y_k with the y of :class:`mptc.stack.StackedTerms` (only the diagonal
+    blocks of the stacked C act), and Mk is block diagonal, so every task's
+    xd_k^T (M_k xdd_err_k + C_k xd_k) + x_k^T K_k xd_k is a sum over its rows of one vector.
+    """
+    lay = st.layout
+    xd = st.xd_err
+    z = st.xdd_ref - st.J.dot(qdd)
+    z -= st.Jdot.dot(v)
+    z += st._y
+    dens = xd * st.ts.Mk.dot(z)
+    dens += st.x_err * lay.K.dot(xd)
+    return float(dens.dot(lay.psi_rows))

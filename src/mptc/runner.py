@@ -178,19 +178,25 @@ def log_tick(
     """Row ``row`` of the state and the Lyapunov analysis (eqs. 26-33) of one control tick;
     ``qdd`` are the simulated accelerations the actual Vdot is computed from."""
     ly = res.lyapunov  # type: ignore[attr-defined]
-    tasks = res.tasks  # type: ignore[attr-defined]
-    vdot = lyapunov.actual_rate(tasks, qdd, v)
+    tau = res.tau  # type: ignore[attr-defined]
+    st = getattr(res, "stacked_terms", None)
     log["t"][row] = t
     log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+    if st is not None:  # the same values from the stacked rows, in fewer numpy calls
+        vdot = lyapunov.actual_rate_stacked(st, qdd, v)
+        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))
+        log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
+    else:
+        tasks = res.tasks  # type: ignore[attr-defined]
+        vdot = lyapunov.actual_rate(tasks, qdd, v)
+        log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in tasks]
+        log["task_force_cmd_err"][row] = max(
+            float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks
+        )
     log["V_k"][row], log["V"][row] = ly.V_k, ly.V
     log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
     log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
     log["Vdot_real"][row] = vdot - ly.Vdot_cmd
-    log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in tasks]
-    tau = res.tau  # type: ignore[attr-defined]
-    log["task_force_cmd_err"][row] = max(
-        float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks
-    )
 
 
 def _leaves(task: object) -> list:

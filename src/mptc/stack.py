@@ -160,6 +160,7 @@ class _Layout:
         self.KD = np.hstack((self.K, self.D))
         self.zeros = np.zeros(n)
         self.psi = np.array([e.weight for e in entries])
+        self.psi_rows = S.dot(self.psi)  # psi_k on task k's rows
         self.fast = [
             type(e.task).evaluate is type(e.task)._fast_evaluate
             and type(e.task)._append_rows is not None
@@ -207,6 +208,7 @@ class _Layout:
             self.KD,
             self.zeros,
             self.psi,
+            self.psi_rows,
             self.pmask,
         ):
             arr.setflags(write=False)
@@ -321,12 +323,12 @@ class StackedTerms:
         # blocks of Ck = Mk Q T^T act: C_k xd_k = M_k y_k with y_k = Q_k (T_k^T xd_k), all
         # T_k^T xd_k in one product (column k: task k's rows of xd), so
         # Mk (Qv + xdd_ref) + C xd = Mk (Qv + xdd_ref + y) (Mk is block diagonal).
-        T = ts.T
         self._xs2 = xs2 = buf[: 2 * n]
+        T = ts.T
         self._Ttau_g = Ttau_g = T.dot(terms.tau_g)
         self._base = base = ts.Qv + xdd_ref
-        assert ts.Q is not None  # stacked_task_space always keeps Q
-        self._y = y = ts.Q.dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
+        self._y = y = ts.Q_dot(T.T.dot(lay.S * xd[:, None]))
+        y = self._y = y.ravel().take(lay.row_task_flat)
         if lay.all_passive:
             f = lay.KD.dot(xs2)
             f += Ttau_g

@@ -59,40 +59,70 @@ class StackedTaskSpace:
     * ``Mk`` is block diagonal: block k is the task's M_k (eq. 9), from one Cholesky solve
       of the block-diagonal Li, with the same conditioning test and damping as
       :func:`mptc.linalg.damped_spd_inverse` applied per block;
-    * ``Ck = Mk Q T^T`` with Q = J M^-1 C - Jdot (``Q``, the stacked Q_k of eq. 6) is the
-      full product: its diagonal blocks are the tasks' C_k (eq. 11). It is computed on first
-      access (the control tick itself only needs its diagonal blocks applied to a vector,
-      see :class:`mptc.stack.StackedTerms`) when ``Q`` is given instead of ``Ck``.
+    * ``Q = J M^-1 C - Jdot`` (the stacked Q_k of eq. 6) and ``Ck = Mk Q T^T`` (its diagonal
+      blocks are the tasks' C_k, eq. 11) are computed on first access: the control tick
+      only needs Q applied to a few vectors (:meth:`Q_dot`, see
+      :class:`mptc.stack.StackedTerms`).
 
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
 
-    __slots__ = ("JMinv", "Li", "Mk", "T", "Qv", "Q", "_Ck", "damped", "bounds")
+    __slots__ = (
+        "JMinv",
+        "Li",
+        "Mk",
+        "T",
+        "Qv",
+        "damped",
+        "bounds",
+        "_C",
+        "_Jdot",
+        "_Q",
+        "_Ck",
+    )
 
     def __init__(
         self,
         JMinv: np.ndarray,
         Li: np.ndarray,
         Mk: np.ndarray,
-        T: np.ndarray,
-        Qv: np.ndarray,
-        Ck: np.ndarray | None,
+        C: np.ndarray,
+        Jdot: np.ndarray,
+        v: np.ndarray,
         damped: list[bool],
         bounds: list[tuple[int, int]],
-        Q: np.ndarray | None = None,
     ) -> None:
-        if Ck is None and Q is None:
-            raise ValueError("StackedTaskSpace needs Ck or Q")
-        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self._Ck = JMinv, Li, Mk, T, Qv, Ck
-        self.Q = Q
+        self.JMinv, self.Li, self.Mk, self._C, self._Jdot = JMinv, Li, Mk, C, Jdot
         self.damped, self.bounds = damped, bounds
+        self.T = Mk.dot(JMinv)
+        self._Q: np.ndarray | None = None
+        self._Ck: np.ndarray | None = None
+        self.Qv = JMinv.dot(C.dot(v))
+        self.Qv -= Jdot.dot(v)  # eq. (6) applied to v
+
+    @property
+    def Q(self) -> np.ndarray:
+        """J M^-1 C - Jdot (eq. 6, all rows), computed once, on first access."""
+        Q = self._Q
+        if Q is None:
+            Q = self._Q = self.JMinv.dot(self._C)
+            Q -= self._Jdot
+        return Q
+
+    def Q_dot(self, Z: np.ndarray) -> np.ndarray:
+        """Q Z = J M^-1 (C Z) - Jdot Z (without forming Q when it has not been formed)."""
+        Q = self._Q
+        if Q is not None:
+            return Q.dot(Z)
+        out = self.JMinv.dot(self._C.dot(Z))
+        out -= self._Jdot.dot(Z)
+        return out
 
     @property
     def Ck(self) -> np.ndarray:
         """Mk Q T^T (n_T,all x n_T,all), computed once, on first access."""
         Ck = self._Ck
         if Ck is None:
-            assert self.Q is not None  # checked in __init__
             Ck = self._Ck = self.Mk.dot(self.Q).dot(self.T.T)
         return Ck
 
@@ -218,7 +248,4 @@ def stacked_task_space(
                     continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-    T = Mk.dot(JMinv)
-    G = JMinv.dot(C)
-    G -= Jdot  # Q_k = J M^-1 C - Jdot (eq. 6), all rows
-    return StackedTaskSpace(JMinv, Li, Mk, T, G.dot(v), None, damped, bounds, Q=G)
+    return StackedTaskSpace(JMinv, Li, Mk, C, Jdot, v, damped, bounds)

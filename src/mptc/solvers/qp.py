@@ -218,23 +218,30 @@ class ContactQP:
         bl[: self.n_u] = self.lb
         self._G = G if blocks else None
         self._G_key, self._bupper, self._blower = list(blocks), bu, bl
+
         self._sense = np.zeros(m, dtype=c_int)
 
     def solve(
         self, T: np.ndarray, f_des: np.ndarray, W: np.ndarray, terms: DynamicsTerms, t: float
     ) -> QPSolution:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
-        m = self.model
-        n_act, n_u = m.n_act, self.n_u
         U = self._actuation()
         Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         H = TuW.dot(Tu)
         H = H + H.T  # H = 0.5 (H + H^T): exactly symmetric
         H *= 0.5
-        H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         g = TuW.dot(f_des)
         np.negative(g, out=g)
+        return self._solve(H, g, U, terms, t)
+
+    def _solve(
+        self, H: np.ndarray, g: np.ndarray, U: np.ndarray, terms: DynamicsTerms, t: float
+    ) -> QPSolution:
+        """The QP with cost 0.5 u^T H u + g^T u (H regularised here) and the constraints."""
+        m = self.model
+        n_act, n_u = m.n_act, self.n_u
+        H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         G, full = self._contact_rows(t)
         A_eq = b_eq = None
         if self.rigid_contacts and full:

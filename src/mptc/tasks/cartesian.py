@@ -53,10 +53,13 @@ class CartesianTask(Task):
         self.rows = np.array([AXES.index(a) for a in self.axes], dtype=int)
         self.dim = len(self.rows)
         self._needs_rotation = bool((self.rows >= 3).any())
-        # fast-path layouts: "pose" (all six rows), "position" (x, y, z), or "rows" (any subset)
-        self._layout = (
-            "pose" if self.dim == 6 else "position" if self.rows.tolist() == [0, 1, 2] else "rows"
-        )
+        # fast-path layouts: "pose" (all six rows), "position" (x, y, z), "orientation"
+        # (rx, ry, rz), or "rows" (any other subset)
+        self._layout = {
+            (0, 1, 2, 3, 4, 5): "pose",
+            (0, 1, 2): "position",
+            (3, 4, 5): "orientation",
+        }.get(tuple(self.rows.tolist()), "rows")
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
         if self.position.size != 3:
@@ -126,20 +129,25 @@ class CartesianTask(Task):
             return
         ft = model.frame(self.frame_id)
         pl = ft.placement
-        p_ref, pd_ref, pdd_ref = self.position(t)
-        x_err.append(p_ref - pl.translation)
-        xd_ref.append(pd_ref)
-        xdd_ref.append(pdd_ref)
-        if layout == "pose":
+        if layout != "orientation":
+            p_ref, pd_ref, pdd_ref = self.position(t)
+            x_err.append(p_ref - pl.translation)
+            xd_ref.append(pd_ref)
+            xdd_ref.append(pdd_ref)
+        if layout != "position":
             R_ref, w_ref, wd_ref = self.orientation(t)
             x_err.append(pin.log3(R_ref.dot(pl.rotation.T)))
             xd_ref.append(w_ref)
             xdd_ref.append(wd_ref)
+        if layout == "pose":
             J.append(ft.J)
             Jdot.append(ft.Jdot)
-        else:
+        elif layout == "position":
             J.append(ft.J[:3])
             Jdot.append(ft.Jdot[:3])
+        else:
+            J.append(ft.J[3:])
+            Jdot.append(ft.Jdot[3:])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

@@ -48,7 +48,8 @@ class DCMTask(Task):
         self.last_dcm_error = np.zeros(3)
         self.last_dcm = np.zeros(3)
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+    def _command(self, model: RobotModel, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(c_dot, c_ddot_cmd) of the DCM law (module docstring); records the DCM and its error."""
         ct = centroidal(model)
         b = self.plan.b
         c, cd = ct.com, ct.Jcom.dot(model.v)
@@ -57,14 +58,41 @@ class DCMTask(Task):
         err = xi - xi_ref
         r_cmd = self.plan.vrp(t) + (1.0 + self.k_xi * b) * err
         self.last_dcm, self.last_dcm_error = xi, err
+        return cd, (c - r_cmd) / b**2
+
+    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+        cd, cdd = self._command(model, t)
+        ct = centroidal(model)
         return TaskEval(
             x_err=self._zero,
             xd_err=self._zero,
             xd_ref=cd,
-            xdd_ref=(c - r_cmd) / b**2,
+            xdd_ref=cdd,
             J=ct.Jcom,
             Jdot=ct.Jdot_com,
         )
+
+    _fast_evaluate = evaluate
+
+    def _append_rows(
+        self,
+        model: RobotModel,
+        t: float,
+        x_err: list,
+        xd_ref: list,
+        xdd_ref: list,
+        J: list,
+        Jdot: list,
+    ) -> None:
+        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task): the
+        stack's xd_err = c_dot - J_com v is zero up to round-off."""
+        cd, cdd = self._command(model, t)
+        ct = centroidal(model)
+        x_err.append(self._zero)
+        xd_ref.append(cd)
+        xdd_ref.append(cdd)
+        J.append(ct.Jcom)
+        Jdot.append(ct.Jdot_com)
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in "xyz"]

@@ -66,6 +66,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from mptc.walking.footsteps import _check_positive, _check_real, _fail
+from mptc.walking.poly import PolyTriple
 from mptc.walking.schedule import WalkSchedule
 
 GRAVITY = 9.81  # [m/s^2]
@@ -110,22 +111,19 @@ class _PolySegment:
 
     def __init__(self, t0: float, t1: float, coeffs: np.ndarray, b: float, x0: np.ndarray) -> None:
         self.t0, self.t1, self.b = t0, t1, b
-        self.p = [coeffs, P.polyder(coeffs, 1), P.polyder(coeffs, 2)]
+        self.p = PolyTriple(coeffs)
         q = _particular(coeffs, b)
-        self.q = [q, P.polyder(q, 1), P.polyder(q, 2)]
+        self.q = PolyTriple(q)
         self.C = x0 - q[0]
 
     def dcm(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return tuple(P.polyval(tau, c) for c in self.p)  # type: ignore[return-value]
+        return self.p(tau)
 
     def com(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         b = self.b
         f = math.exp(-tau / b) * self.C
-        return (
-            P.polyval(tau, self.q[0]) + f,
-            P.polyval(tau, self.q[1]) - f / b,
-            P.polyval(tau, self.q[2]) + f / b**2,
-        )
+        q, dq, ddq = self.q(tau)
+        return q + f, dq - f / b, ddq + f / b**2
 
 
 def _deriv_row(degree: int, order: int, tau: float) -> np.ndarray:
@@ -307,6 +305,7 @@ class DCMPlan:
             x = self._segments[-1].com(self._segments[-1].t1 - self._segments[-1].t0)[0]
         self._starts = [s.t0 for s in self._segments]
         self._after = _ExpSegment(schedule.duration, math.inf, self.dcm_final, np.zeros(3), b, x)
+        self._last: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def _com_end_row(
         self, degree: int, T: float, x_start: np.ndarray
@@ -346,10 +345,15 @@ class DCMPlan:
         return seg, t - seg.t0
 
     def _dcm3(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        last = self._last  # a control tick asks for dcm and vrp at the same t
+        if last is not None and last[0] == t:
+            return last[1]
         seg, tau = self._segment(t)
-        if seg is None:
-            return self.dcm_init.copy(), np.zeros(3), np.zeros(3)
-        return seg.dcm(tau)
+        out = (self.dcm_init.copy(), np.zeros(3), np.zeros(3)) if seg is None else seg.dcm(tau)
+        for a in out:
+            a.setflags(write=False)  # shared by the callers of one t
+        self._last = (t, out)
+        return out
 
     def dcm(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """DCM reference at ``t`` [s]: ``(xi [m], xi_dot [m/s])``, each (3,)."""

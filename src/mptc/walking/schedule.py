@@ -152,6 +152,7 @@ class WalkSchedule:
             self._phases.append(("double", j + 1, t, t + d))
             t += d
         self._starts = [p[2] for p in self._phases]
+        self._last_phase: tuple[float, Phase] | None = None
         self.duration: float = t
         """Total duration of the walk [s]."""
 
@@ -171,12 +172,17 @@ class WalkSchedule:
 
     def phase(self, t: float) -> Phase:
         """Phase at time ``t`` [s]: ``(kind, index, s)`` with ``s`` in [0, 1]."""
+        last = self._last_phase  # asked several times per control tick
+        if last is not None and last[0] == t:
+            return last[1]
         t = _check_real("WalkSchedule.phase", "t", t)
         if t >= self.duration:
-            return Phase("double", self.n_steps, 1.0)
-        kind, k, t0, t1 = self._phases[self._locate(t)]
-        s = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
-        return Phase(kind, k, s)
+            ph = Phase("double", self.n_steps, 1.0)
+        else:
+            kind, k, t0, t1 = self._phases[self._locate(t)]
+            ph = Phase(kind, k, min(max((t - t0) / (t1 - t0), 0.0), 1.0))
+        self._last_phase = (t, ph)
+        return ph
 
     def phase_interval(self, kind: PhaseKind, index: int) -> tuple[float, float]:
         """``(t_start, t_end)`` [s] of ``DS_index`` (kind "double") or ``SS_index`` ("single")."""

@@ -32,6 +32,7 @@ from mptc.walking.footsteps import (
     rot_z,
     wrap_angle,
 )
+from mptc.walking.poly import PolyTriple
 
 #: Coefficients of the minimum-jerk blend sigma(s) = 10 s^3 - 15 s^4 + 6 s^5 (ascending powers).
 MIN_JERK = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
@@ -99,9 +100,9 @@ class SwingTrajectory:
         a = 64.0 * (self.apex_z - 0.5 * (z0 + z1)) - 0.5 * b  # z(1/2) = apex_z
         bump = P.polymul(_BUMP, [a, b])
         coeffs[: len(bump), 2] += bump
-        self._pos = [coeffs, P.polyder(coeffs, 1), P.polyder(coeffs, 2)]
+        self._pos = PolyTriple(coeffs)
         self.delta_yaw = wrap_angle(self.yaw1 - self.yaw0)
-        self._sig = [MIN_JERK, P.polyder(MIN_JERK, 1), P.polyder(MIN_JERK, 2)]
+        self._sig = PolyTriple(MIN_JERK)
 
     @classmethod
     def from_footsteps(
@@ -141,24 +142,21 @@ class SwingTrajectory:
     def position(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]: ``(p [m], pd [m/s], pdd [m/s^2])``."""
         s, inside = self._s(t)
-        p = P.polyval(s, self._pos[0])
+        p, dp, ddp = self._pos(s)
         if not inside:
             return p, np.zeros(3), np.zeros(3)
         T = self.duration
-        return p, P.polyval(s, self._pos[1]) / T, P.polyval(s, self._pos[2]) / T**2
+        return p, dp / T, ddp / T**2
 
     def yaw(self, t: float) -> tuple[float, float, float]:
         """Yaw, yaw rate and yaw acceleration at ``t`` [s]: ``(psi [rad], [rad/s], [rad/s^2])``."""
         s, inside = self._s(t)
-        psi = self.yaw0 + self.delta_yaw * float(P.polyval(s, self._sig[0]))
+        sig, dsig, ddsig = self._sig.scalars(s)
+        psi = self.yaw0 + self.delta_yaw * sig
         if not inside:
             return psi, 0.0, 0.0
         T = self.duration
-        return (
-            psi,
-            self.delta_yaw * float(P.polyval(s, self._sig[1])) / T,
-            self.delta_yaw * float(P.polyval(s, self._sig[2])) / T**2,
-        )
+        return psi, self.delta_yaw * dsig / T, self.delta_yaw * ddsig / T**2
 
     def orientation(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sole orientation at ``t`` [s]: ``(R (3x3), omega [rad/s], omega_dot [rad/s^2])``.
