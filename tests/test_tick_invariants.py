@@ -53,6 +53,22 @@ def test_lazy_lyapunov_equals_per_task_formula(robot, rng, weighting):
             assert_rel_close(a, b, ID_RTOL, scale=scale, what="stacked vs per-task Lyapunov")
 
 
+def test_stacked_actual_rate_equals_per_task_formula(robot, rng):
+    """The logged Vdot (lyapunov.actual_rate_stacked) equals the per-task formula, also with
+    an ID task in the stack (its rows enter with the task's impedance, as in actual_rate)."""
+    from mptc import IDLaw
+
+    stack = _stack(robot)
+    stack.add(JointTask(robot, robot.joint_names[-2:], name="id_rows"), IDLaw(50.0, 5.0), 0.3)
+    ctrl = Controller(stack)
+    for q, v in random_states(robot, rng, 3):
+        res = ctrl.compute(q, v, 0.1)
+        qdd = rng.standard_normal(robot.nv)
+        ref = lyapunov.actual_rate(res.tasks, qdd, v)
+        got = lyapunov.actual_rate_stacked(res.stacked_terms, qdd, v)
+        assert_rel_close(got, ref, ID_RTOL, scale=max(abs(ref), 1.0), what="stacked Vdot")
+
+
 def test_results_of_earlier_ticks_stay_valid(robot, rng):
     """Keep a result, run more ticks, then read its lazy fields: they are of its own tick."""
     ctrl = Controller(_stack(robot))

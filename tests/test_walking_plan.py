@@ -541,3 +541,23 @@ def test_swing_rejects_bad_parameters() -> None:
     a, b = _straight(2)[:2]
     with pytest.raises(ConfigurationError, match="'target.side'"):
         SwingTrajectory.from_footsteps(a, b, 0.0, T_SS)
+
+
+def test_poly_triple_equals_numpy_polyval_and_derivatives() -> None:
+    """PolyTriple (the walking references' evaluator): value and two derivatives of vector
+    and scalar polynomials, as numpy.polynomial gives them."""
+    from numpy.polynomial import polynomial as P
+
+    from mptc.walking.poly import PolyTriple
+
+    rng = np.random.default_rng(3)
+    for coeffs in (rng.standard_normal((8, 3)), rng.standard_normal((2, 3)), np.array([0.5])):
+        pt = PolyTriple(coeffs)
+        for s in (0.0, 0.37, 1.0, -1.5):
+            got = pt(s)
+            want = [
+                P.polyval(s, P.polyder(coeffs, k)) if len(coeffs) > k else 0.0 for k in range(3)
+            ]
+            for g, w in zip(got, want, strict=True):
+                assert np.allclose(np.ravel(g), np.ravel(w) * np.ones(np.size(g)), atol=1e-12)
+    assert PolyTriple(np.array([1.0, 2.0, 3.0])).scalars(2.0) == (17.0, 14.0, 6.0)
