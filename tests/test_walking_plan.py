@@ -561,3 +561,21 @@ def test_poly_triple_equals_numpy_polyval_and_derivatives() -> None:
             for g, w in zip(got, want, strict=True):
                 assert np.allclose(np.ravel(g), np.ravel(w) * np.ones(np.size(g)), atol=1e-12)
     assert PolyTriple(np.array([1.0, 2.0, 3.0])).scalars(2.0) == (17.0, 14.0, 6.0)
+
+
+def test_foothold_is_the_last_touchdown_of_that_foot() -> None:
+    """WalkSchedule.foothold by bisection equals the definition: the footstep reached by the
+    last step of that foot that touched down at or before t (its start one otherwise)."""
+    from mptc.walking import WalkSchedule, plan_footsteps
+
+    sched = WalkSchedule(plan_footsteps(5, 0.2, 0.18), t_ss=0.8, t_ds=0.12)
+    steps = sched.footsteps
+    for t in np.linspace(-0.5, sched.duration + 0.5, 301):
+        for side in ("left", "right"):
+            i = 0 if steps[0].side == side else 1
+            while i + 2 < len(steps) and sched.step_times(i)[1] <= t:
+                i += 2
+            assert sched.foothold(side, float(t)) is steps[i]
+    # exactly at a touch-down the foot is on its new foothold
+    t_touch = sched.step_times(0)[1]
+    assert sched.foothold(steps[0].side, t_touch) is steps[2]

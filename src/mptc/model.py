@@ -328,7 +328,8 @@ class RobotModel:
         return q, v
 
     def _check_quaternion(self, q: np.ndarray) -> None:
-        n = np.linalg.norm(q[3:7])
+        x, y, z, w = q[3:7].tolist()
+        n = math.sqrt(x * x + y * y + z * z + w * w)
         if abs(n - 1.0) > 1e-3:
             raise StateError(
                 f"{self.name}: base quaternion q[3:7] (x, y, z, w) must be unit, has norm {n:.6f}"
@@ -408,12 +409,13 @@ class CentroidalTerms:
 
     def __init__(self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
         pin.computeCentroidalMapTimeVariation(model, data, q, v)
-        self.mass = float(pin.computeTotalMass(model))
-        self.Ag = np.array(data.Ag)
-        self.dAg = np.array(data.dAg)
-        self.com = np.array(data.com[0])  # set by dccrba
-        self.Jcom = self.Ag[:3] / self.mass
-        self.Jdot_com = self.dAg[:3] / self.mass
+        self.mass = pin.computeTotalMass(model)
+        self.Ag = data.Ag.copy()
+        self.dAg = data.dAg.copy()
+        self.com = data.com[0].copy()  # set by dccrba
+        inv_m = 1.0 / self.mass
+        self.Jcom = self.Ag[:3] * inv_m
+        self.Jdot_com = self.dAg[:3] * inv_m
 
 
 def centroidal(robot: RobotModel) -> CentroidalTerms:

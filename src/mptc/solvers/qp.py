@@ -228,11 +228,12 @@ class ContactQP:
         U = self._actuation()
         Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
+        # the cost doubled (same minimiser, one product fewer): 2 H = H + H^T, exactly
+        # symmetric, and 2 g; the relative regularisation is scale free
         H = TuW.dot(Tu)
-        H = H + H.T  # H = 0.5 (H + H^T): exactly symmetric
-        H *= 0.5
+        H += H.T
         g = TuW.dot(f_des)
-        np.negative(g, out=g)
+        g *= -2.0
         return self._solve(H, g, U, terms, t)
 
     def _solve(

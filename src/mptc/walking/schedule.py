@@ -154,6 +154,13 @@ class WalkSchedule:
         self._starts = [p[2] for p in self._phases]
         self._last_phase: tuple[float, Phase] | None = None
         self.duration: float = t
+        # per side: the touch-down times of its steps (increasing) and its footstep indices,
+        # so foothold() is a bisection
+        self._touchdowns: dict[str, tuple[list[float], list[int]]] = {}
+        for first in (0, 1):
+            idx = list(range(first, len(steps), 2))
+            touch = [self._phases[2 * i + 1][3] for i in idx if i + 2 < len(steps)]
+            self._touchdowns[steps[first].side] = (touch, idx)
         """Total duration of the walk [s]."""
 
     # ------------------------------------------------------------------ phases
@@ -230,10 +237,8 @@ class WalkSchedule:
         """
         side = _check_side("WalkSchedule.foothold", "side", side)
         t = _check_real("WalkSchedule.foothold", "t", t)
-        i = 0 if self.footsteps[0].side == side else 1
-        while i + 2 < len(self.footsteps) and self.step_times(i)[1] <= t:
-            i += 2
-        return self.footsteps[i]
+        touch, idx = self._touchdowns[side]
+        return self.footsteps[idx[bisect.bisect_right(touch, t)]]
 
     def stance_foot_pose(self, side: str, t: float) -> tuple[np.ndarray, float]:
         """Pose of foot ``side`` on the ground at ``t`` [s]: ``(position [m] (3,), yaw [rad])``.
