@@ -366,3 +366,16 @@ def test_actuation_columns_are_the_contact_generators(talos, rng):
     assert np.array_equal(U[6:, : talos.n_act], np.eye(talos.n_act))
     L = np.vstack([c.generator(talos) for c in contacts])
     assert np.abs(U[:, talos.n_act :] - L.T).max() < 1e-12 * max(1.0, np.abs(L).max())
+
+
+def test_piecewise_linear_activation_equals_numpy_interp():
+    """The walking contact schedule's activation profile (mptc.contacts.PiecewiseLinear)
+    is numpy.interp for scalar t, and rejects knots that do not increase."""
+    from mptc.contacts import PiecewiseLinear
+
+    knots, vals = [0.0, 0.5, 0.55, 1.3, 1.35, 4.0], [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]
+    f = PiecewiseLinear(knots, vals)
+    for t in np.linspace(-1.0, 5.0, 1201):
+        assert abs(f(float(t)) - np.interp(t, knots, vals)) < 1e-12
+    with pytest.raises(ConfigurationError):
+        PiecewiseLinear([0.0, 0.0], [1.0, 1.0])

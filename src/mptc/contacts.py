@@ -14,10 +14,36 @@ forced to zero. Ramping s (``ramp_to``) activates or releases a contact without 
 
 from __future__ import annotations
 
+import bisect
+from collections.abc import Callable, Sequence
+
 import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+
+
+class PiecewiseLinear:
+    """s(t) linear between knots (t_i, s_i), constant outside them (as ``numpy.interp`` for
+    one scalar t, without its array conversions: it is evaluated every control tick)."""
+
+    def __init__(self, knots: Sequence[float], values: Sequence[float]) -> None:
+        t, v = [float(x) for x in knots], [float(x) for x in values]
+        if not t or len(t) != len(v) or any(b <= a for a, b in zip(t, t[1:], strict=False)):
+            raise ConfigurationError(
+                "PiecewiseLinear needs equally many knots and values, knots strictly increasing"
+            )
+        self.knots, self.values = t, v
+
+    def __call__(self, t: float) -> float:
+        tk, vk = self.knots, self.values
+        i = bisect.bisect_right(tk, t)
+        if i == 0:
+            return vk[0]
+        if i == len(tk):
+            return vk[-1]
+        t0, t1 = tk[i - 1], tk[i]
+        return vk[i - 1] + (vk[i] - vk[i - 1]) * (t - t0) / (t1 - t0)
 
 
 class Contact:
@@ -44,8 +70,9 @@ class Contact:
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
         self.f_ramp: float | None = None  # set by the QP to the robot weight when None
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
-        #: optional activation schedule s(t) (e.g. a walking contact schedule); replaces ramps
-        self.schedule = None
+        #: optional activation schedule s(t) (e.g. a walking contact schedule, see
+        #: :class:`PiecewiseLinear`); replaces ramps
+        self.schedule: Callable[[float], float] | None = None
 
     # ------------------------------------------------------------------ activation
     def ramp_to(self, target: float, t0: float, duration: float) -> None:

@@ -484,6 +484,8 @@ class Walk:
         """Let the contacts on the feet follow the schedule (ramped release / activation):
         the schedule's activation is piecewise linear, so it is tabulated once and read with
         an interpolation each tick."""
+        from mptc.contacts import PiecewiseLinear
+
         ramp = self.spec.contact_ramp
         windows = self.schedule.ramp_windows(ramp)
         for c in contacts:
@@ -500,8 +502,7 @@ class Walk:
                     for w in windows:
                         if w.side == side and abs(x - w.t_end) < 1e-12:
                             vals[k] = w.target
-                tk, tv = np.array(knots), np.array(vals)
-                c.schedule = lambda t, tk=tk, tv=tv: float(np.interp(t, tk, tv))
+                c.schedule = PiecewiseLinear(knots, vals)
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
