@@ -70,7 +70,7 @@ class FootOrientationReference(OrientationReference):
         out = (
             traj.yaw(t)
             if traj is not None
-            else (self.plan.schedule.stance_foot_pose(self.plan.side, t)[1], 0.0, 0.0)
+            else (self.plan.schedule.foothold(self.plan.side, t).yaw, 0.0, 0.0)
         )
         self._last = (t, out)
         return out
