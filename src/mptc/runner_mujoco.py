@@ -116,16 +116,15 @@ def simulate_mujoco(built, progress: bool = True, label: str = "", on_tick=None)
             log["com_ref"][row] = com_task.reference(t)[0]
         meas = sim.contact_wrenches(frames)
         for k, c in enumerate(contacts):
-            R = model.frame(c.frame_id).placement.rotation
-            w_world = meas[c.frame]
-            w_local = np.concatenate((R.T.dot(w_world[:3]), R.T.dot(w_world[3:])))
-            log["wrench_meas"][row, k] = w_local
+            pl = model.frame(c.frame_id).placement
+            Rt, w_world = pl.rotation.T, meas[c.frame]
+            w_local = log["wrench_meas"][row, k]  # written in place: contact-frame axes
+            w_local[:3] = Rt.dot(w_world[:3])
+            w_local[3:] = Rt.dot(w_world[3:])
             fz = w_local[2]
             log["cop_meas"][row, k] = (-w_local[4] / fz, w_local[3] / fz) if fz > 1.0 else np.nan
-            w_cmd = np.zeros(6)
-            w_cmd[: c.dim] = res.wrenches[k]
-            log["wrench_cmd"][row, k] = w_cmd
-            log["contact_pos"][row, k] = model.frame(c.frame_id).placement.translation
+            log["wrench_cmd"][row, k, : c.dim] = res.wrenches[k]  # the rest stays zero
+            log["contact_pos"][row, k] = pl.translation
             log["activation"][row, k] = c.activation(t)
         if walk is not None:
             for j, side in enumerate(("left", "right")):
