@@ -379,3 +379,32 @@ def test_piecewise_linear_activation_equals_numpy_interp():
         assert abs(f(float(t)) - np.interp(t, knots, vals)) < 1e-12
     with pytest.raises(ConfigurationError):
         PiecewiseLinear([0.0, 0.0], [1.0, 1.0])
+
+
+def test_warm_start_gives_the_cold_solutions_in_fewer_iterations(talos, rng):
+    """warm_start=True starts daqp from the previous tick's active set: along a sequence of
+    nearby states it returns the cold-start solutions, with fewer daqp iterations."""
+    warm = QPController(_talos_stack(talos), _contacts(talos), warm_start=True)
+    cold = QPController(_talos_stack(talos), _contacts(talos))
+    iters = {"warm": [], "cold": []}
+    for name, ctrl in (("warm", warm), ("cold", cold)):
+        solve = ctrl.qp._daqp_solve
+
+        def counted(*a, solve=solve, out=iters[name]):
+            r = solve(*a)
+            out.append(r[3]["iterations"])
+            return r
+
+        ctrl.qp._daqp_solve = counted
+    q0, v0 = _talos_state(talos, rng, 0.03, 0.3)
+    dv = 0.02 * rng.standard_normal(talos.nv)
+    for i in range(8):
+        q = pin.integrate(talos.model, q0, 1e-3 * i * v0)
+        v = v0 + i * dv
+        a, b = warm.compute(q, v, 0.001 * i), cold.compute(q, v, 0.001 * i)
+        assert a.status == b.status == "ok"
+        ua = np.concatenate([a.tau_j, *a.wrenches])
+        ub = np.concatenate([b.tau_j, *b.wrenches])
+        assert _rel(ua, ub) < 1e-6
+    assert warm.qp.warm_start and warm.qp._sense.any()  # an active set is carried over
+    assert sum(iters["warm"][1:]) < sum(iters["cold"][1:])

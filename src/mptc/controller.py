@@ -178,6 +178,7 @@ class QPController:
         torque_limits: np.ndarray | None = None,
         rigid_contacts: bool = False,
         eps: float = 1e-9,
+        warm_start: bool = False,
     ) -> None:
         from mptc.solvers.qp import ContactQP
 
@@ -190,6 +191,7 @@ class QPController:
             torque_limits=torque_limits,
             rigid_contacts=rigid_contacts,
             eps=eps,
+            warm_start=warm_start,
         )
 
     @property

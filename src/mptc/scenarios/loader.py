@@ -225,6 +225,7 @@ def build(
                 backend=scenario.solver.backend,
                 torque_limits=None if scenario.solver.torque_limits else np.full(model.n_act, 1e9),
                 rigid_contacts=scenario.solver.rigid_contacts,
+                warm_start=scenario.solver.warm_start,
             )
         else:
             if contacts:

@@ -154,6 +154,9 @@ class SolverSpec(Strict):
         False, description="add J_c qdd + Jdot_c v = 0 for active contacts"
     )
     torque_limits: bool = Field(True, description="use the model's effort limits")
+    warm_start: bool = Field(
+        False, description="start daqp from the previous tick's active set (fewer iterations)"
+    )
 
 
 class VelocityJumpSpec(Strict):

@@ -16,6 +16,10 @@ Solvers: ``daqp`` (default, dual active set; fastest here) or ``proxqp`` (throug
 ``qpsolvers``). The default backend calls ``daqp.solve`` directly with exactly the arrays
 ``qpsolvers`` would pass it (the torque limits as simple bounds, then the contact rows, then
 any rigid-contact equality rows), which gives the same solution without its per-call overhead.
+``warm_start=True`` starts daqp from the previous tick's active set (retried cold if that
+fails): it cuts the iterations (walking: median 7 -> 1) but not the time, which daqp's setup
+dominates -- measured ~5-15 us *slower* per tick inside the closed loop here, so it is off
+by default.
 When the solver fails, the previous successful command is held (or zero torques if there is
 none), the result's ``status`` says so and the run counts it -- never NaN.
 
@@ -43,6 +47,8 @@ BACKENDS = ("daqp", "proxqp")
 
 #: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
 _DAQP_NO_LOWER = -1e30
+#: daqp's constraint ``sense`` flags: active (a warm start) and, with it, at the lower bound
+_DAQP_ACTIVE, _DAQP_LOWER = 1, 2
 
 _BUILTIN_CONSTRAINTS = (SurfaceContact.constraints, PointContact.constraints)
 _LOCAL = pin.ReferenceFrame.LOCAL
@@ -72,6 +78,7 @@ class ContactQP:
         torque_limits: np.ndarray | None = None,
         rigid_contacts: bool = False,
         eps: float = 1e-9,
+        warm_start: bool = False,
     ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
@@ -104,6 +111,7 @@ class ContactQP:
         self._last: np.ndarray | None = None
         self.failures = 0
         self._direct_daqp = backend == "daqp"
+        self.warm_start = bool(warm_start)  # daqp only (module docstring)
         if self._direct_daqp:
             import daqp
 
@@ -250,7 +258,9 @@ class ContactQP:
         u = None
         try:
             if self._direct_daqp:
-                if A_eq is None and G is not None:
+                if A_eq is None and G is not None and self.warm_start:
+                    u = self._solve_daqp_warm(H, g, G)
+                elif A_eq is None and G is not None:
                     x, _, exitflag, _ = self._daqp_solve(
                         H, g, G, self._bupper, self._blower, self._sense
                     )
@@ -276,6 +286,24 @@ class ContactQP:
             self._last = u.copy()
         wrenches = [u[i : i + k] for _, _, k, i, _, _ in self._cinfo]
         return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
+
+    def _solve_daqp_warm(self, H: np.ndarray, g: np.ndarray, G: np.ndarray) -> np.ndarray | None:
+        """daqp.solve warm-started with the previous tick's active set (``sense`` flags
+        ACTIVE, and LOWER for a lower bound, from the signs of the multipliers), retried cold
+        if that fails; the new active set is kept for the next tick."""
+        sense = self._sense
+        x, _, exitflag, info = self._daqp_solve(H, g, G, self._bupper, self._blower, sense)
+        if exitflag <= 0 and sense.any():
+            sense.fill(0)
+            x, _, exitflag, info = self._daqp_solve(H, g, G, self._bupper, self._blower, sense)
+        if exitflag <= 0:
+            sense.fill(0)
+            return None
+        lam = info["lam"]
+        sense.fill(0)
+        sense[lam > 0.0] = _DAQP_ACTIVE
+        sense[lam < 0.0] = _DAQP_ACTIVE | _DAQP_LOWER
+        return x
 
     def _solve_daqp(
         self,
