@@ -56,3 +56,28 @@ def test_tabulated_contact_activation_equals_the_schedule():
             assert (
                 abs(c.activation(t) - built.walk.schedule.contact_activation(side, t, ramp)) < 1e-12
             )
+
+
+def test_walking_contacts_are_exactly_active_in_stance_and_released_in_the_air():
+    """The tabulated contact activation of a walk is exactly 1 on the ground and exactly 0
+    in the air (a value just below 1 would cap the stance foot's normal force at s f_ramp,
+    about the robot's weight, instead of f_max), and follows the schedule's ramps."""
+    sc, f = loader.load("talos-walk", ["walking.steps=4"])
+    b = loader.build(sc, f)
+    w = b.walk
+    ramp, dt = w.spec.contact_ramp, b.simulator.dt
+    for c in b.controller.qp.contacts:
+        side = next(s for s, fr in w.frames.items() if fr == c.frame)
+        values = []
+        for i in range(int(w.schedule.duration / dt) + 200):
+            t = i * dt
+            s, ref = c.activation(t), w.schedule.contact_activation(side, t, ramp)
+            assert abs(s - ref) < 1e-12, (side, t)
+            values.append(s)
+            kind = w.schedule.phase(t).kind
+            if kind == "single" and w.schedule.swing(t).side == side:
+                assert s == 0.0 or abs(t - w.schedule.step_times(w.schedule.phase(t).k)[0]) < 1e-9
+        values = np.array(values)
+        inside = (values > 0.0) & (values < 1.0)
+        assert (values == 1.0).mean() > 0.5  # stance ticks are exactly 1
+        assert inside.sum() <= 2 * 4 * round(ramp / dt) + 4  # only the ramps are in between

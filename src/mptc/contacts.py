@@ -23,6 +23,17 @@ from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
 
 
+def snap_activation(s: float) -> float:
+    """An activation within round-off (1e-12) of 0 or 1 made exact. A contact counts as fully
+    active (f_z up to f_max rather than s f_ramp, see the module docstring) only at exactly
+    1, and a ramp formula or an interpolation evaluated at a ramp's start gives 1 - 1e-16."""
+    if s > 1.0 - 1e-12:
+        return 1.0
+    if s < 1e-12:
+        return 0.0
+    return s
+
+
 class PiecewiseLinear:
     """s(t) linear between knots (t_i, s_i), constant outside them (as ``numpy.interp`` for
     one scalar t, without its array conversions: it is evaluated every control tick)."""
@@ -86,13 +97,13 @@ class Contact:
     def activation(self, t: float) -> float:
         """Activation s(t) in [0, 1]: from ``schedule`` if set, else from the last ramp."""
         if self.schedule is not None:
-            return float(self.schedule(t))
+            return snap_activation(float(self.schedule(t)))
         t0, s0, s1, d = self._ramp
         if d <= 0.0 or t >= t0 + d:
             return s1 if t >= t0 else s0
         if t <= t0:
             return s0
-        return s0 + (s1 - s0) * (t - t0) / d
+        return snap_activation(s0 + (s1 - s0) * (t - t0) / d)
 
     # ------------------------------------------------------------------ maps
     def generator(self, model: RobotModel) -> np.ndarray:

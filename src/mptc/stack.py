@@ -327,8 +327,8 @@ class StackedTerms:
         T = ts.T
         self._Ttau_g = Ttau_g = T.dot(terms.tau_g)
         self._base = base = ts.Qv + xdd_ref
-        self._y = y = ts.Q_dot(T.T.dot(lay.S * xd[:, None]))
-        y = self._y = y.ravel().take(lay.row_task_flat)
+        y = ts.Q_dot(T.T.dot(lay.S * xd[:, None])).ravel().take(lay.row_task_flat)
+        self._y = y
         if lay.all_passive:
             f = lay.KD.dot(xs2)
             f += Ttau_g

@@ -21,7 +21,7 @@ from pydantic import ValidationError
 
 from mptc import references as refs
 from mptc.controller import Controller
-from mptc.errors import MptcError, ScenarioError, UnknownJointError
+from mptc.errors import ConfigurationError, MptcError, ScenarioError, UnknownJointError
 from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.robots import load as load_robot
@@ -493,16 +493,23 @@ class Walk:
             for side, frame in self.frames.items():
                 if c.frame != frame:
                     continue
-                knots = sorted(
-                    {0.0, self.schedule.duration}
-                    | {x for w in windows if w.side == side for x in (w.t_start, w.t_end)}
-                )
-                vals = [self.schedule.contact_activation(side, x, ramp) for x in knots]
-                # the activation just before a ramp's end equals its target (linear ramps)
-                for k, x in enumerate(knots):
-                    for w in windows:
-                        if w.side == side and abs(x - w.t_end) < 1e-12:
-                            vals[k] = w.target
+                # knots straight from the ramp windows, with exact values: 1 on the ground,
+                # 0 in the air (evaluating the ramp formula at a window's start gives
+                # 1 - 1e-16, and an activation below 1 caps f_z at s f_ramp instead of f_max)
+                knots, vals = [0.0], [1.0]  # both feet on the ground at the start
+                for w in sorted((w for w in windows if w.side == side), key=lambda w: w.t_start):
+                    for x, val in ((w.t_start, 1.0 - w.target), (w.t_end, w.target)):
+                        if x > knots[-1]:
+                            knots.append(x)
+                            vals.append(val)
+                        elif val != vals[-1]:
+                            raise ConfigurationError(
+                                f"contact ramps of the {side} foot overlap at t = {x} s; "
+                                "use a shorter walking.contact_ramp"
+                            )
+                if self.schedule.duration > knots[-1]:
+                    knots.append(self.schedule.duration)
+                    vals.append(vals[-1])
                 c.schedule = PiecewiseLinear(knots, vals)
 
 

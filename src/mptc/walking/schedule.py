@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
+from mptc.contacts import snap_activation
 from mptc.walking.footsteps import Footstep, _check_positive, _check_real, _check_side, _fail
 
 if TYPE_CHECKING:
@@ -301,11 +302,11 @@ class WalkSchedule:
                 continue
             t_lift, t_touch = self.step_times(j)
             if t_lift - r <= t < t_lift:
-                return (t_lift - t) / r
+                return snap_activation((t_lift - t) / r)
             if t_lift <= t < t_touch:
                 return 0.0
             if t_touch <= t < t_touch + r:
-                return (t - t_touch) / r
+                return snap_activation((t - t_touch) / r)
         return 1.0
 
     # ------------------------------------------------------------------ swing trajectories
