@@ -258,13 +258,8 @@ class ContactQP:
         u = None
         try:
             if self._direct_daqp:
-                if A_eq is None and G is not None and self.warm_start:
-                    u = self._solve_daqp_warm(H, g, G)
-                elif A_eq is None and G is not None:
-                    x, _, exitflag, _ = self._daqp_solve(
-                        H, g, G, self._bupper, self._blower, self._sense
-                    )
-                    u = x if exitflag > 0 else None
+                if A_eq is None and G is not None:
+                    u = self._solve_daqp_rows(H, g, G)
                 else:
                     u = self._solve_daqp(H, g, G, A_eq, b_eq)
             else:
@@ -287,20 +282,22 @@ class ContactQP:
         wrenches = [u[i : i + k] for _, _, k, i, _, _ in self._cinfo]
         return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
 
-    def _solve_daqp_warm(self, H: np.ndarray, g: np.ndarray, G: np.ndarray) -> np.ndarray | None:
-        """daqp.solve warm-started with the previous tick's active set (``sense`` flags
-        ACTIVE, and LOWER for a lower bound, from the signs of the multipliers), retried cold
-        if that fails; the new active set is kept for the next tick."""
+    def _solve_daqp_rows(self, H: np.ndarray, g: np.ndarray, G: np.ndarray) -> np.ndarray | None:
+        """daqp.solve on the cached bounds and contact rows. With ``warm_start`` it starts
+        from the previous tick's active set (``sense`` flags ACTIVE, and LOWER for a lower
+        bound, from the signs of the multipliers), retries cold if that fails, and keeps the
+        new active set for the next tick."""
         sense = self._sense
         x, _, exitflag, info = self._daqp_solve(H, g, G, self._bupper, self._blower, sense)
+        if not self.warm_start:
+            return x if exitflag > 0 else None
         if exitflag <= 0 and sense.any():
             sense.fill(0)
             x, _, exitflag, info = self._daqp_solve(H, g, G, self._bupper, self._blower, sense)
+        sense.fill(0)
         if exitflag <= 0:
-            sense.fill(0)
             return None
         lam = info["lam"]
-        sense.fill(0)
         sense[lam > 0.0] = _DAQP_ACTIVE
         sense[lam < 0.0] = _DAQP_ACTIVE | _DAQP_LOWER
         return x

@@ -20,7 +20,7 @@ from typing import Protocol
 import numpy as np
 
 from mptc.errors import ConfigurationError
-from mptc.model import RobotModel, centroidal
+from mptc.model import CentroidalTerms, RobotModel, centroidal
 from mptc.tasks.base import Task, TaskEval
 
 
@@ -48,8 +48,11 @@ class DCMTask(Task):
         self.last_dcm_error = np.zeros(3)
         self.last_dcm = np.zeros(3)
 
-    def _command(self, model: RobotModel, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(c_dot, c_ddot_cmd) of the DCM law (module docstring); records the DCM and its error."""
+    def _command(
+        self, model: RobotModel, t: float
+    ) -> tuple[CentroidalTerms, np.ndarray, np.ndarray]:
+        """(centroidal terms, c_dot, c_ddot_cmd) of the DCM law (module docstring); records
+        the DCM and its error."""
         ct = centroidal(model)
         b = self.plan.b
         c, cd = ct.com, ct.Jcom.dot(model.v)
@@ -58,11 +61,10 @@ class DCMTask(Task):
         err = xi - xi_ref
         r_cmd = self.plan.vrp(t) + (1.0 + self.k_xi * b) * err
         self.last_dcm, self.last_dcm_error = xi, err
-        return cd, (c - r_cmd) / b**2
+        return ct, cd, (c - r_cmd) / b**2
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
-        cd, cdd = self._command(model, t)
-        ct = centroidal(model)
+        ct, cd, cdd = self._command(model, t)
         return TaskEval(
             x_err=self._zero,
             xd_err=self._zero,
@@ -86,8 +88,7 @@ class DCMTask(Task):
     ) -> None:
         """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task): the
         stack's xd_err = c_dot - J_com v is zero up to round-off."""
-        cd, cdd = self._command(model, t)
-        ct = centroidal(model)
+        ct, cd, cdd = self._command(model, t)
         x_err.append(self._zero)
         xd_ref.append(cd)
         xdd_ref.append(cdd)

@@ -17,8 +17,7 @@ class PolyTriple:
 
     def __init__(self, coeffs: np.ndarray) -> None:
         c = np.asarray(coeffs, dtype=float)
-        self.scalar = c.ndim == 1
-        if self.scalar:
+        if c.ndim == 1:
             c = c[:, None]
         n, d = c.shape
         self.n, self.d = n, d
