@@ -203,7 +203,7 @@ class QPController:
         terms = self.model.update(q, v)
         st = self.stack.evaluate_stacked(t)
         W_user = self.stack.user_weighting()
-        sol = self.qp.solve(st.T, st.f_des, st.W if W_user is None else W_user, terms, t)
+        sol = self.qp.solve_stacked(st, terms, t, W_user)
         return QPControlResult(
             t,
             sol.tau,

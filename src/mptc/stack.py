@@ -23,12 +23,13 @@ from typing import cast
 
 import numpy as np
 
+from mptc import kernel
 from mptc.errors import ConfigurationError, GainError
 from mptc.laws import IDLaw, Law, MPTCLaw
-from mptc.linalg import block_diag, eye
+from mptc.linalg import TASK_INERTIA_EPS, block_diag, eye
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.tasks.base import Task, TaskEval
-from mptc.taskspace import TaskSpace, _cholesky_groups, stacked_task_space
+from mptc.taskspace import StackedTaskSpace, TaskSpace, _cholesky_groups, stacked_task_space
 
 WEIGHTINGS = ("pwow", "identity", "acceleration")
 
@@ -151,6 +152,7 @@ class _Layout:
             psimask[a:b, a:b] = e.weight
             S[a:b, k] = 1.0
         self.mask, self.psimask, self.S = mask, psimask, S
+        self.sizes = dims  # task block sizes, for the compiled kernel
         self.groups = _cholesky_groups(self.bounds)  # Cholesky groups of stacked_task_space
         # row i belongs to task row_task[i]: flat index of (i, row_task[i]) in an (n x m) array
         row_task = S.argmax(axis=1) if n else np.zeros(0, dtype=int)
@@ -187,6 +189,8 @@ class _Layout:
         self.pmask = np.ones(n)
         for a, b, _ in self.id_tasks:
             self.pmask[a:b] = 0.0
+        # the kernel's G2 when no row has a vectorised ID law: [[K | D]; 0]
+        self.G2_passive = np.vstack((self.KD, np.zeros((n, 2 * n))))
         self._id_key: list[tuple[np.ndarray | None, np.ndarray | None]] | None = None
         self._KD2: np.ndarray | None = None
         if self.W_user is not None:
@@ -210,6 +214,7 @@ class _Layout:
             self.psi,
             self.psi_rows,
             self.pmask,
+            self.G2_passive,
         ):
             arr.setflags(write=False)
 
@@ -234,6 +239,16 @@ class _Layout:
             return G
         assert self._KD2 is not None  # set together with _id_key
         return self._KD2
+
+    def kernel_gains(self) -> np.ndarray | None:
+        """G2 of the compiled kernel (see mptc._kernel.stacked_terms); None while an ID law's
+        gains still have to be matched to its task inertia (the first tick: numpy path)."""
+        if not self.id_tasks:
+            return self.G2_passive
+        for _, _, law in self.id_tasks:
+            if law.kp is None or law.kd is None:
+                return None
+        return self.mixed_gains()
 
     def matches(self, stack: TaskStack) -> bool:
         entries = stack.entries
@@ -315,6 +330,56 @@ class StackedTerms:
             for (a, b), ev_k in zip(lay.bounds, evs, strict=True):
                 if ev_k is not None:
                     xd[a:b] = ev_k.xd_err
+        self._xs2 = xs2 = buf[: 2 * n]
+        # the compiled kernel does what follows (task-space terms and f_des) in one call; it
+        # returns None when a task block needs damping, which the numpy path below does
+        kern = kernel.stacked_terms
+        out = None
+        if kern is not None:
+            G2 = lay.kernel_gains()
+            if G2 is not None:
+                out = kern(
+                    terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, G2, lay.pmask,
+                    TASK_INERTIA_EPS,
+                )  # fmt: skip
+        if out is not None:
+            JMinv, Li, Mk, T, Qv, self._Ttau_g, self._base, self._y, f, Lc = out
+            self.ts = StackedTaskSpace.from_parts(
+                JMinv, Li, Mk, T, Qv, terms.C, self.Jdot, [False] * len(entries), lay.bounds, Lc
+            )
+            # f is eq. (17) on every row whose law is not a vectorised ID law, eq. (52) on those
+            self._f_passive = None if lay.id_tasks else f
+            self.f_des = f if lay.id_tasks or lay.all_passive else f.copy()
+        else:
+            self._numpy_forces(lay, terms, J, v, xd, xs2, xdd_ref)
+        if lay.any_other_nonpassive:
+            ts, f_des = self.ts, self.f_des
+            for k, (e, other) in enumerate(zip(entries, lay.other_nonpassive, strict=True)):
+                if other:
+                    a, b = lay.bounds[k]
+                    f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
+        mode = lay.mode
+        if mode == "pwow":
+            self.W = self.ts.Li * lay.psimask
+        elif mode == "identity":
+            self.W = cast(np.ndarray, lay.W_const)
+        else:
+            Lb = self.ts.Li
+            self.W = Lb.dot(Lb) * lay.psimask
+        self._task_terms: list[TaskTerms] | None = None
+
+    def _numpy_forces(
+        self,
+        lay: _Layout,
+        terms: DynamicsTerms,
+        J: np.ndarray,
+        v: np.ndarray,
+        xd: np.ndarray,
+        xs2: np.ndarray,
+        xdd_ref: np.ndarray,
+    ) -> None:
+        """Task-space terms and f_des with numpy (the reference the kernel is tested against)."""
+        n = lay.n
         self.ts = ts = stacked_task_space(
             terms.Minv, terms.C, J, self.Jdot, v, lay.bounds, lay.mask, groups=lay.groups
         )
@@ -323,7 +388,6 @@ class StackedTerms:
         # blocks of Ck = Mk Q T^T act: C_k xd_k = M_k y_k with y_k = Q_k (T_k^T xd_k), all
         # T_k^T xd_k in one product (column k: task k's rows of xd), so
         # Mk (Qv + xdd_ref) + C xd = Mk (Qv + xdd_ref + y) (Mk is block diagonal).
-        self._xs2 = xs2 = buf[: 2 * n]
         T = ts.T
         self._Ttau_g = Ttau_g = T.dot(terms.tau_g)
         self._base = base = ts.Qv + xdd_ref
@@ -351,21 +415,7 @@ class StackedTerms:
                 f_des += ts.Mk.dot(z)
             else:
                 f_des = self.f_passive.copy()
-            if lay.any_other_nonpassive:
-                for k, (e, other) in enumerate(zip(entries, lay.other_nonpassive, strict=True)):
-                    if other:
-                        a, b = lay.bounds[k]
-                        f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
             self.f_des = f_des
-        mode = lay.mode
-        if mode == "pwow":
-            self.W = ts.Li * lay.psimask
-        elif mode == "identity":
-            self.W = cast(np.ndarray, lay.W_const)
-        else:
-            Lb = ts.Li * lay.mask
-            self.W = Lb.dot(Lb) * lay.psimask
-        self._task_terms: list[TaskTerms] | None = None
 
     @property
     def T(self) -> np.ndarray:

@@ -54,8 +54,7 @@ class StackedTaskSpace:
 
     * ``JMinv = J M^-1``, ``T`` (rows of every T_k, eq. 12), ``Qv`` (every Q_k v, eq. 6)
       are row-stacked;
-    * ``Li = J M^-1 J^T`` is the *full* matrix: its diagonal blocks are the tasks' Li (the
-      off-diagonal blocks are the cross-task couplings, free by-products);
+    * ``Li`` is block diagonal: block k is the task's J_k M^-1 J_k^T (the inverse of eq. 9);
     * ``Mk`` is block diagonal: block k is the task's M_k (eq. 9), from one Cholesky solve
       of the block-diagonal Li, with the same conditioning test and damping as
       :func:`mptc.linalg.damped_spd_inverse` applied per block;
@@ -63,6 +62,9 @@ class StackedTaskSpace:
       blocks are the tasks' C_k, eq. 11) are computed on first access: the control tick
       only needs Q applied to a few vectors (:meth:`Q_dot`, see
       :class:`mptc.stack.StackedTerms`).
+
+    ``Lc`` is the lower Cholesky factor of ``Li`` (block diagonal) when the compiled kernel
+    computed these terms (it forms the PWOW QP cost from it), else None.
 
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
@@ -75,6 +77,7 @@ class StackedTaskSpace:
         "Qv",
         "damped",
         "bounds",
+        "Lc",
         "_C",
         "_Jdot",
         "_Q",
@@ -95,10 +98,32 @@ class StackedTaskSpace:
         self.JMinv, self.Li, self.Mk, self._C, self._Jdot = JMinv, Li, Mk, C, Jdot
         self.damped, self.bounds = damped, bounds
         self.T = Mk.dot(JMinv)
+        self.Lc: np.ndarray | None = None
         self._Q: np.ndarray | None = None
         self._Ck: np.ndarray | None = None
         self.Qv = JMinv.dot(C.dot(v))
         self.Qv -= Jdot.dot(v)  # eq. (6) applied to v
+
+    @classmethod
+    def from_parts(
+        cls,
+        JMinv: np.ndarray,
+        Li: np.ndarray,
+        Mk: np.ndarray,
+        T: np.ndarray,
+        Qv: np.ndarray,
+        C: np.ndarray,
+        Jdot: np.ndarray,
+        damped: list[bool],
+        bounds: list[tuple[int, int]],
+        Lc: np.ndarray | None = None,
+    ) -> StackedTaskSpace:
+        """The same object from terms computed elsewhere (the compiled kernel, mptc.kernel)."""
+        self = cls.__new__(cls)
+        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self.Lc = JMinv, Li, Mk, T, Qv, Lc
+        self._C, self._Jdot, self.damped, self.bounds = C, Jdot, damped, bounds
+        self._Q = self._Ck = None
+        return self
 
     @property
     def Q(self) -> np.ndarray:
@@ -248,4 +273,4 @@ def stacked_task_space(
                     continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-    return StackedTaskSpace(JMinv, Li, Mk, C, Jdot, v, damped, bounds)
+    return StackedTaskSpace(JMinv, Lb, Mk, C, Jdot, v, damped, bounds)

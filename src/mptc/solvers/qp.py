@@ -34,14 +34,19 @@ from __future__ import annotations
 import math
 from ctypes import c_int
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 import qpsolvers
 
+from mptc import kernel
 from mptc.contacts import Contact, PointContact, SurfaceContact
 from mptc.errors import ConfigurationError
 from mptc.model import DynamicsTerms, RobotModel
+
+if TYPE_CHECKING:
+    from mptc.stack import StackedTerms
 
 BACKENDS = ("daqp", "proxqp")
 
@@ -234,6 +239,10 @@ class ContactQP:
     ) -> QPSolution:
         """Solve eq. (50) for the stacked rows (T, f_des, W) at time t."""
         U = self._actuation()
+        cost = kernel.qp_cost
+        if cost is not None:  # the same products, compiled (mptc.kernel)
+            H, g = cost(T, U, W, f_des)
+            return self._solve(H, g, U, terms, t)
         Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         # the cost doubled (same minimiser, one product fewer): 2 H = H + H^T, exactly
@@ -242,6 +251,23 @@ class ContactQP:
         H += H.T
         g = TuW.dot(f_des)
         g *= -2.0
+        return self._solve(H, g, U, terms, t)
+
+    def solve_stacked(
+        self, st: StackedTerms, terms: DynamicsTerms, t: float, W: np.ndarray | None = None
+    ) -> QPSolution:
+        """:meth:`solve` for a stack's rows: with the default PWOW weighting and the compiled
+        kernel in use, the cost comes from J M^-1 and the Cholesky factor of the task
+        inertias (``mptc._kernel.qp_cost_pwow``, no T^T W T); otherwise from (T, f_des, W),
+        ``W`` defaulting to the stack's own weighting."""
+        cost = kernel.qp_cost_pwow
+        Lc = st.ts.Lc
+        if cost is None or W is not None or Lc is None or st.layout.mode != "pwow":
+            return self.solve(st.T, st.f_des, st.W if W is None else W, terms, t)
+        U = self._actuation()
+        m = self.model
+        lay = st.layout
+        H, g = cost(st.ts.JMinv, Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base, st.f_des)
         return self._solve(H, g, U, terms, t)
 
     def _solve(

@@ -1,0 +1,43 @@
+"""Type stub of the compiled kernel (src/mptc/_kernel.cpp); see mptc.kernel."""
+
+import numpy as np
+
+def bind_blas(dgemm: object, dsyrk: object, dtrsm: object) -> None: ...
+def stacked_terms(
+    Minv: np.ndarray,
+    C: np.ndarray,
+    tau_g: np.ndarray,
+    v: np.ndarray,
+    JJ: np.ndarray,
+    buf: np.ndarray,
+    sizes: list[int],
+    G2: np.ndarray,
+    pmask: np.ndarray,
+    eps_rel: float,
+) -> (
+    tuple[
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+    ]
+    | None
+): ...
+def qp_cost(
+    T: np.ndarray, U: np.ndarray, W: np.ndarray, f_des: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]: ...
+def qp_cost_pwow(
+    JMinv: np.ndarray,
+    Lc: np.ndarray,
+    sizes: list[int],
+    psi_rows: np.ndarray,
+    Lt: np.ndarray,
+    n_base: int,
+    f_des: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]: ...

@@ -1,0 +1,75 @@
+"""The optional compiled kernel of the control tick, and the switch between it and numpy.
+
+``mptc._kernel`` (C++, Eigen; built by ``pip install`` from ``src/mptc/_kernel.cpp``) does the
+dense linear algebra of one tick -- the stacked task-space terms and forces of
+:class:`mptc.stack.StackedTerms` and the QP cost of :class:`mptc.solvers.qp.ContactQP` -- in
+two calls instead of ~30 numpy calls. Results agree with the numpy path to round-off; the
+numpy path stays the reference, is what runs when a task block needs damping, and is what
+runs everywhere when the kernel is not built or is switched off:
+
+* ``MPTC_KERNEL=0`` in the environment (read at import), or
+* :func:`use_kernel` ``(False)`` at run time.
+
+:data:`stacked_terms` and :data:`qp_cost` are the kernel's functions while it is in use,
+``None`` otherwise (the callers test for ``None``); so is :data:`qp_cost_pwow`, the QP cost
+for the default PWOW weighting from a Cholesky factor (no T^T W T).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from types import ModuleType
+
+_compiled: ModuleType | None
+try:
+    from scipy.linalg import cython_blas
+
+    from mptc import _kernel
+
+    # the kernel's matrix products run on the BLAS SciPy ships (see _kernel.cpp)
+    _capi = cython_blas.__pyx_capi__  # type: ignore[attr-defined]
+    _kernel.bind_blas(_capi["dgemm"], _capi["dsyrk"], _capi["dtrsm"])
+    _compiled = _kernel
+except ImportError:  # not built (no compiler at install time): numpy path
+    _compiled = None
+
+#: the kernel's functions while it is in use, else None
+stacked_terms: Callable | None = None
+qp_cost: Callable | None = None
+qp_cost_pwow: Callable | None = None
+
+
+def available() -> bool:
+    """True when the compiled kernel was built and imports."""
+    return _compiled is not None
+
+
+def in_use() -> bool:
+    """True when the control tick uses the compiled kernel."""
+    return stacked_terms is not None
+
+
+def use_kernel(flag: bool = True) -> bool:
+    """Switch the compiled kernel on or off for every controller; returns the previous state.
+
+    Switching on when it is not built raises ``RuntimeError`` (reinstall with a C++
+    compiler: ``pip install -e .``).
+    """
+    global stacked_terms, qp_cost, qp_cost_pwow
+    before = in_use()
+    if flag:
+        if _compiled is None:
+            raise RuntimeError(
+                "mptc's compiled kernel is not built; reinstall mptc where a C++17 compiler "
+                "is available (pip install -e .), or run on the numpy path"
+            )
+        stacked_terms, qp_cost = _compiled.stacked_terms, _compiled.qp_cost
+        qp_cost_pwow = _compiled.qp_cost_pwow
+    else:
+        stacked_terms = qp_cost = qp_cost_pwow = None
+    return before
+
+
+if _compiled is not None and os.environ.get("MPTC_KERNEL", "1") != "0":
+    use_kernel(True)

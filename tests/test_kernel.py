@@ -1,0 +1,199 @@
+"""The compiled kernel (mptc._kernel) against the numpy path it replaces, term by term.
+
+Every test builds the same tick twice, once with the kernel and once without it
+(``kernel.use_kernel``), and compares: the task-space terms and forces of the stacked rows,
+the QP cost (generic and PWOW-factored), the QP solution, and the fallback to the numpy
+path when a task block needs damping.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mptc import CartesianTask, IDLaw, MPTCLaw, PostureTask, TaskStack, kernel, robots
+from mptc.contacts import SurfaceContact
+from mptc.controller import QPController
+from mptc.solvers.qp import ContactQP
+from mptc.stack import MergedTask
+from mptc.tasks import AngularMomentumTask, CoMTask, JointTask
+
+pytestmark = pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")
+
+RTOL = 1e-10  # both paths do the same products in another order: round-off only
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return robots.load("talos")
+
+
+@contextmanager
+def kernel_on(flag: bool):
+    before = kernel.use_kernel(flag)
+    try:
+        yield
+    finally:
+        kernel.use_kernel(before)
+
+
+def _rel(a, b) -> float:
+    return float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
+
+
+def _hybrid_stack(model, weighting="pwow"):
+    """The walking stack's mix: ID laws (CoM, angular momentum, torso), MPTC posture and feet."""
+    s = TaskStack(model, weighting=weighting)
+    s.add(CoMTask(model), IDLaw(3000, 1000), 10.0)
+    s.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), 0.1)
+    s.add(
+        CartesianTask(model, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
+        IDLaw(300, 40),
+    )
+    legs = [j for j in model.joint_names if j.startswith("leg_")]
+    s.add(JointTask(model, legs, name="posture_legs"), MPTCLaw(50, 5), 0.1)
+    s.add(PostureTask(model), MPTCLaw(30, 0.5), 0.1)
+    for side in ("left", "right"):
+        s.add(
+            CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
+            MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3),
+            100.0,
+        )
+    return s
+
+
+def _mptc_stack(model, weighting="pwow"):
+    s = TaskStack(model, weighting=weighting)
+    s.add(CoMTask(model), MPTCLaw(3000, 1000), 10.0)
+    s.add(PostureTask(model), MPTCLaw(50, 5), 0.1)
+    for side in ("left", "right"):
+        s.add(CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"), MPTCLaw(3000, 300))
+    return s
+
+
+def _state(model, rng):
+    q = pin.integrate(model.model, model.q_reference, 0.05 * rng.standard_normal(model.nv))
+    return q, 0.5 * rng.standard_normal(model.nv)
+
+
+def _both(stack, model, q, v, t=0.2):
+    """StackedTerms of the same state with and without the kernel."""
+    model.update(q, v)
+    stack.evaluate_stacked(t)  # first tick: ID gains matched (always the numpy path)
+    with kernel_on(True):
+        st_k = stack.evaluate_stacked(t)
+    with kernel_on(False):
+        st_n = stack.evaluate_stacked(t)
+    return st_k, st_n
+
+
+def test_kernel_is_built_and_used_by_default():
+    """CI installs with a compiler: the kernel must be there and on (unless MPTC_KERNEL=0)."""
+    assert kernel.available()
+    assert kernel.in_use() == (os.environ.get("MPTC_KERNEL", "1") != "0")
+
+
+@pytest.mark.parametrize("build", [_hybrid_stack, _mptc_stack], ids=["hybrid", "mptc"])
+@pytest.mark.parametrize("weighting", ["pwow", "identity", "acceleration"])
+def test_stacked_terms_equal_the_numpy_path(talos, rng, build, weighting):
+    stack = build(talos, weighting)
+    for _ in range(3):
+        q, v = _state(talos, rng)
+        st_k, st_n = _both(stack, talos, q, v)
+        assert st_k.ts.Lc is not None and st_n.ts.Lc is None  # each path really ran
+        for name in ("JMinv", "Li", "Mk", "T", "Qv", "Ck"):
+            assert _rel(getattr(st_k.ts, name), getattr(st_n.ts, name)) < RTOL, name
+        assert st_k.ts.damped == st_n.ts.damped == [False] * len(stack.entries)
+        for name in ("f_des", "f_passive", "W", "_y", "_Ttau_g", "_base"):
+            assert _rel(getattr(st_k, name), getattr(st_n, name)) < RTOL, name
+        # Lc is the Cholesky factor of the block-diagonal Li
+        Lc = st_k.ts.Lc
+        assert np.array_equal(Lc, np.tril(Lc))
+        assert _rel(Lc @ Lc.T, st_k.ts.Li) < RTOL
+
+
+def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
+    contacts = [
+        SurfaceContact(talos, f"{s}_sole_link", 0.18, 0.11, name=f"{s}_sole")
+        for s in ("left", "right")
+    ]
+    ctrl = QPController(_hybrid_stack(talos), contacts)
+    qp = ctrl.qp
+    for _ in range(3):
+        q, v = _state(talos, rng)
+        st_k, st_n = _both(ctrl.stack, talos, q, v)
+        terms = talos.terms
+        U = qp.actuation(0.0)
+        m = talos
+        lay = st_k.layout
+        with kernel_on(True):
+            H_pwow, g_pwow = kernel.qp_cost_pwow(
+                st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base,
+                st_k.f_des,
+            )  # fmt: skip
+            H_gen, g_gen = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des)
+            sol_k = qp.solve_stacked(st_k, terms, 0.0)
+        Tu = st_n.T @ U
+        H_np = 2.0 * Tu.T @ st_n.W @ Tu
+        g_np = -2.0 * Tu.T @ st_n.W @ st_n.f_des
+        for H, g in ((H_pwow, g_pwow), (H_gen, g_gen)):
+            assert np.array_equal(H, H.T)
+            assert _rel(H, H_np) < 1e-9 and _rel(g, g_np) < 1e-9
+        with kernel_on(False):
+            sol_n = qp.solve_stacked(st_n, terms, 0.0)
+        assert sol_k.status == sol_n.status == "ok"
+        assert _rel(sol_k.u, sol_n.u) < 1e-6
+
+
+def test_pwow_cost_on_a_fixed_base_robot(load_robot, rng):
+    """n_base = 0 and no contact columns: the PWOW cost is 2 J_u^T Psi M_k J_u with U = I."""
+    leg = load_robot("talos_left_leg")
+    stack = TaskStack(leg)
+    stack.add(CartesianTask(leg, "left_sole_link", axes=["x", "y", "z"]), MPTCLaw(100, 20), 2.0)
+    stack.add(PostureTask(leg), MPTCLaw(10, 1), 0.5)
+    qp = ContactQP(leg, [])
+    q = pin.integrate(leg.model, leg.q_reference, 0.2 * rng.standard_normal(leg.nv))
+    st_k, st_n = _both(stack, leg, q, rng.standard_normal(leg.nv))
+    with kernel_on(True):
+        sol_k = qp.solve_stacked(st_k, leg.terms, 0.0)
+    with kernel_on(False):
+        sol_n = qp.solve_stacked(st_n, leg.terms, 0.0)
+    assert sol_k.status == sol_n.status == "ok"
+    assert _rel(sol_k.tau, sol_n.tau) < 1e-6
+
+
+def test_a_block_that_needs_damping_takes_the_numpy_path(talos, rng):
+    """Two tasks on the same frame axis make a rank-deficient block: the kernel declines
+    (returns None) and the tick is the numpy path's, damping included."""
+    stack = TaskStack(talos)
+    row = [CartesianTask(talos, "torso_2_link", axes=["x"], name=f"x{i}") for i in (1, 2)]
+    stack.add(MergedTask(row, name="twice"), MPTCLaw(10, 1))
+    stack.add(PostureTask(talos), MPTCLaw(50, 5), 0.1)
+    q, v = _state(talos, rng)
+    talos.update(q, v)
+    st = stack.evaluate_stacked(0.0)
+    args = (
+        talos.terms.Minv, talos.terms.C, talos.terms.tau_g, v,
+        np.concatenate((st.J, st.Jdot)),
+        np.concatenate((st.x_err, st.xd_err, st.xd_ref, st.xdd_ref)),
+        st.layout.sizes, st.layout.kernel_gains(), st.layout.pmask, 1e-8,
+    )  # fmt: skip
+    assert kernel._compiled.stacked_terms(*args) is None
+    st_k, st_n = _both(stack, talos, q, v)
+    assert st_k.ts.damped[0] and st_k.ts.Lc is None  # numpy path, damped block
+    assert _rel(st_k.f_des, st_n.f_des) == 0.0
+
+
+def test_use_kernel_switches_and_refuses_when_not_built(monkeypatch):
+    with kernel_on(False):
+        assert not kernel.in_use() and kernel.stacked_terms is None
+        with kernel_on(True):
+            assert kernel.in_use() and kernel.qp_cost_pwow is not None
+    monkeypatch.setattr(kernel, "_compiled", None)
+    assert not kernel.available()
+    with pytest.raises(RuntimeError, match="not built"):
+        kernel.use_kernel(True)
