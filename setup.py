@@ -9,6 +9,7 @@ code path (same results, slower): see ``mptc.kernel``.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -30,12 +31,17 @@ flags = ["-O3", "-DNDEBUG"]
 if os.environ.get("MPTC_PORTABLE_KERNEL", "0") != "1":
     flags.append("-march=native")
 
+SOURCE = Path(__file__).parent / "src" / "mptc" / "_kernel.cpp"
+# mptc.kernel compares this with the source next to it: a stale build is never used
+source_sha256 = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
+
 kernel = Pybind11Extension(
     "mptc._kernel",
     ["src/mptc/_kernel.cpp"],
     include_dirs=eigen_include(),
     cxx_std=17,
     extra_compile_args=flags,
+    define_macros=[("MPTC_KERNEL_SOURCE_SHA256", f'"{source_sha256}"')],
 )
 kernel.optional = True  # a failed compile leaves mptc on its numpy path (see mptc.kernel)
 

@@ -23,6 +23,7 @@ from _timing import calibration_ms
 
 import mptc.model as model_mod
 import mptc.stack as stack_mod
+from mptc import kernel
 from mptc.scenarios import loader
 
 
@@ -62,10 +63,15 @@ def main() -> int:
         "      centroidal terms (dccrba)", model_mod.CentroidalTerms.__init__
     )
     stack_mod.stacked_task_space = timed(
-        "    task-space terms (Li, Mk, T, Qv)", stack_mod.stacked_task_space
+        "    task-space terms (Li, Mk, T, Qv), numpy path", stack_mod.stacked_task_space
     )
+    if kernel.in_use():
+        kernel.stacked_terms = timed(
+            "    task-space terms and f_des, compiled kernel", kernel.stacked_terms
+        )
+        kernel.qp_cost_pwow = timed("    H, g (PWOW), compiled kernel", kernel.qp_cost_pwow)
     qp = ctrl.qp
-    qp.solve = timed("  QP (H, g, constraints, solve)", qp.solve)
+    qp.solve_stacked = timed("  QP (H, g, constraints, solve)", qp.solve_stacked)
     qp._actuation = timed("    U = [S^T, L^T]", qp._actuation)
     qp._contact_rows = timed("    contact rows", qp._contact_rows)
     qp._daqp_solve = timed("    daqp.solve", qp._daqp_solve)

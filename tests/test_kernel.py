@@ -197,3 +197,14 @@ def test_use_kernel_switches_and_refuses_when_not_built(monkeypatch):
     assert not kernel.available()
     with pytest.raises(RuntimeError, match="not built"):
         kernel.use_kernel(True)
+
+
+def test_a_kernel_built_from_another_source_is_refused(monkeypatch, tmp_path):
+    """A failed rebuild leaves the old module behind: it must not run against the new source."""
+    src = tmp_path / "_kernel.cpp"
+    src.write_text("// another version\n")
+    monkeypatch.setattr(kernel, "_SOURCE", src)
+    with pytest.warns(RuntimeWarning, match="another version"):
+        assert kernel._load() is None
+    monkeypatch.setattr(kernel, "_SOURCE", tmp_path / "absent.cpp")  # a wheel ships no source
+    assert kernel._load() is not None

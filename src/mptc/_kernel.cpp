@@ -123,9 +123,10 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
 // Task-space terms (eqs. 5-12) and desired forces (eq. 17 / 52) of all task rows.
 //
 // Inputs: Minv, C (nv x nv), tau_g, v (nv); JJ = [J; Jdot] (2n x nv); buf = [x_err | xd_err |
-// xd_ref | xdd_ref] (4n); the task block sizes; G2 (2n x 2n) = [[K | D] on MPTC rows; [P_ID |
-// D_ID] on ID rows] (see mptc.stack._Layout.mixed_gains); pmask (n) = 1 on rows whose C_k xd_k
-// term acts (non-ID rows), 0 on ID rows; eps_rel of the task-inertia conditioning test.
+// xd_ref | xdd_ref] (4n); the task block sizes; gains: per block the row-major d x 2d
+// [A_k | B_k], packed one after the other, = [K_k | D_k] for an MPTC block, [P_ID | D_ID] for an
+// ID block (see mptc.stack._Layout.kernel_gains); pmask (n) = 1 on rows whose C_k xd_k term
+// acts (non-ID rows), 0 on ID rows; eps_rel of the task-inertia conditioning test.
 //
 // Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li and Mk block
 // diagonal (the tasks' J_k M^-1 J_k^T and M_k), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k)
@@ -133,8 +134,11 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
 // the Cholesky or the conditioning test trace(Li_k) trace(Li_k^-1) eps_rel < 1: the caller
 // then takes the numpy path, which damps that block (mptc.linalg.damped_spd_inverse).
 py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec buf,
-                         const std::vector<int>& sizes, CMat G2, CVec pmask, double eps_rel) {
+                         const std::vector<int>& sizes, CVec gains, CVec pmask, double eps_rel) {
   require_blas();
+  Index n_gains = 0;
+  for (const int d : sizes) n_gains += 2 * d * d;
+  if (gains.size() != n_gains) throw std::invalid_argument("stacked_terms: gains size");
   const Index nv = Minv.rows();
   const Index n = JJ.rows() / 2;
   const Index m = static_cast<Index>(sizes.size());
@@ -183,10 +187,22 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   Vec y(n);
   for (Index k = 0; k < m; ++k)
     for (Index i = starts[k]; i < starts[k] + sizes[k]; ++i) y[i] = P(i, k);
-  // f_des = g2[:n] + T tau_g + M_k (Qv + xdd_ref + pmask * y + g2[n:]), g2 = G2 [x_err; xd_err]
-  const Vec g2 = G2 * buf.head(2 * n);
-  const Vec z = y.cwiseProduct(pmask) + base + g2.tail(n);
-  Vec f = g2.head(n) + Ttau_g;
+  // per block, r_k = A_k x_err,k + B_k xd_err,k: the impedance force K x + D xd of an MPTC
+  // block (g_top), the acceleration P_ID x + D_ID xd of an ID block (g_bot)
+  const auto xd = buf.segment(n, n);
+  Vec gtop = Vec::Zero(n), gbot = Vec::Zero(n);
+  const double* gp = gains.data();
+  for (Index k = 0; k < m; ++k) {
+    const Index s = starts[k], d = sizes[k];
+    const Eigen::Map<const RMat> AB(gp, d, 2 * d);
+    gp += 2 * d * d;
+    auto r = (pmask[s] != 0.0 ? gtop : gbot).segment(s, d);
+    r.noalias() = AB.leftCols(d) * buf.segment(s, d);
+    r.noalias() += AB.rightCols(d) * xd.segment(s, d);
+  }
+  // f_des = g_top + T tau_g + M_k (Qv + xdd_ref + pmask * y + g_bot)
+  const Vec z = y.cwiseProduct(pmask) + base + gbot;
+  Vec f = gtop + Ttau_g;
   for (Index k = 0; k < m; ++k) {
     const Index s = starts[k], d = sizes[k];
     f.segment(s, d).noalias() += Mk.block(s, s, d, d) * z.segment(s, d);
@@ -256,12 +272,19 @@ py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec 
   return py::make_tuple(std::move(H), std::move(g));
 }
 
+#ifndef MPTC_KERNEL_SOURCE_SHA256
+#define MPTC_KERNEL_SOURCE_SHA256 ""
+#endif
+
 PYBIND11_MODULE(_kernel, mod) {
   mod.doc() = "Compiled dense linear algebra of the mptc control tick (see mptc.kernel).";
+  // the SHA-256 of the source this module was built from (set by setup.py): mptc.kernel
+  // refuses a module built from another version of _kernel.cpp
+  mod.attr("source_sha256") = MPTC_KERNEL_SOURCE_SHA256;
   mod.def("bind_blas", &bind_blas, py::arg("dgemm"), py::arg("dsyrk"), py::arg("dtrsm"),
           "Bind BLAS from scipy.linalg.cython_blas.__pyx_capi__ capsules (mptc.kernel does).");
   mod.def("stacked_terms", &stacked_terms, py::arg("Minv"), py::arg("C"), py::arg("tau_g"),
-          py::arg("v"), py::arg("JJ"), py::arg("buf"), py::arg("sizes"), py::arg("G2"),
+          py::arg("v"), py::arg("JJ"), py::arg("buf"), py::arg("sizes"), py::arg("gains"),
           py::arg("pmask"), py::arg("eps_rel"),
           "Task-space terms and desired forces of all task rows (eqs. 5-12, 17, 52); None "
           "when a task block needs damping.");

@@ -11,7 +11,7 @@ def stacked_terms(
     JJ: np.ndarray,
     buf: np.ndarray,
     sizes: list[int],
-    G2: np.ndarray,
+    gains: np.ndarray,
     pmask: np.ndarray,
     eps_rel: float,
 ) -> (

@@ -17,22 +17,43 @@ for the default PWOW weighting from a Cholesky factor (no T^T W T).
 
 from __future__ import annotations
 
+import hashlib
 import os
+import warnings
 from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
 
-_compiled: ModuleType | None
-try:
+_SOURCE = Path(__file__).with_name("_kernel.cpp")
+
+
+def _load() -> ModuleType | None:
+    try:
+        from mptc import _kernel
+    except ImportError:  # not built (no compiler at install time): numpy path
+        return None
+    # an editable install keeps the source next to the module: a module built from another
+    # version of it (a failed rebuild leaves the old one) is refused, loudly
+    if _SOURCE.is_file():
+        sha = hashlib.sha256(_SOURCE.read_bytes()).hexdigest()
+        if getattr(_kernel, "source_sha256", "") != sha:
+            warnings.warn(
+                f"mptc's compiled kernel was built from another version of {_SOURCE.name}; "
+                "using the numpy path. Rebuild with `pip install -e .` (a compile error "
+                "shows with `pip install -v -e .`).",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return None
     from scipy.linalg import cython_blas
 
-    from mptc import _kernel
-
     # the kernel's matrix products run on the BLAS SciPy ships (see _kernel.cpp)
-    _capi = cython_blas.__pyx_capi__  # type: ignore[attr-defined]
-    _kernel.bind_blas(_capi["dgemm"], _capi["dsyrk"], _capi["dtrsm"])
-    _compiled = _kernel
-except ImportError:  # not built (no compiler at install time): numpy path
-    _compiled = None
+    capi = cython_blas.__pyx_capi__  # type: ignore[attr-defined]
+    _kernel.bind_blas(capi["dgemm"], capi["dsyrk"], capi["dtrsm"])
+    return _kernel
+
+
+_compiled: ModuleType | None = _load()
 
 #: the kernel's functions while it is in use, else None
 stacked_terms: Callable | None = None

@@ -189,8 +189,8 @@ class _Layout:
         self.pmask = np.ones(n)
         for a, b, _ in self.id_tasks:
             self.pmask[a:b] = 0.0
-        # the kernel's G2 when no row has a vectorised ID law: [[K | D]; 0]
-        self.G2_passive = np.vstack((self.KD, np.zeros((n, 2 * n))))
+        self._packed: np.ndarray | None = None  # kernel_gains(), and the ID gains it used
+        self._packed_key: list[tuple[np.ndarray | None, np.ndarray | None]] | None = None
         self._id_key: list[tuple[np.ndarray | None, np.ndarray | None]] | None = None
         self._KD2: np.ndarray | None = None
         if self.W_user is not None:
@@ -214,7 +214,6 @@ class _Layout:
             self.psi,
             self.psi_rows,
             self.pmask,
-            self.G2_passive,
         ):
             arr.setflags(write=False)
 
@@ -241,14 +240,29 @@ class _Layout:
         return self._KD2
 
     def kernel_gains(self) -> np.ndarray | None:
-        """G2 of the compiled kernel (see mptc._kernel.stacked_terms); None while an ID law's
-        gains still have to be matched to its task inertia (the first tick: numpy path)."""
-        if not self.id_tasks:
-            return self.G2_passive
-        for _, _, law in self.id_tasks:
-            if law.kp is None or law.kd is None:
-                return None
-        return self.mixed_gains()
+        """The compiled kernel's gains (see mptc._kernel.stacked_terms): per task block the
+        row-major [K_k | D_k], or [kp | kd] for a vectorised ID law, packed; rebuilt when an
+        ID law's kp or kd is replaced. None while an ID law's gains still have to be matched
+        to its task inertia (its first tick, which takes the numpy path)."""
+        key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
+        old = self._packed_key
+        if (
+            self._packed is not None
+            and old is not None
+            and all(kp is kp0 and kd is kd0 for (kp, kd), (kp0, kd0) in zip(key, old, strict=True))
+        ):
+            return self._packed
+        if any(kp is None or kd is None for kp, kd in key):
+            return None
+        id_gains = {a: g for (a, _, _), g in zip(self.id_tasks, key, strict=True)}
+        parts = []
+        for a, b in self.bounds:
+            A, B = id_gains.get(a, (self.K[a:b, a:b], self.D[a:b, a:b]))
+            parts.append(np.hstack((A, B)).ravel())
+        packed = np.concatenate(parts) if parts else np.zeros(0)
+        packed.setflags(write=False)
+        self._packed, self._packed_key = packed, key
+        return packed
 
     def matches(self, stack: TaskStack) -> bool:
         entries = stack.entries
@@ -336,10 +350,10 @@ class StackedTerms:
         kern = kernel.stacked_terms
         out = None
         if kern is not None:
-            G2 = lay.kernel_gains()
-            if G2 is not None:
+            gains = lay.kernel_gains()
+            if gains is not None:
                 out = kern(
-                    terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, G2, lay.pmask,
+                    terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, gains, lay.pmask,
                     TASK_INERTIA_EPS,
                 )  # fmt: skip
         if out is not None:
@@ -358,15 +372,24 @@ class StackedTerms:
                 if other:
                     a, b = lay.bounds[k]
                     f_des[a:b] = e.law.desired_force(ts.block(k), self.task_eval(k), terms)
-        mode = lay.mode
-        if mode == "pwow":
-            self.W = self.ts.Li * lay.psimask
-        elif mode == "identity":
-            self.W = cast(np.ndarray, lay.W_const)
-        else:
-            Lb = self.ts.Li
-            self.W = Lb.dot(Lb) * lay.psimask
+        self._W: np.ndarray | None = None
         self._task_terms: list[TaskTerms] | None = None
+
+    @property
+    def W(self) -> np.ndarray:
+        """The block-diagonal weighting of the stack's mode (see :class:`TaskStack`), formed
+        on first access (the compiled PWOW QP cost does not need it)."""
+        W = self._W
+        if W is None:
+            lay = self.layout
+            if lay.mode == "pwow":
+                W = self.ts.Li * lay.psimask
+            elif lay.mode == "identity":
+                W = cast(np.ndarray, lay.W_const)
+            else:
+                W = self.ts.Li.dot(self.ts.Li) * lay.psimask
+            self._W = W
+        return W
 
     def _numpy_forces(
         self,
