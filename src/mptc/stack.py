@@ -258,7 +258,7 @@ class _Layout:
         parts = []
         for a, b in self.bounds:
             A, B = id_gains.get(a, (self.K[a:b, a:b], self.D[a:b, a:b]))
-            parts.append(np.hstack((A, B)).ravel())
+            parts.append(np.hstack((cast(np.ndarray, A), cast(np.ndarray, B))).ravel())
         packed = np.concatenate(parts) if parts else np.zeros(0)
         packed.setflags(write=False)
         self._packed, self._packed_key = packed, key
