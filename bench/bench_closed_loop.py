@@ -8,7 +8,11 @@ compiled kernel (mptc.kernel) ran.
 and prints the median tick of each: the fair comparison on a machine whose speed drifts
 between runs (the real-time factor is then that of the mix).
 
+``--repeat N`` runs it N times in one process and prints each run and the best and median
+run (the machine's speed drifts between runs, never in our favour).
+
     python bench/bench_closed_loop.py [--duration 5] [--scenario talos-walk] [--kernel-ab]
+                                      [--repeat 5]
 """
 
 from __future__ import annotations
@@ -33,10 +37,50 @@ def main() -> int:
         action="store_true",
         help="alternate the compiled kernel on/off tick by tick; print both medians",
     )
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="runs in this process (prints each, and the best)"
+    )
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error("--repeat must be >= 1")
     if args.kernel_ab and not kernel.available():
         print("--kernel-ab: the compiled kernel is not built", file=sys.stderr)
         return 2
+    runs = [_run(args) for _ in range(args.repeat)]
+    r = runs[0]
+    print(f"{args.scenario} ({args.controller}), {r['n']} ticks at 1000 Hz, nv = {r['nv']}")
+    for i, r in enumerate(runs):
+        tag = f"run {i + 1}/{len(runs)}: " if len(runs) > 1 else ""
+        print(f"{tag}controller tick: median {r['tick']:.0f} us, p90 {r['p90']:.0f} us")
+        if args.kernel_ab:
+            print(f"  kernel on:     median {r['on']:.0f} us (even ticks)")
+            print(f"  kernel off:    median {r['off']:.0f} us (odd ticks, numpy path)")
+        print(f"{tag}MuJoCo step:     median {r['step']:.0f} us")
+        print(f"{tag}closed loop:     {r['rt']:.2f}x real time (without logging)")
+        # a timing is only worth something when the controller did its job
+        print(f"{tag}QP failures:     {r['failures']}; lowest base height {r['min_height']:.3f} m")
+    if len(runs) > 1:
+        # the machine's speed drifts between runs (never in our favour): the best run is
+        # the closest to what the code costs, the median run to what a user sees
+        ticks, rts = sorted(r["tick"] for r in runs), sorted(r["rt"] for r in runs)
+        print(
+            f"over {len(runs)} runs: tick median best {ticks[0]:.0f} us, median "
+            f"{float(np.median(ticks)):.0f} us; real time best {rts[-1]:.2f}x, median "
+            f"{float(np.median(rts)):.2f}x"
+        )
+    if not args.kernel_ab:
+        print(f"compiled kernel: {'in use' if kernel.in_use() else 'off (numpy path)'}")
+    print(
+        f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
+        f" --scenario {args.scenario} --controller {args.controller}"
+        + (" --kernel-ab" if args.kernel_ab else "")
+        + (f" --repeat {args.repeat}" if args.repeat > 1 else "")
+    )
+    return 0
+
+
+def _run(args: argparse.Namespace) -> dict:
+    """One closed-loop run from the scenario's initial state: per-tick times and outcome."""
     sc, f = loader.load(args.scenario, [f"duration={args.duration}"])
     built = loader.build(sc, f, args.controller)
     ctrl, sim = built.controller, built.simulator
@@ -58,26 +102,20 @@ def main() -> int:
         t2 = time.perf_counter()
         tick[i], step[i] = (t1 - t0) * 1e6, (t2 - t1) * 1e6
     wall = time.perf_counter() - wall0
-    print(
-        f"{args.scenario} ({args.controller}), {n} ticks at {1 / sim.dt:.0f} Hz, nv = {built.model.nv}"
-    )
-    print(f"controller tick: median {np.median(tick):.0f} us, p90 {np.percentile(tick, 90):.0f} us")
     if args.kernel_ab:
-        on, off = np.median(tick[0::2]), np.median(tick[1::2])
-        print(f"  kernel on:     median {on:.0f} us (even ticks)")
-        print(f"  kernel off:    median {off:.0f} us (odd ticks, numpy path)")
-    print(f"MuJoCo step:     median {np.median(step):.0f} us")
-    print(f"closed loop:     {args.duration / wall:.2f}x real time (without logging)")
-    # a timing is only worth something when the controller did its job
-    print(f"QP failures:     {failures}; lowest base height {min_height:.3f} m")
-    if not args.kernel_ab:
-        print(f"compiled kernel: {'in use' if kernel.in_use() else 'off (numpy path)'}")
-    print(
-        f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
-        f" --scenario {args.scenario} --controller {args.controller}"
-        + (" --kernel-ab" if args.kernel_ab else "")
-    )
-    return 0
+        kernel.use_kernel(True)
+    return {
+        "n": n,
+        "nv": built.model.nv,
+        "tick": float(np.median(tick)),
+        "p90": float(np.percentile(tick, 90)),
+        "on": float(np.median(tick[0::2])),
+        "off": float(np.median(tick[1::2])),
+        "step": float(np.median(step)),
+        "rt": args.duration / wall,
+        "failures": failures,
+        "min_height": min_height,
+    }
 
 
 if __name__ == "__main__":

@@ -133,9 +133,9 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         with kernel_on(True):
             H_pwow, g_pwow = kernel.qp_cost_pwow(
                 st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base,
-                st_k.f_des,
+                st_k.f_des, 0.0,
             )  # fmt: skip
-            H_gen, g_gen = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des)
+            H_gen, g_gen = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 0.0)
             sol_k = qp.solve_stacked(st_k, terms, 0.0)
         Tu = st_n.T @ U
         H_np = 2.0 * Tu.T @ st_n.W @ Tu
@@ -143,6 +143,10 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         for H, g in ((H_pwow, g_pwow), (H_gen, g_gen)):
             assert np.array_equal(H, H.T)
             assert _rel(H, H_np) < 1e-9 and _rel(g, g_np) < 1e-9
+        # the regularisation R = eps tr(H) / n_u I, added by the kernel
+        H_reg, _ = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 1e-3)
+        R = 1e-3 * np.trace(H_gen) / H_gen.shape[0] * np.eye(H_gen.shape[0])
+        assert _rel(H_reg - H_gen, R) < 1e-12
         with kernel_on(False):
             sol_n = qp.solve_stacked(st_n, terms, 0.0)
         assert sol_k.status == sol_n.status == "ok"

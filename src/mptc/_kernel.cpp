@@ -26,6 +26,7 @@
 #include <pybind11/stl.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -213,9 +214,15 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
 }
 
 // ------------------------------------------------------------------------ QP cost
-// The QP cost of eq. (50), doubled: H = 2 T_u^T W T_u and g = -2 T_u^T W f_des with
+// The QP's regularisation R = eps (tr(H) / n_u) I (see mptc.solvers.qp), added in place.
+static void regularise(RMat& H, double eps) {
+  const double scale = eps * std::max(H.trace() / static_cast<double>(H.rows()), 1e-12);
+  H.diagonal().array() += scale;
+}
+
+// The QP cost of eq. (50), doubled: H = 2 T_u^T W T_u + R and g = -2 T_u^T W f_des with
 // T_u = T U (eq. 24), for any weighting W; H is exactly symmetric (H + H^T).
-py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des) {
+py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
   require_blas();
   RMat Tu(T.rows(), U.cols()), TuW(U.cols(), W.cols()), H(U.cols(), U.cols());
   gemm(T, false, U, false, Tu);
@@ -223,6 +230,7 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des) {
   gemm(TuW, false, Tu, false, H);
   const RMat Ht = H.transpose();
   H += Ht;
+  regularise(H, eps);
   Vec g = TuW * f_des;
   g *= -2.0;
   return py::make_tuple(std::move(H), std::move(g));
@@ -230,14 +238,14 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des) {
 
 // The same cost for the PWOW weighting W_k = psi_k M_k^-1 = psi_k Li_k (eqs. 41, 45), without
 // T or W: with A = J M^-1 U, T_u,k = M_k A_k and M_k Li_k M_k = M_k, so
-//   H = 2 sum_k psi_k A_k^T M_k A_k = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k  (Li_k = Lc_k Lc_k^T)
+//   H = 2 sum_k psi_k A_k^T M_k A_k (+ R) = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k  (Li_k = Lc_k Lc_k^T)
 //   g = -2 sum_k psi_k A_k^T M_k Li_k f_k = -2 A^T (psi f_des).
 // U = [S^T, Lt] with S^T the actuated rows n_base.. of the identity: A = [JMinv[:, n_base:],
 // JMinv Lt]. Inputs: JMinv (n x nv), Lc (n x n, block-diagonal lower factor, from
 // stacked_terms), sizes, psi_rows (psi_k on task k's rows), Lt (nv x n_w), n_base, f_des.
 py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec psi_rows,
                        Eigen::Ref<const RMat, 0, Eigen::OuterStride<>> Lt, Index n_base,
-                       CVec f_des) {
+                       CVec f_des, double eps) {
   require_blas();
   const Index n = JMinv.rows();
   const Index n_act = JMinv.cols() - n_base;
@@ -269,6 +277,7 @@ py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec 
   // column-major upper = row-major lower triangle: mirror it
   for (Index i = 0; i < n_u; ++i)
     for (Index j = i + 1; j < n_u; ++j) H(i, j) = H(j, i);
+  regularise(H, eps);
   return py::make_tuple(std::move(H), std::move(g));
 }
 
@@ -289,8 +298,10 @@ PYBIND11_MODULE(_kernel, mod) {
           "Task-space terms and desired forces of all task rows (eqs. 5-12, 17, 52); None "
           "when a task block needs damping.");
   mod.def("qp_cost", &qp_cost, py::arg("T"), py::arg("U"), py::arg("W"), py::arg("f_des"),
-          "(H, g) of the QP of eq. (50), doubled: H = 2 T_u^T W T_u, g = -2 T_u^T W f_des.");
+          py::arg("eps"),
+          "(H, g) of the QP of eq. (50), doubled and regularised: H = 2 T_u^T W T_u + R, "
+          "g = -2 T_u^T W f_des.");
   mod.def("qp_cost_pwow", &qp_cost_pwow, py::arg("JMinv"), py::arg("Lc"), py::arg("sizes"),
-          py::arg("psi_rows"), py::arg("Lt"), py::arg("n_base"), py::arg("f_des"),
+          py::arg("psi_rows"), py::arg("Lt"), py::arg("n_base"), py::arg("f_des"), py::arg("eps"),
           "qp_cost for the PWOW weighting, from J M^-1 and the Cholesky factor of Li.");
 }

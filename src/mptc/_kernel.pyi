@@ -30,7 +30,7 @@ def stacked_terms(
     | None
 ): ...
 def qp_cost(
-    T: np.ndarray, U: np.ndarray, W: np.ndarray, f_des: np.ndarray
+    T: np.ndarray, U: np.ndarray, W: np.ndarray, f_des: np.ndarray, eps: float
 ) -> tuple[np.ndarray, np.ndarray]: ...
 def qp_cost_pwow(
     JMinv: np.ndarray,
@@ -40,4 +40,5 @@ def qp_cost_pwow(
     Lt: np.ndarray,
     n_base: int,
     f_des: np.ndarray,
+    eps: float,
 ) -> tuple[np.ndarray, np.ndarray]: ...

@@ -244,6 +244,8 @@ class _Layout:
         row-major [K_k | D_k], or [kp | kd] for a vectorised ID law, packed; rebuilt when an
         ID law's kp or kd is replaced. None while an ID law's gains still have to be matched
         to its task inertia (its first tick, which takes the numpy path)."""
+        if not self.id_tasks and self._packed is not None:
+            return self._packed
         key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
         old = self._packed_key
         if (

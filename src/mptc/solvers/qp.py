@@ -241,8 +241,8 @@ class ContactQP:
         U = self._actuation()
         cost = kernel.qp_cost
         if cost is not None:  # the same products, compiled (mptc.kernel)
-            H, g = cost(T, U, W, f_des)
-            return self._solve(H, g, U, terms, t)
+            H, g = cost(T, U, W, f_des, self.eps)
+            return self._solve(H, g, U, terms, t, regularised=True)
         Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         # the cost doubled (same minimiser, one product fewer): 2 H = H + H^T, exactly
@@ -267,16 +267,27 @@ class ContactQP:
         U = self._actuation()
         m = self.model
         lay = st.layout
-        H, g = cost(st.ts.JMinv, Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base, st.f_des)
-        return self._solve(H, g, U, terms, t)
+        H, g = cost(
+            st.ts.JMinv, Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base, st.f_des,
+            self.eps,
+        )  # fmt: skip
+        return self._solve(H, g, U, terms, t, regularised=True)
 
     def _solve(
-        self, H: np.ndarray, g: np.ndarray, U: np.ndarray, terms: DynamicsTerms, t: float
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        U: np.ndarray,
+        terms: DynamicsTerms,
+        t: float,
+        regularised: bool = False,
     ) -> QPSolution:
-        """The QP with cost 0.5 u^T H u + g^T u (H regularised here) and the constraints."""
+        """The QP with cost 0.5 u^T H u + g^T u and the constraints; H gets the
+        regularisation R here unless it is ``regularised`` already (the kernel adds it)."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
-        H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
+        if not regularised:
+            H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         G, full = self._contact_rows(t)
         A_eq = b_eq = None
         if self.rigid_contacts and full:
