@@ -72,7 +72,8 @@ def main() -> int:
         kernel.qp_cost_pwow = timed("    H, g (PWOW), compiled kernel", kernel.qp_cost_pwow)
     qp = ctrl.qp
     qp.solve_stacked = timed("  QP (H, g, constraints, solve)", qp.solve_stacked)
-    qp._actuation = timed("    U = [S^T, L^T]", qp._actuation)
+    qp._actuation = timed("    U = [S^T, L^T] (numpy path)", qp._actuation)
+    qp._contact_rows_L = timed("    contact generators L", qp._contact_rows_L)
     qp._contact_rows = timed("    contact rows", qp._contact_rows)
     qp._daqp_solve = timed("    daqp.solve", qp._daqp_solve)
     sim.reset(built.q0, built.v0)

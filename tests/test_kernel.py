@@ -132,7 +132,7 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         lay = st_k.layout
         with kernel_on(True):
             H_pwow, g_pwow = kernel.qp_cost_pwow(
-                st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base,
+                st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :].T.copy(), m.n_base,
                 st_k.f_des, 0.0,
             )  # fmt: skip
             H_gen, g_gen = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 0.0)
@@ -151,6 +151,9 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
             sol_n = qp.solve_stacked(st_n, terms, 0.0)
         assert sol_k.status == sol_n.status == "ok"
         assert _rel(sol_k.u, sol_n.u) < 1e-6
+        # the kernel path forms tau = S^T tau_j + L^T w without U; U on demand is eq. (48)
+        assert sol_k._U is None and np.array_equal(sol_k.U, U)
+        assert _rel(sol_k.tau, U @ sol_k.u) < 1e-12
 
 
 def test_pwow_cost_on_a_fixed_base_robot(load_robot, rng):

@@ -240,19 +240,20 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
 // T or W: with A = J M^-1 U, T_u,k = M_k A_k and M_k Li_k M_k = M_k, so
 //   H = 2 sum_k psi_k A_k^T M_k A_k (+ R) = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k  (Li_k = Lc_k Lc_k^T)
 //   g = -2 sum_k psi_k A_k^T M_k Li_k f_k = -2 A^T (psi f_des).
-// U = [S^T, Lt] with S^T the actuated rows n_base.. of the identity: A = [JMinv[:, n_base:],
-// JMinv Lt]. Inputs: JMinv (n x nv), Lc (n x n, block-diagonal lower factor, from
-// stacked_terms), sizes, psi_rows (psi_k on task k's rows), Lt (nv x n_w), n_base, f_des.
+// U = [S^T, L^T] with S^T the actuated rows n_base.. of the identity: A = [JMinv[:, n_base:],
+// JMinv L^T]. Inputs: JMinv (n x nv), Lc (n x n, block-diagonal lower factor, from
+// stacked_terms), sizes, psi_rows (psi_k on task k's rows), L (n_w x nv: the contact
+// generators, tau_ext = L^T w), n_base, f_des, eps of the regularisation.
 py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec psi_rows,
-                       Eigen::Ref<const RMat, 0, Eigen::OuterStride<>> Lt, Index n_base,
-                       CVec f_des, double eps) {
+                       CMat L, Index n_base, CVec f_des, double eps) {
   require_blas();
   const Index n = JMinv.rows();
   const Index n_act = JMinv.cols() - n_base;
-  const Index n_u = n_act + Lt.cols();
+  const Index n_w = L.rows();
+  const Index n_u = n_act + n_w;
   RMat A(n, n_u);
   A.leftCols(n_act) = JMinv.rightCols(n_act);
-  gemm(JMinv, false, Lt, false, A.rightCols(Lt.cols()));
+  if (n_w > 0) gemm(JMinv, false, L, true, A.rightCols(n_w));
   Vec g = -2.0 * (A.transpose() * psi_rows.cwiseProduct(f_des));
   // B_k = sqrt(psi_k) Lc_k^-1 A_k in place: row-major L X = A_k is, column-major,
   // X^T L^T = A_k^T, a right-side solve with the upper-triangular (column-major) L^T
@@ -302,6 +303,6 @@ PYBIND11_MODULE(_kernel, mod) {
           "(H, g) of the QP of eq. (50), doubled and regularised: H = 2 T_u^T W T_u + R, "
           "g = -2 T_u^T W f_des.");
   mod.def("qp_cost_pwow", &qp_cost_pwow, py::arg("JMinv"), py::arg("Lc"), py::arg("sizes"),
-          py::arg("psi_rows"), py::arg("Lt"), py::arg("n_base"), py::arg("f_des"), py::arg("eps"),
+          py::arg("psi_rows"), py::arg("L"), py::arg("n_base"), py::arg("f_des"), py::arg("eps"),
           "qp_cost for the PWOW weighting, from J M^-1 and the Cholesky factor of Li.");
 }

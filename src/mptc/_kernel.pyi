@@ -37,7 +37,7 @@ def qp_cost_pwow(
     Lc: np.ndarray,
     sizes: list[int],
     psi_rows: np.ndarray,
-    Lt: np.ndarray,
+    L: np.ndarray,
     n_base: int,
     f_des: np.ndarray,
     eps: float,

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from ctypes import c_int
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -61,14 +61,35 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 
 @dataclass
 class QPSolution:
-    """u = [tau_j; wrenches], the generalized force tau = U u, and how the solve went."""
+    """u = [tau_j; wrenches], the generalized force tau = U u, and how the solve went.
+
+    ``U`` (eq. 48) is formed on first access when the solve did not need it.
+    """
 
     u: np.ndarray
     tau: np.ndarray
     tau_j: np.ndarray
     wrenches: list[np.ndarray]
     status: str  # "ok" | "failed (holding previous command)" | "failed (zero torque)"
-    U: np.ndarray
+    _U: np.ndarray | None = field(default=None, repr=False)
+    _L: np.ndarray | None = field(default=None, repr=False)  # contact rows L (U = [S^T, L^T])
+    _U0: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def U(self) -> np.ndarray:
+        U = self._U
+        if U is None:
+            assert self._U0 is not None and self._L is not None
+            U = self._U = _actuation_from(self._U0, self._L)
+        return U
+
+
+def _actuation_from(U0: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """U = [S^T, L^T] (eq. 48) from its constant S^T block (U0) and the contact rows L."""
+    U = U0.copy()
+    if L.shape[0]:
+        U[:, U0.shape[1] - L.shape[0] :] = L.T
+    return U
 
 
 class ContactQP:
@@ -125,6 +146,7 @@ class ContactQP:
         # U = [S^T, L^T]: the S^T block is constant, the L^T columns change every tick
         self._U0 = np.zeros((nv, self.n_u))
         self._U0[model.n_base :, :n_act] = np.eye(n_act)
+        self._L_empty = np.zeros((0, nv))
         self._diag = slice(None, None, self.n_u + 1)  # the diagonal of a C-ordered H.ravel()
         # contact rows G u <= h: G (rebuilt when a contact returns another matrix), and the
         # daqp bound vectors [ub; h] / [lb; -inf] with h filled in place each tick
@@ -162,21 +184,27 @@ class ContactQP:
 
     def _actuation(self) -> np.ndarray:
         """U = [S^T, L_1^T, ...]: the constant S^T block copied, the L_c^T columns filled."""
+        return _actuation_from(self._U0, self._contact_rows_L())
+
+    def _contact_rows_L(self) -> np.ndarray:
+        """L = [L_1; L_2; ...] (n_w x nv): the contact generators stacked, tau_ext = L^T w."""
         m = self.model
         info = self._cinfo
         if self._cinfo_src != self.contacts:
             info = self._contact_info()
-        U = self._U0.copy()
+        if not info:
+            return self._L_empty
         pm, pd = m.model, m.data
-        for c, fid, k, i, fast_gen, _ in info:
+        rows = []
+        for c, fid, k, _, fast_gen, _ in info:
             if fast_gen:
                 # Contact.generator's L = [R^T J_lin; R^T J_ang] (J world-aligned) is the
                 # frame's LOCAL Jacobian: one Pinocchio call (equal to round-off)
                 J = pin.getFrameJacobian(pm, pd, fid, _LOCAL)
-                U[:, i : i + k] = (J[:3] if k == 3 else J).T
+                rows.append(J[:3] if k == 3 else J)
             else:
-                U[:, i : i + k] = c.generator(m).T
-        return U
+                rows.append(c.generator(m))
+        return np.concatenate(rows)
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (cached, rebuilt when a contact's constraints() returns another matrix) with the
@@ -264,28 +292,29 @@ class ContactQP:
         Lc = st.ts.Lc
         if cost is None or W is not None or Lc is None or st.layout.mode != "pwow":
             return self.solve(st.T, st.f_des, st.W if W is None else W, terms, t)
-        U = self._actuation()
+        L = self._contact_rows_L()
         m = self.model
         lay = st.layout
-        H, g = cost(
-            st.ts.JMinv, Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :], m.n_base, st.f_des,
-            self.eps,
-        )  # fmt: skip
-        return self._solve(H, g, U, terms, t, regularised=True)
+        H, g = cost(st.ts.JMinv, Lc, lay.sizes, lay.psi_rows, L, m.n_base, st.f_des, self.eps)
+        return self._solve(H, g, None, terms, t, regularised=True, L=L)
 
     def _solve(
         self,
         H: np.ndarray,
         g: np.ndarray,
-        U: np.ndarray,
+        U: np.ndarray | None,
         terms: DynamicsTerms,
         t: float,
         regularised: bool = False,
+        L: np.ndarray | None = None,
     ) -> QPSolution:
         """The QP with cost 0.5 u^T H u + g^T u and the constraints; H gets the
-        regularisation R here unless it is ``regularised`` already (the kernel adds it)."""
+        regularisation R here unless it is ``regularised`` already (the kernel adds it).
+        The actuation is U, or (when U is None) the contact rows L of U = [S^T, L^T]."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
+        if U is None and (self.rigid_contacts or L is None):
+            U = _actuation_from(self._U0, self._contact_rows_L() if L is None else L)
         if not regularised:
             H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         G, full = self._contact_rows(t)
@@ -317,7 +346,14 @@ class ContactQP:
             status = "ok"
             self._last = u.copy()
         wrenches = [u[i : i + k] for _, _, k, i, _, _ in self._cinfo]
-        return QPSolution(u=u, tau=U.dot(u), tau_j=u[:n_act], wrenches=wrenches, status=status, U=U)
+        tau_j = u[:n_act]
+        if U is not None:
+            tau = U.dot(u)
+        else:  # tau = S^T tau_j + L^T w (eq. 48) without forming U
+            assert L is not None
+            tau = L.T.dot(u[n_act:]) if L.shape[0] else np.zeros(m.nv)
+            tau[m.n_base :] += tau_j
+        return QPSolution(u, tau, tau_j, wrenches, status, U, L, self._U0)
 
     def _solve_daqp_rows(self, H: np.ndarray, g: np.ndarray, G: np.ndarray) -> np.ndarray | None:
         """daqp.solve on the cached bounds and contact rows. With ``warm_start`` it starts
