@@ -320,6 +320,7 @@ class ContactQP:
         G, full = self._contact_rows(t)
         A_eq = b_eq = None
         if self.rigid_contacts and full:
+            assert U is not None  # formed above whenever rigid contacts are on
             A_eq, b_eq = self._rigid_contact_rows(full, U, terms)
         u = None
         try:
