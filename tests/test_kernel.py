@@ -110,10 +110,15 @@ def test_stacked_terms_equal_the_numpy_path(talos, rng, build, weighting):
         assert st_k.ts.damped == st_n.ts.damped == [False] * len(stack.entries)
         for name in ("f_des", "f_passive", "W", "_y", "_Ttau_g", "_base"):
             assert _rel(getattr(st_k, name), getattr(st_n, name)) < RTOL, name
-        # Lc is the Cholesky factor of the block-diagonal Li
-        Lc = st_k.ts.Lc
-        assert np.array_equal(Lc, np.tril(Lc))
-        assert _rel(Lc @ Lc.T, st_k.ts.Li) < RTOL
+        # Lc packs the lower Cholesky factors of the task blocks of Li
+        i = 0
+        for a, b in st_k.layout.bounds:
+            d = b - a
+            Lk = st_k.ts.Lc[i : i + d * d].reshape(d, d)
+            i += d * d
+            assert np.array_equal(Lk, np.tril(Lk))
+            assert _rel(Lk @ Lk.T, st_k.ts.Li[a:b, a:b]) < RTOL
+        assert i == st_k.ts.Lc.size
 
 
 def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):

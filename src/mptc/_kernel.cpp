@@ -98,7 +98,7 @@ void gemm(const MA& A, bool ta, const MB& B, bool tb, MC&& C, double alpha = 1.0
 // products).
 template <int D, class JRows>
 bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, RMat& Mk,
-                RMat& Lc, RMat& T, double eps_rel) {
+                double* Lc, RMat& T, double eps_rel) {
   auto Lk = Li.block(a, a, d, d);
   if constexpr (D == Eigen::Dynamic) {
     gemm(JMinv.middleRows(a, d), false, J.middleRows(a, d), true, Lk);
@@ -112,7 +112,7 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
   inv.setIdentity();
   llt.solveInPlace(inv);
   if (!(Lk.trace() * inv.trace() * eps_rel < 1.0)) return false;
-  Lc.block(a, a, d, d).template triangularView<Eigen::Lower>() = factor;
+  Eigen::Map<RMat>(Lc, d, d) = factor.template triangularView<Eigen::Lower>();
   if constexpr (D == Eigen::Dynamic) {
     gemm(inv, false, JMinv.middleRows(a, d), false, T.middleRows(a, d));
   } else {
@@ -131,7 +131,8 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
 //
 // Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li and Mk block
 // diagonal (the tasks' J_k M^-1 J_k^T and M_k), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k)
-// and Lc the lower Cholesky factor of Li (for qp_cost_pwow); or None when a task block fails
+// and Lc the lower Cholesky factors of the Li_k, row-major d x d blocks packed one after the
+// other (for qp_cost_pwow); or None when a task block fails
 // the Cholesky or the conditioning test trace(Li_k) trace(Li_k^-1) eps_rel < 1: the caller
 // then takes the numpy path, which damps that block (mptc.linalg.damped_spd_inverse).
 py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec buf,
@@ -149,26 +150,30 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   gemm(J, false, Minv, false, JMinv);
   RMat Li = RMat::Zero(n, n);  // block diagonal: J_k M^-1 J_k^T (the inverse of eq. 9)
   RMat Mk = RMat::Zero(n, n);  // block diagonal: M_k (eq. 9)
-  RMat Lc = RMat::Zero(n, n);  // block diagonal: lower Cholesky factor of Li
+  Index n_packed = 0;
+  for (const int d : sizes) n_packed += static_cast<Index>(d) * d;
+  Vec Lc(n_packed);  // the lower Cholesky factors of the Li_k, row-major d x d, packed
   RMat T(n, nv);               // rows of T_k = M_k J_k M^-1 (eq. 12)
   std::vector<Index> starts(m);
   Index a = 0;
+  double* Lk = Lc.data();
   for (Index k = 0; k < m; ++k) {
     const int d = sizes[k];
     starts[k] = a;
     bool ok;
     switch (d) {  // fixed-size Eigen code for the common 3- and 6-row tasks (no call overhead)
       case 3:
-        ok = task_block<3>(a, d, J, JMinv, Li, Mk, Lc, T, eps_rel);
+        ok = task_block<3>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
         break;
       case 6:
-        ok = task_block<6>(a, d, J, JMinv, Li, Mk, Lc, T, eps_rel);
+        ok = task_block<6>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
         break;
       default:
-        ok = task_block<Eigen::Dynamic>(a, d, J, JMinv, Li, Mk, Lc, T, eps_rel);
+        ok = task_block<Eigen::Dynamic>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
     }
     if (!ok) return py::none();
     a += d;
+    Lk += static_cast<Index>(d) * d;
   }
   Vec Qv = JMinv * (C * v);  // Q v = (J M^-1 C - Jdot) v (eq. 6)
   Qv.noalias() -= Jdot * v;
@@ -241,10 +246,10 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
 //   H = 2 sum_k psi_k A_k^T M_k A_k (+ R) = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k  (Li_k = Lc_k Lc_k^T)
 //   g = -2 sum_k psi_k A_k^T M_k Li_k f_k = -2 A^T (psi f_des).
 // U = [S^T, L^T] with S^T the actuated rows n_base.. of the identity: A = [JMinv[:, n_base:],
-// JMinv L^T]. Inputs: JMinv (n x nv), Lc (n x n, block-diagonal lower factor, from
+// JMinv L^T]. Inputs: JMinv (n x nv), Lc (the packed lower factors of the Li_k, from
 // stacked_terms), sizes, psi_rows (psi_k on task k's rows), L (n_w x nv: the contact
 // generators, tau_ext = L^T w), n_base, f_des, eps of the regularisation.
-py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec psi_rows,
+py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec psi_rows,
                        CMat L, Index n_base, CVec f_des, double eps) {
   require_blas();
   const Index n = JMinv.rows();
@@ -258,14 +263,16 @@ py::tuple qp_cost_pwow(CMat JMinv, CMat Lc, const std::vector<int>& sizes, CVec 
   // B_k = sqrt(psi_k) Lc_k^-1 A_k in place: row-major L X = A_k is, column-major,
   // X^T L^T = A_k^T, a right-side solve with the upper-triangular (column-major) L^T
   Index a = 0;
+  const double* Lk = Lc.data();
   for (const int d : sizes) {
     char side = 'R', uplo = 'U', trans = 'N', diag = 'N';
-    int rows = static_cast<int>(n_u), cols = d;
-    int ldl = static_cast<int>(Lc.outerStride()), ldb = static_cast<int>(A.outerStride());
+    int rows = static_cast<int>(n_u), cols = d, ldl = d;
+    int ldb = static_cast<int>(A.outerStride());
     double alpha = std::sqrt(psi_rows[a]);
-    blas.trsm(&side, &uplo, &trans, &diag, &rows, &cols, &alpha,
-              const_cast<double*>(Lc.data() + a * ldl + a), &ldl, A.data() + a * ldb, &ldb);
+    blas.trsm(&side, &uplo, &trans, &diag, &rows, &cols, &alpha, const_cast<double*>(Lk), &ldl,
+              A.data() + a * ldb, &ldb);
     a += d;
+    Lk += static_cast<Index>(d) * d;
   }
   // H = 2 B^T B: column-major, B is seen as B^T (n_u x n) and H = B^T (B^T)^T
   RMat H(n_u, n_u);

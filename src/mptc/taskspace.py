@@ -63,8 +63,9 @@ class StackedTaskSpace:
       only needs Q applied to a few vectors (:meth:`Q_dot`, see
       :class:`mptc.stack.StackedTerms`).
 
-    ``Lc`` is the lower Cholesky factor of ``Li`` (block diagonal) when the compiled kernel
-    computed these terms (it forms the PWOW QP cost from it), else None.
+    ``Lc`` holds the lower Cholesky factors of the Li_k (row-major d_k x d_k blocks, packed
+    one after the other) when the compiled kernel computed these terms (it forms the PWOW
+    QP cost from them), else None.
 
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
