@@ -97,9 +97,9 @@ void gemm(const MA& A, bool ta, const MB& B, bool tb, MC&& C, double alpha = 1.0
 // D is the block size for fixed-size Eigen code (small blocks), or Eigen::Dynamic (BLAS
 // products).
 template <int D, class JRows>
-bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, RMat& Mk,
+bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, double* Li, double* Mk,
                 double* Lc, RMat& T, double eps_rel) {
-  auto Lk = Li.block(a, a, d, d);
+  Eigen::Map<RMat> Lk(Li, d, d), inv(Mk, d, d);
   if constexpr (D == Eigen::Dynamic) {
     gemm(JMinv.middleRows(a, d), false, J.middleRows(a, d), true, Lk);
   } else {
@@ -108,7 +108,6 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
   Eigen::Matrix<double, D, D> factor = Lk;
   Eigen::LLT<Eigen::Ref<Eigen::Matrix<double, D, D>>> llt(factor);  // in place
   if (llt.info() != Eigen::Success) return false;
-  auto inv = Mk.block(a, a, d, d);
   inv.setIdentity();
   llt.solveInPlace(inv);
   if (!(Lk.trace() * inv.trace() * eps_rel < 1.0)) return false;
@@ -129,10 +128,10 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, RMat& Li, R
 // ID block (see mptc.stack._Layout.kernel_gains); pmask (n) = 1 on rows whose C_k xd_k term
 // acts (non-ID rows), 0 on ID rows; eps_rel of the task-inertia conditioning test.
 //
-// Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li and Mk block
-// diagonal (the tasks' J_k M^-1 J_k^T and M_k), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k)
-// and Lc the lower Cholesky factors of the Li_k, row-major d x d blocks packed one after the
-// other (for qp_cost_pwow); or None when a task block fails
+// Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li, Mk and Lc the
+// tasks' blocks J_k M^-1 J_k^T, M_k and the lower Cholesky factor of Li_k (row-major d x d
+// blocks packed one after the other: mptc.taskspace.StackedTaskSpace expands Li and Mk on
+// demand, qp_cost_pwow reads Lc), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k); or None when a task block fails
 // the Cholesky or the conditioning test trace(Li_k) trace(Li_k^-1) eps_rel < 1: the caller
 // then takes the numpy path, which damps that block (mptc.linalg.damped_spd_inverse).
 py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec buf,
@@ -148,32 +147,35 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   const auto Jdot = JJ.bottomRows(n);
   RMat JMinv(n, nv);
   gemm(J, false, Minv, false, JMinv);
-  RMat Li = RMat::Zero(n, n);  // block diagonal: J_k M^-1 J_k^T (the inverse of eq. 9)
-  RMat Mk = RMat::Zero(n, n);  // block diagonal: M_k (eq. 9)
+  // per task block, row-major d x d, packed one after the other:
   Index n_packed = 0;
   for (const int d : sizes) n_packed += static_cast<Index>(d) * d;
-  Vec Lc(n_packed);  // the lower Cholesky factors of the Li_k, row-major d x d, packed
+  Vec Li(n_packed);  // J_k M^-1 J_k^T (the inverse of eq. 9)
+  Vec Mk(n_packed);  // M_k (eq. 9)
+  Vec Lc(n_packed);  // the lower Cholesky factor of Li_k
   RMat T(n, nv);               // rows of T_k = M_k J_k M^-1 (eq. 12)
   std::vector<Index> starts(m);
-  Index a = 0;
-  double* Lk = Lc.data();
+  std::vector<Index> offsets(m);  // of each block in the packed arrays
+  Index a = 0, o = 0;
   for (Index k = 0; k < m; ++k) {
     const int d = sizes[k];
     starts[k] = a;
+    offsets[k] = o;
+    double *li = Li.data() + o, *mk = Mk.data() + o, *lc = Lc.data() + o;
     bool ok;
     switch (d) {  // fixed-size Eigen code for the common 3- and 6-row tasks (no call overhead)
       case 3:
-        ok = task_block<3>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
+        ok = task_block<3>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
         break;
       case 6:
-        ok = task_block<6>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
+        ok = task_block<6>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
         break;
       default:
-        ok = task_block<Eigen::Dynamic>(a, d, J, JMinv, Li, Mk, Lk, T, eps_rel);
+        ok = task_block<Eigen::Dynamic>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
     }
     if (!ok) return py::none();
     a += d;
-    Lk += static_cast<Index>(d) * d;
+    o += static_cast<Index>(d) * d;
   }
   Vec Qv = JMinv * (C * v);  // Q v = (J M^-1 C - Jdot) v (eq. 6)
   Qv.noalias() -= Jdot * v;
@@ -211,7 +213,7 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   Vec f = gtop + Ttau_g;
   for (Index k = 0; k < m; ++k) {
     const Index s = starts[k], d = sizes[k];
-    f.segment(s, d).noalias() += Mk.block(s, s, d, d) * z.segment(s, d);
+    f.segment(s, d).noalias() += Eigen::Map<const RMat>(Mk.data() + offsets[k], d, d) * z.segment(s, d);
   }
   return py::make_tuple(std::move(JMinv), std::move(Li), std::move(Mk), std::move(T),
                         std::move(Qv), std::move(Ttau_g), std::move(base), std::move(y),

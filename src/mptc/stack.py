@@ -29,7 +29,13 @@ from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.linalg import TASK_INERTIA_EPS, block_diag, eye
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.tasks.base import Task, TaskEval
-from mptc.taskspace import StackedTaskSpace, TaskSpace, _cholesky_groups, stacked_task_space
+from mptc.taskspace import (
+    StackedTaskSpace,
+    TaskSpace,
+    _cholesky_groups,
+    block_index,
+    stacked_task_space,
+)
 
 WEIGHTINGS = ("pwow", "identity", "acceleration")
 
@@ -153,6 +159,7 @@ class _Layout:
             S[a:b, k] = 1.0
         self.mask, self.psimask, self.S = mask, psimask, S
         self.sizes = dims  # task block sizes, for the compiled kernel
+        self.block_index = block_index(self.bounds)  # its packing of Li and Mk
         self.groups = _cholesky_groups(self.bounds)  # Cholesky groups of stacked_task_space
         # row i belongs to task row_task[i]: flat index of (i, row_task[i]) in an (n x m) array
         row_task = S.argmax(axis=1) if n else np.zeros(0, dtype=int)
@@ -214,6 +221,7 @@ class _Layout:
             self.psi,
             self.psi_rows,
             self.pmask,
+            self.block_index,
         ):
             arr.setflags(write=False)
 
@@ -361,8 +369,9 @@ class StackedTerms:
         if out is not None:
             JMinv, Li, Mk, T, Qv, self._Ttau_g, self._base, self._y, f, Lc = out
             self.ts = StackedTaskSpace.from_parts(
-                JMinv, Li, Mk, T, Qv, terms.C, self.Jdot, [False] * len(entries), lay.bounds, Lc
-            )
+                JMinv, Li, Mk, lay.block_index, T, Qv, terms.C, self.Jdot, [False] * len(entries),
+                lay.bounds, Lc,
+            )  # fmt: skip
             # f is eq. (17) on every row whose law is not a vectorised ID law, eq. (52) on those
             self._f_passive = None if lay.id_tasks else f
             self.f_des = f if lay.id_tasks or lay.all_passive else f.copy()

@@ -65,15 +65,17 @@ class StackedTaskSpace:
 
     ``Lc`` holds the lower Cholesky factors of the Li_k (row-major d_k x d_k blocks, packed
     one after the other) when the compiled kernel computed these terms (it forms the PWOW
-    QP cost from them), else None.
+    QP cost from them), else None. The kernel gives ``Li`` and ``Mk`` packed the same way;
+    they are expanded to the block-diagonal matrices on first access.
 
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
 
     __slots__ = (
         "JMinv",
-        "Li",
-        "Mk",
+        "_Li",
+        "_Mk",
+        "_packed",
         "T",
         "Qv",
         "damped",
@@ -96,7 +98,8 @@ class StackedTaskSpace:
         damped: list[bool],
         bounds: list[tuple[int, int]],
     ) -> None:
-        self.JMinv, self.Li, self.Mk, self._C, self._Jdot = JMinv, Li, Mk, C, Jdot
+        self.JMinv, self._Li, self._Mk, self._C, self._Jdot = JMinv, Li, Mk, C, Jdot
+        self._packed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.damped, self.bounds = damped, bounds
         self.T = Mk.dot(JMinv)
         self.Lc: np.ndarray | None = None
@@ -109,8 +112,9 @@ class StackedTaskSpace:
     def from_parts(
         cls,
         JMinv: np.ndarray,
-        Li: np.ndarray,
-        Mk: np.ndarray,
+        Li_packed: np.ndarray,
+        Mk_packed: np.ndarray,
+        block_index: np.ndarray,
         T: np.ndarray,
         Qv: np.ndarray,
         C: np.ndarray,
@@ -119,12 +123,34 @@ class StackedTaskSpace:
         bounds: list[tuple[int, int]],
         Lc: np.ndarray | None = None,
     ) -> StackedTaskSpace:
-        """The same object from terms computed elsewhere (the compiled kernel, mptc.kernel)."""
+        """The same object from terms computed elsewhere (the compiled kernel, mptc.kernel):
+        Li and Mk as their task blocks packed, ``block_index`` their flat positions in the
+        n x n matrices (:func:`block_index`)."""
         self = cls.__new__(cls)
-        self.JMinv, self.Li, self.Mk, self.T, self.Qv, self.Lc = JMinv, Li, Mk, T, Qv, Lc
+        self.JMinv, self.T, self.Qv, self.Lc = JMinv, T, Qv, Lc
+        self._Li = self._Mk = None
+        self._packed = (Li_packed, Mk_packed, block_index)
         self._C, self._Jdot, self.damped, self.bounds = C, Jdot, damped, bounds
         self._Q = self._Ck = None
         return self
+
+    @property
+    def Li(self) -> np.ndarray:
+        """Block-diagonal J_k M^-1 J_k^T (n_T,all x n_T,all)."""
+        Li = self._Li
+        if Li is None:
+            assert self._packed is not None
+            Li = self._Li = _unpack(self._packed[0], self._packed[2], self.T.shape[0])
+        return Li
+
+    @property
+    def Mk(self) -> np.ndarray:
+        """Block-diagonal M_k (eq. 9) (n_T,all x n_T,all)."""
+        Mk = self._Mk
+        if Mk is None:
+            assert self._packed is not None
+            Mk = self._Mk = _unpack(self._packed[1], self._packed[2], self.T.shape[0])
+        return Mk
 
     @property
     def Q(self) -> np.ndarray:
@@ -164,6 +190,20 @@ class StackedTaskSpace:
             Ck=self.Ck[a:b, a:b],
             damped=self.damped[k],
         )
+
+
+def block_index(bounds: list[tuple[int, int]]) -> np.ndarray:
+    """Flat positions in an n x n matrix of its diagonal blocks' entries, block after block,
+    each row-major: the packing of the compiled kernel's Li, Mk and Lc."""
+    n = bounds[-1][1] if bounds else 0
+    parts = [((np.arange(a, b)[:, None] * n) + np.arange(a, b)[None, :]).ravel() for a, b in bounds]
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=int)
+
+
+def _unpack(packed: np.ndarray, index: np.ndarray, n: int) -> np.ndarray:
+    out = np.zeros(n * n)
+    out[index] = packed
+    return out.reshape(n, n)
 
 
 #: cost model of one Cholesky-inverse group of size n [us]: per-call overhead + n^3 term
