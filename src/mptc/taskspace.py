@@ -98,7 +98,9 @@ class StackedTaskSpace:
         damped: list[bool],
         bounds: list[tuple[int, int]],
     ) -> None:
-        self.JMinv, self._Li, self._Mk, self._C, self._Jdot = JMinv, Li, Mk, C, Jdot
+        self._Li: np.ndarray | None = Li
+        self._Mk: np.ndarray | None = Mk
+        self.JMinv, self._C, self._Jdot = JMinv, C, Jdot
         self._packed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.damped, self.bounds = damped, bounds
         self.T = Mk.dot(JMinv)
