@@ -135,12 +135,13 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         U = qp.actuation(0.0)
         m = talos
         lay = st_k.layout
+        compiled = kernel._compiled
+        H_pwow, g_pwow = compiled.qp_cost_pwow(
+            st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :].T.copy(),
+            m.n_base, st_k.f_des, 0.0,
+        )  # fmt: skip
+        H_gen, g_gen = compiled.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 0.0)
         with kernel_on(True):
-            H_pwow, g_pwow = kernel.qp_cost_pwow(
-                st_k.ts.JMinv, st_k.ts.Lc, lay.sizes, lay.psi_rows, U[:, m.n_act :].T.copy(), m.n_base,
-                st_k.f_des, 0.0,
-            )  # fmt: skip
-            H_gen, g_gen = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 0.0)
             sol_k = qp.solve_stacked(st_k, terms, 0.0)
         Tu = st_n.T @ U
         H_np = 2.0 * Tu.T @ st_n.W @ Tu
@@ -149,7 +150,7 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
             assert np.array_equal(H, H.T)
             assert _rel(H, H_np) < 1e-9 and _rel(g, g_np) < 1e-9
         # the regularisation R = eps tr(H) / n_u I, added by the kernel
-        H_reg, _ = kernel.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 1e-3)
+        H_reg, _ = compiled.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 1e-3)
         R = 1e-3 * np.trace(H_gen) / H_gen.shape[0] * np.eye(H_gen.shape[0])
         assert _rel(H_reg - H_gen, R) < 1e-12
         with kernel_on(False):
