@@ -38,6 +38,7 @@ class FootPositionReference(VectorReference):
     def __init__(self, schedule: WalkSchedule, side: str, apex_height: float = 0.05) -> None:
         self.plan = _FootPlan(schedule, side, apex_height)
         self._zero = np.zeros(3)
+        self._zero.setflags(write=False)
         self._last: tuple[float, Triple] | None = None  # one evaluation per tick
 
     def __call__(self, t: float) -> Triple:
@@ -47,8 +48,8 @@ class FootPositionReference(VectorReference):
         if traj is not None:
             out = traj.position(t)
         else:
-            p, _ = self.plan.schedule.stance_foot_pose(self.plan.side, t)
-            out = (p, self._zero, self._zero)
+            # in stance: the foothold's own (read-only) position, no copy per tick
+            out = (self.plan.schedule.foothold(self.plan.side, t).position, self._zero, self._zero)
         self._last = (t, out)
         return out
 
@@ -60,7 +61,9 @@ class FootOrientationReference(OrientationReference):
         super().__init__(np.eye(3))
         self.plan = _FootPlan(schedule, side, apex_height)
         self._zero = np.zeros(3)
+        self._zero.setflags(write=False)
         self._last: tuple[float, tuple[float, float, float]] | None = None
+        self._stance: tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def yaw(self, t: float) -> tuple[float, float, float]:
         """(yaw [rad], rate [rad/s], acceleration [rad/s^2]) of the sole at t."""
@@ -76,6 +79,15 @@ class FootOrientationReference(OrientationReference):
         return out
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.plan.swing_at(t) is None:
+            # in stance: one read-only (R, 0, 0) per foothold instead of new arrays per tick
+            foothold = self.plan.schedule.foothold(self.plan.side, t)
+            cached = self._stance
+            if cached is None or cached[0] is not foothold:
+                R = rot_z(foothold.yaw)
+                R.setflags(write=False)
+                cached = self._stance = (foothold, (R, self._zero, self._zero))
+            return cached[1]
         psi, wd, wdd = self.yaw(t)
         return rot_z(psi), np.array([0.0, 0.0, wd]), np.array([0.0, 0.0, wdd])
 
