@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from mptc import kernel
 from mptc.cli import main
 from mptc.errors import ScenarioError
 from mptc.scenarios import loader
@@ -62,6 +63,7 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
             "controller_tick_median_us",
         ):
             assert key in m
+        assert m["compiled_kernel"] is kernel.in_use()
         assert (out / sub / "log.npz").is_file()
         assert (out / sub / "joints.png").is_file()
     assert (out / "comparison.png").is_file()

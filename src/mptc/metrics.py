@@ -12,6 +12,8 @@ Keys (a contract read by other tools):
   of the tasks are exactly decoupled (non-conflicting stacks).
 * ``final_task_errors`` -- per task, |x_err| at the end [rad or m/rad mixed for 6-D tasks].
 * ``controller_tick_median_us`` -- median wall time of one controller tick.
+* ``compiled_kernel`` -- whether the tick ran on the compiled kernel (:mod:`mptc.kernel`)
+  or on the numpy path: the tick time depends on it.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
+from mptc import kernel
 
 
 def _outside(t: np.ndarray, windows: list[tuple[float, float]], dt: float) -> np.ndarray:
@@ -65,6 +69,7 @@ def compute_metrics(
             n: float(e) for n, e in zip(names, log["task_error"][-1], strict=True)
         },
         "controller_tick_median_us": float(np.median(log["tick_us"])),
+        "compiled_kernel": kernel.in_use(),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
         "max_regularization": float(log["regularization"].max()),
         "realtime_factor": float(t[-1] / float(log["wall_time_s"]))
