@@ -139,20 +139,24 @@ class StackedTaskSpace:
     @property
     def Li(self) -> np.ndarray:
         """Block-diagonal J_k M^-1 J_k^T (n_T,all x n_T,all)."""
-        Li = self._Li
-        if Li is None:
-            assert self._packed is not None
-            Li = self._Li = _unpack(self._packed[0], self._packed[2], self.T.shape[0])
-        return Li
+        if self._Li is None:
+            self._Li = self._unpacked(0)
+        return self._Li
 
     @property
     def Mk(self) -> np.ndarray:
         """Block-diagonal M_k (eq. 9) (n_T,all x n_T,all)."""
-        Mk = self._Mk
-        if Mk is None:
-            assert self._packed is not None
-            Mk = self._Mk = _unpack(self._packed[1], self._packed[2], self.T.shape[0])
-        return Mk
+        if self._Mk is None:
+            self._Mk = self._unpacked(1)
+        return self._Mk
+
+    def _unpacked(self, which: int) -> np.ndarray:
+        """Packed blocks ``which`` (0: Li, 1: Mk) as the n x n block-diagonal matrix."""
+        assert self._packed is not None
+        n = self.T.shape[0]
+        out = np.zeros(n * n)
+        out[self._packed[2]] = self._packed[which]
+        return out.reshape(n, n)
 
     @property
     def Q(self) -> np.ndarray:
@@ -200,12 +204,6 @@ def block_index(bounds: list[tuple[int, int]]) -> np.ndarray:
     n = bounds[-1][1] if bounds else 0
     parts = [((np.arange(a, b)[:, None] * n) + np.arange(a, b)[None, :]).ravel() for a, b in bounds]
     return np.concatenate(parts) if parts else np.zeros(0, dtype=int)
-
-
-def _unpack(packed: np.ndarray, index: np.ndarray, n: int) -> np.ndarray:
-    out = np.zeros(n * n)
-    out[index] = packed
-    return out.reshape(n, n)
 
 
 #: cost model of one Cholesky-inverse group of size n [us]: per-call overhead + n^3 term
