@@ -221,3 +221,31 @@ def test_a_kernel_built_from_another_source_is_refused(monkeypatch, tmp_path):
         assert kernel._load() is None
     monkeypatch.setattr(kernel, "_SOURCE", tmp_path / "absent.cpp")  # a wheel ships no source
     assert kernel._load() is not None
+
+
+def test_inconsistent_sizes_are_a_value_error_not_a_crash(talos, rng):
+    """The compiled functions check their shapes (out-of-bounds reads would corrupt memory)."""
+    q, v = _state(talos, rng)
+    stack = _mptc_stack(talos)
+    talos.update(q, v)
+    st = stack.evaluate_stacked(0.0)
+    lay = st.layout
+    JJ = np.concatenate((st.J, st.Jdot))
+    buf = np.concatenate((st.x_err, st.xd_err, st.xd_ref, st.xdd_ref))
+    terms = talos.terms
+    good = (terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, lay.kernel_gains(),
+            lay.pmask, 1e-8)  # fmt: skip
+    compiled = kernel._compiled
+    assert compiled.stacked_terms(*good) is not None
+    for i, bad in ((5, buf[:-1]), (6, lay.sizes[:-1]), (7, lay.kernel_gains()[:-1]), (3, v[:5])):
+        args = list(good)
+        args[i] = bad
+        with pytest.raises(ValueError, match="inconsistent sizes|gains"):
+            compiled.stacked_terms(*args)
+    with pytest.raises(ValueError, match="inconsistent sizes"):
+        compiled.qp_cost(st.T, np.eye(talos.nv), st.W, st.f_des[:-1], 0.0)
+    with pytest.raises(ValueError, match="inconsistent sizes"):
+        compiled.qp_cost_pwow(
+            st.ts.JMinv, np.zeros(3), lay.sizes, lay.psi_rows, np.zeros((0, talos.nv)), 6,
+            st.f_des, 0.0,
+        )  # fmt: skip

@@ -131,18 +131,26 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, double* Li,
 // Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li, Mk and Lc the
 // tasks' blocks J_k M^-1 J_k^T, M_k and the lower Cholesky factor of Li_k (row-major d x d
 // blocks packed one after the other: mptc.taskspace.StackedTaskSpace expands Li and Mk on
-// demand, qp_cost_pwow reads Lc), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k); or None when a task block fails
-// the Cholesky or the conditioning test trace(Li_k) trace(Li_k^-1) eps_rel < 1: the caller
-// then takes the numpy path, which damps that block (mptc.linalg.damped_spd_inverse).
+// demand, qp_cost_pwow reads Lc), y_k = Q_k T_k^T xd_k (so C_k xd_k = M_k y_k); or None
+// when a task block fails the Cholesky or the conditioning test trace(Li_k) trace(Li_k^-1)
+// eps_rel < 1: the caller then takes the numpy path, which damps that block
+// (mptc.linalg.damped_spd_inverse). Inconsistent sizes raise ValueError.
 py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec buf,
                          const std::vector<int>& sizes, CVec gains, CVec pmask, double eps_rel) {
   require_blas();
-  Index n_gains = 0;
-  for (const int d : sizes) n_gains += 2 * d * d;
-  if (gains.size() != n_gains) throw std::invalid_argument("stacked_terms: gains size");
   const Index nv = Minv.rows();
   const Index n = JJ.rows() / 2;
   const Index m = static_cast<Index>(sizes.size());
+  Index n_rows = 0, n_gains = 0;
+  for (const int d : sizes) {
+    if (d <= 0) throw std::invalid_argument("stacked_terms: block sizes must be > 0");
+    n_rows += d;
+    n_gains += 2 * static_cast<Index>(d) * d;
+  }
+  if (Minv.cols() != nv || C.rows() != nv || C.cols() != nv || tau_g.size() != nv ||
+      v.size() != nv || JJ.cols() != nv || JJ.rows() != 2 * n || n_rows != n ||
+      buf.size() != 4 * n || pmask.size() != n || gains.size() != n_gains)
+    throw std::invalid_argument("stacked_terms: inconsistent sizes");
   const auto J = JJ.topRows(n);
   const auto Jdot = JJ.bottomRows(n);
   RMat JMinv(n, nv);
@@ -153,7 +161,7 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   Vec Li(n_packed);  // J_k M^-1 J_k^T (the inverse of eq. 9)
   Vec Mk(n_packed);  // M_k (eq. 9)
   Vec Lc(n_packed);  // the lower Cholesky factor of Li_k
-  RMat T(n, nv);               // rows of T_k = M_k J_k M^-1 (eq. 12)
+  RMat T(n, nv);     // rows of T_k = M_k J_k M^-1 (eq. 12)
   std::vector<Index> starts(m);
   std::vector<Index> offsets(m);  // of each block in the packed arrays
   Index a = 0, o = 0;
@@ -213,7 +221,8 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   Vec f = gtop + Ttau_g;
   for (Index k = 0; k < m; ++k) {
     const Index s = starts[k], d = sizes[k];
-    f.segment(s, d).noalias() += Eigen::Map<const RMat>(Mk.data() + offsets[k], d, d) * z.segment(s, d);
+    const Eigen::Map<const RMat> Mk_k(Mk.data() + offsets[k], d, d);
+    f.segment(s, d).noalias() += Mk_k * z.segment(s, d);
   }
   return py::make_tuple(std::move(JMinv), std::move(Li), std::move(Mk), std::move(T),
                         std::move(Qv), std::move(Ttau_g), std::move(base), std::move(y),
@@ -231,6 +240,9 @@ static void regularise(RMat& H, double eps) {
 // T_u = T U (eq. 24), for any weighting W; H is exactly symmetric (H + H^T).
 py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
   require_blas();
+  if (U.rows() != T.cols() || W.rows() != T.rows() || W.cols() != T.rows() ||
+      f_des.size() != T.rows())
+    throw std::invalid_argument("qp_cost: inconsistent sizes");
   RMat Tu(T.rows(), U.cols()), TuW(U.cols(), W.cols()), H(U.cols(), U.cols());
   gemm(T, false, U, false, Tu);
   gemm(Tu, true, W, false, TuW);
@@ -245,7 +257,8 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
 
 // The same cost for the PWOW weighting W_k = psi_k M_k^-1 = psi_k Li_k (eqs. 41, 45), without
 // T or W: with A = J M^-1 U, T_u,k = M_k A_k and M_k Li_k M_k = M_k, so
-//   H = 2 sum_k psi_k A_k^T M_k A_k (+ R) = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k  (Li_k = Lc_k Lc_k^T)
+//   H = 2 sum_k psi_k A_k^T M_k A_k (+ R) = 2 B^T B,  B_k = sqrt(psi_k) Lc_k^-1 A_k
+//   (Li_k = Lc_k Lc_k^T),
 //   g = -2 sum_k psi_k A_k^T M_k Li_k f_k = -2 A^T (psi f_des).
 // U = [S^T, L^T] with S^T the actuated rows n_base.. of the identity: A = [JMinv[:, n_base:],
 // JMinv L^T]. Inputs: JMinv (n x nv), Lc (the packed lower factors of the Li_k, from
@@ -257,6 +270,14 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
   const Index n = JMinv.rows();
   const Index n_act = JMinv.cols() - n_base;
   const Index n_w = L.rows();
+  Index n_packed = 0, n_rows = 0;
+  for (const int d : sizes) {
+    n_rows += d;
+    n_packed += static_cast<Index>(d) * d;
+  }
+  if (n_base < 0 || n_act < 0 || (n_w > 0 && L.cols() != JMinv.cols()) || n_rows != n ||
+      Lc.size() != n_packed || psi_rows.size() != n || f_des.size() != n)
+    throw std::invalid_argument("qp_cost_pwow: inconsistent sizes");
   const Index n_u = n_act + n_w;
   RMat A(n, n_u);
   A.leftCols(n_act) = JMinv.rightCols(n_act);
