@@ -141,23 +141,21 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   const Index nv = Minv.rows();
   const Index n = JJ.rows() / 2;
   const Index m = static_cast<Index>(sizes.size());
-  Index n_rows = 0, n_gains = 0;
+  // per task block, row-major d x d, packed one after the other (Li, Mk, Lc; gains 2x)
+  Index n_rows = 0, n_packed = 0;
   for (const int d : sizes) {
     if (d <= 0) throw std::invalid_argument("stacked_terms: block sizes must be > 0");
     n_rows += d;
-    n_gains += 2 * static_cast<Index>(d) * d;
+    n_packed += static_cast<Index>(d) * d;
   }
   if (Minv.cols() != nv || C.rows() != nv || C.cols() != nv || tau_g.size() != nv ||
       v.size() != nv || JJ.cols() != nv || JJ.rows() != 2 * n || n_rows != n ||
-      buf.size() != 4 * n || pmask.size() != n || gains.size() != n_gains)
+      buf.size() != 4 * n || pmask.size() != n || gains.size() != 2 * n_packed)
     throw std::invalid_argument("stacked_terms: inconsistent sizes");
   const auto J = JJ.topRows(n);
   const auto Jdot = JJ.bottomRows(n);
   RMat JMinv(n, nv);
   gemm(J, false, Minv, false, JMinv);
-  // per task block, row-major d x d, packed one after the other:
-  Index n_packed = 0;
-  for (const int d : sizes) n_packed += static_cast<Index>(d) * d;
   Vec Li(n_packed);  // J_k M^-1 J_k^T (the inverse of eq. 9)
   Vec Mk(n_packed);  // M_k (eq. 9)
   Vec Lc(n_packed);  // the lower Cholesky factor of Li_k

@@ -225,15 +225,16 @@ class _Layout:
         ):
             arr.setflags(write=False)
 
+    def _id_gains(self) -> list[tuple[np.ndarray | None, np.ndarray | None]]:
+        """(kp, kd) of each vectorised ID law, the key of the gain matrices built from them."""
+        return [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
+
     def mixed_gains(self) -> np.ndarray:
         """[[K | D] with the vectorised ID rows zeroed; [P_ID | D_ID] on those rows, zeros
         elsewhere] (2n x 2n), for :class:`StackedTerms`; rebuilt when an ID law's kp or kd is
         replaced (e.g. by IDLaw.match_gains)."""
-        key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
-        old = self._id_key
-        if old is None or any(
-            kp is not kp0 or kd is not kd0 for (kp, kd), (kp0, kd0) in zip(key, old, strict=True)
-        ):
+        key = self._id_gains()
+        if not _same_gains(key, self._id_key):
             n = self.n
             G = np.zeros((2 * n, 2 * n))
             G[:n] = self.KD
@@ -252,15 +253,8 @@ class _Layout:
         row-major [K_k | D_k], or [kp | kd] for a vectorised ID law, packed; rebuilt when an
         ID law's kp or kd is replaced. None while an ID law's gains still have to be matched
         to its task inertia (its first tick, which takes the numpy path)."""
-        if not self.id_tasks and self._packed is not None:
-            return self._packed
-        key = [(law.kp, law.kd) for (_, _, law) in self.id_tasks]
-        old = self._packed_key
-        if (
-            self._packed is not None
-            and old is not None
-            and all(kp is kp0 and kd is kd0 for (kp, kd), (kp0, kd0) in zip(key, old, strict=True))
-        ):
+        key = self._id_gains()
+        if self._packed is not None and _same_gains(key, self._packed_key):
             return self._packed
         if any(kp is None or kd is None for kp, kd in key):
             return None
@@ -295,6 +289,17 @@ class _Layout:
             ):
                 return False
         return True
+
+
+def _same_gains(
+    key: list[tuple[np.ndarray | None, np.ndarray | None]],
+    old: list[tuple[np.ndarray | None, np.ndarray | None]] | None,
+) -> bool:
+    """True when ``key`` holds the very gain arrays of ``old`` (by identity: a law's kp or kd
+    is replaced, never written in place)."""
+    return old is not None and all(
+        kp is kp0 and kd is kd0 for (kp, kd), (kp0, kd0) in zip(key, old, strict=True)
+    )
 
 
 class StackedTerms:

@@ -313,8 +313,10 @@ class ContactQP:
         The actuation is U, or (when U is None) the contact rows L of U = [S^T, L^T]."""
         m = self.model
         n_act, n_u = m.n_act, self.n_u
-        if U is None and (self.rigid_contacts or L is None):
-            U = _actuation_from(self._U0, self._contact_rows_L() if L is None else L)
+        if U is None:
+            assert L is not None  # one of the two is given
+            if self.rigid_contacts:
+                U = _actuation_from(self._U0, L)
         if not regularised:
             H.ravel()[self._diag] += self.eps * max(H.trace() / n_u, 1e-12)
         G, full = self._contact_rows(t)
