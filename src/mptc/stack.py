@@ -253,6 +253,8 @@ class _Layout:
         row-major [K_k | D_k], or [kp | kd] for a vectorised ID law, packed; rebuilt when an
         ID law's kp or kd is replaced. None while an ID law's gains still have to be matched
         to its task inertia (its first tick, which takes the numpy path)."""
+        if self._packed is not None and not self.id_tasks:
+            return self._packed  # no ID law: nothing can change (checked every tick)
         key = self._id_gains()
         if self._packed is not None and _same_gains(key, self._packed_key):
             return self._packed
