@@ -22,7 +22,7 @@ from conftest import (
 )
 from mptc import CartesianTask, JointTask, MPTCLaw, TaskStack
 from mptc.references import OrientationReference
-from mptc.taskspace import task_space
+from reference_formulas import task_space
 
 N_STATES = 4
 
@@ -176,7 +176,7 @@ def test_task_jacobian_matches_evaluate(robot, rng, label):
             assert_rel_close(ev.J, J_fd, FD_RTOL, what="joint selection J")
             assert not ev.Jdot.any()
         else:
-            rows = task.rows
+            rows = task.row_index
             ft = robot.frame(task.frame_id)
             assert_rel_close(ev.J, ft.J[rows], 0.0, scale=1.0, what="rows of the frame J")
             assert_rel_close(ev.Jdot, ft.Jdot[rows], 0.0, scale=1.0, what="rows of the frame Jdot")

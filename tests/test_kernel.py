@@ -18,8 +18,8 @@ import pytest
 from mptc import CartesianTask, IDLaw, MPTCLaw, PostureTask, TaskStack, kernel, robots
 from mptc.contacts import SurfaceContact
 from mptc.controller import QPController
-from mptc.solvers.qp import ContactQP
-from mptc.stack import MergedTask
+from mptc.granularity import MergedTask
+from mptc.solvers.qp import QPSolver
 from mptc.tasks import AngularMomentumTask, CoMTask, JointTask
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")
@@ -108,8 +108,10 @@ def test_stacked_terms_equal_the_numpy_path(talos, rng, build, weighting):
         for name in ("JMinv", "Li", "Mk", "T", "Qv", "Ck"):
             assert _rel(getattr(st_k.ts, name), getattr(st_n.ts, name)) < RTOL, name
         assert st_k.ts.damped == st_n.ts.damped == [False] * len(stack.entries)
-        for name in ("f_des", "f_passive", "W", "_y", "_Ttau_g", "_base"):
+        for name in ("f_des", "f_passive", "W"):
             assert _rel(getattr(st_k, name), getattr(st_n, name)) < RTOL, name
+        for name in ("coriolis_accel", "T_tau_g"):
+            assert _rel(getattr(st_k.ts, name), getattr(st_n.ts, name)) < RTOL, name
         # Lc packs the lower Cholesky factors of the task blocks of Li
         i = 0
         for a, b in st_k.layout.bounds:
@@ -132,7 +134,8 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         q, v = _state(talos, rng)
         st_k, st_n = _both(ctrl.stack, talos, q, v)
         terms = talos.terms
-        U = qp.actuation(0.0)
+        act = qp.actuation()
+        U = act.U
         m = talos
         lay = st_k.layout
         compiled = kernel._compiled
@@ -142,7 +145,7 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         )  # fmt: skip
         H_gen, g_gen = compiled.qp_cost(st_k.T, U, st_k.W, st_k.f_des, 0.0)
         with kernel_on(True):
-            sol_k = qp.solve_stacked(st_k, terms, 0.0)
+            sol_k = qp.solve(st_k, terms, 0.0)
         Tu = st_n.T @ U
         H_np = 2.0 * Tu.T @ st_n.W @ Tu
         g_np = -2.0 * Tu.T @ st_n.W @ st_n.f_des
@@ -154,11 +157,11 @@ def test_qp_cost_and_solution_equal_the_numpy_path(talos, rng):
         R = 1e-3 * np.trace(H_gen) / H_gen.shape[0] * np.eye(H_gen.shape[0])
         assert _rel(H_reg - H_gen, R) < 1e-12
         with kernel_on(False):
-            sol_n = qp.solve_stacked(st_n, terms, 0.0)
+            sol_n = qp.solve(st_n, terms, 0.0)
         assert sol_k.status == sol_n.status == "ok"
         assert _rel(sol_k.u, sol_n.u) < 1e-6
         # the kernel path forms tau = S^T tau_j + L^T w without U; U on demand is eq. (48)
-        assert sol_k._U is None and np.array_equal(sol_k.U, U)
+        assert sol_k.actuation._U is None and np.array_equal(sol_k.U, U)
         assert _rel(sol_k.tau, U @ sol_k.u) < 1e-12
 
 
@@ -168,13 +171,13 @@ def test_pwow_cost_on_a_fixed_base_robot(load_robot, rng):
     stack = TaskStack(leg)
     stack.add(CartesianTask(leg, "left_sole_link", axes=["x", "y", "z"]), MPTCLaw(100, 20), 2.0)
     stack.add(PostureTask(leg), MPTCLaw(10, 1), 0.5)
-    qp = ContactQP(leg, [])
+    qp = QPSolver(leg, [])
     q = pin.integrate(leg.model, leg.q_reference, 0.2 * rng.standard_normal(leg.nv))
     st_k, st_n = _both(stack, leg, q, rng.standard_normal(leg.nv))
     with kernel_on(True):
-        sol_k = qp.solve_stacked(st_k, leg.terms, 0.0)
+        sol_k = qp.solve(st_k, leg.terms, 0.0)
     with kernel_on(False):
-        sol_n = qp.solve_stacked(st_n, leg.terms, 0.0)
+        sol_n = qp.solve(st_n, leg.terms, 0.0)
     assert sol_k.status == sol_n.status == "ok"
     assert _rel(sol_k.tau, sol_n.tau) < 1e-6
 
@@ -193,7 +196,7 @@ def test_a_block_that_needs_damping_takes_the_numpy_path(talos, rng):
         talos.terms.Minv, talos.terms.C, talos.terms.tau_g, v,
         np.concatenate((st.J, st.Jdot)),
         np.concatenate((st.x_err, st.xd_err, st.xd_ref, st.xdd_ref)),
-        st.layout.sizes, st.layout.kernel_gains(), st.layout.pmask, 1e-8,
+        st.layout.sizes, *st.layout.kernel_gains(), 1e-8,
     )  # fmt: skip
     assert kernel._compiled.stacked_terms(*args) is None
     st_k, st_n = _both(stack, talos, q, v)
@@ -233,11 +236,11 @@ def test_inconsistent_sizes_are_a_value_error_not_a_crash(talos, rng):
     JJ = np.concatenate((st.J, st.Jdot))
     buf = np.concatenate((st.x_err, st.xd_err, st.xd_ref, st.xdd_ref))
     terms = talos.terms
-    good = (terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, lay.kernel_gains(),
-            lay.pmask, 1e-8)  # fmt: skip
+    gains, pmask = lay.kernel_gains()
+    good = (terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, gains, pmask, 1e-8)
     compiled = kernel._compiled
     assert compiled.stacked_terms(*good) is not None
-    for i, bad in ((5, buf[:-1]), (6, lay.sizes[:-1]), (7, lay.kernel_gains()[:-1]), (3, v[:5])):
+    for i, bad in ((5, buf[:-1]), (6, lay.sizes[:-1]), (7, gains[:-1]), (3, v[:5])):
         args = list(good)
         args[i] = bad
         with pytest.raises(ValueError, match="inconsistent sizes|gains"):

@@ -123,7 +123,7 @@ def test_contact_and_torque_limits_hold_in_every_solution(talos, rng):
         _check_constraints(res, contacts, model.effort_limit)
         n_active_limits += int((np.abs(res.tau_j) >= model.effort_limit - 1e-6).any())
     # generalized force = S^T tau_j + sum L^T w (eq. 48)
-    U = ctrl.qp.actuation(0.0)
+    U = ctrl.qp.actuation().U
     assert np.allclose(res.tau, U.dot(np.concatenate([res.tau_j, *res.wrenches])))
 
 
@@ -216,8 +216,9 @@ def _rel(a, b):
 def test_stacked_terms_of_the_talos_stack_equal_per_task_evaluation(talos, rng):
     """The stacked fast paths (CoM / angular momentum rows, Cholesky by groups of blocks,
     vectorised ID law, C_k applied through its diagonal blocks) give, task by task, what
-    each task's evaluate, task_space and law.desired_force give on their own."""
-    from mptc.taskspace import _cholesky_groups, task_space
+    each task's evaluate and the per-task formulas of eqs. (5)-(12), (17), (52) give."""
+    from mptc.taskspace import _cholesky_groups
+    from reference_formulas import id_force, passive_force, task_space
 
     stack = _talos_stack(talos)
     for _ in range(3):
@@ -233,15 +234,10 @@ def test_stacked_terms_of_the_talos_stack_equal_per_task_evaluation(talos, rng):
             assert tt.ts.damped == ts.damped
             for f in ("Li", "Mk", "T", "Qv", "Ck"):
                 assert _rel(getattr(tt.ts, f), getattr(ts, f)) < 1e-9, (tt.entry.task.name, f)
-            f_des = tt.entry.law.desired_force(ts, ev, terms)
+            law = tt.entry.law
+            f_pas = passive_force(law.K, law.D, ts, ev, terms)
+            f_des = id_force(law.kp, law.kd, ts, ev, terms) if isinstance(law, IDLaw) else f_pas
             assert _rel(tt.f_des, f_des) < 1e-9, tt.entry.task.name
-            K, D = tt.entry.law.K, tt.entry.law.D
-            f_pas = (
-                ts.T @ terms.tau_g
-                + ts.Mk @ (ts.Qv + ev.xdd_ref)
-                + (ts.Ck + D) @ ev.xd_err
-                + K @ ev.x_err
-            )
             assert _rel(tt.f_passive, f_pas) < 1e-9, tt.entry.task.name
             assert np.array_equal(
                 tt.W,
@@ -253,8 +249,10 @@ def test_stacked_terms_of_the_talos_stack_equal_per_task_evaluation(talos, rng):
 
 
 def test_id_gains_matched_lazily_in_the_vectorised_path(talos, rng):
-    """An ID law without kp, kd gets them matched at its first tick (as IDLaw.desired_force
-    does), and the stacked rows follow a later change of its gains."""
+    """An ID law without kp, kd gets them matched at its first tick (TaskStack.prepare_laws),
+    and the stacked rows follow a later change of its gains."""
+    from reference_formulas import id_force
+
     stack = TaskStack(talos)
     stack.add(CoMTask(talos), IDLaw(3000, 1000), 10.0)
     stack.add(PostureTask(talos), MPTCLaw(50, 5), 0.1)
@@ -262,13 +260,13 @@ def test_id_gains_matched_lazily_in_the_vectorised_path(talos, rng):
     q, v = _talos_state(talos, rng)
     talos.update(q, v)
     st = stack.evaluate_stacked(0.0)
-    assert law.kp is not None
+    assert law.kp is not None and law.matched
     assert np.allclose(law.kp, st.ts.Li[:3, :3] @ law.K)
     for kp in (None, 2.0 * law.kp):
         law.kp = kp if kp is not None else law.kp
         st = stack.evaluate_stacked(0.0)
         tt = st.task_terms()[0]
-        assert _rel(tt.f_des, law.desired_force(tt.ts, tt.ev, talos.terms)) < 1e-12
+        assert _rel(tt.f_des, id_force(law.kp, law.kd, tt.ts, tt.ev, talos.terms)) < 1e-12
 
 
 def test_grouped_cholesky_keeps_the_damping_of_each_block(rng):
@@ -312,7 +310,7 @@ def test_direct_daqp_equals_qpsolvers_daqp(talos, rng):
         res = ctrl.compute(q, v, 0.01 * i)
         # the same problem through qpsolvers: rebuild H, g, G, h as documented (eq. 50)
         st = res.stacked_terms
-        U = qp.actuation(0.01 * i)
+        U = qp.actuation().U
         Tu = st.T @ U
         H = Tu.T @ st.W @ Tu
         H = 0.5 * (H + H.T)
@@ -361,7 +359,7 @@ def test_actuation_columns_are_the_contact_generators(talos, rng):
     qp = QPController(_talos_stack(talos), contacts).qp
     q, v = _talos_state(talos, rng)
     talos.update(q, v)
-    U = qp.actuation(0.0)
+    U = qp.actuation().U
     assert np.array_equal(U[:6, : talos.n_act], np.zeros((6, talos.n_act)))
     assert np.array_equal(U[6:, : talos.n_act], np.eye(talos.n_act))
     L = np.vstack([c.generator(talos) for c in contacts])

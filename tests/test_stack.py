@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import reference_formulas as rf
 from conftest import ID_RTOL, assert_rel_close, random_states
 from mptc import (
     CartesianTask,
@@ -29,7 +30,6 @@ from mptc import (
     TaskStack,
     fully_coupled,
     fully_decoupled,
-    lyapunov,
 )
 from mptc.linalg import block_diag
 from mptc.references import Constant, OrientationReference, Sinusoid
@@ -445,11 +445,11 @@ def test_actual_rate_decomposition(robot, rng, tracking, weighting):
             for tt in res.tasks
         )
         qdd = robot.forward_dynamics(q, v, res.tau)
-        Vdot = lyapunov.actual_rate(res.tasks, qdd, v)
+        Vdot = rf.actual_rate(res.tasks, qdd, v)
         assert abs(Vdot - lyap.Vdot_cmd) < ID_RTOL * scale
         delta = 5.0 * rng.standard_normal(robot.nv)
         qdd_d = robot.forward_dynamics(q, v, res.tau + delta)
-        V_real = lyapunov.actual_rate(res.tasks, qdd_d, v) - lyap.Vdot_cmd
+        V_real = rf.actual_rate(res.tasks, qdd_d, v) - lyap.Vdot_cmd
         expected = -xd @ Psi @ T @ delta
         assert abs(V_real - expected) < ID_RTOL * (scale + np.abs(Psi @ xd) @ np.abs(T @ delta))
         assert abs(expected) > NONZERO * np.abs(Psi @ xd) @ np.abs(T @ delta)
@@ -467,12 +467,12 @@ def test_actual_rate_matches_fd_of_V(robot, rng):
         res = ctrl.compute(q, v, t)
         tau = res.tau
         qdd = robot.forward_dynamics(q, v, tau)
-        Vdot = lyapunov.actual_rate(res.tasks, qdd, v)
+        Vdot = rf.actual_rate(res.tasks, qdd, v)
 
         def V_at(s, q=q, v=v, qdd=qdd, t=t, tau=tau):
             qs = q + s * v + 0.5 * s * s * qdd
             robot.update(qs, v + s * qdd)
-            return lyapunov.commanded(stack.evaluate(t + s), tau).V
+            return rf.commanded(stack.evaluate(t + s), tau).V
 
         Vdot_fd = (V_at(h) - V_at(-h)) / (2 * h)
         scale = sum(

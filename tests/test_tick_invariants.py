@@ -15,10 +15,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import reference_formulas as rf
 from conftest import ID_RTOL, assert_rel_close, random_states
 from mptc import CartesianTask, Controller, JointTask, MPTCLaw, PostureTask, TaskStack, lyapunov
 from mptc.errors import StateError
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskRows
 
 EE = {"talos_left_leg": "left_sole_link", "panda": "panda_hand"}
 
@@ -47,7 +48,7 @@ def test_lazy_lyapunov_equals_per_task_formula(robot, rng, weighting):
     ctrl = Controller(_stack(robot, weighting))
     for q, v in random_states(robot, rng, 3):
         res = ctrl.compute(q, v, 0.1)
-        ref = lyapunov.commanded(res.tasks, res.tau)
+        ref = rf.commanded(res.tasks, res.tau)
         scale = max(abs(ref.Vdot_des), abs(ref.V), 1.0)
         for a, b in zip(_lyap_fields(res.lyapunov), _lyap_fields(ref), strict=True):
             assert_rel_close(a, b, ID_RTOL, scale=scale, what="stacked vs per-task Lyapunov")
@@ -64,7 +65,7 @@ def test_stacked_actual_rate_equals_per_task_formula(robot, rng):
     for q, v in random_states(robot, rng, 3):
         res = ctrl.compute(q, v, 0.1)
         qdd = rng.standard_normal(robot.nv)
-        ref = lyapunov.actual_rate(res.tasks, qdd, v)
+        ref = rf.actual_rate(res.tasks, qdd, v)
         got = lyapunov.actual_rate_stacked(res.stacked_terms, qdd, v)
         assert_rel_close(got, ref, ID_RTOL, scale=max(abs(ref), 1.0), what="stacked Vdot")
 
@@ -93,7 +94,7 @@ def test_lyapunov_is_of_the_returned_torque_even_if_edited(panda, rng):
     ctrl = Controller(_stack(panda))
     q, v = random_states(panda, rng, 1)[0]
     res = ctrl.compute(q, v)
-    want = lyapunov.commanded(res.tasks, res.tau.copy())
+    want = rf.commanded(res.tasks, res.tau.copy())
     res.tau[:] = 0.0  # a caller clipping or zeroing the torque in place
     assert_rel_close(
         res.lyapunov.Vdot_cmd_err, want.Vdot_cmd_err, ID_RTOL, scale=max(abs(want.Vdot_des), 1.0)
@@ -127,21 +128,21 @@ def test_gains_are_read_only(panda):
 
 
 class _WrappedJointTask(Task):
-    """A user task without the fast path (only ``evaluate``): the stack's generic path."""
+    """A user task that delegates its rows to another task."""
 
     def __init__(self, inner: JointTask) -> None:
         self.inner, self.name, self.dim = inner, inner.name + "_wrapped", inner.dim
 
-    def evaluate(self, model, t) -> TaskEval:
-        return self.inner.evaluate(model, t)
+    def rows(self, model, t) -> TaskRows:
+        return self.inner.rows(model, t)
 
 
 class _ShiftedJointTask(JointTask):
-    """Overrides evaluate: must not be evaluated through JointTask's fast path."""
+    """Overrides rows: the stack must use the subclass's rows."""
 
-    def evaluate(self, model, t) -> TaskEval:
-        ev = super().evaluate(model, t)
-        return TaskEval(ev.x_err + 0.1, ev.xd_err, ev.xd_ref, ev.xdd_ref, ev.J, ev.Jdot)
+    def rows(self, model, t) -> TaskRows:
+        r = super().rows(model, t)
+        return r._replace(x_err=r.x_err + 0.1)
 
 
 def test_generic_tasks_and_overridden_evaluate(talos_leg, rng):

@@ -18,11 +18,13 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
 from mptc import errors, references, robots  # noqa: E402
-from mptc.controller import Controller, ControlResult
-from mptc.laws import IDLaw, MPTCLaw
+from mptc.controller import Controller, ControlResult, QPController
+from mptc.granularity import fully_coupled, fully_decoupled, with_law
+from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
-from mptc.stack import TaskStack, fully_coupled, fully_decoupled, with_law
-from mptc.tasks import CartesianTask, JointTask, PostureTask, Task, TaskEval
+from mptc.solvers import PinvSolver, QPSolver
+from mptc.stack import TaskStack
+from mptc.tasks import CartesianTask, JointTask, PostureTask, Task, TaskEval, TaskRows
 
 __version__ = "0.1.0"
 
@@ -33,14 +35,19 @@ __all__ = [
     "RobotModel",
     "Task",
     "TaskEval",
+    "TaskRows",
     "JointTask",
     "PostureTask",
     "CartesianTask",
+    "Law",
     "MPTCLaw",
     "IDLaw",
     "TaskStack",
     "Controller",
     "ControlResult",
+    "QPController",
+    "PinvSolver",
+    "QPSolver",
     "fully_coupled",
     "fully_decoupled",
     "with_law",

@@ -7,9 +7,14 @@ They enter the generalized forces as tau_ext = L^T w with L the LOCAL frame Jaco
 
 Every contact has an activation s in [0, 1]. Fully active (s = 1): f_min <= f_z <= f_max.
 While ramping (s < 1): s f_min <= f_z <= s f_ramp, where f_ramp [N] is the force scale of
-the ramp (the QP sets it to the robot's weight unless given), so the load moves off or onto
+the ramp (the robot's weight unless given), so the load moves off or onto
 the contact at a rate of about f_ramp / ramp duration; at s = 0 all wrench components are
-forced to zero. Ramping s (``ramp_to``) activates or releases a contact without torque jumps.
+forced to zero. Ramping s (``ramp_to``) activates or releases a contact without torque jumps;
+a schedule s(t) (``follow``) replaces ramps.
+
+A contact owns what the QP of eq. (50) needs of it (:class:`Contact`): its generator L
+(``generator``), its linear constraints G w <= h (``constraints``) and its activation.
+**Adding a contact type** is one subclass with ``dim`` and ``constraints``.
 """
 
 from __future__ import annotations
@@ -18,9 +23,12 @@ import bisect
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+
+_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 def snap_activation(s: float) -> float:
@@ -58,14 +66,24 @@ class PiecewiseLinear:
 
 
 class Contact:
-    """Common activation bookkeeping and the wrench-to-generalized-force map."""
+    """A contact: activation, the wrench-to-generalized-force map L and constraints G w <= h.
+
+    Subclasses set ``dim`` (3: force, 6: wrench) and implement :meth:`constraints`.
+    """
 
     dim: int
     name: str
     frame: str
 
     def __init__(
-        self, model: RobotModel, frame: str, mu: float, f_min: float, f_max: float, name: str | None
+        self,
+        model: RobotModel,
+        frame: str,
+        mu: float,
+        f_min: float,
+        f_max: float,
+        name: str | None,
+        f_ramp: float | None = None,
     ) -> None:
         self.frame = frame
         self.frame_id = model.frame_id(frame)
@@ -79,13 +97,22 @@ class Contact:
                 f"contact {self.name!r}: need 0 <= f_min < f_max [N], got f_min={f_min}, f_max={f_max}"
             )
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
-        self.f_ramp: float | None = None  # set by the QP to the robot weight when None
+        if f_ramp is not None and not (np.isfinite(f_ramp) and f_ramp > 0):
+            raise ConfigurationError(
+                f"contact {self.name!r}: ramp force scale f_ramp must be > 0 N, got {f_ramp}"
+            )
+        #: force scale of activation ramps [N] (module docstring): the robot's weight by default
+        self.f_ramp = float(f_ramp) if f_ramp is not None else model.mass * 9.81
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
-        #: optional activation schedule s(t) (e.g. a walking contact schedule, see
-        #: :class:`PiecewiseLinear`); replaces ramps
+        #: the activation schedule s(t) set by :meth:`follow` (replaces ramps), or None
         self.schedule: Callable[[float], float] | None = None
 
     # ------------------------------------------------------------------ activation
+    def follow(self, schedule: Callable[[float], float] | None) -> None:
+        """Take the activation s(t) from ``schedule`` (e.g. a walking contact schedule, see
+        :class:`PiecewiseLinear`) instead of ramps; None goes back to ramps."""
+        self.schedule = schedule
+
     def ramp_to(self, target: float, t0: float, duration: float) -> None:
         """Ramp the activation linearly from its value at t0 to ``target`` over ``duration`` [s]."""
         if not 0.0 <= target <= 1.0:
@@ -107,22 +134,22 @@ class Contact:
 
     # ------------------------------------------------------------------ maps
     def generator(self, model: RobotModel) -> np.ndarray:
-        """L (dim x nv): tau_ext = L^T w, w in the contact frame (at the last model.update)."""
-        ft = model.frame(self.frame_id)
-        R = ft.placement.rotation
-        Jl = R.T.dot(ft.J[:3])
-        if self.dim == 3:
-            return Jl
-        return np.vstack((Jl, R.T.dot(ft.J[3:])))
+        """L (dim x nv): tau_ext = L^T w, w in the contact frame (at the last model.update).
+
+        L = [R^T J_lin; R^T J_ang] with the world-aligned frame Jacobian: the frame's LOCAL
+        Jacobian, one Pinocchio call (rows 3: force only)."""
+        J = pin.getFrameJacobian(model.model, model.data, self.frame_id, _LOCAL)
+        return J[:3] if self.dim == 3 else J
 
     def normal_bounds(self, s: float) -> tuple[float, float]:
         """(lower, upper) bound of f_z [N] at activation s (see module docstring)."""
         if s >= 1.0:
             return self.f_min, self.f_max
-        f_ramp = self.f_max if self.f_ramp is None else min(self.f_ramp, self.f_max)
-        return s * self.f_min, s * f_ramp
+        return s * self.f_min, s * min(self.f_ramp, self.f_max)
 
-    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """(G, h) of G w <= h at activation s. G is the same array while it does not change
+        (the QP caches what it builds from it); h is new at every call."""
         raise NotImplementedError
 
 
@@ -148,8 +175,9 @@ class SurfaceContact(Contact):
         f_min: float = 5.0,
         f_max: float = 5000.0,
         name: str | None = None,
+        f_ramp: float | None = None,
     ) -> None:
-        super().__init__(model, frame, mu, f_min, f_max, name)
+        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
         if not (length > 0 and width > 0):
             raise ConfigurationError(
                 f"contact {self.name!r}: sole length and width must be > 0 m, got {length} x {width}"
@@ -204,8 +232,9 @@ class PointContact(Contact):
         f_min: float = 0.0,
         f_max: float = 5000.0,
         name: str | None = None,
+        f_ramp: float | None = None,
     ) -> None:
-        super().__init__(model, frame, mu, f_min, f_max, name)
+        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
         m = mu
         self._G = np.array(
             [[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]], dtype=float

@@ -1,101 +1,102 @@
-"""Controller: the control tick from state to torques, for fully actuated robots (eq. 36).
+"""Controller: the control tick from state to torques, stage by stage.
 
-    terms  = model.update(q, v)            M, C, tau_g, frames
-    tasks  = stack.evaluate_stacked(t)     all tasks' rows: errors, J, M_k, T_k, C_k, f_k,des, W_k
-    tau    = solve_pinv_stacked(...)       eq. (36)
-    lyap   = lyapunov.commanded(...)       eqs. (26)-(30)
+    terms  = model.update(q, v)                 M, C, tau_g, frames          (model)
+    st     = stack.evaluate_stacked(t)          rows, task space, law forces (tasks, laws)
+    sol    = solver.solve(st, terms, t)         eq. (36) or the QP of eq. (50) (weighting, solver)
+    result = ControlResult(...)                 tau, tau_j, wrenches, status; Lyapunov on access
 
-The per-task :class:`~mptc.stack.TaskTerms` and the Lyapunov sample of a
-:class:`ControlResult` are built on first access, from arrays captured at the tick (the tick
-itself only needs the stacked rows); their values do not depend on when they are read.
+One :class:`Controller` takes any solver: :class:`~mptc.solvers.PinvSolver` (fully actuated,
+the default for a fixed base) or :class:`~mptc.solvers.QPSolver` (torques and contact
+wrenches within limits; :class:`QPController` is the shorthand).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
 from mptc import lyapunov
-from mptc.errors import ConfigurationError, SolverError
+from mptc.contacts import Contact
+from mptc.errors import SolverError
 from mptc.lyapunov import LyapunovSample
-from mptc.solvers.pinv import solve_pinv_stacked, tradeoff_matrix
-from mptc.stack import StackedTerms, TaskStack, TaskTerms, stacked
+from mptc.model import DynamicsTerms
+from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
+from mptc.solvers.qp import QPSolver
+from mptc.solvers.solution import Solution
+from mptc.stack import StackedTerms, TaskStack, TaskTerms
+
+
+class Solver(Protocol):
+    """What the controller needs of a solver."""
+
+    contacts: list
+
+    def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution: ...
 
 
 class ControlResult:
-    """What one tick produced: torque, per-task terms and the Lyapunov analysis.
+    """What one tick produced.
 
-    Fields: ``t`` [s], ``tau`` [N, Nm], ``tasks`` (list of TaskTerms, stack order),
-    ``lyapunov`` (LyapunovSample of eqs. 26-30 for ``tau``), ``regularization`` (rho of the
-    stack solve; 0 when the tasks cover all DoF). ``stacked_terms`` holds the stacked rows
-    the solver used (None when the result was built from a task list).
+    ``t`` [s]; ``tau`` (nv) generalized force [N, Nm]; ``tau_j`` (n_act) joint torques;
+    ``wrenches`` contact wrenches (contact frames, order of ``contacts``); ``status`` "ok" or
+    what the solver commanded instead; ``regularization`` rho of the pseudo-inverse (0 when
+    the tasks cover all DoF); ``solution`` the solver's :class:`~mptc.solvers.Solution`;
+    ``stacked_terms`` the stack's rows of this tick. ``tasks`` (per-task views) and
+    ``lyapunov`` (eqs. 26-30 for ``tau``) are formed on first access.
     """
 
-    __slots__ = (
-        "t",
-        "tau",
-        "regularization",
-        "stacked_terms",
-        "_tasks",
-        "_lyapunov",
-        "_tau_cmd",
-        "_W",
-    )
+    __slots__ = ("t", "solution", "stacked_terms", "contacts", "_tasks", "_lyapunov", "_tau_cmd")
 
     def __init__(
-        self,
-        t: float,
-        tau: np.ndarray,
-        tasks: list[TaskTerms] | None = None,
-        lyapunov: LyapunovSample | None = None,
-        regularization: float = 0.0,
-        *,
-        stacked_terms: StackedTerms | None = None,
-        W: np.ndarray | None = None,
+        self, t: float, solution: Solution, stacked_terms: StackedTerms, contacts: list
     ) -> None:
         self.t = t
-        self.tau = tau
-        self.regularization = regularization
+        self.solution = solution
         self.stacked_terms = stacked_terms
-        self._tasks = tasks
-        self._lyapunov = lyapunov
-        self._W = W
+        self.contacts = contacts
+        self._tasks: list[TaskTerms] | None = None
+        self._lyapunov: LyapunovSample | None = None
         # the torque the Lyapunov sample is of (tau may be edited in place by the caller)
-        self._tau_cmd = tau.copy() if lyapunov is None and stacked_terms is not None else tau
+        self._tau_cmd = solution.tau.copy()
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.solution.tau
+
+    @property
+    def tau_j(self) -> np.ndarray:
+        return self.solution.tau_j
+
+    @property
+    def wrenches(self) -> list[np.ndarray]:
+        return self.solution.wrenches
+
+    @property
+    def status(self) -> str:
+        return self.solution.status
+
+    @property
+    def regularization(self) -> float:
+        return self.solution.regularization
 
     @property
     def tasks(self) -> list[TaskTerms]:
         if self._tasks is None:
-            if self.stacked_terms is None:
-                raise ValueError("ControlResult has neither tasks nor stacked terms")
             self._tasks = self.stacked_terms.task_terms()
         return self._tasks
-
-    @tasks.setter
-    def tasks(self, value: list[TaskTerms]) -> None:
-        self._tasks = value
 
     @property
     def lyapunov(self) -> LyapunovSample:
         if self._lyapunov is None:
-            if self.stacked_terms is not None:
-                self._lyapunov = lyapunov.commanded_stacked(self.stacked_terms, self._tau_cmd)
-            else:
-                self._lyapunov = lyapunov.commanded(self.tasks, self._tau_cmd)
+            self._lyapunov = lyapunov.commanded(self.stacked_terms, self._tau_cmd)
         return self._lyapunov
 
-    @lyapunov.setter
-    def lyapunov(self, value: LyapunovSample) -> None:
-        self._lyapunov = value
-
     def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(T, f_des, W) of eqs. (21), (22), (41); W is the weighting the solver used
-        (the user matrix for a stack built with one)."""
-        T, f, W = stacked(self.tasks)
-        if self._W is not None:
-            W = np.array(self._W, dtype=float)
-        return T, f, W
+        """(T, f_des, W) of eqs. (21), (22), (41); W is the weighting the solver used."""
+        st = self.stacked_terms
+        return st.T, st.f_des, np.array(st.W, dtype=float)
 
     def tradeoff_matrix(self) -> np.ndarray:
         """E_T of eq. (37)."""
@@ -109,70 +110,49 @@ class ControlResult:
         raise KeyError(name)
 
     def __repr__(self) -> str:
-        names = ", ".join(tt.entry.task.name for tt in self.tasks)
+        names = ", ".join(e.task.name for e in self.stacked_terms.entries)
         return (
-            f"ControlResult(t={self.t!r}, tau={self.tau!r}, regularization="
-            f"{self.regularization!r}, tasks=[{names}])"
+            f"ControlResult(t={self.t!r}, tau={self.tau!r}, status={self.status!r}, "
+            f"regularization={self.regularization!r}, tasks=[{names}])"
         )
+
+
+#: the QP controller's result is the same type
+QPControlResult = ControlResult
 
 
 class Controller:
-    """MPTC / ID / PD+ stack controller solved by the weighted pseudo-inverse (eq. 36)."""
+    """A stack solved by a solver (default: the weighted pseudo-inverse, eq. 36)."""
 
-    def __init__(self, stack: TaskStack) -> None:
-        if stack.model.floating_base:
-            raise ConfigurationError(
-                f"{stack.model.name} has a floating base: the pseudo-inverse solver needs a fully "
-                "actuated robot; use the QP solver over torques and contact wrenches (eq. 50)"
-            )
+    def __init__(self, stack: TaskStack, solver: Solver | None = None) -> None:
         self.stack = stack
         self.model = stack.model
+        self.solver: Solver = solver if solver is not None else PinvSolver(stack.model)
+
+    @property
+    def contacts(self) -> list[Contact]:
+        return self.solver.contacts
 
     def compute(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> ControlResult:
-        """Torques tau_cmd for state (q, v) at time t [s]. Raises before returning non-finite torque."""
+        """Torques for state (q, v) at time t [s]. Raises before returning non-finite torque."""
         terms = self.model.update(q, v)
         st = self.stack.evaluate_stacked(t)
-        W_user = self.stack.user_weighting()
-        tau, rho = solve_pinv_stacked(
-            st.T, st.f_des, st.W if W_user is None else W_user, terms.tau_g
-        )
+        sol = self.solver.solve(st, terms, t)
+        tau = sol.tau
         # the sum is NaN/inf if any entry is (or on overflow: then check exactly)
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
-        return ControlResult(t, tau, None, None, rho, stacked_terms=st, W=W_user)
+        return ControlResult(t, sol, st, self.solver.contacts)
 
 
-class QPControlResult(ControlResult):
-    """A :class:`ControlResult` of the QP controller: also joint torques, contact wrenches
-    (contact frame, stack of ``contacts`` order) and the solver status."""
-
-    __slots__ = ("tau_j", "wrenches", "status", "contacts")
-
-    def __init__(
-        self,
-        t: float,
-        tau: np.ndarray,
-        regularization: float,
-        *,
-        stacked_terms: StackedTerms,
-        W: np.ndarray | None,
-        tau_j: np.ndarray,
-        wrenches: list[np.ndarray],
-        status: str,
-        contacts: list,
-    ) -> None:
-        super().__init__(t, tau, None, None, regularization, stacked_terms=stacked_terms, W=W)
-        self.tau_j, self.wrenches, self.status, self.contacts = tau_j, wrenches, status, contacts
-
-
-class QPController:
-    """MPTC / ID / hybrid stack solved by the QP of eq. (50) over joint torques and contact
-    wrenches, with contact and torque-limit constraints (see :mod:`mptc.solvers.qp`)."""
+class QPController(Controller):
+    """Shorthand for ``Controller(stack, QPSolver(stack.model, contacts, ...))``: the QP of
+    eq. (50) over joint torques and contact wrenches (see :mod:`mptc.solvers.qp`)."""
 
     def __init__(
         self,
         stack: TaskStack,
-        contacts: list,
+        contacts: list[Contact],
         *,
         backend: str = "daqp",
         torque_limits: np.ndarray | None = None,
@@ -180,11 +160,7 @@ class QPController:
         eps: float = 1e-9,
         warm_start: bool = False,
     ) -> None:
-        from mptc.solvers.qp import ContactQP
-
-        self.stack = stack
-        self.model = stack.model
-        self.qp = ContactQP(
+        self.qp = QPSolver(
             stack.model,
             contacts,
             backend=backend,
@@ -193,25 +169,7 @@ class QPController:
             eps=eps,
             warm_start=warm_start,
         )
+        super().__init__(stack, self.qp)
 
-    @property
-    def contacts(self) -> list:
-        return self.qp.contacts
 
-    def compute(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> QPControlResult:
-        """Joint torques and contact wrenches for state (q, v) at time t [s]; never NaN."""
-        terms = self.model.update(q, v)
-        st = self.stack.evaluate_stacked(t)
-        W_user = self.stack.user_weighting()
-        sol = self.qp.solve_stacked(st, terms, t, W_user)
-        return QPControlResult(
-            t,
-            sol.tau,
-            0.0,
-            stacked_terms=st,
-            W=W_user,
-            tau_j=sol.tau_j,
-            wrenches=sol.wrenches,
-            status=sol.status,
-            contacts=self.qp.contacts,
-        )
+__all__ = ["Controller", "ControlResult", "QPController", "QPControlResult", "Solver"]

@@ -1,4 +1,4 @@
-"""Per-task control laws, each giving the desired task force f_k,des of its task.
+"""Task laws: each law computes the desired task forces f_k,des of the rows of its tasks.
 
 * :class:`MPTCLaw` -- the Modular Passive Tracking Controller, eq. (17) (equivalently (55)):
   f_des = T_k tau_g + M_k Q_k v + M_k xddot_ref + (C_k + D_k) xdot_err + K_k x_err
@@ -6,21 +6,34 @@
   J_k M^-1 tau = J_k M^-1 tau_g + Q_k v + xddot_ref + D_ID xdot_err + P_ID x_err,
   written as the force f_des = M_k (right-hand side) so that both laws share one stack.
 
-Both laws carry the task impedance (K_k, D_k): MPTC uses it as its gains; for ID it is the
-reference impedance against which the Lyapunov monitor measures passivity, and the default
-ID gains are matched to it at the first state (P_ID = M_k0^-1 K, D_ID = M_k0^-1 D), so ID
-and MPTC start with the same closed-loop behaviour.
-PD+ control is the fully coupled MPTC (FC-PTC, :func:`mptc.stack.fully_coupled`), Sec. IV-B.
+Every law carries the task impedance (K_k, D_k): MPTC uses it as its gains; for ID it is the
+reference impedance against which the Lyapunov monitor measures passivity (eq. 13).
+PD+ control is the fully coupled MPTC (FC-PTC, :func:`mptc.granularity.fully_coupled`).
+
+**Adding a law** is one subclass of :class:`Law` with a :meth:`Law.desired_forces`
+classmethod: it gets a :class:`LawRows` with the task-space terms of the rows of *all* tasks
+that use the law (vectorised) and returns their forces. Nothing else changes. A law may also
+state the affine form the compiled kernel evaluates (:attr:`Law.compiled_form`); without one
+its rows are computed by :meth:`Law.desired_forces` on either code path.
+
+**ID gain matching** (:meth:`IDLaw.match_gains`) is an explicit step: an :class:`IDLaw`
+given no acceleration gains has them set to kp = M_k0^-1 K, kd = M_k0^-1 D at the first
+state the stack is evaluated at (:meth:`mptc.stack.TaskStack.prepare_laws`), so ID and MPTC
+start with the same closed-loop behaviour; ``IDLaw.kp``, ``kd`` and ``matched`` show the
+result.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
 import numpy as np
 
 from mptc.errors import GainError
-from mptc.model import DynamicsTerms
-from mptc.tasks.base import TaskEval
-from mptc.taskspace import TaskSpace
+from mptc.linalg import block_diag
 
 
 def gain_matrix(
@@ -61,78 +74,164 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return out
 
 
-class MPTCLaw:
-    """MPTC task law, eq. (17). K: stiffness [N/m] or [Nm/rad]; D: damping [Ns/m] or [Nms/rad]."""
+@dataclass
+class LawRows:
+    """The rows of all tasks of one law class at one tick (what :meth:`Law.desired_forces`
+    reads), in stack order. n_g rows; per task block ``bounds[i]`` of law ``laws[i]``.
 
-    kind = "mptc"
+    ``x_err, xd_err, xdd_ref`` (eq. 7); ``T_tau_g`` = T_k tau_g (eq. 12); ``Qv`` = Q_k v
+    (eq. 6); ``coriolis_accel`` = M_k^-1 C_k xdot_err (eq. 11: C_k xd_err = M_k times it,
+    computed without forming C_k); ``Mk`` and ``Li`` the block-diagonal M_k
+    (eq. 9) and J_k M^-1 J_k^T of these rows (n_g x n_g). :meth:`gain` gives the block
+    diagonal of one gain over the blocks (cached while the laws' gain arrays stay the same).
+    """
+
+    laws: list[Law]
+    bounds: list[tuple[int, int]]
+    x_err: np.ndarray
+    xd_err: np.ndarray
+    xdd_ref: np.ndarray
+    T_tau_g: np.ndarray
+    Qv: np.ndarray
+    coriolis_accel: np.ndarray
+    Mk: np.ndarray
+    Li: np.ndarray
+    gain: Callable[[str], np.ndarray]
+
+
+class Law(ABC):
+    """A task law with its impedance K [N/m | Nm/rad], D [Ns/m | Nms/rad] (eq. 13).
+
+    K and D become read-only copies when the stack binds the law: assign a new matrix
+    (``law.K = ...``) to change a gain, the stack notices; in-place edits raise instead.
+    """
+
+    kind: ClassVar[str]
+    #: the affine form the compiled kernel evaluates for this law (see mptc.kernel), with
+    #: the gains of :meth:`compiled_gains` (A, B):
+    #: "force": f = T tau_g + M_k (Q_k v + xdd_ref) + C_k xd_err + A x_err + B xd_err;
+    #: "acceleration": f = T tau_g + M_k (Q_k v + xdd_ref + A x_err + B xd_err);
+    #: None: the kernel does not know the law; :meth:`desired_forces` computes its rows.
+    compiled_form: ClassVar[Literal["force", "acceleration"] | None] = None
+    #: True when :meth:`desired_forces` is eq. (17) with the law's impedance (K, D)
+    passive: ClassVar[bool] = False
 
     def __init__(self, K: object, D: object) -> None:
         self._K, self._D = K, D
         self.K = self.D = np.zeros((0, 0))
 
     def bind(self, dim: int, task: str) -> None:
-        """Validate the gains against the task dimension (called by the stack).
-
-        K and D become read-only copies: assign a new matrix (``law.K = ...``) to change a
-        gain, the stack notices; in-place edits would go unnoticed, so they raise instead.
-        """
+        """Validate the gains against the task dimension (called by the stack)."""
         self.K = _frozen(gain_matrix(self._K, dim, task, "K (stiffness)"))
         self.D = _frozen(gain_matrix(self._D, dim, task, "D (damping)", definite=False))
 
-    def desired_force(self, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms) -> np.ndarray:
-        return passive_force(self.K, self.D, ts, ev, terms)
+    def gain_arrays(self) -> tuple[np.ndarray | None, ...]:
+        """The law's gain arrays; the stack rebuilds its constants when one is replaced."""
+        return (self.K, self.D)
+
+    @property
+    def needs_state(self) -> bool:
+        """True while the law must see the first state before it can act (:meth:`prepare`)."""
+        return False
+
+    def prepare(self, Li: np.ndarray) -> None:
+        """Complete the law at the first evaluated state, from its task's J M^-1 J^T (a law
+        that needs no state has nothing to do)."""
+        return None
+
+    def compiled_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of :attr:`compiled_form`."""
+        raise NotImplementedError(f"{type(self).__name__} has no compiled form")
+
+    @classmethod
+    @abstractmethod
+    def desired_forces(cls, rows: LawRows) -> np.ndarray:
+        """f_des of every row of ``rows`` (all tasks of this law class)."""
 
 
-def passive_force(
-    K: np.ndarray, D: np.ndarray, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms
-) -> np.ndarray:
-    """The MPTC desired task force of eq. (17)."""
-    return (
-        ts.T @ terms.tau_g + ts.Mk @ (ts.Qv + ev.xdd_ref) + (ts.Ck + D) @ ev.xd_err + K @ ev.x_err
-    )
+def passive_force(rows: LawRows) -> np.ndarray:
+    """Eq. (17): T tau_g + M_k (Q_k v + xddot_ref) + (C_k + D_k) xdot_err + K_k x_err, per
+    block with the impedance (K_k, D_k) of each row's law."""
+    f = rows.gain("K").dot(rows.x_err)
+    f += rows.gain("D").dot(rows.xd_err)
+    f += rows.T_tau_g
+    f += rows.Mk.dot(rows.Qv + rows.xdd_ref + rows.coriolis_accel)  # C_k xd = M_k (M_k^-1 C_k xd)
+    return f
 
 
-class IDLaw:
+class MPTCLaw(Law):
+    """MPTC task law, eq. (17). K: stiffness [N/m] or [Nm/rad]; D: damping [Ns/m] or [Nms/rad]."""
+
+    kind = "mptc"
+    compiled_form = "force"
+    passive = True
+
+    def compiled_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.K, self.D
+
+    @classmethod
+    def desired_forces(cls, rows: LawRows) -> np.ndarray:
+        return passive_force(rows)
+
+
+class IDLaw(Law):
     """Inverse Dynamics task law, eq. (52), with constant acceleration gains.
 
-    kp [1/s^2], kd [1/s]: scalars, diagonal vectors or matrices. When omitted they are matched
-    to the impedance (K, D) with the task inertia at the first evaluated state.
+    K, D: the reference impedance (Lyapunov monitor). kp [1/s^2], kd [1/s]: scalars, diagonal
+    vectors or matrices; when omitted they are matched at the first state (module docstring).
     """
 
     kind = "id"
+    compiled_form = "acceleration"
 
     def __init__(
         self, K: object, D: object, kp: object | None = None, kd: object | None = None
     ) -> None:
-        self._K, self._D, self._kp, self._kd = K, D, kp, kd
-        self.K = self.D = np.zeros((0, 0))
+        super().__init__(K, D)
+        self._kp, self._kd = kp, kd
         self.kp: np.ndarray | None = None
         self.kd: np.ndarray | None = None
-        self._task = ""
+        #: True when kp, kd were matched to the task inertia (not given)
+        self.matched = False
 
     def bind(self, dim: int, task: str) -> None:
-        self._task = task
-        self.K = _frozen(gain_matrix(self._K, dim, task, "K (stiffness)"))
-        self.D = _frozen(gain_matrix(self._D, dim, task, "D (damping)", definite=False))
+        super().bind(dim, task)
         if (self._kp is None) != (self._kd is None):
             raise GainError(f"task {task!r}: give both kp and kd of the ID law, or neither")
         if self._kp is not None:
             self.kp = _accel_gain(self._kp, dim, task, "kp")
             self.kd = _accel_gain(self._kd, dim, task, "kd")
 
+    def gain_arrays(self) -> tuple[np.ndarray | None, ...]:
+        return (self.K, self.D, self.kp, self.kd)
+
+    @property
+    def needs_state(self) -> bool:
+        return self.kp is None or self.kd is None
+
+    def prepare(self, Li: np.ndarray) -> None:
+        if self.needs_state:
+            self.match_gains(Li)
+
     def match_gains(self, Li: np.ndarray) -> None:
         """Set kp = M_k^-1 K, kd = M_k^-1 D with M_k^-1 = Li = J M^-1 J^T (the undamped
         inverse task inertia, finite also at a singular first state): the ID law then starts
         with the same closed loop as the MPTC one."""
-        self.kp, self.kd = Li @ self.K, Li @ self.D
+        self.kp, self.kd = _frozen(Li @ self.K), _frozen(Li @ self.D)
+        self.matched = True
 
-    def desired_force(self, ts: TaskSpace, ev: TaskEval, terms: DynamicsTerms) -> np.ndarray:
-        if self.kp is None or self.kd is None:
-            self.match_gains(ts.Li)
-        assert self.kp is not None and self.kd is not None
-        return ts.T @ terms.tau_g + ts.Mk @ (
-            ts.Qv + ev.xdd_ref + self.kd @ ev.xd_err + self.kp @ ev.x_err
-        )
+    def compiled_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        assert self.kp is not None and self.kd is not None  # prepared before any tick
+        return self.kp, self.kd
+
+    @classmethod
+    def desired_forces(cls, rows: LawRows) -> np.ndarray:
+        """Eq. (52) as a force: T tau_g + M_k (Q_k v + xddot_ref + D_ID xd_err + P_ID x_err)."""
+        a = rows.gain("kp").dot(rows.x_err)
+        a += rows.gain("kd").dot(rows.xd_err)
+        a += rows.Qv
+        a += rows.xdd_ref
+        return rows.T_tau_g + rows.Mk.dot(a)
 
 
 def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
@@ -148,7 +247,9 @@ def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
         )
     if np.linalg.eigvals(arr).real.min() <= 0:
         raise GainError(f"task {task!r}: {param} must have eigenvalues with positive real part")
-    return arr
+    return _frozen(arr)
 
 
-Law = MPTCLaw | IDLaw
+def block_gain(laws: list[Law], name: str) -> np.ndarray:
+    """The block diagonal of attribute ``name`` (e.g. "K") of ``laws``, in order."""
+    return block_diag([np.asarray(getattr(law, name)) for law in laws])

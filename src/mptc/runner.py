@@ -184,7 +184,7 @@ def log_tick(
     log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
     if st is not None:  # the same values from the stacked rows, in fewer numpy calls
         vdot = lyapunov.actual_rate_stacked(st, qdd, v)
-        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))
+        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.S))
         log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
     else:
         tasks = res.tasks  # type: ignore[attr-defined]

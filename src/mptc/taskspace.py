@@ -1,4 +1,10 @@
-"""Task-space dynamics quantities of eqs. (5)-(12) for one task at one state."""
+"""The task-space stage of the tick: the terms of eqs. (5)-(12) of all task rows at once.
+
+:func:`stacked_task_space` is the numpy implementation; the compiled kernel
+(:mod:`mptc.kernel`) computes the same :class:`StackedTaskSpace` (``from_parts``). Both give
+the terms the laws need (:class:`mptc.laws.LawRows`): J M^-1, M_k, T_k, Q_k v, T_k tau_g and
+the Coriolis action y = M_k^-1 C_k xdot_err.
+"""
 
 from __future__ import annotations
 
@@ -8,12 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mptc.linalg import TASK_INERTIA_EPS, _dpotrf, _dtrtri, damped_spd_inverse
-from mptc.model import DynamicsTerms
 
 
 @dataclass
 class TaskSpace:
-    """Task-space terms of a task with Jacobian J (dim x nv).
+    """Task-space terms of one task with Jacobian J (dim x nv): a view of a
+    :class:`StackedTaskSpace` (:meth:`StackedTaskSpace.block`).
 
     Li = J M^-1 J^T (the inverse of eq. 9), Mk = Li^-1 (eq. 9, damped near singularities,
     see :func:`mptc.linalg.damped_spd_inverse`), T = Mk J M^-1 (eq. 12), JMinv = J M^-1,
@@ -27,24 +33,6 @@ class TaskSpace:
     Qv: np.ndarray
     Ck: np.ndarray
     damped: bool
-
-
-def task_space(
-    terms: DynamicsTerms,
-    J: np.ndarray,
-    Jdot: np.ndarray,
-    v: np.ndarray,
-    Cv: np.ndarray,
-    eps_rel: float = TASK_INERTIA_EPS,
-) -> TaskSpace:
-    """Compute :class:`TaskSpace` for J, Jdot at the state whose terms are given (Cv = C v)."""
-    JMinv = J.dot(terms.Minv)
-    Li = JMinv.dot(J.T)
-    Mk, damped = damped_spd_inverse(Li, eps_rel)
-    T = Mk.dot(JMinv)
-    Qv = JMinv.dot(Cv) - Jdot.dot(v)
-    Ck = Mk.dot((JMinv.dot(terms.C) - Jdot).dot(T.T))
-    return TaskSpace(JMinv=JMinv, Li=Li, Mk=Mk, T=T, Qv=Qv, Ck=Ck, damped=damped)
 
 
 class StackedTaskSpace:
@@ -68,6 +56,9 @@ class StackedTaskSpace:
     QP cost from them), else None. The kernel gives ``Li`` and ``Mk`` packed the same way;
     they are expanded to the block-diagonal matrices on first access.
 
+    ``T_tau_g`` is T tau_g (eq. 12) and ``coriolis_accel`` the y with C_k xd_err,k = M_k y_k,
+    y_k = Q_k T_k^T xd_err,k (eq. 11): only the diagonal blocks of the stacked C act.
+
     :meth:`block` gives task k's :class:`TaskSpace` (views, no copies).
     """
 
@@ -81,6 +72,8 @@ class StackedTaskSpace:
         "damped",
         "bounds",
         "Lc",
+        "T_tau_g",
+        "coriolis_accel",
         "_C",
         "_Jdot",
         "_Q",
@@ -109,6 +102,7 @@ class StackedTaskSpace:
         self._Ck: np.ndarray | None = None
         self.Qv = JMinv.dot(C.dot(v))
         self.Qv -= Jdot.dot(v)  # eq. (6) applied to v
+        self.T_tau_g = self.coriolis_accel = self.Qv  # set by stacked_task_space
 
     @classmethod
     def from_parts(
@@ -119,6 +113,8 @@ class StackedTaskSpace:
         block_index: np.ndarray,
         T: np.ndarray,
         Qv: np.ndarray,
+        T_tau_g: np.ndarray,
+        coriolis_accel: np.ndarray,
         C: np.ndarray,
         Jdot: np.ndarray,
         damped: list[bool],
@@ -130,6 +126,7 @@ class StackedTaskSpace:
         n x n matrices (:func:`block_index`)."""
         self = cls.__new__(cls)
         self.JMinv, self.T, self.Qv, self.Lc = JMinv, T, Qv, Lc
+        self.T_tau_g, self.coriolis_accel = T_tau_g, coriolis_accel
         self._Li = self._Mk = None
         self._packed = (Li_packed, Mk_packed, block_index)
         self._C, self._Jdot, self.damped, self.bounds = C, Jdot, damped, bounds
@@ -255,8 +252,11 @@ def stacked_task_space(
     mask: np.ndarray,
     eps_rel: float = TASK_INERTIA_EPS,
     groups: list[tuple[int, int, list[int]]] | None = None,
+    tau_g: np.ndarray | None = None,
+    xd_err: np.ndarray | None = None,
 ) -> StackedTaskSpace:
-    """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``.
+    """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``
+    (and its ``T_tau_g`` and ``coriolis_accel`` when ``tau_g`` and ``xd_err`` are given).
 
     ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
     through one Cholesky factorisation (or one per group of consecutive blocks when a large
@@ -314,4 +314,25 @@ def stacked_task_space(
                     continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-    return StackedTaskSpace(JMinv, Lb, Mk, C, Jdot, v, damped, bounds)
+    ts = StackedTaskSpace(JMinv, Lb, Mk, C, Jdot, v, damped, bounds)
+    if tau_g is not None:
+        ts.T_tau_g = ts.T.dot(tau_g)
+    if xd_err is not None:
+        ts.coriolis_accel = coriolis_accel(ts, xd_err, bounds)
+    return ts
+
+
+def coriolis_accel(
+    ts: StackedTaskSpace, xd_err: np.ndarray, bounds: list[tuple[int, int]]
+) -> np.ndarray:
+    """y with C_k xd_k = M_k y_k for every task block (eq. 11: C_k = M_k Q_k T_k^T), all
+    T_k^T xd_k in one product (column k of X holds task k's rows of xd_err)."""
+    n, m = xd_err.shape[0], len(bounds)
+    X = np.zeros((n, m))
+    for k, (a, b) in enumerate(bounds):
+        X[a:b, k] = xd_err[a:b]
+    P = ts.Q_dot(ts.T.T.dot(X))
+    y = np.empty(n)
+    for k, (a, b) in enumerate(bounds):
+        y[a:b] = P[a:b, k]
+    return y

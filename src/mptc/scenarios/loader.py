@@ -22,6 +22,7 @@ from pydantic import ValidationError
 from mptc import references as refs
 from mptc.controller import Controller
 from mptc.errors import ConfigurationError, MptcError, ScenarioError, UnknownJointError
+from mptc.granularity import fully_coupled
 from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.robots import load as load_robot
@@ -35,7 +36,7 @@ from mptc.sim.events import (
     VelocityJump,
 )
 from mptc.sim.pinocchio_sim import PinocchioSimulator
-from mptc.stack import TaskStack, fully_coupled
+from mptc.stack import TaskStack
 from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
 from mptc.tasks.dcm import DCMTask
 from mptc.walking import DCMPlan, WalkSchedule, plan_footsteps
@@ -510,7 +511,7 @@ class Walk:
                 if self.schedule.duration > knots[-1]:
                     knots.append(self.schedule.duration)
                     vals.append(vals[-1])
-                c.schedule = PiecewiseLinear(knots, vals)
+                c.follow(PiecewiseLinear(knots, vals))
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:

@@ -1,5 +1,20 @@
-"""Solvers turning the stacked task rows into torques: weighted pseudo-inverse (eq. 36)."""
+"""Solvers: the weighted pseudo-inverse (eq. 36) and the QP over torques and wrenches (eq. 50).
 
-from mptc.solvers.pinv import solve_pinv, solve_pinv_stacked, tradeoff_matrix
+Each solver has ``solve(stacked_terms, dynamics_terms, t) -> Solution``; the QP builds its
+problem (:meth:`QPSolver.build`) apart from solving it (one path per backend).
+"""
 
-__all__ = ["solve_pinv", "solve_pinv_stacked", "tradeoff_matrix"]
+from mptc.solvers.actuation import Actuation
+from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
+from mptc.solvers.qp import BACKENDS, QPProblem, QPSolver
+from mptc.solvers.solution import Solution
+
+__all__ = [
+    "Actuation",
+    "BACKENDS",
+    "PinvSolver",
+    "QPProblem",
+    "QPSolver",
+    "Solution",
+    "tradeoff_matrix",
+]

@@ -2,56 +2,42 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from mptc.errors import ConfigurationError
 from mptc.linalg import STACK_EPS, regularized_spd_solve
-from mptc.stack import TaskTerms
+from mptc.model import DynamicsTerms, RobotModel
+from mptc.solvers.solution import Solution
+
+if TYPE_CHECKING:
+    from mptc.stack import StackedTerms
 
 
-def solve_pinv(
-    terms: list[TaskTerms],
-    prior: np.ndarray,
-    W_user: np.ndarray | None = None,
-    eps_rel: float = STACK_EPS,
-) -> tuple[np.ndarray, float]:
+class PinvSolver:
     """tau_cmd = (T^T W T)^-1 T^T W f_des (eq. 36), minimising G of eq. (34).
 
-    W is block diagonal (one block per task) unless ``W_user`` is given. When the tasks do
-    not cover every DoF, T^T W T is singular: the uncovered directions are regularised
-    towards ``prior`` (the gravity torque in :class:`mptc.controller.Controller`), see
-    :func:`mptc.linalg.regularized_spd_solve`. Returns (tau_cmd, rho), rho = 0 when exact.
+    When the tasks do not cover every DoF, T^T W T is singular: the uncovered directions are
+    regularised towards the gravity torque, see :func:`mptc.linalg.regularized_spd_solve`
+    (``Solution.regularization`` is rho, 0 when exact).
     """
-    if W_user is None:
-        n = prior.shape[0]
-        H = np.zeros((n, n))
-        rhs = np.zeros(n)
-        for tt in terms:
-            TW = tt.ts.T.T.dot(tt.W)
-            H += TW.dot(tt.ts.T)
-            rhs += TW.dot(tt.f_des)
-    else:
-        T = np.vstack([tt.ts.T for tt in terms])
-        f = np.concatenate([tt.f_des for tt in terms])
-        TW = T.T @ W_user
-        H = TW @ T
-        rhs = TW @ f
-    return regularized_spd_solve(H, rhs, prior, eps_rel)
 
+    contacts: list = []
 
-def solve_pinv_stacked(
-    T: np.ndarray,
-    f_des: np.ndarray,
-    W: np.ndarray,
-    prior: np.ndarray,
-    eps_rel: float = STACK_EPS,
-) -> tuple[np.ndarray, float]:
-    """Eq. (36) on the stacked rows: tau_cmd = (T^T W T)^-1 T^T W f_des, W (n_T,all)^2.
+    def __init__(self, model: RobotModel, eps_rel: float = STACK_EPS) -> None:
+        if model.floating_base:
+            raise ConfigurationError(
+                f"{model.name} has a floating base: the pseudo-inverse solver needs a fully "
+                "actuated robot; use the QP solver over torques and contact wrenches (eq. 50)"
+            )
+        self.model, self.eps_rel = model, float(eps_rel)
 
-    The same solution and regularisation as :func:`solve_pinv`, for the block-diagonal W of
-    :class:`mptc.stack.StackedTerms` or a user matrix. Returns (tau_cmd, rho).
-    """
-    TW = T.T.dot(W)
-    return regularized_spd_solve(TW.dot(T), TW.dot(f_des), prior, eps_rel)
+    def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
+        T, W = st.T, st.W
+        TW = T.T.dot(W)
+        tau, rho = regularized_spd_solve(TW.dot(T), TW.dot(st.f_des), terms.tau_g, self.eps_rel)
+        return Solution(tau, tau, regularization=rho)
 
 
 def tradeoff_matrix(T: np.ndarray, W: np.ndarray, rho: float = 0.0) -> np.ndarray:

@@ -1,16 +1,34 @@
-"""Task interface: a task knows geometry and its reference, nothing about gains or weights."""
+"""Task interface: a task knows geometry and its reference, nothing about gains or weights.
+
+A task writes its rows once per tick through one method, :meth:`Task.rows`: the error
+x_err = x_ref - x (eq. 7), the reference velocity and acceleration, J_k and Jdot_k (eq. 4).
+The stack computes xd_err = xdot_ref - J_k v (eq. 7) for all rows at once; :meth:`Task.evaluate`
+does the same for one task (for users and tests), from the same :meth:`rows`.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import VectorReference
+
+
+class TaskRows(NamedTuple):
+    """What a task writes at one state and time: x_err (dim), xd_ref (dim), xdd_ref (dim),
+    J and Jdot (dim x nv), in the task's row order. Arrays may be the task's own buffers:
+    readers copy what they keep."""
+
+    x_err: np.ndarray
+    xd_ref: np.ndarray
+    xdd_ref: np.ndarray
+    J: np.ndarray
+    Jdot: np.ndarray
 
 
 @dataclass
@@ -38,22 +56,23 @@ def checked_vector_reference(task: str, reference: object, size: int) -> VectorR
 
 
 class Task(ABC):
-    """A task: coordinates x_k(q) with Jacobian J_k (eq. 4) and a reference trajectory."""
+    """A task: coordinates x_k(q) with Jacobian J_k (eq. 4) and a reference trajectory.
+
+    A new task kind implements :meth:`rows` (and ``name``, ``dim``); nothing else in the
+    package needs to know it.
+    """
 
     name: str
     dim: int
 
-    #: Optional fast path used by :class:`mptc.stack.TaskStack`: a task class may define
-    #: ``_append_rows(model, t, x_err, xd_ref, xdd_ref, J, Jdot)`` that appends to those lists
-    #: the pieces (in row order) of exactly what its ``evaluate`` returns, the stack then
-    #: computing xd_err = xd_ref - J v (eq. 7) for all rows at once. ``_fast_evaluate`` names
-    #: the ``evaluate`` it mirrors: a subclass overriding ``evaluate`` falls back to it.
-    _append_rows: Callable[..., None] | None = None
-    _fast_evaluate: Callable[..., TaskEval] | None = None
-
     @abstractmethod
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
+        """Error, references, J and Jdot at the state of the last ``model.update`` and time t."""
+
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
-        """Error, Jacobian and Jdot at the state of the last ``model.update`` and time t."""
+        """:meth:`rows` with xd_err = xdot_ref - J v (eq. 7), for this task alone."""
+        r = self.rows(model, t)
+        return TaskEval(r.x_err, r.xd_ref - r.J.dot(model.v), r.xd_ref, r.xdd_ref, r.J, r.Jdot)
 
     def set_reference(self, reference: object) -> None:  # pragma: no cover - overridden
         raise NotImplementedError(f"{type(self).__name__} has no settable reference")

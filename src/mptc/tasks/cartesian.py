@@ -18,7 +18,7 @@ import pinocchio as pin
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import Constant, OrientationReference, VectorReference
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskRows
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -50,16 +50,15 @@ class CartesianTask(Task):
                 f"task {self.name!r}: axes must be distinct entries of {list(AXES)}, got {list(axes)}"
             )
         self.axes = [a for a in AXES if a in axes]
-        self.rows = np.array([AXES.index(a) for a in self.axes], dtype=int)
-        self.dim = len(self.rows)
-        self._needs_rotation = bool((self.rows >= 3).any())
-        # fast-path layouts: "pose" (all six rows), "position" (x, y, z), "orientation"
-        # (rx, ry, rz), or "rows" (any other subset)
+        self.row_index = np.array([AXES.index(a) for a in self.axes], dtype=int)
+        self.dim = len(self.row_index)
+        # row layouts that need no row selection: "pose" (all six rows), "position"
+        # (x, y, z), "orientation" (rx, ry, rz); "rows" is any other subset
         self._layout = {
             (0, 1, 2, 3, 4, 5): "pose",
             (0, 1, 2): "position",
             (3, 4, 5): "orientation",
-        }.get(tuple(self.rows.tolist()), "rows")
+        }.get(tuple(self.row_index.tolist()), "rows")
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
         if self.position.size != 3:
@@ -81,73 +80,25 @@ class CartesianTask(Task):
                 f"task {self.name!r}: reference must be a size-3 VectorReference or an OrientationReference"
             )
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
-        ft = model.frame(self.frame_id)
-        p_ref, pd_ref, pdd_ref = self.position(t)
-        err = np.empty(6)
-        err[:3] = p_ref - ft.placement.translation
-        if self._needs_rotation:
-            R_ref, w_ref, wd_ref = self.orientation(t)
-            err[3:] = pin.log3(R_ref @ ft.placement.rotation.T)
-        else:
-            w_ref = wd_ref = np.zeros(3)
-            err[3:] = 0.0
-        xd_ref = np.concatenate((pd_ref, w_ref))
-        xdd_ref = np.concatenate((pdd_ref, wd_ref))
-        r = self.rows
-        J = ft.J[r]
-        return TaskEval(
-            x_err=err[r],
-            xd_err=xd_ref[r] - J @ model.v,
-            xd_ref=xd_ref[r],
-            xdd_ref=xdd_ref[r],
-            J=J,
-            Jdot=ft.Jdot[r],
-        )
-
-    _fast_evaluate = evaluate
-
-    def _append_rows(
-        self,
-        model: RobotModel,
-        t: float,
-        x_err: list,
-        xd_ref: list,
-        xdd_ref: list,
-        J: list,
-        Jdot: list,
-    ) -> None:
-        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
-        layout = self._layout
-        if layout == "rows":
-            ev = self.evaluate(model, t)
-            x_err.append(ev.x_err)
-            xd_ref.append(ev.xd_ref)
-            xdd_ref.append(ev.xdd_ref)
-            J.append(ev.J)
-            Jdot.append(ev.Jdot)
-            return
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
         ft = model.frame(self.frame_id)
         pl = ft.placement
-        if layout != "orientation":
+        layout = self._layout
+        if layout == "position":
             p_ref, pd_ref, pdd_ref = self.position(t)
-            x_err.append(p_ref - pl.translation)
-            xd_ref.append(pd_ref)
-            xdd_ref.append(pdd_ref)
-        if layout != "position":
-            R_ref, w_ref, wd_ref = self.orientation(t)
-            x_err.append(pin.log3(R_ref.dot(pl.rotation.T)))
-            xd_ref.append(w_ref)
-            xdd_ref.append(wd_ref)
+            return TaskRows(p_ref - pl.translation, pd_ref, pdd_ref, ft.J[:3], ft.Jdot[:3])
+        R_ref, w_ref, wd_ref = self.orientation(t)
+        e_rot = pin.log3(R_ref.dot(pl.rotation.T))
+        if layout == "orientation":
+            return TaskRows(e_rot, w_ref, wd_ref, ft.J[3:], ft.Jdot[3:])
+        p_ref, pd_ref, pdd_ref = self.position(t)
+        x_err = np.concatenate((p_ref - pl.translation, e_rot))
+        xd_ref = np.concatenate((pd_ref, w_ref))
+        xdd_ref = np.concatenate((pdd_ref, wd_ref))
         if layout == "pose":
-            J.append(ft.J)
-            Jdot.append(ft.Jdot)
-        elif layout == "position":
-            J.append(ft.J[:3])
-            Jdot.append(ft.Jdot[:3])
-        else:
-            J.append(ft.J[3:])
-            Jdot.append(ft.Jdot[3:])
+            return TaskRows(x_err, xd_ref, xdd_ref, ft.J, ft.Jdot)
+        r = self.row_index  # any other subset of the six rows
+        return TaskRows(x_err[r], xd_ref[r], xdd_ref[r], ft.J[r], ft.Jdot[r])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

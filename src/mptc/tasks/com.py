@@ -9,7 +9,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval, checked_vector_reference
+from mptc.tasks.base import Task, TaskRows, checked_vector_reference
 
 _AXES = ("x", "y", "z")
 
@@ -33,8 +33,8 @@ class CoMTask(Task):
             )
         self.name = name
         self.axes = [a for a in _AXES if a in axes]
-        self.rows = np.array([_AXES.index(a) for a in self.axes])
-        self.dim = len(self.rows)
+        self.row_index = np.array([_AXES.index(a) for a in self.axes])
+        self.dim = len(self.row_index)
         self._all_axes = self.dim == 3  # rows [0, 1, 2]: no row selection needed
         if reference is None:
             import pinocchio as pin
@@ -47,48 +47,13 @@ class CoMTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
-        ct = centroidal(model)
-        x_ref, xd_ref, xdd_ref = self.reference(t)
-        r = self.rows
-        J = ct.Jcom[r]
-        return TaskEval(
-            x_err=(x_ref - ct.com)[r],
-            xd_err=xd_ref[r] - J.dot(model.v),
-            xd_ref=xd_ref[r],
-            xdd_ref=xdd_ref[r],
-            J=J,
-            Jdot=ct.Jdot_com[r],
-        )
-
-    _fast_evaluate = evaluate
-
-    def _append_rows(
-        self,
-        model: RobotModel,
-        t: float,
-        x_err: list,
-        xd_ref: list,
-        xdd_ref: list,
-        J: list,
-        Jdot: list,
-    ) -> None:
-        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
         ct = centroidal(model)
         x_r, xd_r, xdd_r = self.reference(t)
         if self._all_axes:
-            x_err.append(x_r - ct.com)
-            xd_ref.append(xd_r)
-            xdd_ref.append(xdd_r)
-            J.append(ct.Jcom)
-            Jdot.append(ct.Jdot_com)
-        else:
-            r = self.rows
-            x_err.append((x_r - ct.com)[r])
-            xd_ref.append(xd_r[r])
-            xdd_ref.append(xdd_r[r])
-            J.append(ct.Jcom[r])
-            Jdot.append(ct.Jdot_com[r])
+            return TaskRows(x_r - ct.com, xd_r, xdd_r, ct.Jcom, ct.Jdot_com)
+        r = self.row_index
+        return TaskRows((x_r - ct.com)[r], xd_r[r], xdd_r[r], ct.Jcom[r], ct.Jdot_com[r])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

@@ -21,7 +21,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.model import CentroidalTerms, RobotModel, centroidal
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import Task, TaskRows
 
 
 class DCMReference(Protocol):
@@ -45,14 +45,11 @@ class DCMTask(Task):
         self.name, self.dim = name, 3
         self.plan, self.k_xi = plan, float(k_xi)
         self._zero = np.zeros(3)
-        self.last_dcm_error = np.zeros(3)
-        self.last_dcm = np.zeros(3)
 
     def _command(
         self, model: RobotModel, t: float
     ) -> tuple[CentroidalTerms, np.ndarray, np.ndarray]:
-        """(centroidal terms, c_dot, c_ddot_cmd) of the DCM law (module docstring); records
-        the DCM and its error."""
+        """(centroidal terms, c_dot, c_ddot_cmd) of the DCM law (module docstring)."""
         ct = centroidal(model)
         b = self.plan.b
         c, cd = ct.com, ct.Jcom.dot(model.v)
@@ -60,40 +57,13 @@ class DCMTask(Task):
         xi_ref, _ = self.plan.dcm(t)
         err = xi - xi_ref
         r_cmd = self.plan.vrp(t) + (1.0 + self.k_xi * b) * err
-        self.last_dcm, self.last_dcm_error = xi, err
         return ct, cd, (c - r_cmd) / b**2
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
+        """x_err = 0 and xdot_ref = c_dot, so xd_err = c_dot - J_com v = 0 (to round-off):
+        only the commanded CoM acceleration xdd_ref acts."""
         ct, cd, cdd = self._command(model, t)
-        return TaskEval(
-            x_err=self._zero,
-            xd_err=self._zero,
-            xd_ref=cd,
-            xdd_ref=cdd,
-            J=ct.Jcom,
-            Jdot=ct.Jdot_com,
-        )
-
-    _fast_evaluate = evaluate
-
-    def _append_rows(
-        self,
-        model: RobotModel,
-        t: float,
-        x_err: list,
-        xd_ref: list,
-        xdd_ref: list,
-        J: list,
-        Jdot: list,
-    ) -> None:
-        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task): the
-        stack's xd_err = c_dot - J_com v is zero up to round-off."""
-        ct, cd, cdd = self._command(model, t)
-        x_err.append(self._zero)
-        xd_ref.append(cd)
-        xdd_ref.append(cdd)
-        J.append(ct.Jcom)
-        Jdot.append(ct.Jdot_com)
+        return TaskRows(self._zero, cd, cdd, ct.Jcom, ct.Jdot_com)
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in "xyz"]

@@ -7,7 +7,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval, checked_vector_reference
+from mptc.tasks.base import Task, TaskRows, checked_vector_reference
 
 
 class JointTask(Task):
@@ -41,36 +41,9 @@ class JointTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, self.dim)
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
         x_ref, xd_ref, xdd_ref = self.reference(t)
-        return TaskEval(
-            x_err=x_ref - model.q[self.q_idx],
-            xd_err=xd_ref - model.v[self.v_idx],
-            xd_ref=xd_ref,
-            xdd_ref=xdd_ref,
-            J=self.J,
-            Jdot=self.Jdot,
-        )
-
-    _fast_evaluate = evaluate
-
-    def _append_rows(
-        self,
-        model: RobotModel,
-        t: float,
-        x_err: list,
-        xd_ref: list,
-        xdd_ref: list,
-        J: list,
-        Jdot: list,
-    ) -> None:
-        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
-        x_r, xd_r, xdd_r = self.reference(t)
-        x_err.append(x_r - model.q[self.q_idx])
-        xd_ref.append(xd_r)
-        xdd_ref.append(xdd_r)
-        J.append(self.J)
-        Jdot.append(self.Jdot)
+        return TaskRows(x_ref - model.q[self.q_idx], xd_ref, xdd_ref, self.J, self.Jdot)
 
     def row_labels(self) -> list[str]:
         return list(self.joints)

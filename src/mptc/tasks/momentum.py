@@ -12,7 +12,7 @@ import numpy as np
 
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskEval, checked_vector_reference
+from mptc.tasks.base import Task, TaskRows, checked_vector_reference
 
 
 class AngularMomentumTask(Task):
@@ -32,39 +32,10 @@ class AngularMomentumTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
 
-    def evaluate(self, model: RobotModel, t: float) -> TaskEval:
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
         ct = centroidal(model)
         L_ref, Ld_ref, _ = self.reference(t)
-        J = ct.Ag[3:]
-        return TaskEval(
-            x_err=self._zero,
-            xd_err=L_ref - J.dot(model.v),
-            xd_ref=L_ref,
-            xdd_ref=Ld_ref,
-            J=J,
-            Jdot=ct.dAg[3:],
-        )
-
-    _fast_evaluate = evaluate
-
-    def _append_rows(
-        self,
-        model: RobotModel,
-        t: float,
-        x_err: list,
-        xd_ref: list,
-        xdd_ref: list,
-        J: list,
-        Jdot: list,
-    ) -> None:
-        """Fast path of :meth:`evaluate` for :class:`mptc.stack.TaskStack` (see Task)."""
-        ct = centroidal(model)
-        L_ref, Ld_ref, _ = self.reference(t)
-        x_err.append(self._zero)
-        xd_ref.append(L_ref)
-        xdd_ref.append(Ld_ref)
-        J.append(ct.Ag[3:])
-        Jdot.append(ct.dAg[3:])
+        return TaskRows(self._zero, L_ref, Ld_ref, ct.Ag[3:], ct.dAg[3:])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in ("Lx", "Ly", "Lz")]

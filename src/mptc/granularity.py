@@ -1,0 +1,110 @@
+"""Granularity of the stack (paper Sec. IV-C): FC-PTC (all tasks one) ... FD-PTC (every row one).
+
+:func:`fully_coupled` merges every task into one MPTC task (PD+ control for a square,
+invertible stacked Jacobian, Sec. IV-B); :func:`fully_decoupled` makes every row its own task;
+:func:`with_law` swaps every task's law keeping its impedance. All three keep the stack's
+weighting, a user matrix included (the rows keep their order).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mptc.errors import ConfigurationError
+from mptc.laws import IDLaw, Law, MPTCLaw
+from mptc.linalg import block_diag
+from mptc.model import RobotModel
+from mptc.stack import TaskStack
+from mptc.tasks.base import Task, TaskRows
+
+
+class MergedTask(Task):
+    """Several tasks stacked into one (their rows in order): the building block of FC-PTC."""
+
+    def __init__(self, tasks: list[Task], name: str = "merged") -> None:
+        self.tasks = list(tasks)
+        self.name = name
+        self.dim = sum(t.dim for t in tasks)
+
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
+        parts = [task.rows(model, t) for task in self.tasks]
+        return TaskRows(*(np.concatenate(field) for field in zip(*parts, strict=True)))
+
+    def row_labels(self) -> list[str]:
+        return [lab for t in self.tasks for lab in t.row_labels()]
+
+
+class RowTask(Task):
+    """One row of another task (FD-PTC); the parent is evaluated once per state and time."""
+
+    def __init__(self, parent: Task, row: int) -> None:
+        self.parent, self.row = parent, row
+        label = parent.row_labels()[row]
+        # joint rows are labelled by joint name: prefix the task so rows of tasks that share
+        # joints (e.g. a joint subset and a posture task) stay distinct
+        self.name = label if label.startswith(f"{parent.name}.") else f"{parent.name}.{label}"
+        self.dim = 1
+        self._cache: tuple[object, float, TaskRows] | None = None
+
+    def rows(self, model: RobotModel, t: float) -> TaskRows:
+        c = self._cache
+        if c is None or c[0] is not model.terms or c[1] != t:
+            c = self._cache = (model.terms, t, self.parent.rows(model, t))
+        r = slice(self.row, self.row + 1)
+        return TaskRows(*(np.asarray(field)[r] for field in c[2]))
+
+    def set_reference(self, reference: object) -> None:
+        raise ConfigurationError(
+            f"task {self.name!r} is one row of {self.parent.name!r}: set the parent's reference"
+        )
+
+
+def fully_coupled(stack: TaskStack, name: str = "pdplus") -> TaskStack:
+    """FC-PTC: all tasks of ``stack`` merged into one MPTC task with block-diagonal K and D.
+
+    With a square, invertible stacked Jacobian this is PD+ control (Sec. IV-B); with more
+    rows than DoF the task inertia is a pseudo-inverse and tau = J^T f_des.
+    """
+    tasks = [e.task for e in stack.entries]
+    K = block_diag([e.law.K for e in stack.entries])
+    D = block_diag([e.law.D for e in stack.entries])
+    out = TaskStack(stack.model, stack.weighting_object)
+    out.add(MergedTask(tasks, name=name), MPTCLaw(K, D), 1.0)
+    return out
+
+
+def fully_decoupled(stack: TaskStack) -> TaskStack:
+    """FD-PTC: every row of every task becomes its own task (diagonal K and D required)."""
+    out = TaskStack(stack.model, stack.weighting_object)
+    for e in stack.entries:
+        K, D = e.law.K, e.law.D
+        if np.count_nonzero(K - np.diag(np.diag(K))) or np.count_nonzero(D - np.diag(np.diag(D))):
+            raise ConfigurationError(
+                f"task {e.task.name!r}: FD-PTC needs diagonal K and D (rows are decoupled)"
+            )
+        for i in range(e.task.dim):
+            law: Law
+            if isinstance(e.law, IDLaw):
+                kp, kd = e.law.kp, e.law.kd
+                law = IDLaw(
+                    K[i, i],
+                    D[i, i],
+                    None if kp is None else kp[i, i],
+                    None if kd is None else kd[i, i],
+                )
+            else:
+                law = MPTCLaw(K[i, i], D[i, i])
+            out.add(RowTask(e.task, i), law, e.weight)
+    return out
+
+
+def with_law(stack: TaskStack, kind: str) -> TaskStack:
+    """A copy of ``stack`` with every task's law replaced by ``kind`` ("mptc" or "id"),
+    keeping each task's impedance (K, D) and weight."""
+    if kind not in ("mptc", "id"):
+        raise ConfigurationError(f"unknown law {kind!r}; use 'mptc' or 'id'")
+    out = TaskStack(stack.model, stack.weighting_object)
+    for e in stack.entries:
+        law: Law = MPTCLaw(e.law.K, e.law.D) if kind == "mptc" else IDLaw(e.law.K, e.law.D)
+        out.add(e.task, law, e.weight)
+    return out
