@@ -147,10 +147,18 @@ class Contact:
             return self.f_min, self.f_max
         return s * self.f_min, s * min(self.f_ramp, self.f_max)
 
+    #: constraint matrix of the built-in contacts: rows 0 and 1 are -f_z <= -lower and
+    #: f_z <= upper (:meth:`normal_bounds`), the other rows have h = 0 (cone, CoP, ...)
+    G: np.ndarray
+
     def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
         """(G, h) of G w <= h at activation s. G is the same array while it does not change
-        (the QP caches what it builds from it); h is new at every call."""
-        raise NotImplementedError
+        (the QP caches what it builds from it); h is new at every call. A contact type with
+        other rows overrides this."""
+        h = np.zeros(self.G.shape[0])
+        lo, hi = self.normal_bounds(s)
+        h[0], h[1] = -lo, hi
+        return self.G, h
 
 
 class SurfaceContact(Contact):
@@ -186,7 +194,7 @@ class SurfaceContact(Contact):
         X, Y, m = 0.5 * length, 0.5 * width, mu
         myaw = m * min(X, Y)
         #                fx   fy    fz   mx   my   mz
-        self._G = np.array(
+        self.G = np.array(
             [
                 [0, 0, -1, 0, 0, 0],
                 [0, 0, 1, 0, 0, 0],
@@ -204,12 +212,6 @@ class SurfaceContact(Contact):
             dtype=float,
         )
         self.half_length, self.half_width, self.mu_yaw = X, Y, myaw
-
-    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
-        h = np.zeros(12)
-        lo, hi = self.normal_bounds(s)
-        h[0], h[1] = -lo, hi
-        return self._G, h
 
     def cop(self, w: np.ndarray) -> np.ndarray:
         """Centre of pressure [m] in the contact frame (x, y), NaN without normal force."""
@@ -236,12 +238,6 @@ class PointContact(Contact):
     ) -> None:
         super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
         m = mu
-        self._G = np.array(
+        self.G = np.array(
             [[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]], dtype=float
         )
-
-    def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
-        h = np.zeros(6)
-        lo, hi = self.normal_bounds(s)
-        h[0], h[1] = -lo, hi
-        return self._G, h

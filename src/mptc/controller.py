@@ -13,7 +13,7 @@ wrenches within limits; :class:`QPController` is the shorthand).
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -149,26 +149,10 @@ class QPController(Controller):
     """Shorthand for ``Controller(stack, QPSolver(stack.model, contacts, ...))``: the QP of
     eq. (50) over joint torques and contact wrenches (see :mod:`mptc.solvers.qp`)."""
 
-    def __init__(
-        self,
-        stack: TaskStack,
-        contacts: list[Contact],
-        *,
-        backend: str = "daqp",
-        torque_limits: np.ndarray | None = None,
-        rigid_contacts: bool = False,
-        eps: float = 1e-9,
-        warm_start: bool = False,
-    ) -> None:
-        self.qp = QPSolver(
-            stack.model,
-            contacts,
-            backend=backend,
-            torque_limits=torque_limits,
-            rigid_contacts=rigid_contacts,
-            eps=eps,
-            warm_start=warm_start,
-        )
+    def __init__(self, stack: TaskStack, contacts: list[Contact], **options: Any) -> None:
+        """``options``: those of :class:`~mptc.solvers.QPSolver` (backend, torque_limits,
+        rigid_contacts, eps, warm_start)."""
+        self.qp = QPSolver(stack.model, contacts, **options)
         super().__init__(stack, self.qp)
 
 

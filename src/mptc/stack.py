@@ -326,6 +326,9 @@ class StackedTerms:
         assert terms is not None
         self.layout = lay
         self.entries = lay.entries
+        self.psi, self.psi_rows, self.psi_mask = lay.psi, lay.psi_rows, lay.psi_mask
+        self.S, self.sizes, self.bounds = lay.S, lay.sizes, lay.bounds
+        self.weighting: Weighting = lay.weighting
         self.terms = terms
         self.t = t
         n = lay.n
@@ -416,34 +419,6 @@ class StackedTerms:
     @property
     def D(self) -> np.ndarray:
         return self.layout.D
-
-    @property
-    def psi(self) -> np.ndarray:
-        return self.layout.psi
-
-    @property
-    def psi_rows(self) -> np.ndarray:
-        return self.layout.psi_rows
-
-    @property
-    def psi_mask(self) -> np.ndarray:
-        return self.layout.psi_mask
-
-    @property
-    def S(self) -> np.ndarray:
-        return self.layout.S
-
-    @property
-    def sizes(self) -> list[int]:
-        return self.layout.sizes
-
-    @property
-    def bounds(self) -> list[tuple[int, int]]:
-        return self.layout.bounds
-
-    @property
-    def weighting(self) -> Weighting:
-        return self.layout.weighting
 
     @property
     def W(self) -> np.ndarray:
