@@ -65,7 +65,7 @@ def test_walking_contacts_are_exactly_active_in_stance_and_released_in_the_air()
     sc, f = loader.load("talos-walk", ["walking.steps=4"])
     b = loader.build(sc, f)
     w = b.walk
-    ramp, dt = w.spec.contact_ramp, b.simulator.dt
+    ramp, dt = w.contact_ramp, b.simulator.dt
     for c in b.controller.qp.contacts:
         side = next(s for s, fr in w.frames.items() if fr == c.frame)
         values = []

@@ -94,6 +94,11 @@ class Contact:
             )
         self._ramp = (float(t0), self.activation(t0), float(target), max(float(duration), 0.0))
 
+    def follow(self, schedule: Callable[[float], float] | None) -> None:
+        """Take the activation s(t) from ``schedule`` (e.g. a walking contact schedule, see
+        :class:`PiecewiseLinear`) instead of ramps; None goes back to ramps."""
+        self.schedule = schedule
+
     def activation(self, t: float) -> float:
         """Activation s(t) in [0, 1]: from ``schedule`` if set, else from the last ramp."""
         if self.schedule is not None:

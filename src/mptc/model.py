@@ -205,6 +205,27 @@ class RobotModel:
             source=self.source,
         )
 
+    def copy(self) -> RobotModel:
+        """An independent copy (own ``pin.Model`` and ``pin.Data``) without reparsing any file:
+        a simulator's robot must not share per-tick data with the controller's."""
+        return RobotModel(
+            self.model.copy(),
+            name=self.name,
+            floating_base=self.floating_base,
+            q_reference=self.q_reference,
+            source=self.source,
+        )
+
+    def com_at(self, q: np.ndarray) -> np.ndarray:
+        """Centre of mass [m] (world) at configuration ``q``; leaves :attr:`data` untouched."""
+        return np.array(pin.centerOfMass(self.model, self.model.createData(), q))
+
+    def placement_at(self, frame_id: int, q: np.ndarray) -> pin.SE3:
+        """World placement of frame ``frame_id`` at ``q`` [m]; leaves :attr:`data` untouched."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        return data.oMf[frame_id].copy()
+
     # ------------------------------------------------------------------ names
     def frame_id(self, name: str) -> int:
         """Index of frame ``name``; raises UnknownFrameError listing the valid frames."""

@@ -1,0 +1,115 @@
+"""Sections ``events`` and ``decoupling_checks``: the events of a run (velocity jumps,
+reference changes, joint torque offsets tau_int, external wrenches) in an EventSchedule."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mptc.errors import ScenarioError
+from mptc.model import RobotModel
+from mptc.scenarios import schema as S
+from mptc.scenarios.build_tasks import expand_joints, reference_anchors, vector_reference
+from mptc.scenarios.common import at_key, sized
+from mptc.sim.events import (
+    Event,
+    EventSchedule,
+    ExternalWrench,
+    ReferenceChange,
+    TorqueOffset,
+    VelocityJump,
+)
+
+
+def build_events(
+    scenario: S.Scenario,
+    model: RobotModel,
+    q0: np.ndarray,
+    file: str,
+    without_event: str | None = None,
+) -> EventSchedule:
+    """The events of key ``events`` except the one named ``without_event`` (twin runs); a bad
+    event is a ScenarioError at ``events[i]`` or one of its keys. Validates
+    ``decoupling_checks`` too (they name an event and a task)."""
+    events: list[Event] = []
+    for i, ev in enumerate(scenario.events):
+        if ev.name == without_event:
+            continue
+        with at_key(file, f"events[{i}] ({ev.name})"):
+            events.append(build_event(ev, model, scenario, q0, file, f"events[{i}]"))
+    check_decoupling(scenario, file)
+    return EventSchedule(events)
+
+
+def check_decoupling(scenario: S.Scenario, file: str) -> None:
+    """Key ``decoupling_checks``: each names an event and a task of the file."""
+    events = [e.name for e in scenario.events]
+    tasks = {t.name for t in scenario.tasks}
+    for i, chk in enumerate(scenario.decoupling_checks):
+        if chk.event not in events:
+            raise ScenarioError(
+                f"unknown event {chk.event!r}; events are {events}",
+                file,
+                f"decoupling_checks[{i}].event",
+            )
+        if chk.group not in tasks:
+            raise ScenarioError(
+                f"unknown task {chk.group!r}; tasks are {sorted(tasks)}",
+                file,
+                f"decoupling_checks[{i}].group",
+            )
+
+
+def _task_spec(scenario: S.Scenario, name: str, file: str, key: str) -> S.TaskSpec:
+    """The spec of task ``name``, else a ScenarioError at ``key`` listing the tasks."""
+    spec = next((t for t in scenario.tasks if t.name == name), None)
+    if spec is None:
+        names = sorted(t.name for t in scenario.tasks)
+        raise ScenarioError(f"unknown task {name!r}; tasks are {names}", file, key)
+    return spec
+
+
+def _window(start: float, end: float, file: str, key: str) -> None:
+    if end <= start:
+        raise ScenarioError("end must be after start", file, f"{key}.end")
+
+
+def build_event(
+    ev: S.EventSpec, model: RobotModel, scenario: S.Scenario, q0: np.ndarray, file: str, key: str
+) -> Event:
+    """One event of key ``key`` (``events[i]``). Sizes: a velocity jump's ``delta`` [rad/s]
+    one per joint; a torque offset's ``tau`` [Nm] n_act entries (actuated joints, in
+    ``model.joint_names`` order); a wrench [N, Nm] 6 entries (world axes, at the frame)."""
+    if isinstance(ev, S.VelocityJumpSpec):
+        if ev.task is not None:
+            spec = _task_spec(scenario, ev.task, file, f"{key}.task")
+            if not isinstance(spec, S.JointTaskSpec):
+                raise ScenarioError(
+                    "a velocity jump by task needs a joint task; give 'joints'", file, f"{key}.task"
+                )
+            joints = expand_joints(spec.joints, model)
+        else:
+            joints = ev.joints or []
+        _, vi = model.joint_indices(list(joints))
+        return VelocityJump(ev.name, ev.at, vi, sized(ev.delta, len(vi), file, f"{key}.delta"))
+    if isinstance(ev, S.ReferenceChangeSpec):
+        spec = _task_spec(scenario, ev.task, file, f"{key}.task")
+        anchors = reference_anchors(spec, model, q0)
+        if anchors is None:
+            raise ScenarioError(
+                f"task {ev.task!r} is a {spec.type} task; reference changes apply to joint, "
+                "cartesian (position) and com tasks",
+                file,
+                f"{key}.task",
+            )
+        ref = vector_reference(ev.reference, *anchors, file, f"{key}.reference")
+        return ReferenceChange(ev.name, ev.at, ev.task, ref)
+    if isinstance(ev, S.TorqueOffsetSpec):
+        _window(ev.start, ev.end, file, key)
+        tau = sized(ev.tau, model.n_act, file, f"{key}.tau")
+        return TorqueOffset(ev.name, ev.start, ev.end, tau)
+    assert isinstance(ev, S.ExternalWrenchSpec)
+    _window(ev.start, ev.end, file, key)
+    model.frame_id(ev.frame)
+    return ExternalWrench(
+        ev.name, ev.start, ev.end, ev.frame, sized(ev.wrench, 6, file, f"{key}.wrench")
+    )

@@ -1,0 +1,215 @@
+"""Section ``tasks``: tasks with their references, laws and weights psi_k in a TaskStack.
+
+Also the pieces other sections reuse: joint lists with shell-style patterns
+(:func:`expand_joints`), vector references (:func:`vector_reference`) and the values a
+task's reference resolves "reference" / "initial" to (:func:`reference_anchors`).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+
+import numpy as np
+
+from mptc import references as refs
+from mptc.errors import ScenarioError, UnknownJointError
+from mptc.laws import IDLaw, Law, MPTCLaw
+from mptc.model import RobotModel
+from mptc.scenarios import schema as S
+from mptc.scenarios.common import at_key, resolve, sized
+from mptc.stack import TaskStack, fully_coupled
+from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
+from mptc.tasks.dcm import DCMTask
+from mptc.walking.references import HeadingReference
+from mptc.walking.walk import Walk
+
+CONTROLLERS = ("mptc", "id", "pdplus")
+
+
+def controller_kind(scenario: S.Scenario, controller: str | None) -> tuple[str, str | None]:
+    """(kind, override): the run's controller (``controller`` overrides key ``controller``)
+    and the kind it builds, "hybrid" when no override is given and some task has law id."""
+    override = controller or scenario.controller
+    kind = override or ("hybrid" if any(t.law == "id" for t in scenario.tasks) else "mptc")
+    if override is not None and override not in CONTROLLERS:
+        raise ScenarioError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLERS)}")
+    return kind, override
+
+
+def build_stack(
+    scenario: S.Scenario,
+    model: RobotModel,
+    q0: np.ndarray,
+    walk: Walk | None,
+    kind: str,
+    override: str | None,
+    weighting: str,
+    file: str,
+) -> TaskStack:
+    """The TaskStack of key ``tasks`` under ``weighting`` (pwow | identity | acceleration);
+    for ``kind`` "pdplus" all tasks merged into one (FC-PTC). A bad task is a ScenarioError
+    at ``tasks[i] (name)`` or one of its keys."""
+    stack = TaskStack(model, weighting=weighting)
+    for i, spec in enumerate(scenario.tasks):
+        key = f"tasks[{i}] ({spec.name})"
+        with at_key(file, key):
+            stack.add(
+                build_task(spec, model, q0, key, file, walk), law(spec, override), spec.weight
+            )
+    return fully_coupled(stack) if kind == "pdplus" else stack
+
+
+def law(spec: S.TaskSpec, override: str | None) -> Law:
+    """The task's law: the run's override ("id"; "mptc"/"pdplus" give MPTC), else the file's."""
+    if override == "id" or (override is None and spec.law == "id"):
+        g = spec.id_gains
+        return IDLaw(spec.K, spec.D, None if g is None else g.kp, None if g is None else g.kd)
+    return MPTCLaw(spec.K, spec.D)
+
+
+def expand_joints(joints: list[str] | str, model: RobotModel) -> list[str]:
+    """Joint names from a list that may hold shell-style patterns ("leg_*"), or "all"."""
+    if joints == "all":
+        return list(model.joint_names)
+    out: list[str] = []
+    for pat in joints:
+        if any(ch in pat for ch in "*?["):
+            hit = [j for j in model.joint_names if fnmatch.fnmatchcase(j, pat)]
+            if not hit:
+                raise UnknownJointError(pat, model.joint_names)
+            out += [j for j in hit if j not in out]
+        else:
+            model.joint_v_index(pat)
+            out.append(pat)
+    return out
+
+
+def vector_reference(
+    spec: object, at_ref: np.ndarray, at_init: np.ndarray, file: str, key: str
+) -> refs.VectorReference:
+    """A VectorReference from its spec; "reference"/"initial" resolve to the given values."""
+    n = at_ref.size
+    if isinstance(spec, S.ConstantRef):
+        val = resolve(spec.value, at_ref, at_init, n, file, f"{key}.value")
+        if spec.offset is not None:
+            val = val + sized(spec.offset, n, file, f"{key}.offset")
+        return refs.Constant(val)
+    if isinstance(spec, S.MinJerkRef):
+        start = resolve(spec.start, at_ref, at_init, n, file, f"{key}.start")
+        goal = sized(spec.goal, n, file, f"{key}.goal")
+        return refs.MinimumJerk(
+            start, start + goal if spec.goal_is_offset else goal, spec.t_start, spec.duration
+        )
+    assert isinstance(spec, S.SineRef)
+    off = resolve(spec.offset, at_ref, at_init, n, file, f"{key}.offset")
+    with at_key(file, key):
+        return refs.Sinusoid(off, spec.amplitude, spec.frequency, spec.phase, spec.ramp)
+
+
+def reference_anchors(
+    spec: S.TaskSpec, model: RobotModel, q0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(value at the reference posture, value at ``q0``) of the quantity a task's vector
+    reference sets: joint angles [rad], CoM [m] or frame position [m] (world); None for
+    tasks without a vector reference."""
+    if isinstance(spec, S.JointTaskSpec):
+        qi, _ = model.joint_indices(expand_joints(spec.joints, model))
+        return model.q_reference[qi], q0[qi]
+    if isinstance(spec, S.CoMTaskSpec):
+        return model.com_at(model.q_reference), model.com_at(q0)
+    if isinstance(spec, S.CartesianTaskSpec):
+        fid = model.frame_id(spec.frame)
+        return (
+            model.placement_at(fid, model.q_reference).translation,
+            model.placement_at(fid, q0).translation,
+        )
+    return None
+
+
+def build_task(
+    spec: S.TaskSpec,
+    model: RobotModel,
+    q0: np.ndarray,
+    key: str,
+    file: str,
+    walk: Walk | None = None,
+) -> Task:
+    """One task of key ``key`` (``tasks[i] (name)``); foot, DCM and heading-following tasks
+    need ``walk``."""
+    if isinstance(spec, (S.DCMTaskSpec, S.FootTaskSpec)) or (
+        isinstance(spec, S.CartesianTaskSpec) and spec.orientation.follow_heading
+    ):
+        if walk is None:
+            raise ScenarioError(
+                f"a task of type {spec.type!r} or with follow_heading needs a 'walking' section",
+                file,
+                key,
+            )
+        if isinstance(spec, S.DCMTaskSpec):
+            return DCMTask(model, walk.plan, spec.k_xi, name=spec.name)
+        if isinstance(spec, S.FootTaskSpec):
+            return CartesianTask(
+                model,
+                walk.frames[spec.side],
+                position=walk.foot_position[spec.side],
+                orientation=walk.foot_orientation[spec.side],
+                name=spec.name,
+            )
+    if isinstance(spec, S.JointTaskSpec):
+        task = JointTask(model, expand_joints(spec.joints, model), name=spec.name)
+        at_ref, at_init = model.q_reference[task.q_idx], q0[task.q_idx]
+        task.set_reference(
+            vector_reference(spec.reference, at_ref, at_init, file, f"{key}.reference")
+        )
+        return task
+    if isinstance(spec, S.CoMTaskSpec):
+        c_ref, c_init = model.com_at(model.q_reference), model.com_at(q0)
+        ref = vector_reference(spec.reference, c_ref, c_init, file, f"{key}.reference")
+        return CoMTask(model, ref, spec.axes, name=spec.name)
+    if isinstance(spec, S.AngularMomentumTaskSpec):
+        return AngularMomentumTask(model, name=spec.name)
+    assert isinstance(spec, S.CartesianTaskSpec)
+    return _cartesian_task(spec, model, q0, key, file, walk)
+
+
+def _cartesian_task(
+    spec: S.CartesianTaskSpec,
+    model: RobotModel,
+    q0: np.ndarray,
+    key: str,
+    file: str,
+    walk: Walk | None,
+) -> CartesianTask:
+    """A Cartesian task: position reference [m] and orientation R_ref = exp(axis angle(t)) R0
+    (or the walk's heading), R0 from rpy [rad] or the frame at the reference / initial state."""
+    fid = model.frame_id(spec.frame)
+    at_ref, at_init = model.placement_at(fid, model.q_reference), model.placement_at(fid, q0)
+    pos = vector_reference(
+        spec.position, at_ref.translation, at_init.translation, file, f"{key}.position"
+    )
+    o = spec.orientation
+    if o.rpy == "reference":
+        R0 = at_ref.rotation.copy()
+    elif o.rpy == "initial":
+        R0 = at_init.rotation.copy()
+    else:
+        R0 = refs.rpy_to_matrix(sized(o.rpy, 3, file, f"{key}.orientation.rpy"))
+    if o.rpy_offset is not None:
+        R0 = refs.rpy_to_matrix(sized(o.rpy_offset, 3, file, f"{key}.orientation.rpy_offset")) @ R0
+    angle = None
+    if o.angle is not None:
+        if o.axis is None:
+            raise ScenarioError(
+                "an orientation 'angle' trajectory needs an 'axis'", file, f"{key}.orientation.axis"
+            )
+        angle = vector_reference(
+            o.angle, np.zeros(1), np.zeros(1), file, f"{key}.orientation.angle"
+        )
+    if o.follow_heading:
+        assert walk is not None
+        orient: refs.OrientationReference = HeadingReference(
+            R0, [walk.foot_orientation["left"], walk.foot_orientation["right"]]
+        )
+    else:
+        orient = refs.OrientationReference(R0, o.axis, angle)
+    return CartesianTask(model, spec.frame, spec.axes, pos, orient, name=spec.name)
