@@ -125,3 +125,17 @@ def test_torque_offset_has_one_entry_per_actuated_joint() -> None:
     with pytest.raises(ScenarioError) as info:
         loader.build(*loader.load("talos-stand", _with_torque_offset(model.nv)))
     assert "events[0].tau" in str(info.value) and f"{model.n_act} numbers" in str(info.value)
+
+
+def test_walking_keys_are_the_keywords_of_walk_from_robot() -> None:
+    """The ``walking`` section and Walk.from_robot have the same keys and defaults."""
+    import inspect
+
+    from mptc.scenarios.schema import WalkingSpec
+
+    params = inspect.signature(Walk.from_robot).parameters
+    keywords = {n: p for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    assert set(keywords) == set(WalkingSpec.model_fields)
+    for name, field in WalkingSpec.model_fields.items():
+        if not field.is_required():
+            assert keywords[name].default == field.default, name

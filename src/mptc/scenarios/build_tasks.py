@@ -37,7 +37,7 @@ def controller_kind(scenario: S.Scenario, controller: str | None) -> tuple[str, 
 
 
 def build_stack(
-    scenario: S.Scenario,
+    specs: list[S.TaskSpec],
     model: RobotModel,
     q0: np.ndarray,
     walk: Walk | None,
@@ -46,11 +46,12 @@ def build_stack(
     weighting: str,
     file: str,
 ) -> TaskStack:
-    """The TaskStack of key ``tasks`` under ``weighting`` (pwow | identity | acceleration);
+    """The TaskStack of key ``tasks`` (``specs``) under ``weighting`` (pwow | identity |
+    acceleration), laws from :func:`law`;
     for ``kind`` "pdplus" all tasks merged into one (FC-PTC). A bad task is a ScenarioError
     at ``tasks[i] (name)`` or one of its keys."""
     stack = TaskStack(model, weighting=weighting)
-    for i, spec in enumerate(scenario.tasks):
+    for i, spec in enumerate(specs):
         key = f"tasks[{i}] ({spec.name})"
         with at_key(file, key):
             stack.add(

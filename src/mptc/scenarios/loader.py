@@ -171,7 +171,7 @@ def build(
     walk = build_walk(scenario.walking, model, q0, file)
     if walk is not None and scenario.duration is None:
         scenario = scenario.model_copy(update={"duration": walk.schedule.duration + 0.5})
-    stack = build_stack(scenario, model, q0, walk, kind, override, wname, file)
+    stack = build_stack(scenario.tasks, model, q0, walk, kind, override, wname, file)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
     ctrl = build_controller(scenario.solver, stack, contacts, model, file)

@@ -263,7 +263,8 @@ class PushTest(Strict):
 
 
 class WalkingSpec(Strict):
-    """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height."""
+    """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height.
+    The keys are the keywords of :meth:`mptc.walking.walk.Walk.from_robot`."""
 
     steps: int = Field(ge=1, description="walking steps (a closing step is added)")
     step_length: float = Field(0.15, description="[m] forward advance per step")

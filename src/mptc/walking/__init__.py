@@ -15,13 +15,16 @@ Typical use (Talos-like defaults)::
 Modules: :mod:`~mptc.walking.footsteps` (Footstep, plan_footsteps),
 :mod:`~mptc.walking.schedule` (WalkSchedule: phases, supports, contact events and ramps),
 :mod:`~mptc.walking.dcm` (DCMPlan after Englsberger et al., IEEE T-RO 2015),
-:mod:`~mptc.walking.swing` (SwingTrajectory).
+:mod:`~mptc.walking.swing` (SwingTrajectory),
+:mod:`~mptc.walking.walk` (Walk: all of it planned from a robot's initial pose, with the
+contact activations of both soles).
 """
 
 from mptc.walking.dcm import GRAVITY, DCMPlan, DCMSamples
 from mptc.walking.footsteps import Footstep, Side, other_side, plan_footsteps, rot_z, wrap_angle
 from mptc.walking.schedule import ContactEvent, Phase, RampWindow, SwingPhase, WalkSchedule
 from mptc.walking.swing import SwingTrajectory
+from mptc.walking.walk import Walk
 
 __all__ = [
     "Footstep",
@@ -39,4 +42,5 @@ __all__ = [
     "DCMSamples",
     "GRAVITY",
     "SwingTrajectory",
+    "Walk",
 ]
