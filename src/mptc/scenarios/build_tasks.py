@@ -13,11 +13,11 @@ import numpy as np
 
 from mptc import references as refs
 from mptc.errors import ScenarioError, UnknownJointError
+from mptc.granularity import fully_coupled
 from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.common import at_key, resolve, sized
-from mptc.granularity import fully_coupled
 from mptc.stack import TaskStack
 from mptc.tasks import AngularMomentumTask, CartesianTask, CoMTask, JointTask, Task
 from mptc.tasks.dcm import DCMTask
