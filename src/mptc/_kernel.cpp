@@ -3,9 +3,10 @@
 // Each function is the counterpart of a numpy code path that stays in the package as the
 // reference (and as the fallback when this module is not built):
 //
-//   stacked_terms  -- mptc.taskspace.stacked_task_space and the forces of eq. (17) / (52)
-//                     in mptc.stack.StackedTerms, for all task rows at once;
-//   qp_cost        -- the cost of the QP of eq. (50) in mptc.solvers.qp.ContactQP.solve;
+//   stacked_terms  -- stages 2 and 3 of mptc.stack.StackedTerms: the task-space terms of
+//                     mptc.taskspace.stacked_task_space and the forces of the laws with a
+//                     compiled_form (mptc.laws: MPTC eq. 17, ID eq. 52), all rows at once;
+//   qp_cost        -- the cost of the QP of eq. (50), mptc.weighting.Weighting.qp_cost;
 //   qp_cost_pwow   -- the same cost for the default PWOW weighting, from a factorisation
 //                     that needs neither T nor W (far fewer flops).
 //
@@ -125,7 +126,7 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, double* Li,
 // Inputs: Minv, C (nv x nv), tau_g, v (nv); JJ = [J; Jdot] (2n x nv); buf = [x_err | xd_err |
 // xd_ref | xdd_ref] (4n); the task block sizes; gains: per block the row-major d x 2d
 // [A_k | B_k], packed one after the other, = [K_k | D_k] for an MPTC block, [P_ID | D_ID] for an
-// ID block (see mptc.stack._Layout.kernel_gains); pmask (n) = 1 on rows whose C_k xd_k term
+// ID block (see mptc.stack.StackLayout.kernel_gains); pmask (n) = 1 on rows whose C_k xd_k term
 // acts (non-ID rows), 0 on ID rows; eps_rel of the task-inertia conditioning test.
 //
 // Returns (JMinv, Li, Mk, T, Qv, T tau_g, Qv + xdd_ref, y, f_des, Lc) with Li, Mk and Lc the

@@ -2,7 +2,7 @@
 
 ``mptc._kernel`` (C++, Eigen; built by ``pip install`` from ``src/mptc/_kernel.cpp``) does the
 dense linear algebra of one tick -- the stacked task-space terms and forces of
-:class:`mptc.stack.StackedTerms` and the QP cost of :class:`mptc.solvers.qp.ContactQP` -- in
+:class:`mptc.stack.StackedTerms` and the QP cost of :meth:`mptc.weighting.Weighting.qp_cost` -- in
 two calls instead of ~30 numpy calls. Results agree with the numpy path to round-off; the
 numpy path stays the reference, is what runs when a task block needs damping, and is what
 runs everywhere when the kernel is not built or is switched off:
