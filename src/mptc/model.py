@@ -8,6 +8,9 @@ Conventions
   tau_g [N, Nm] gravity torques, all computed by :meth:`RobotModel.update` in one pass.
 * Frame Jacobians are ``LOCAL_WORLD_ALIGNED``: rows [linear velocity of the frame origin
   in world axes; angular velocity in world axes].
+
+(Over 400 lines: one class with its loading, per-tick update and the small queries tasks
+and builders make of it; splitting it would scatter one object's invariants.)
 """
 
 from __future__ import annotations
