@@ -10,34 +10,42 @@ install, or ``--new PATH`` put first on sys.path). Both are then timed alternate
 same states:
 
 * ``tick``: ``Controller.compute`` on talos_left_leg and panda, 3 tasks each (as
-  bench/bench_tick.py), old and new alternating tick by tick on the same states;
-* ``qp``: the QP tick of the talos-stand stack (``loader.build``) at perturbed states (as
-  bench/bench_qp_tick.py), alternating tick by tick;
+  bench/bench_tick.py), old and new alternating tick by tick on the same 50 states;
+* ``qp``: the QP tick of the talos-stand stack (``loader.build``) at 50 perturbed states
+  (as bench/bench_qp_tick.py), alternating tick by tick;
 * ``loop-stand``, ``loop-walk``: the controller tick inside the MuJoCo closed loop of
-  talos-stand / talos-walk (as bench/bench_closed_loop.py), alternating whole episodes
-  (old, new, new, old, ...; ``--repeat`` episodes of each), with the real-time factor,
-  QP failures and lowest base height of each, so that a robot that fell cannot pass.
+  talos-stand / talos-walk (as bench/bench_closed_loop.py, ``--duration`` s), alternating
+  whole episodes (old, new, new, old, ...; ``--repeat`` episodes of each), with the
+  real-time factor, QP failures and lowest base height of each, so that a robot that fell
+  cannot pass; ``--loop-mode lockstep`` runs both loops at once, alternating tick by tick
+  (a tighter ratio; ticks read ~10 % slower than alone, real time is each one's own time).
 
 Each bench checks that both versions give the same torques (to 1e-9) on the same state and
 prints the medians, the ratio new/old and a verdict: the new version must lose no more than
-5 % (``--tolerance``); differences below ~5 % are noise on this machine.
+5 % (``--tolerance``); the exit code is 1 when one bench fails. The same code against itself
+reads 0.985-1.00 in every bench (the noise floor; single closed-loop episode pairs spread
+by +-5 %).
 
-    python bench/old_vs_new.py --old main                      # new = the installed mptc
-    python bench/old_vs_new.py --old main --new /work/wt-x/src --bench tick,qp --repeat 5
-    python bench/old_vs_new.py --old HEAD                      # old == new: the noise floor
+    python bench/old_vs_new.py --old main                     # new = the installed mptc
+    python bench/old_vs_new.py --old main --new ../wt-x --bench tick,qp --repeat 7
+    python bench/old_vs_new.py --old HEAD --new . --build-new-kernel   # old == new
 
-The old build is cached in ``~/.cache/mptc-bench/<commit>/`` (``MPTC_BENCH_CACHE`` moves
-it; ``--rebuild`` redoes it). Building the kernel needs pybind11 and the cmeel-eigen
-headers (the build requirements in pyproject.toml); when the running Python lacks them they
-are installed once with pip into ``~/.cache/mptc-bench/build-deps`` (not into the
-environment). The new version's kernel is whatever its install built: after editing its
-``_kernel.cpp`` run ``pip install -e .`` (a stale kernel is refused: the numpy path runs,
-and this script says so).
+``--new`` takes a repository root or its src/ folder; ``--build-new-kernel`` first builds
+that tree's kernel into its src/mptc/ (git-ignored), for a tree never ``pip install``-ed.
+Otherwise the new kernel is whatever its install built (after editing ``_kernel.cpp``, run
+``pip install -e .``: a stale kernel is refused and the numpy path runs; the header line
+``new: ...`` says which path each version runs). The old copy is cached in
+``~/.cache/mptc-bench/<src tree>-<setup.py>-<python>/`` (``MPTC_BENCH_CACHE`` moves it,
+``--rebuild`` redoes it) after a smoke test in a subprocess where importing ``mptc`` fails.
+Building needs pybind11 and the cmeel-eigen headers (pyproject.toml's build requirements);
+if this Python lacks them they are installed once with pip into
+``~/.cache/mptc-bench/build-deps`` (not into the environment).
 
-Names that differ between versions go through the adapter functions at the top; the rest
-uses only public names that exist in both (robots.load, TaskStack, tasks, laws, Controller,
-scenarios.loader.load / build, built.controller.compute, built.simulator.reset / state /
-step, res.tau / res.tau_j / res.status).
+Every call into either package goes through the adapter functions at the top; they use
+only public names that exist in both (robots.load, TaskStack, the tasks and laws,
+Controller, scenarios.loader.load / build, built.controller.compute, built.simulator.reset /
+state / step / dt, res.tau / res.tau_j / res.status). When the new version renames one,
+change that adapter.
 """
 
 from __future__ import annotations
@@ -260,7 +268,9 @@ def build_kernel(repo: Path, what: str) -> Path:
 def materialise(ref: str, rebuild: bool = False) -> tuple[Path, str]:
     """The folder holding ``mptc_old`` (git ref ``ref`` of src/mptc, kernel built) and its sha."""
     sha = _git("rev-parse", "--verify", f"{ref}^{{commit}}").decode().strip()
-    root = CACHE / sha
+    # keyed by the content of what is built (src/mptc and setup.py), not by the commit
+    key = _git("rev-parse", f"{sha}:src/mptc", f"{sha}:setup.py").decode().split()
+    root = CACHE / f"{key[0][:12]}-{key[1][:8]}-{sys.implementation.cache_tag}"
     marker = root / "ok"
     if marker.is_file() and not rebuild:
         return root, sha
@@ -280,6 +290,7 @@ def materialise(ref: str, rebuild: bool = False) -> tuple[Path, str]:
     left = leftover_imports(pkg_dir)
     if left:
         raise SystemExit("the old copy still imports mptc:\n  " + "\n  ".join(left))
+    smoke_test(root)
     shutil.rmtree(tree)
     marker.write_text(f"{ref}\n{sha}\n")
     return root, sha
@@ -339,16 +350,50 @@ def import_all(pkg: ModuleType) -> list[str]:
     return failed
 
 
+_SMOKE = """
+import sys
+class Block:  # any import of the new package fails
+    def find_spec(self, name, path=None, target=None):
+        if name == "mptc" or name.startswith("mptc."):
+            raise ImportError(f"the old copy imports the new package: {name}")
+sys.meta_path.insert(0, Block())
+sys.path[:0] = [ROOT, BENCH]
+import numpy as np
+import old_vs_new as B
+old = B.import_old(ROOT)
+for name in ("talos_left_leg", "panda"):
+    m, c = B.tick_setup(old, name)
+    B.compute(c, m.q_reference, np.zeros(m.nv), 0.0)
+for sc in ("talos-stand", "talos-walk"):
+    b = B.scenario_built(old, sc, 0.01)
+    B.sim_reset(b.simulator, b.q0, b.v0)
+    q, v = B.sim_state(b.simulator)
+    B.sim_step(b.simulator, B.tau_of(B.compute(b.controller, q, v, 0.0)))
+"""
+
+
+def smoke_test(root: Path) -> None:
+    """Run the old copy (every import, the four setups, one tick each) in a subprocess in
+    which importing the new ``mptc`` fails: nothing of the old copy may import it, even
+    lazily inside a function."""
+    code = _SMOKE.replace("ROOT", repr(str(root))).replace(
+        "BENCH", repr(str(Path(__file__).resolve().parent))
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.stderr.write(r.stdout[-3000:] + r.stderr[-3000:])
+        raise SystemExit(f"the old copy in {root} failed its smoke test (see above)")
+
+
 def import_old(root: Path) -> ModuleType:
-    """Import ``mptc_old`` and all its submodules, before the new ``mptc``, and check that
-    none of it imported ``mptc``."""
-    if "mptc" in sys.modules:
-        raise RuntimeError("import the old package before the new one")
+    """Import ``mptc_old`` and all its submodules; when the new ``mptc`` is not imported yet,
+    also check that none of it imported ``mptc`` (the smoke test checks it in any case)."""
+    check = "mptc" not in sys.modules
     sys.path.insert(0, str(root))
     pkg = importlib.import_module(OLD)
     import_all(pkg)
     leaked = sorted(m for m in sys.modules if m == "mptc" or m.startswith("mptc."))
-    if leaked:
+    if check and leaked:
         raise SystemExit(f"importing {OLD} imported the new package: {leaked}")
     sys.path.remove(str(root))  # mptc_old stays in sys.modules; keep sys.path clean
     return pkg
@@ -507,6 +552,7 @@ def episode(pkg: ModuleType, scenario: str, duration: float) -> dict:
         "rt": duration / wall,
         "failures": failures,
         "min_height": min_height,
+        "q_end": sim_state(sim)[0].copy(),
     }
 
 
@@ -543,6 +589,7 @@ def lockstep(old: ModuleType, new: ModuleType, scenario: str, duration: float) -
             "rt": duration / float(own[j].sum()),
             "failures": failures[j],
             "min_height": min_height[j],
+            "q_end": sim_state(builts[j].simulator)[0].copy(),
         }
         for j in (0, 1)
     ]
@@ -583,6 +630,11 @@ def bench_loop(old, new, a, scenario: str) -> list[tuple[str, float]]:
             f"{sum(e['failures'] for e in rs)}; lowest base height "
             f"{min(e['min_height'] for e in rs):.3f} m"
         )
+    dq = max(
+        float(np.max(np.abs(o["q_end"] - n["q_end"])))
+        for o, n in zip(runs["old"], runs["new"], strict=True)
+    )
+    print(f"  final configurations, old against new: max |q_new - q_old| = {dq:.1e}")
     pair = [n["tick"] / o["tick"] for o, n in zip(runs["old"], runs["new"], strict=True)]
     ratio = med["new"]["tick"] / med["old"]["tick"]
     print(
@@ -631,7 +683,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--bench", default="tick,qp,loop-stand,loop-walk", help="comma-separated")
     p.add_argument(
-        "--repeat", type=int, default=3, help="rounds (tick, qp) / episodes of each (loops)"
+        "--repeat", type=int, default=5, help="rounds (tick, qp) / episodes of each (loops); 5"
     )
     p.add_argument("--n", type=int, default=2000, help="ticks per round, tick and qp (2000)")
     p.add_argument("--warmup", type=int, default=300, help="untimed ticks of each first (300)")
@@ -642,6 +694,13 @@ def main(argv: list[str] | None = None) -> int:
         default="episodes",
         help="loops: alternate whole episodes (as bench_closed_loop.py; default) or run both "
         "loops in lockstep, alternating tick by tick (real time = own time only)",
+    )
+    p.add_argument(
+        "--import-order",
+        choices=["new-first", "old-first"],
+        default="new-first",
+        help="the package imported second runs ~1 %% faster (same code against itself); "
+        "default new-first, so that this bias counts against the new version",
     )
     p.add_argument("--tolerance", type=float, default=0.05, help="allowed slowdown (0.05)")
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached old copy")
@@ -674,10 +733,13 @@ def main(argv: list[str] | None = None) -> int:
     if spec is None or not spec.submodule_search_locations:
         p.error("no new `mptc` to import (install it, or give --new PATH)")
     missing = import_dependencies([root / OLD, Path(spec.submodule_search_locations[0])])
-    old = import_old(root)
+    if a.import_order == "old-first":
+        old = import_old(root)
     import mptc as new
 
     import_all(new)
+    if a.import_order == "new-first":
+        old = import_old(root)
 
     args = argv if argv is not None else sys.argv[1:]
     print("command: python " + " ".join([sys.argv[0], *args]))
