@@ -23,8 +23,9 @@ same states:
 Each bench checks that both versions give the same torques (to 1e-9) on the same state and
 prints the medians, the ratio new/old and a verdict: the new version must lose no more than
 5 % (``--tolerance``); the exit code is 1 when one bench fails. The same code against itself
-reads 0.985-1.00 in every bench (the noise floor; single closed-loop episode pairs spread
-by +-5 %).
+(HEAD against HEAD, 4 runs) read 0.992-1.002 in tick and qp, 0.989-1.015 in the closed
+loops (single episode pairs 0.98-1.09; lockstep 0.995-1.002): that is the noise floor. The
+real-time factors are noisier (their ratio read 0.80-1.01): the verdict is on the tick.
 
     python bench/old_vs_new.py --old main                     # new = the installed mptc
     python bench/old_vs_new.py --old main --new ../wt-x --bench tick,qp --repeat 7
@@ -681,7 +682,11 @@ def main(argv: list[str] | None = None) -> int:
         help="folder holding the new `mptc` package (a src/ folder or a repo root), put first "
         "on sys.path; default `current`: the mptc that imports (the editable install)",
     )
-    p.add_argument("--bench", default="tick,qp,loop-stand,loop-walk", help="comma-separated")
+    p.add_argument(
+        "--bench",
+        default=",".join(BENCHES),
+        help=f"comma-separated, of {','.join(BENCHES)} (default: all)",
+    )
     p.add_argument(
         "--repeat", type=int, default=5, help="rounds (tick, qp) / episodes of each (loops); 5"
     )
@@ -699,8 +704,8 @@ def main(argv: list[str] | None = None) -> int:
         "--import-order",
         choices=["new-first", "old-first"],
         default="new-first",
-        help="the package imported second runs ~1 %% faster (same code against itself); "
-        "default new-first, so that this bias counts against the new version",
+        help="which package is imported first (default new-first: before the dependencies "
+        "were imported first, the one imported second ran up to 2 %% faster)",
     )
     p.add_argument("--tolerance", type=float, default=0.05, help="allowed slowdown (0.05)")
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached old copy")
