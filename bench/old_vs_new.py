@@ -650,6 +650,12 @@ def bench_loop(old, new, a, scenario: str) -> list[tuple[str, float]]:
         print(f"  verdict {scenario}: INVALID: the new controller did worse (failures, height)")
         return [(f"loop {scenario}", float("nan"))]
     print(f"  verdict {scenario}: {verdict(ratio, a.tolerance)}")
+    if a.loop_mode == "episodes" and max(pair) - min(pair) > a.tolerance:
+        # whole episodes drift apart on this machine (one pair read 0.92, the next 1.04)
+        print(
+            "  (episode pairs spread by more than the tolerance: confirm a close verdict "
+            "with --loop-mode lockstep or a larger --repeat)"
+        )
     return [(f"loop {scenario}", ratio)]
 
 
