@@ -25,7 +25,9 @@ prints the medians, the ratio new/old and a verdict: the new version must lose n
 5 % (``--tolerance``); the exit code is 1 when one bench fails. The same code against itself
 (HEAD against HEAD, 4 runs) read 0.992-1.002 in tick and qp, 0.989-1.015 in the closed
 loops (single episode pairs 0.98-1.09; lockstep 0.995-1.002): that is the noise floor. The
-real-time factors are noisier (their ratio read 0.80-1.01): the verdict is on the tick.
+real-time factors are noisier (their ratio read 0.80-1.06): the verdict is on the tick.
+Alternating whole episodes is the weaker design: with ``--repeat 3`` it once read 0.945 for
+a pair that lockstep read at 0.997 (and episodes at 0.996 with ``--repeat 5``).
 
     python bench/old_vs_new.py --old main                     # new = the installed mptc
     python bench/old_vs_new.py --old main --new ../wt-x --bench tick,qp --repeat 7
