@@ -19,7 +19,7 @@ import reference_formulas as rf
 from conftest import ID_RTOL, assert_rel_close, random_states
 from mptc import CartesianTask, Controller, JointTask, MPTCLaw, PostureTask, TaskStack, lyapunov
 from mptc.errors import StateError
-from mptc.tasks.base import Task, TaskRows
+from mptc.tasks.base import RowBuffers, Task
 
 EE = {"talos_left_leg": "left_sole_link", "panda": "panda_hand"}
 
@@ -133,16 +133,16 @@ class _WrappedJointTask(Task):
     def __init__(self, inner: JointTask) -> None:
         self.inner, self.name, self.dim = inner, inner.name + "_wrapped", inner.dim
 
-    def rows(self, model, t) -> TaskRows:
-        return self.inner.rows(model, t)
+    def write_rows(self, model, t, out: RowBuffers) -> None:
+        self.inner.write_rows(model, t, out)
 
 
 class _ShiftedJointTask(JointTask):
-    """Overrides rows: the stack must use the subclass's rows."""
+    """Overrides write_rows: the stack must use the subclass's rows."""
 
-    def rows(self, model, t) -> TaskRows:
-        r = super().rows(model, t)
-        return r._replace(x_err=r.x_err + 0.1)
+    def write_rows(self, model, t, out: RowBuffers) -> None:
+        super().write_rows(model, t, out)
+        out.x_err[-1] = out.x_err[-1] + 0.1
 
 
 def test_generic_tasks_and_overridden_evaluate(talos_leg, rng):

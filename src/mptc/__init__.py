@@ -24,7 +24,7 @@ from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.solvers import PinvSolver, QPSolver
 from mptc.stack import TaskStack
-from mptc.tasks import CartesianTask, JointTask, PostureTask, Task, TaskEval, TaskRows
+from mptc.tasks import CartesianTask, JointTask, PostureTask, RowBuffers, Task, TaskEval
 
 __version__ = "0.1.0"
 
@@ -35,7 +35,7 @@ __all__ = [
     "RobotModel",
     "Task",
     "TaskEval",
-    "TaskRows",
+    "RowBuffers",
     "JointTask",
     "PostureTask",
     "CartesianTask",

@@ -15,7 +15,7 @@ from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.linalg import block_diag
 from mptc.model import RobotModel
 from mptc.stack import TaskStack
-from mptc.tasks.base import Task, TaskRows
+from mptc.tasks.base import RowBuffers, Task
 
 
 class MergedTask(Task):
@@ -26,9 +26,9 @@ class MergedTask(Task):
         self.name = name
         self.dim = sum(t.dim for t in tasks)
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
-        parts = [task.rows(model, t) for task in self.tasks]
-        return TaskRows(*(np.concatenate(field) for field in zip(*parts, strict=True)))
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
+        for task in self.tasks:
+            task.write_rows(model, t, out)
 
     def row_labels(self) -> list[str]:
         return [lab for t in self.tasks for lab in t.row_labels()]
@@ -44,14 +44,17 @@ class RowTask(Task):
         # joints (e.g. a joint subset and a posture task) stay distinct
         self.name = label if label.startswith(f"{parent.name}.") else f"{parent.name}.{label}"
         self.dim = 1
-        self._cache: tuple[object, float, TaskRows] | None = None
+        self._cache: tuple[object, float, tuple[np.ndarray, ...]] | None = None
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         c = self._cache
         if c is None or c[0] is not model.terms or c[1] != t:
-            c = self._cache = (model.terms, t, self.parent.rows(model, t))
+            parent = RowBuffers()
+            self.parent.write_rows(model, t, parent)
+            c = self._cache = (model.terms, t, parent.concatenated())
         r = slice(self.row, self.row + 1)
-        return TaskRows(*(np.asarray(field)[r] for field in c[2]))
+        x, xd_ref, xdd_ref, J, Jdot = c[2]
+        out.add(x[r], xd_ref[r], xdd_ref[r], J[r], Jdot[r])
 
     def set_reference(self, reference: object) -> None:
         raise ConfigurationError(

@@ -103,10 +103,15 @@ class Law(ABC):
     """A task law with its impedance K [N/m | Nm/rad], D [Ns/m | Nms/rad] (eq. 13).
 
     K and D become read-only copies when the stack binds the law: assign a new matrix
-    (``law.K = ...``) to change a gain, the stack notices; in-place edits raise instead.
+    (``law.K = ...``) to change a gain, the stack notices (``gain_version`` counts the
+    assignments to the attributes named in ``gains``); in-place edits raise instead.
     """
 
     kind: ClassVar[str]
+    #: names of the law's gain attributes (a subclass with gains of its own adds them)
+    gains: ClassVar[tuple[str, ...]] = ("K", "D")
+    #: how often a gain was assigned (the stack rebuilds its constants when it changes)
+    gain_version: int = 0
     #: the affine form the compiled kernel evaluates for this law (see mptc.kernel), with
     #: the gains of :meth:`compiled_gains` (A, B):
     #: "force": f = T tau_g + M_k (Q_k v + xdd_ref) + C_k xd_err + A x_err + B xd_err;
@@ -125,9 +130,10 @@ class Law(ABC):
         self.K = _frozen(gain_matrix(self._K, dim, task, "K (stiffness)"))
         self.D = _frozen(gain_matrix(self._D, dim, task, "D (damping)", definite=False))
 
-    def gain_arrays(self) -> tuple[np.ndarray | None, ...]:
-        """The law's gain arrays; the stack rebuilds its constants when one is replaced."""
-        return (self.K, self.D)
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name in self.gains:
+            object.__setattr__(self, "gain_version", self.gain_version + 1)
 
     @property
     def needs_state(self) -> bool:
@@ -183,6 +189,7 @@ class IDLaw(Law):
 
     kind = "id"
     compiled_form = "acceleration"
+    gains = ("K", "D", "kp", "kd")
 
     def __init__(
         self, K: object, D: object, kp: object | None = None, kd: object | None = None
@@ -201,9 +208,6 @@ class IDLaw(Law):
         if self._kp is not None:
             self.kp = _accel_gain(self._kp, dim, task, "kp")
             self.kd = _accel_gain(self._kd, dim, task, "kd")
-
-    def gain_arrays(self) -> tuple[np.ndarray | None, ...]:
-        return (self.K, self.D, self.kp, self.kd)
 
     @property
     def needs_state(self) -> bool:

@@ -41,7 +41,7 @@ class LawGroup:
             d = bounds[k][1] - bounds[k][0]
             self.bounds.append((a, a + d))
             a += d
-        self._gains: dict[str, tuple[tuple[int, ...], np.ndarray]] = {}
+        self._gains: dict[str, np.ndarray] = {}
 
     @property
     def law_class(self) -> type[Law]:
@@ -49,14 +49,13 @@ class LawGroup:
         return self.cls
 
     def gain(self, name: str) -> np.ndarray:
-        """Block diagonal of gain ``name`` over the group's laws (cached by array identity)."""
-        key = tuple(id(getattr(law, name)) for law in self.laws)
-        hit = self._gains.get(name)
-        if hit is None or hit[0] != key:
-            G = block_gain(self.laws, name)
+        """Block diagonal of gain ``name`` over the group's laws (cached: the layout is
+        rebuilt when a gain is assigned)."""
+        G = self._gains.get(name)
+        if G is None:
+            G = self._gains[name] = block_gain(self.laws, name)
             G.setflags(write=False)
-            hit = self._gains[name] = (key, G)
-        return hit[1]
+        return G
 
     def law_rows(self, st: StackedTerms) -> LawRows:
         """The group's :class:`~mptc.laws.LawRows` at tick ``st``."""
@@ -77,7 +76,7 @@ class StackLayout:
 
     def __init__(self, stack: TaskStack) -> None:
         self.entries = entries = tuple(stack.entries)
-        self.key = [(e, e.task, e.law, e.law.gain_arrays(), e.weight) for e in entries]
+        self.key = [(e, e.task, e.law, e.law.gain_version, e.weight) for e in entries]
         self.weighting = stack.weighting_object
         dims = [e.task.dim for e in entries]
         self.n = n = sum(dims)
@@ -113,7 +112,7 @@ class StackLayout:
         self.uncompiled = [g for g in self.law_groups if g.law_class.compiled_form is None]
         #: all rows with their laws' impedance (K, D): eq. (17) for the Lyapunov monitor
         self.impedance = LawGroup(None, list(range(m)), entries, self.bounds, n)
-        self._packed: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        self._packed: tuple[np.ndarray, np.ndarray] | None = None
         #: True once every law has seen a state (TaskStack.prepare_laws)
         self.prepared = False
         for arr in (mask, psi_mask, S, self.psi, self.psi_rows, self.zeros, self.block_index):
@@ -134,11 +133,10 @@ class StackLayout:
         row-major [A_k | B_k] of its law's :meth:`~mptc.laws.Law.compiled_gains`, packed, and
         1 on rows of the "force" form (C_k xd acts), 0 elsewhere; zeros for a law without a
         compiled form (its rows are recomputed by the law)."""
-        laws = [e.law for e in self.entries]
-        key = tuple(a for law in laws for a in law.gain_arrays())
         hit = self._packed
-        if hit is not None and len(hit[0]) == len(key) and all(x is y for x, y in zip(hit[0], key)):  # noqa: B905
-            return hit[1], hit[2]
+        if hit is not None:  # the layout is rebuilt when a gain is assigned
+            return hit
+        laws = [e.law for e in self.entries]
         parts, pmask = [], np.zeros(self.n)
         for (a, b), law in zip(self.bounds, laws, strict=True):
             if law.compiled_form is None:
@@ -150,7 +148,7 @@ class StackLayout:
         packed = np.concatenate(parts) if parts else np.zeros(0)
         packed.setflags(write=False)
         pmask.setflags(write=False)
-        self._packed = (key, packed, pmask)
+        self._packed = (packed, pmask)
         return packed, pmask
 
     def matches(self, stack: TaskStack) -> bool:
@@ -160,9 +158,12 @@ class StackLayout:
             return False
         for e, k in zip(entries, key):  # noqa: B905 (same lengths, checked above)
             law = e.law
-            if e is not k[0] or e.task is not k[1] or law is not k[2] or e.weight != k[4]:
-                return False
-            arrays = law.gain_arrays()
-            if len(arrays) != len(k[3]) or any(x is not y for x, y in zip(arrays, k[3])):  # noqa: B905
+            if (
+                e is not k[0]
+                or e.task is not k[1]
+                or law is not k[2]
+                or law.gain_version != k[3]
+                or e.weight != k[4]
+            ):
                 return False
         return True

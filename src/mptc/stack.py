@@ -2,7 +2,7 @@
 
 One tick of :meth:`TaskStack.evaluate_stacked`, stage by stage (docs/architecture.md):
 
-1. rows      -- every task writes its rows (:meth:`mptc.tasks.base.Task.rows`); the stack
+1. rows      -- every task writes its rows (:meth:`mptc.tasks.base.Task.write_rows`); the stack
                stacks them and forms xd_err = xdot_ref - J v (eq. 7) for all rows at once;
 2. task space -- J M^-1, M_k, T_k, Q_k v, T_k tau_g, C_k xd_err (eqs. 5-12) of all rows
                (:mod:`mptc.taskspace`, or the compiled kernel);
@@ -26,7 +26,7 @@ from mptc.laws import Law, passive_force
 from mptc.layout import StackLayout
 from mptc.linalg import TASK_INERTIA_EPS
 from mptc.model import DynamicsTerms, RobotModel
-from mptc.tasks.base import Task, TaskEval
+from mptc.tasks.base import RowBuffers, Task, TaskEval
 from mptc.taskspace import StackedTaskSpace, TaskSpace, stacked_task_space
 from mptc.weighting import MatrixWeighting, Weighting, make_weighting
 
@@ -170,29 +170,18 @@ class StackedTerms:
         assert terms is not None
         self.layout = lay
         self.entries = lay.entries
-        self.psi, self.psi_rows, self.psi_mask = lay.psi, lay.psi_rows, lay.psi_mask
-        self.S, self.sizes, self.bounds = lay.S, lay.sizes, lay.bounds
-        self.weighting: Weighting = lay.weighting
         self.terms = terms
         self.t = t
         n = lay.n
         v = model.v
         # stage 1: rows, into [x_err | xd_err | xd_ref | xdd_ref] and [J; Jdot]
-        xs: list[np.ndarray] = []
-        xds: list[np.ndarray] = []
-        xdds: list[np.ndarray] = []
-        Js: list[np.ndarray] = []
-        Jds: list[np.ndarray] = []
+        rb = RowBuffers()
         for e in lay.entries:
-            r = e.task.rows(model, t)
-            xs.append(r.x_err)
-            xds.append(r.xd_ref)
-            xdds.append(r.xdd_ref)
-            Js.append(r.J)
-            Jds.append(r.Jdot)
+            e.task.write_rows(model, t, rb)
+        xs = rb.x_err
         xs.append(lay.zeros)  # the place of xd_err
-        buf = np.concatenate(xs + xds + xdds, out=np.empty(4 * n))
-        JJ = np.concatenate(Js + Jds)
+        buf = np.concatenate(xs + rb.xd_ref + rb.xdd_ref, out=np.empty(4 * n))
+        JJ = np.concatenate(rb.J + rb.Jdot)
         self.x_err = buf[:n]
         self.xd_err = xd = buf[n : 2 * n]
         self.xd_ref = xd_ref = buf[2 * n : 3 * n]
@@ -263,6 +252,34 @@ class StackedTerms:
     @property
     def D(self) -> np.ndarray:
         return self.layout.D
+
+    @property
+    def psi(self) -> np.ndarray:
+        return self.layout.psi
+
+    @property
+    def psi_rows(self) -> np.ndarray:
+        return self.layout.psi_rows
+
+    @property
+    def psi_mask(self) -> np.ndarray:
+        return self.layout.psi_mask
+
+    @property
+    def S(self) -> np.ndarray:
+        return self.layout.S
+
+    @property
+    def sizes(self) -> list[int]:
+        return self.layout.sizes
+
+    @property
+    def bounds(self) -> list[tuple[int, int]]:
+        return self.layout.bounds
+
+    @property
+    def weighting(self) -> Weighting:
+        return self.layout.weighting
 
     @property
     def W(self) -> np.ndarray:

@@ -165,7 +165,13 @@ class QPSolver:
             blocks.append(Gc)
             hs.append(hc)
         key = self._G_key
-        if len(key) != len(blocks) or any(a is not b for a, b in zip(blocks, key)):  # noqa: B905
+        stale = len(key) != len(blocks)
+        if not stale:
+            for a, b in zip(blocks, key):  # noqa: B905 (same lengths)
+                if a is not b:
+                    stale = True
+                    break
+        if stale:
             self._build_rows(blocks)
         up, r = self._upper, self.n_u
         for hc in hs:

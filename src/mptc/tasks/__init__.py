@@ -1,6 +1,6 @@
 """Tasks: one kind per module. A task knows its geometry and reference, not gains or weights."""
 
-from mptc.tasks.base import Task, TaskEval, TaskRows
+from mptc.tasks.base import RowBuffers, Task, TaskEval
 from mptc.tasks.cartesian import CartesianTask
 from mptc.tasks.com import CoMTask
 from mptc.tasks.joint import JointTask, PostureTask
@@ -9,7 +9,7 @@ from mptc.tasks.momentum import AngularMomentumTask
 __all__ = [
     "Task",
     "TaskEval",
-    "TaskRows",
+    "RowBuffers",
     "JointTask",
     "PostureTask",
     "CartesianTask",

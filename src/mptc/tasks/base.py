@@ -1,16 +1,16 @@
 """Task interface: a task knows geometry and its reference, nothing about gains or weights.
 
-A task writes its rows once per tick through one method, :meth:`Task.rows`: the error
-x_err = x_ref - x (eq. 7), the reference velocity and acceleration, J_k and Jdot_k (eq. 4).
-The stack computes xd_err = xdot_ref - J_k v (eq. 7) for all rows at once; :meth:`Task.evaluate`
-does the same for one task (for users and tests), from the same :meth:`rows`.
+A task writes its rows once per tick through one method, :meth:`Task.write_rows`: the error
+x_err = x_ref - x (eq. 7), the reference velocity and acceleration, J_k and Jdot_k (eq. 4),
+appended to the stack's :class:`RowBuffers`. The stack computes xd_err = xdot_ref - J_k v
+(eq. 7) for all rows at once; :meth:`Task.evaluate` does the same for one task (for users and
+tests), from the same :meth:`write_rows`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -19,16 +19,45 @@ from mptc.model import RobotModel
 from mptc.references import VectorReference
 
 
-class TaskRows(NamedTuple):
-    """What a task writes at one state and time: x_err (dim), xd_ref (dim), xdd_ref (dim),
-    J and Jdot (dim x nv), in the task's row order. Arrays may be the task's own buffers:
-    readers copy what they keep."""
+class RowBuffers:
+    """What :meth:`Task.write_rows` appends to: per field a list of pieces in row order (a
+    task may append its rows in several pieces, e.g. position then orientation), each list
+    concatenated by the reader. Fields: x_err, xd_ref, xdd_ref (vectors), J, Jdot (rows x nv).
+    Pieces may be the task's own arrays: readers copy (concatenate) them."""
 
-    x_err: np.ndarray
-    xd_ref: np.ndarray
-    xdd_ref: np.ndarray
-    J: np.ndarray
-    Jdot: np.ndarray
+    __slots__ = ("x_err", "xd_ref", "xdd_ref", "J", "Jdot")
+
+    def __init__(self) -> None:
+        self.x_err: list[np.ndarray] = []
+        self.xd_ref: list[np.ndarray] = []
+        self.xdd_ref: list[np.ndarray] = []
+        self.J: list[np.ndarray] = []
+        self.Jdot: list[np.ndarray] = []
+
+    def add(
+        self,
+        x_err: np.ndarray,
+        xd_ref: np.ndarray,
+        xdd_ref: np.ndarray,
+        J: np.ndarray,
+        Jdot: np.ndarray,
+    ) -> None:
+        """Append one piece of every field."""
+        self.x_err.append(x_err)
+        self.xd_ref.append(xd_ref)
+        self.xdd_ref.append(xdd_ref)
+        self.J.append(J)
+        self.Jdot.append(Jdot)
+
+    def concatenated(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(x_err, xd_ref, xdd_ref, J, Jdot), each field's pieces concatenated."""
+        return (
+            np.concatenate(self.x_err),
+            np.concatenate(self.xd_ref),
+            np.concatenate(self.xdd_ref),
+            np.concatenate(self.J),
+            np.concatenate(self.Jdot),
+        )
 
 
 @dataclass
@@ -58,21 +87,24 @@ def checked_vector_reference(task: str, reference: object, size: int) -> VectorR
 class Task(ABC):
     """A task: coordinates x_k(q) with Jacobian J_k (eq. 4) and a reference trajectory.
 
-    A new task kind implements :meth:`rows` (and ``name``, ``dim``); nothing else in the
-    package needs to know it.
+    A new task kind implements :meth:`write_rows` (and ``name``, ``dim``); nothing else in
+    the package needs to know it.
     """
 
     name: str
     dim: int
 
     @abstractmethod
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
-        """Error, references, J and Jdot at the state of the last ``model.update`` and time t."""
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
+        """Append the task's error, references, J and Jdot (``dim`` rows in all) at the state
+        of the last ``model.update`` and time t to ``out``."""
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
-        """:meth:`rows` with xd_err = xdot_ref - J v (eq. 7), for this task alone."""
-        r = self.rows(model, t)
-        return TaskEval(r.x_err, r.xd_ref - r.J.dot(model.v), r.xd_ref, r.xdd_ref, r.J, r.Jdot)
+        """:meth:`write_rows` with xd_err = xdot_ref - J v (eq. 7), for this task alone."""
+        out = RowBuffers()
+        self.write_rows(model, t, out)
+        x, xd_ref, xdd_ref, J, Jdot = out.concatenated()
+        return TaskEval(x, xd_ref - J.dot(model.v), xd_ref, xdd_ref, J, Jdot)
 
     def set_reference(self, reference: object) -> None:  # pragma: no cover - overridden
         raise NotImplementedError(f"{type(self).__name__} has no settable reference")

@@ -16,9 +16,9 @@ import numpy as np
 import pinocchio as pin
 
 from mptc.errors import TaskReferenceError
-from mptc.model import RobotModel
+from mptc.model import FrameTerms, RobotModel
 from mptc.references import Constant, OrientationReference, VectorReference
-from mptc.tasks.base import Task, TaskRows
+from mptc.tasks.base import RowBuffers, Task
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -59,6 +59,12 @@ class CartesianTask(Task):
             (0, 1, 2): "position",
             (3, 4, 5): "orientation",
         }.get(tuple(self.row_index.tolist()), "rows")
+        #: the frame Jacobian's rows of the three whole-block layouts (basic slices: views)
+        self._frame_rows = {
+            "pose": slice(None),
+            "position": slice(0, 3),
+            "orientation": slice(3, 6),
+        }.get(self._layout, slice(None))
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
         if self.position.size != 3:
@@ -80,25 +86,39 @@ class CartesianTask(Task):
                 f"task {self.name!r}: reference must be a size-3 VectorReference or an OrientationReference"
             )
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ft = model.frame(self.frame_id)
         pl = ft.placement
         layout = self._layout
-        if layout == "position":
+        if layout == "rows":  # any other subset of the six rows: select from all six
+            full = RowBuffers()
+            self._write_pose(ft, t, full)
+            x, xd_ref, xdd_ref, J, Jdot = full.concatenated()
+            r = self.row_index
+            out.add(x[r], xd_ref[r], xdd_ref[r], J[r], Jdot[r])
+            return
+        if layout != "orientation":
             p_ref, pd_ref, pdd_ref = self.position(t)
-            return TaskRows(p_ref - pl.translation, pd_ref, pdd_ref, ft.J[:3], ft.Jdot[:3])
-        R_ref, w_ref, wd_ref = self.orientation(t)
-        e_rot = pin.log3(R_ref.dot(pl.rotation.T))
-        if layout == "orientation":
-            return TaskRows(e_rot, w_ref, wd_ref, ft.J[3:], ft.Jdot[3:])
+            out.x_err.append(p_ref - pl.translation)
+            out.xd_ref.append(pd_ref)
+            out.xdd_ref.append(pdd_ref)
+        if layout != "position":
+            R_ref, w_ref, wd_ref = self.orientation(t)
+            out.x_err.append(pin.log3(R_ref.dot(pl.rotation.T)))
+            out.xd_ref.append(w_ref)
+            out.xdd_ref.append(wd_ref)
+        rows = self._frame_rows
+        out.J.append(ft.J[rows])
+        out.Jdot.append(ft.Jdot[rows])
+
+    def _write_pose(self, ft: FrameTerms, t: float, out: RowBuffers) -> None:
+        pl = ft.placement
         p_ref, pd_ref, pdd_ref = self.position(t)
-        x_err = np.concatenate((p_ref - pl.translation, e_rot))
-        xd_ref = np.concatenate((pd_ref, w_ref))
-        xdd_ref = np.concatenate((pdd_ref, wd_ref))
-        if layout == "pose":
-            return TaskRows(x_err, xd_ref, xdd_ref, ft.J, ft.Jdot)
-        r = self.row_index  # any other subset of the six rows
-        return TaskRows(x_err[r], xd_ref[r], xdd_ref[r], ft.J[r], ft.Jdot[r])
+        R_ref, w_ref, wd_ref = self.orientation(t)
+        out.add(p_ref - pl.translation, pd_ref, pdd_ref, ft.J, ft.Jdot)
+        out.x_err.append(pin.log3(R_ref.dot(pl.rotation.T)))
+        out.xd_ref.append(w_ref)
+        out.xdd_ref.append(wd_ref)
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

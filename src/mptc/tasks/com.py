@@ -9,7 +9,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskRows, checked_vector_reference
+from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
 
 _AXES = ("x", "y", "z")
 
@@ -47,13 +47,14 @@ class CoMTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ct = centroidal(model)
         x_r, xd_r, xdd_r = self.reference(t)
         if self._all_axes:
-            return TaskRows(x_r - ct.com, xd_r, xdd_r, ct.Jcom, ct.Jdot_com)
-        r = self.row_index
-        return TaskRows((x_r - ct.com)[r], xd_r[r], xdd_r[r], ct.Jcom[r], ct.Jdot_com[r])
+            out.add(x_r - ct.com, xd_r, xdd_r, ct.Jcom, ct.Jdot_com)
+        else:
+            r = self.row_index
+            out.add((x_r - ct.com)[r], xd_r[r], xdd_r[r], ct.Jcom[r], ct.Jdot_com[r])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]

@@ -21,7 +21,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.model import CentroidalTerms, RobotModel, centroidal
-from mptc.tasks.base import Task, TaskRows
+from mptc.tasks.base import RowBuffers, Task
 
 
 class DCMReference(Protocol):
@@ -59,11 +59,11 @@ class DCMTask(Task):
         r_cmd = self.plan.vrp(t) + (1.0 + self.k_xi * b) * err
         return ct, cd, (c - r_cmd) / b**2
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         """x_err = 0 and xdot_ref = c_dot, so xd_err = c_dot - J_com v = 0 (to round-off):
         only the commanded CoM acceleration xdd_ref acts."""
         ct, cd, cdd = self._command(model, t)
-        return TaskRows(self._zero, cd, cdd, ct.Jcom, ct.Jdot_com)
+        out.add(self._zero, cd, cdd, ct.Jcom, ct.Jdot_com)
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in "xyz"]

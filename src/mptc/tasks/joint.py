@@ -7,7 +7,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskRows, checked_vector_reference
+from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
 
 
 class JointTask(Task):
@@ -41,9 +41,9 @@ class JointTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, self.dim)
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         x_ref, xd_ref, xdd_ref = self.reference(t)
-        return TaskRows(x_ref - model.q[self.q_idx], xd_ref, xdd_ref, self.J, self.Jdot)
+        out.add(x_ref - model.q[self.q_idx], xd_ref, xdd_ref, self.J, self.Jdot)
 
     def row_labels(self) -> list[str]:
         return list(self.joints)

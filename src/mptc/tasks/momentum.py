@@ -12,7 +12,7 @@ import numpy as np
 
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import Task, TaskRows, checked_vector_reference
+from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
 
 
 class AngularMomentumTask(Task):
@@ -32,10 +32,10 @@ class AngularMomentumTask(Task):
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
 
-    def rows(self, model: RobotModel, t: float) -> TaskRows:
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ct = centroidal(model)
         L_ref, Ld_ref, _ = self.reference(t)
-        return TaskRows(self._zero, L_ref, Ld_ref, ct.Ag[3:], ct.dAg[3:])
+        out.add(self._zero, L_ref, Ld_ref, ct.Ag[3:], ct.dAg[3:])
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in ("Lx", "Ly", "Lz")]
