@@ -406,3 +406,34 @@ def test_warm_start_gives_the_cold_solutions_in_fewer_iterations(talos, rng):
         assert _rel(ua, ub) < 1e-6
     assert warm.qp.warm_start and warm.qp._sense.any()  # an active set is carried over
     assert sum(iters["warm"][1:]) < sum(iters["cold"][1:])
+
+
+def test_releasing_a_contact_on_the_ground_keeps_the_qp_feasible():
+    """Issue 12: a sole released with ramp_to(0) while the foot stays on the ground made daqp
+    report infeasibility on most ticks (w = 0 as 12 degenerate rows); the released wrench is
+    now fixed by its simple bounds: no failure, and Talos stands on the other foot."""
+    import importlib.util
+    from pathlib import Path
+
+    from mptc.sim.mujoco_sim import MujocoSimulator
+
+    path = Path(__file__).parents[1] / "examples" / "03_talos_hybrid_mujoco.py"
+    spec = importlib.util.spec_from_file_location("example03", path)
+    assert spec is not None and spec.loader is not None
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    model = robots.load("talos")
+    ctrl = ex.build(model)
+    sim = MujocoSimulator(robots.load("talos"), dt=1e-3)
+    sim.reset(model.q_reference, np.zeros(model.nv))
+    statuses = []
+    for i in range(600):
+        q, v = sim.state()
+        if i == 100:
+            ctrl.contacts[0].ramp_to(0.0, sim.time, 0.05)
+        res = ctrl.compute(q, v, sim.time)
+        statuses.append(res.status)
+        sim.step(res.tau_j)
+    assert statuses.count("ok") == len(statuses)
+    assert np.abs(res.wrenches[0]).max() < 1e-9  # released: no wrench
+    assert sim.state()[0][2] > 0.85  # still standing

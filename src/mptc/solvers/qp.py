@@ -133,6 +133,7 @@ class QPSolver:
         self._G_key: list[np.ndarray] = []
         self._upper, self._lower = self.ub.copy(), self.lb.copy()
         self._sense = np.zeros(self.n_u, dtype=c_int)
+        self._released: list[bool] = []  # per contact: its wrench fixed to 0 by the bounds
         self._L_empty = np.zeros((0, model.nv))
 
     # ------------------------------------------------------------------ building
@@ -155,8 +156,13 @@ class QPSolver:
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
-        h written into the bound vector; the fully active contacts."""
-        blocks, hs, full = [], [], []
+        h written into the bound vector; the fully active contacts.
+
+        A released contact (s = 0) has its wrench fixed to zero by the simple bounds of its
+        entries of u, its rows made inactive (h = +big): as rows, w = 0 would be the
+        intersection of many degenerate constraints (0 <= f_z <= 0 and a cone of zero width),
+        on which daqp's active set reports infeasibility (exitflag -1) at feasible problems."""
+        blocks, hs, full, released = [], [], [], []
         for c in self.contacts:
             s = c.activation(t)
             if s >= 1.0:
@@ -164,6 +170,7 @@ class QPSolver:
             Gc, hc = c.constraints(s)
             blocks.append(Gc)
             hs.append(hc)
+            released.append(s <= 0.0)
         key = self._G_key
         stale = len(key) != len(blocks)
         if not stale:
@@ -173,10 +180,17 @@ class QPSolver:
                     break
         if stale:
             self._build_rows(blocks)
-        up, r = self._upper, self.n_u
-        for hc in hs:
-            up[r : r + hc.shape[0]] = hc
+            self._released = [False] * len(blocks)  # the new bound vectors' state
+        up, lo = self._upper, self._lower
+        r, i = self.n_u, self.model.n_act
+        for k, (c, hc, rel) in enumerate(zip(self.contacts, hs, released, strict=True)):
+            up[r : r + hc.shape[0]] = _BIG if rel else hc
             r += hc.shape[0]
+            if rel != self._released[k]:
+                self._released[k] = rel
+                up[i : i + c.dim] = 0.0 if rel else _BIG
+                lo[i : i + c.dim] = 0.0 if rel else -_BIG
+            i += c.dim
         return self._G, full
 
     def _build_rows(self, blocks: list[np.ndarray]) -> None:
@@ -275,6 +289,7 @@ class QPSolver:
 
     def _solve_qpsolvers(self, p: QPProblem) -> np.ndarray | None:
         h = None if p.G is None else p.h.copy()
+        n = p.n_u
         return qpsolvers.solve_qp(
-            p.H, p.g, p.G, h, p.A_eq, p.b_eq, self.lb, self.ub, solver=self.backend
+            p.H, p.g, p.G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=self.backend
         )
