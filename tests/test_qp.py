@@ -197,10 +197,53 @@ def test_qp_failure_holds_previous_command_and_is_counted(talos):
     for c in contacts:
         c.f_min = 1e5
     bad = ctrl.compute(q, v, 0.001)
-    assert bad.status.startswith("failed")
+    assert bad.status == "failed (holding previous command)"  # both backends: infeasible
     assert np.isfinite(bad.tau).all()
     assert np.allclose(bad.tau_j, good.tau_j)
-    assert ctrl.qp.failures == 1
+    assert ctrl.qp.failures == 1 and ctrl.qp.recoveries == 0
+    assert "infeasible" in ctrl.qp.last_failure
+
+
+def test_recovery_ladder_rungs(talos, capsys):
+    """Rung 1: the other backend; rung 2: hold for at most max_hold ticks; rung 3: the safe
+    command (gravity compensation with damping, within the limits, no wrench); a failure on
+    the first tick goes to the safe command; one line on stderr per solver."""
+    contacts = _contacts(talos)
+    rng = np.random.default_rng(3)
+    q = talos.q_reference
+    v = 0.1 * rng.standard_normal(talos.nv)
+    ctrl = QPController(_talos_stack(talos), contacts, max_hold=2, safe_damping=3.0)
+    qp = ctrl.qp
+    real = qp._daqp_solve
+
+    def failing(*args):
+        x, f, _, info = real(*args)
+        return x, f, -1, info
+
+    qp._daqp_solve = failing  # daqp fails: proxqp (qpsolvers) recovers
+    res = ctrl.compute(q, v, 0.0)
+    assert res.status == "recovered (other backend)" and qp.recoveries == 1
+    assert qp.failures == 0
+    qp._daqp_solve = real
+    good = ctrl.compute(q, v, 0.001)
+    assert good.status == "ok"
+    for c in contacts:  # genuinely infeasible for both backends
+        c.f_min = 1e5
+    statuses = [ctrl.compute(q, v, 0.002 + 0.001 * i).status for i in range(4)]
+    assert statuses == ["failed (holding previous command)"] * 2 + ["failed (safe command)"] * 2
+    assert qp.failures == 4 and qp.max_consecutive == 4
+    safe = ctrl.compute(q, v, 0.01)
+    tau_g = talos.terms.tau_g[talos.n_base :]
+    want = np.clip(tau_g - 3.0 * v[talos.n_base :], -qp.tau_max, qp.tau_max)
+    assert np.allclose(safe.tau_j, want)
+    assert all(not w.any() for w in safe.wrenches)
+    err = capsys.readouterr().err
+    assert err.count("mptc: QP failed") == 1 and "t = 0.0020 s" in err
+    # a failure on the very first tick: the safe command, not zero torque
+    fresh = QPController(_talos_stack(talos), contacts)
+    first = fresh.compute(q, v, 0.0)
+    assert first.status == "failed (safe command)"
+    assert np.abs(first.tau_j).max() > 1.0
 
 
 # ------------------------------------------------------------------ fast paths of the QP tick

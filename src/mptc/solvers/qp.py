@@ -24,13 +24,25 @@ solves it with one path per backend:
   (daqp's setup dominates), so it is off by default.
 * ``proxqp`` through ``qpsolvers``.
 
-When the solver fails, the previous successful command is held (or zero torques if there is
-none), the solution's ``status`` says so and ``failures`` counts it -- never NaN.
+When the backend fails, a recovery ladder runs (never NaN, never an unbounded hold):
+
+1. the same problem with the other backend (``daqp`` <-> ``proxqp``, when installed):
+   status "recovered (other backend)", counted in ``recoveries``;
+2. the previous QP command, held for at most ``max_hold`` consecutive ticks (default 10):
+   status "failed (holding previous command)";
+3. the safe command: gravity compensation with joint damping, tau_j = tau_g,j - d_safe v_j
+   (d_safe [Nms/rad], default 1), clipped to the torque limits, no contact wrench: status
+   "failed (safe command)". The first tick, with nothing to hold, goes here directly.
+
+``failures`` counts the ticks without a QP solution (rungs 2 and 3), ``max_consecutive``
+the longest run of them; the first failure of a solver prints one line on stderr with the
+backend's reason and the time.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from ctypes import c_int
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -73,6 +85,8 @@ class QPProblem:
     A_eq: np.ndarray | None
     b_eq: np.ndarray | None
     actuation: Actuation
+    terms: DynamicsTerms | None = None  # the state's terms (the safe command needs them)
+    t: float = 0.0
 
     @property
     def n_u(self) -> int:
@@ -96,6 +110,8 @@ class QPSolver:
         rigid_contacts: bool = False,
         eps: float = 1e-9,
         warm_start: bool = False,
+        max_hold: int = 10,
+        safe_damping: float = 1.0,
     ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
@@ -121,7 +137,21 @@ class QPSolver:
         self.lb = np.concatenate((-lim, np.full(self.n_u - model.n_act, -_BIG)))
         self.ub = -self.lb
         self.warm_start = bool(warm_start)  # daqp only (module docstring)
-        self.failures = 0
+        if int(max_hold) < 0 or not (np.isfinite(safe_damping) and safe_damping >= 0):
+            raise ConfigurationError(
+                f"max_hold must be >= 0 ticks and safe_damping >= 0 Nms/rad, got {max_hold}, "
+                f"{safe_damping}"
+            )
+        self.max_hold, self.safe_damping = int(max_hold), float(safe_damping)
+        #: the backend of recovery rung 1 (module docstring), None when not installed
+        self.fallback = next(
+            (b for b in BACKENDS if b != backend and b in qpsolvers.available_solvers), None
+        )
+        self.failures = 0  # ticks without a QP solution
+        self.recoveries = 0  # ticks solved by the fallback backend
+        self.consecutive = self.max_consecutive = 0
+        self.last_failure = ""  # the backend's reason of the last failure
+        self._warned = False
         self._last: np.ndarray | None = None
         if backend == "daqp":
             import daqp
@@ -152,7 +182,7 @@ class QPSolver:
         A_eq = b_eq = None
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, terms)
-        return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act)
+        return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
@@ -234,20 +264,34 @@ class QPSolver:
         return self.solve_problem(self.build(st, terms, t))
 
     def solve_problem(self, p: QPProblem) -> Solution:
-        """Solve a built problem with the backend; failures are handled (module docstring)."""
-        try:
-            u = self._solve_daqp(p) if self.backend == "daqp" else self._solve_qpsolvers(p)
-        except Exception:  # a solver error is a failed tick, handled below
-            u = None
-        # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
-        if u is None or (not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all()):
+        """Solve a built problem; a failure goes down the recovery ladder (module docstring)."""
+        u = self._solve_with(self.backend, p)
+        status = "ok"
+        if u is None and self.fallback is not None:
+            primary = self.last_failure
+            u = self._solve_with(self.fallback, p)
+            if u is not None:
+                status = "recovered (other backend)"
+                self.recoveries += 1
+            self.last_failure = f"{primary}; {self.fallback}: {self.last_failure}"
+        if u is None:
             self.failures += 1
-            if self._last is not None:
+            self.consecutive += 1
+            self.max_consecutive = max(self.max_consecutive, self.consecutive)
+            if not self._warned:
+                self._warned = True
+                print(
+                    f"mptc: QP failed at t = {p.t:.4f} s ({self.backend}: {self.last_failure}); "
+                    "holding the previous command, then the safe command (gravity "
+                    "compensation with damping); counted in qp_failures",
+                    file=sys.stderr,
+                )
+            if self._last is not None and self.consecutive <= self.max_hold:
                 u, status = self._last.copy(), "failed (holding previous command)"
             else:
-                u, status = np.zeros(p.n_u), "failed (zero torque)"
+                u, status = self._safe_command(p), "failed (safe command)"
         else:
-            status = "ok"
+            self.consecutive = 0
             self._last = u.copy()
         act = p.actuation
         n_act = act.n_act
@@ -256,6 +300,32 @@ class QPSolver:
             wrenches.append(u[i : i + c.dim])
             i += c.dim
         return Solution(act.tau(u), u[:n_act], wrenches, status, 0.0, u, act)
+
+    def _solve_with(self, backend: str, p: QPProblem) -> np.ndarray | None:
+        """u from ``backend``, or None (reason in ``last_failure``) when it fails or returns
+        a non-finite vector."""
+        try:
+            u = self._solve_daqp(p) if backend == "daqp" else self._solve_qpsolvers(p, backend)
+        except Exception as exc:  # a solver error is a failed tick, handled by the ladder
+            self.last_failure = f"{type(exc).__name__}: {exc}"
+            return None
+        if u is None:
+            return None
+        # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
+        if not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all():
+            self.last_failure = "non-finite solution"
+            return None
+        return u
+
+    def _safe_command(self, p: QPProblem) -> np.ndarray:
+        """u of the safe command: tau_j = tau_g,j - d_safe v_j within the limits, w = 0."""
+        m = self.model
+        u = np.zeros(p.n_u)
+        if p.terms is not None:
+            nb = m.n_base
+            tau_j = p.terms.tau_g[nb:] - self.safe_damping * m.v[nb:]
+            u[: m.n_act] = np.clip(tau_j, -self.tau_max, self.tau_max)
+        return u
 
     def _solve_daqp(self, p: QPProblem) -> np.ndarray | None:
         """daqp.solve on [simple bounds; contact rows; equality rows]. With ``warm_start`` it
@@ -275,21 +345,43 @@ class QPSolver:
         warm = self.warm_start and p.A_eq is None  # else sense stays all zero: a cold start
         x, _, exitflag, info = self._daqp_solve(p.H, p.g, A, up, lo, sense)
         if not warm:
-            return x if exitflag > 0 else None
+            if exitflag > 0:
+                return x
+            self.last_failure = _daqp_reason(exitflag)
+            return None
         if exitflag <= 0 and sense.any():
             sense.fill(0)
             x, _, exitflag, info = self._daqp_solve(p.H, p.g, A, up, lo, sense)
         sense.fill(0)
         if exitflag <= 0:
+            self.last_failure = _daqp_reason(exitflag)
             return None
         lam = info["lam"]
         sense[lam > 0.0] = _DAQP_ACTIVE
         sense[lam < 0.0] = _DAQP_ACTIVE | _DAQP_LOWER
         return x
 
-    def _solve_qpsolvers(self, p: QPProblem) -> np.ndarray | None:
+    def _solve_qpsolvers(self, p: QPProblem, backend: str) -> np.ndarray | None:
         h = None if p.G is None else p.h.copy()
         n = p.n_u
-        return qpsolvers.solve_qp(
-            p.H, p.g, p.G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=self.backend
+        u = qpsolvers.solve_qp(
+            p.H, p.g, p.G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
         )
+        if u is None:
+            self.last_failure = f"{backend} found no solution"
+        return u
+
+
+#: daqp's exit flags (daqp's documentation)
+_DAQP_EXIT = {
+    -1: "infeasible",
+    -2: "cycling detected",
+    -3: "unbounded",
+    -4: "iteration limit reached",
+    -5: "not convex",
+    -6: "initial active set overdetermined",
+}
+
+
+def _daqp_reason(exitflag: int) -> str:
+    return f"exitflag {exitflag}: {_DAQP_EXIT.get(exitflag, 'failed')}"
