@@ -12,7 +12,7 @@ import argparse
 import sys
 import time
 
-from mptc import runner
+from mptc.run import run
 
 CONDITIONS = {
     "nominal": [],
@@ -38,7 +38,7 @@ def main() -> int:
                 extra.append("duration=3.0" if scenario == "talos-stand" else "duration=2.0")
             for controller in ("mptc", "id"):
                 t0 = time.perf_counter()
-                m = runner.run(
+                m = run(
                     scenario, controller=controller, progress=False, plots=False, overrides=extra
                 ).metrics
                 rows.append((scenario, cond, controller, m, time.perf_counter() - t0))

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mptc import runner
+from mptc.run import run
 from mptc.scenarios import loader
 
 
@@ -28,7 +28,7 @@ def _short(tmp_path: Path, name: str, duration: float, extra: dict[str, str] | N
 @pytest.fixture(scope="module")
 def stand_runs(tmp_path_factory):
     path = _short(tmp_path_factory.mktemp("stand"), "talos-stand", 3.0)
-    return {c: runner.run(path, controller=c, progress=False) for c in ("mptc", "id")}
+    return {c: run(path, controller=c, progress=False) for c in ("mptc", "id")}
 
 
 @pytest.mark.parametrize("controller", ["mptc", "id"])
@@ -65,7 +65,7 @@ def test_push_sweep_reports_largest_survived_push(tmp_path):
             "directions: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]": "directions: [[1.0, 0.0, 0.0]]",
         },
     )
-    m = runner.run(path, progress=False).metrics
+    m = run(path, progress=False).metrics
     trials = [(t["impulse_Ns"], t["fell"]) for t in m["push_trials"]]
     assert trials == [(10.0, False), (200.0, True)]  # 200 Ns (2000 N for 0.1 s) topples Talos
     assert m["largest_survived_push_Ns"] == 10.0

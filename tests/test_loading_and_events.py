@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mptc import Controller, JointTask, MPTCLaw, TaskStack, robots, runner
+from mptc import Controller, JointTask, MPTCLaw, TaskStack, robots
 from mptc.errors import ScenarioError
+from mptc.run import run
 from mptc.scenarios import loader
 
 ARM = """<mujoco model="arm2">
@@ -64,7 +65,7 @@ WRENCH = (
 
 
 def test_external_wrench_moves_the_foot_and_shows_in_vdot_real(tmp_path: Path):
-    with_push = runner.run(str(_scenario(tmp_path, WRENCH, "{}")), progress=False)
+    with_push = run(str(_scenario(tmp_path, WRENCH, "{}")), progress=False)
     log = with_push.log
     w = (log["t"] > 0.2) & (log["t"] < 0.4)
     # eq. (33): the unmodelled wrench is the only source of Vdot_real
@@ -73,7 +74,7 @@ def test_external_wrench_moves_the_foot_and_shows_in_vdot_real(tmp_path: Path):
 
 
 def test_plant_model_error_shows_in_vdot_real(tmp_path: Path):
-    res = runner.run(
+    res = run(
         str(_scenario(tmp_path, "", "{mass_scale: 1.2, viscous_friction: 0.5}")), progress=False
     )
     assert np.abs(res.log["Vdot_real"]).max() > 1e-3

@@ -19,13 +19,13 @@ from mptc.errors import ConfigurationError, ModelError, StateError, UnknownFrame
 from mptc.model import LWA, RobotModel
 from mptc.sim.events import ExternalWrench, TorqueOffset, active
 from mptc.sim.mujoco_build import TALOS_SOLE_BOX, build_mjmodel
-from mptc.sim.mujoco_sim import (
-    MujocoSimulator,
+from mptc.sim.mujoco_convert import (
     mj_to_pin_state,
     pin_dynamics_from_mj,
     pin_to_mj_state,
     velocity_transform,
 )
+from mptc.sim.mujoco_sim import MujocoSimulator
 
 G = 9.81
 
@@ -205,7 +205,8 @@ def test_acceleration_equals_aba_with_torques_offsets_and_wrenches(talos, talos_
         sim.step(tau)
         qdd = pin.aba(talos.model, data, q, v, gen)
         assert_rel_close(sim.acceleration(), qdd, ID_RTOL, what=f"qdd case {k}")
-        assert_rel_close(sim.applied_torque(), tau + (off if k > 0 else 0), 1e-12, what="applied")
+        # the whole generalized force of the step (nv, Pinocchio convention), wrenches included
+        assert_rel_close(sim.applied_torque(), gen, ID_RTOL, what=f"applied case {k}")
 
 
 @pytest.mark.parametrize("integrator", ["implicitfast", "rk4"])
@@ -228,7 +229,7 @@ def test_windowed_events_act_only_inside_their_window(talos, talos_built, rng):
         TorqueOffset("tau", 0.002, 0.004, off),
         ExternalWrench("push", 0.002, 0.004, "torso_2_link", np.array([50.0, 0, 0, 0, 0, 0])),
     ]
-    sim.set_perturbations(events)
+    sim.perturb(events)
     sim.reset(q, np.zeros(talos.nv))
     data = talos.model.createData()
     n_active = 0

@@ -7,22 +7,22 @@ import json
 import numpy as np
 import pytest
 
-from mptc import runner
+from mptc.run import run
 
 
 @pytest.fixture(scope="module")
 def regulation():
-    return runner.run("fixed-base-regulation", progress=False)
+    return run("fixed-base-regulation", progress=False)
 
 
 @pytest.fixture(scope="module")
 def conflicting_pwow():
-    return runner.run("fixed-base-conflicting", weighting="pwow", progress=False)
+    return run("fixed-base-conflicting", weighting="pwow", progress=False)
 
 
 @pytest.fixture(scope="module")
 def conflicting_identity():
-    return runner.run("fixed-base-conflicting", weighting="identity", progress=False)
+    return run("fixed-base-conflicting", weighting="identity", progress=False)
 
 
 def test_regulation_lyapunov_never_rises_between_events(regulation):
@@ -88,9 +88,7 @@ def test_conflicting_settles_to_a_tradeoff(conflicting_pwow):
 
 @pytest.mark.parametrize("controller", ["id", "pdplus"])
 def test_other_controllers_run_on_regulation(controller, tmp_path):
-    res = runner.run(
-        "fixed-base-conflicting", controller=controller, out_dir=tmp_path, progress=False
-    )
+    res = run("fixed-base-conflicting", controller=controller, out_dir=tmp_path, progress=False)
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["controller"] == controller
     assert all(np.isfinite(v) for v in m["final_task_errors"].values())
@@ -99,7 +97,7 @@ def test_other_controllers_run_on_regulation(controller, tmp_path):
 
 
 def test_tracking_reports_nonzero_commanded_rate():
-    res = runner.run("fixed-base-tracking", progress=False)
+    res = run("fixed-base-tracking", progress=False)
     # eq. (46): inconsistent moving references give Vdot_cmd_err != 0 even under PWOW
     assert res.metrics["max_abs_commanded_lyapunov_rate_error"] > 1e-3
     assert np.isfinite(res.log["tau_cmd"]).all()

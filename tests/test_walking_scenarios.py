@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mptc import runner
+from mptc.run import run
 from mptc.scenarios import loader
 
 
 @pytest.fixture(scope="module")
 def walk4():
-    return runner.run("talos-walk", progress=False, plots=False, overrides=["walking.steps=4"])
+    return run("talos-walk", progress=False, plots=False, overrides=["walking.steps=4"])
 
 
 def test_short_walk_does_not_fall(walk4):

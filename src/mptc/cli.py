@@ -257,7 +257,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from mptc import runner
+    from mptc.run import run
     from mptc.scenarios import loader
 
     scenario, _ = loader.load(args.scenario, args.overrides)
@@ -271,7 +271,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             video = str(
                 Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4")
             )
-        res = runner.run(
+        res = run(
             args.scenario,
             c,
             w,

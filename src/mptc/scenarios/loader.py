@@ -267,8 +267,6 @@ def build(
     except MptcError as exc:
         raise ScenarioError(str(exc), file, "simulator") from None
     schedule = EventSchedule(events)
-    if sim_spec.type == "pinocchio":
-        sim.set_perturbations([e for e in events if isinstance(e, (TorqueOffset, ExternalWrench))])
     return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
 
 
@@ -615,8 +613,7 @@ def _event(
     if isinstance(ev, S.TorqueOffsetSpec):
         if ev.end <= ev.start:
             raise ScenarioError("end must be after start", file, f"{key}.end")
-        tau = np.zeros(model.nv)
-        tau[model.n_base :] = _sized(ev.tau, model.n_act, file, f"{key}.tau")
+        tau = _sized(ev.tau, model.n_act, file, f"{key}.tau")  # actuated joints only
         return TorqueOffset(ev.name, ev.start, ev.end, tau)
     assert isinstance(ev, S.ExternalWrenchSpec)
     if ev.end <= ev.start:

@@ -3,10 +3,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from mptc.errors import ConfigurationError
 from mptc.references import VectorReference
 
 
@@ -32,12 +34,16 @@ class ReferenceChange:
 
 @dataclass
 class TorqueOffset:
-    """Joint torque offset tau_int [Nm] on the actuated joints over [start, end) (eq. 2)."""
+    """Joint torque offset tau_int [Nm] on the actuated joints over [start, end) (eq. 2).
+
+    ``tau`` has n_act entries, one per actuated joint in ``robot.joint_names`` order (no
+    floating-base rows), in every simulator; :func:`check_perturbations` refuses other sizes.
+    """
 
     name: str
     start: float
     end: float
-    tau: np.ndarray  # size n_act
+    tau: np.ndarray  # (n_act,)
 
 
 @dataclass
@@ -76,11 +82,13 @@ class EventSchedule:
                 out.append(e)
         return out
 
+    def perturbations(self) -> list[TorqueOffset | ExternalWrench]:
+        """The windowed events, which a simulator applies by itself (``Simulator.perturb``)."""
+        return [e for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+
     def windows(self) -> list[tuple[float, float]]:
         """[start, end) windows of the persistent perturbations."""
-        return [
-            (e.start, e.end) for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))
-        ]
+        return [(e.start, e.end) for e in self.perturbations()]
 
     def instants(self) -> list[float]:
         return [e.at for e in self.events if isinstance(e, (VelocityJump, ReferenceChange))]
@@ -91,7 +99,39 @@ class EventSchedule:
 
 
 def active(e: TorqueOffset | ExternalWrench, t: float) -> bool:
+    """Whether a windowed event acts at time ``t`` [s]: start <= t < end."""
     return e.start <= t < e.end
+
+
+def check_perturbations(
+    events: Iterable[object], n_act: int, context: str
+) -> list[TorqueOffset | ExternalWrench]:
+    """The events as a list, each checked: a TorqueOffset with a finite ``tau`` of n_act
+    entries, an ExternalWrench with a finite 6-vector ``wrench`` (frames are the simulator's to
+    check). Raises ConfigurationError naming the event, the expected and the given size."""
+    out: list[TorqueOffset | ExternalWrench] = []
+    for e in events:
+        if isinstance(e, TorqueOffset):
+            what, value, size = "tau", e.tau, n_act
+            hint = f" (one per actuated joint, robot.joint_names order), got {np.shape(value)}"
+        elif isinstance(e, ExternalWrench):
+            what, value, size = "wrench", e.wrench, 6
+            hint = f" [f (N); torque (Nm)], got {np.shape(value)}"
+        else:
+            raise ConfigurationError(
+                f"{context}: {e!r} is neither a TorqueOffset nor an ExternalWrench"
+            )
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (size,):
+            raise ConfigurationError(
+                f"{context}: {type(e).__name__} {e.name!r}: {what} must have {size} entries{hint}"
+            )
+        if not np.isfinite(arr).all():
+            raise ConfigurationError(
+                f"{context}: {type(e).__name__} {e.name!r}: {what} has NaN/inf entries"
+            )
+        out.append(e)
+    return out
 
 
 __all__ = [
@@ -102,5 +142,6 @@ __all__ = [
     "Event",
     "EventSchedule",
     "active",
+    "check_perturbations",
     "VectorReference",
 ]

@@ -48,8 +48,6 @@ on light joints -- Talos grippers and wrists with Kd = 63 -- chatters in every i
 from __future__ import annotations
 
 import math
-import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,13 +57,18 @@ import pinocchio as pin
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError
 from mptc.model import RobotModel
+from mptc.sim.mujoco_convert import index_map, pin_to_mj_state
+from mptc.sim.mujoco_source import (
+    FREE_JOINT_NAME,
+    joint_type_name,
+    lock_joints,
+    parse_source,
+    quat_rotate,
+)
 
 #: Talos sole box: (length x [m], width y [m], thickness z [m], centre x [m], centre y [m])
 #: in the sole frame; see the module docstring for where the numbers come from.
 TALOS_SOLE_BOX: tuple[float, float, float, float, float] = (0.214, 0.134, 0.02, -0.0066, 0.0)
-
-#: Name of the free joint added to the root body of a floating-base robot (as in Pinocchio).
-FREE_JOINT_NAME = "root_joint"
 
 #: Name of the floor geom.
 FLOOR_NAME = "floor"
@@ -130,175 +133,6 @@ def _positive(name: str, value: float) -> float:
             f"build_mjmodel: {name} must be a finite number > 0, got {value!r}"
         )
     return x
-
-
-def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | None:
-    if filename.startswith("package://"):
-        rel = filename[len("package://") :]
-        for root in search:
-            p = root / rel
-            if p.is_file():
-                return p
-        # package://<pkg>/rest with <pkg> unknown: try rest under each root
-        parts = rel.split("/", 1)
-        if len(parts) == 2:
-            for root in search:
-                p = root / parts[1]
-                if p.is_file():
-                    return p
-        return None
-    if filename.startswith("file://"):
-        filename = filename[len("file://") :]
-    p = Path(filename)
-    if not p.is_absolute():
-        p = urdf_dir / p
-    return p if p.is_file() else None
-
-
-def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
-    """URDF text MuJoCo can compile: no visuals, collision mesh paths absolute (or dropped),
-    and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc."""
-    try:
-        tree = ET.parse(path)
-    except (ET.ParseError, OSError) as exc:
-        raise ModelError(f"could not read URDF {path}: {exc}") from exc
-    root = tree.getroot()
-    search: list[Path] = []
-    try:
-        from mptc.robots import robots_dir
-
-        rd = robots_dir()
-        search += [rd.parent.parent, rd.parent, rd]  # share/, example-robot-data/, robots/
-    except ModelError:
-        pass
-    for env in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH"):
-        search += [Path(p) for p in os.environ.get(env, "").split(os.pathsep) if p]
-    search.append(path.parent)
-    dropped: list[str] = []
-    for link in root.iter("link"):
-        for vis in list(link.findall("visual")):
-            link.remove(vis)
-        for col in list(link.findall("collision")):
-            mesh = col.find("geometry/mesh")
-            if mesh is None:
-                continue
-            found = (
-                _resolve_mesh(mesh.get("filename", ""), path.parent, search)
-                if collision_meshes
-                else None
-            )
-            if found is None:
-                if collision_meshes:
-                    dropped.append(mesh.get("filename", ""))
-                link.remove(col)
-            else:
-                mesh.set("filename", str(found))
-    for old in root.findall("mujoco"):
-        root.remove(old)
-    mj = ET.Element("mujoco")
-    ET.SubElement(
-        mj,
-        "compiler",
-        {
-            "strippath": "false",
-            "discardvisual": "true",
-            "fusestatic": "false",
-            "inertiafromgeom": "false",
-            "balanceinertia": "false",
-            "alignfree": "false",
-            "angle": "radian",
-        },
-    )
-    root.insert(0, mj)
-    return ET.tostring(root, encoding="unicode"), dropped
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
-    return out
-
-
-def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    out = np.zeros(3)
-    mujoco.mju_rotVecQuat(out, np.asarray(v, float), np.asarray(q, float))
-    return out
-
-
-def _joint_type_name(jnt) -> str:
-    return str(jnt.type).rsplit(".", 1)[-1]
-
-
-def _lock_joint(spec: mujoco.MjSpec, jnt, value: float) -> None:
-    """Weld the joint's body to its parent at joint value ``value`` and delete the joint."""
-    body = jnt.parent
-    if _joint_type_name(jnt) not in ("mjJNT_HINGE", "mjJNT_SLIDE"):
-        raise ModelError(
-            f"cannot lock MuJoCo joint {jnt.name!r} of type {jnt.type}: only hinge/slide"
-        )
-    axis = np.asarray(jnt.axis, float)
-    axis = axis / np.linalg.norm(axis)
-    p = np.asarray(jnt.pos, float)
-    bq = np.asarray(body.quat, float)
-    bq = bq / np.linalg.norm(bq)
-    bp = np.asarray(body.pos, float)
-    if _joint_type_name(jnt) == "mjJNT_HINGE":
-        ang = value - float(np.asarray(jnt.ref).ravel()[0]) if np.size(jnt.ref) else value
-        dq = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(dq, axis, ang)
-        dp = p - _quat_rotate(dq, p)
-    else:
-        ang = value - float(np.asarray(jnt.ref).ravel()[0]) if np.size(jnt.ref) else value
-        dq = np.array([1.0, 0.0, 0.0, 0.0])
-        dp = ang * axis
-    body.pos = bp + _quat_rotate(bq, dp)
-    body.quat = _quat_mul(bq, dq)
-    spec.delete(jnt)
-
-
-def _locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
-    """Values at which ``robot`` (a reduced Pinocchio model) locks the joints of ``full``.
-
-    For each joint of ``full`` not in ``robot`` the reduced model keeps a frame of the same name
-    whose world placement at ``robot.q_reference`` fixes the joint value; solved joint by joint
-    from the root outwards (Pinocchio's joint order is topological).
-    """
-    red = robot.model
-    rdata = red.createData()
-    pin.framesForwardKinematics(red, rdata, robot.q_reference)
-    fdata = full.createData()
-    q = pin.neutral(full)
-    first = 2 if robot.floating_base else 1
-    if robot.floating_base:
-        q[:7] = robot.q_reference[:7]
-    for jid in range(first, full.njoints):
-        name = full.names[jid]
-        if name in robot._joint_v_index:
-            q[full.idx_qs[jid]] = robot.q_reference[robot.joint_q_index(name)]
-    out: dict[str, float] = {}
-    for jid in range(first, full.njoints):
-        name = full.names[jid]
-        if name in robot._joint_v_index:
-            continue
-        if full.nqs[jid] != 1 or full.nvs[jid] != 1:
-            raise ModelError(f"{robot.name}: locked joint {name!r} is not a 1-DoF joint")
-        if not red.existFrame(name):
-            raise ModelError(
-                f"{robot.name}: joint {name!r} of {robot.source} is neither in the model nor a "
-                "locked-joint frame; pass locked_joints={name: value} to build_mjmodel"
-            )
-        iq = full.idx_qs[jid]
-        pin.forwardKinematics(full, fdata, q)
-        oMj0 = fdata.oMi[full.parents[jid]] * full.jointPlacements[jid]
-        target = oMj0.actInv(rdata.oMf[red.getFrameId(name)])
-        q1 = q.copy()
-        q1[iq] = 1.0
-        pin.forwardKinematics(full, fdata, q1)
-        s = pin.log6(oMj0.actInv(fdata.oMi[jid])).vector  # motion for a unit joint value
-        val = float(pin.log6(target).vector @ s / (s @ s))
-        out[name] = val
-        q[iq] = val
-    return out
 
 
 def _link_frames(robot: RobotModel) -> list[str]:
@@ -386,15 +220,84 @@ def build_mjmodel(
     Raises ModelError (unusable robot source, unknown joint) and ConfigurationError / an
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
     """
-    # ---------------- validate options before any work
-    if floor is None:
-        floor = robot.floating_base
-    mu = _positive("friction (mu)", friction)
-    timestep = _positive("timestep [s]", timestep)
+
+    opts = _options(
+        robot, floor, friction, ground_solref, ground_stiffness, ground_damping, ground_solimp,
+        mass_scale, inertia_scale, timestep, integrator, cone,
+        joint_damping, joint_frictionloss, joint_armature,
+    )  # fmt: skip
+    boxes = _sole_boxes(robot, sole_boxes)
+    spec, src, dropped = parse_source(robot, collision_meshes)
+    had_free = _add_free_joint(spec, robot, src)
+    locked = lock_joints(spec, robot, src, had_free, locked_joints)
+    _set_joint_dynamics(spec, robot, opts, joint_limits)
+    _scale_masses(spec, opts.mass_scale, opts.inertia_scale)
+    _add_motors(spec, robot)
+    sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in boxes}
+    _set_collisions(spec, sole_bodies, opts.ground)
+    _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
+    if opts.floor:
+        _add_floor(spec, opts.ground)
+    _set_options(spec, robot, opts)
+    try:
+        m = spec.compile()
+    except ValueError as exc:
+        raise ModelError(
+            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
+        ) from exc
+    return m, _make_info(m, robot, boxes, locked, opts, dropped)
+
+
+# ---------------------------------------------------------------------------- options
+@dataclass(frozen=True)
+class _Ground:
+    """Contact parameters of the floor and of the robot geoms that may touch it."""
+
+    mu: float  # sliding friction
+    solref: tuple[float, float]  # (timeconst [s], dampratio) or (-stiffness, -damping)
+    solimp: tuple[float, ...]
+
+    def apply(self, g: mujoco.MjsGeom) -> None:
+        g.friction = np.array([self.mu, 0.005, 0.0001])
+        g.solref = np.array(self.solref)
+        g.solimp = np.array(self.solimp)
+
+
+@dataclass(frozen=True)
+class _Options:
+    """The validated options of :func:`build_mjmodel`."""
+
+    floor: bool
+    ground: _Ground
+    mass_scale: float
+    inertia_scale: float
+    timestep: float
+    integrator: str
+    cone: str
+    joint_damping: float
+    joint_frictionloss: float
+    joint_armature: float
+
+
+def _options(
+    robot: RobotModel,
+    floor: bool | None,
+    friction: float,
+    ground_solref: tuple[float, float] | None,
+    ground_stiffness: float | None,
+    ground_damping: float | None,
+    ground_solimp: tuple[float, ...],
+    mass_scale: float,
+    inertia_scale: float | None,
+    timestep: float,
+    integrator: str,
+    cone: str,
+    joint_damping: float,
+    joint_frictionloss: float,
+    joint_armature: float,
+) -> _Options:
+    """Validate every option before any work (ConfigurationError naming the option)."""
     mass_scale = _positive("mass_scale", mass_scale)
-    inertia_scale = (
-        mass_scale if inertia_scale is None else _positive("inertia_scale", inertia_scale)
-    )
     if integrator not in INTEGRATORS:
         raise ConfigurationError(
             f"build_mjmodel: unknown integrator {integrator!r}; use one of {list(INTEGRATORS)}"
@@ -403,6 +306,41 @@ def build_mjmodel(
         raise ConfigurationError(
             f"build_mjmodel: cone must be 'elliptic' or 'pyramidal', got {cone!r}"
         )
+    joint = {
+        "joint_damping": joint_damping,
+        "joint_frictionloss": joint_frictionloss,
+        "joint_armature": joint_armature,
+    }
+    for lbl, x in joint.items():
+        if not (math.isfinite(float(x)) and float(x) >= 0):
+            raise ConfigurationError(f"build_mjmodel: {lbl} must be >= 0, got {x!r}")
+    mu = _positive("friction (mu)", friction)
+    ground = _Ground(
+        mu, _solref(ground_solref, ground_stiffness, ground_damping), tuple(ground_solimp)
+    )
+    return _Options(
+        floor=robot.floating_base if floor is None else bool(floor),
+        ground=ground,
+        mass_scale=mass_scale,
+        inertia_scale=mass_scale
+        if inertia_scale is None
+        else _positive("inertia_scale", inertia_scale),
+        timestep=_positive("timestep [s]", timestep),
+        integrator=integrator,
+        cone=cone,
+        joint_damping=float(joint_damping),
+        joint_frictionloss=float(joint_frictionloss),
+        joint_armature=float(joint_armature),
+    )
+
+
+def _solref(
+    ground_solref: tuple[float, float] | None,
+    ground_stiffness: float | None,
+    ground_damping: float | None,
+) -> tuple[float, float]:
+    """MuJoCo solref of the floor contacts: direct (-stiffness, -damping) when a stiffness is
+    given, else (timeconst, dampratio) (default (0.02, 1.0) for None)."""
     if ground_stiffness is not None:
         k = _positive("ground_stiffness [N/m]", ground_stiffness)
         c = 0.0 if ground_damping is None else float(ground_damping)
@@ -410,71 +348,44 @@ def build_mjmodel(
             raise ConfigurationError(
                 f"build_mjmodel: ground_damping must be >= 0 N s/m, got {ground_damping!r}"
             )
-        solref = (-k, -c)
-    else:
-        if ground_damping is not None:
-            raise ConfigurationError(
-                "build_mjmodel: ground_damping needs ground_stiffness (direct solref form)"
-            )
-        if ground_solref is None:
-            solref = (0.02, 1.0)
-        else:
-            if len(ground_solref) != 2:
-                raise ConfigurationError(
-                    "build_mjmodel: ground_solref must be (timeconst, dampratio), "
-                    f"got {ground_solref!r}"
-                )
-            solref = (
-                _positive("ground_solref timeconst [s]", ground_solref[0]),
-                _positive("ground_solref dampratio", ground_solref[1]),
-            )
-    for lbl, x in (
-        ("joint_damping", joint_damping),
-        ("joint_frictionloss", joint_frictionloss),
-        ("joint_armature", joint_armature),
-    ):
-        if not (math.isfinite(float(x)) and float(x) >= 0):
-            raise ConfigurationError(f"build_mjmodel: {lbl} must be >= 0, got {x!r}")
+        return (-k, -c)
+    if ground_damping is not None:
+        raise ConfigurationError(
+            "build_mjmodel: ground_damping needs ground_stiffness (direct solref form)"
+        )
+    if ground_solref is None:
+        return (0.02, 1.0)
+    if len(ground_solref) != 2:
+        raise ConfigurationError(
+            f"build_mjmodel: ground_solref must be (timeconst, dampratio), got {ground_solref!r}"
+        )
+    return (
+        _positive("ground_solref timeconst [s]", ground_solref[0]),
+        _positive("ground_solref dampratio", ground_solref[1]),
+    )
+
+
+def _sole_boxes(
+    robot: RobotModel, sole_boxes: dict[str, tuple[float, ...]] | None
+) -> dict[str, tuple[float, ...]]:
+    """Validated sole boxes, frame -> (lx, ly, lz, ox, oy) [m] (None: :func:`default_sole_boxes`)."""
     boxes_in = default_sole_boxes(robot) if sole_boxes is None else dict(sole_boxes)
     boxes: dict[str, tuple[float, ...]] = {}
     for frame, box in boxes_in.items():
         if frame not in robot.frame_names:
             raise UnknownFrameError(frame, _link_frames(robot), what="sole frame")
         boxes[frame] = _sole_box_tuple(frame, box)
+    return boxes
 
-    # ---------------- parse the source
-    src = Path(robot.source) if robot.source else None
-    if src is None or not src.is_file():
-        raise ModelError(
-            f"{robot.name}: robot.source {robot.source!r} is not a URDF/MJCF file; the MuJoCo "
-            "backend builds its plant from the robot's source file"
-        )
-    dropped: list[str] = []
-    try:
-        if src.suffix.lower() == ".urdf":
-            text, dropped = _urdf_text(src, collision_meshes)
-            spec = mujoco.MjSpec.from_string(text)
-            is_urdf = True
-        elif src.suffix.lower() in (".xml", ".mjcf"):
-            spec = mujoco.MjSpec.from_file(str(src))
-            is_urdf = False
-        else:
-            raise ModelError(f"{robot.name}: source {src} is neither .urdf nor .xml (MJCF)")
-    except ValueError as exc:
-        raise ModelError(f"MuJoCo could not parse {src}: {exc}") from exc
-    spec.compiler.inertiafromgeom = (
-        mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-        if is_urdf
-        else spec.compiler.inertiafromgeom
-    )
-    spec.compiler.balanceinertia = False
-    spec.compiler.alignfree = False
 
-    # ---------------- root body and free joint
+# ---------------------------------------------------------------------------- build steps
+def _add_free_joint(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> bool:
+    """Give a floating-base robot's root body the free joint ``root_joint`` unless the source
+    has one; returns whether it had one. Raises ModelError for a fixed base with a free joint."""
     root = spec.worldbody.first_body()
     if root is None:
         raise ModelError(f"{src}: no body under the world body")
-    free = [j for j in spec.joints if _joint_type_name(j) == "mjJNT_FREE"]
+    free = [j for j in spec.joints if joint_type_name(j) == "mjJNT_FREE"]
     if robot.floating_base:
         if not free:
             fj = root.add_freejoint()
@@ -485,77 +396,45 @@ def build_mjmodel(
         raise ModelError(
             f"{robot.name}: fixed-base model but {src} has a free joint {free[0].name!r}"
         )
+    return bool(free)
 
-    # ---------------- joints: keep the actuated ones, lock the rest
-    mj_joints = {j.name: j for j in spec.joints if _joint_type_name(j) != "mjJNT_FREE"}
-    missing = [n for n in robot.joint_names if n not in mj_joints]
-    if missing:
-        raise ModelError(
-            f"{robot.name}: joints {missing} of the Pinocchio model are not in {src} "
-            f"(MuJoCo joints: {sorted(mj_joints)})"
-        )
-    to_lock = [n for n in mj_joints if n not in robot._joint_v_index]
-    locked: dict[str, float] = {}
-    if to_lock:
-        if locked_joints is not None:
-            unknown = [n for n in locked_joints if n not in mj_joints]
-            if unknown:
-                raise ModelError(f"locked_joints {unknown} are not joints of {src}")
-            locked = {n: float(locked_joints[n]) for n in to_lock if n in locked_joints}
-        rest = [n for n in to_lock if n not in locked]
-        if rest:
-            if is_urdf:
-                full = (
-                    pin.buildModelFromUrdf(str(src), pin.JointModelFreeFlyer())
-                    if robot.floating_base
-                    else pin.buildModelFromUrdf(str(src))
-                )
-            else:
-                full = (
-                    pin.buildModelFromMJCF(str(src), pin.JointModelFreeFlyer(), FREE_JOINT_NAME)
-                    if (robot.floating_base and not free)
-                    else pin.buildModelFromMJCF(str(src))
-                )
-                if isinstance(full, tuple):  # Pinocchio 4 with a root joint: (model, constraints)
-                    full = full[0]
-            inferred = _locked_values(robot, full)
-            for n in rest:
-                if n not in inferred:
-                    raise ModelError(
-                        f"{robot.name}: cannot infer the locked value of joint {n!r}; "
-                        "pass locked_joints={name: value}"
-                    )
-                locked[n] = inferred[n]
-        lock_set = set(to_lock)
-        for eq in list(spec.equalities):  # e.g. URDF <mimic> couplings of a locked joint
-            if eq.name1 in lock_set or eq.name2 in lock_set:
-                spec.delete(eq)
-        for n in to_lock:
-            _lock_joint(spec, mj_joints[n], locked[n])
+
+def _set_joint_dynamics(
+    spec: mujoco.MjSpec, robot: RobotModel, opts: _Options, joint_limits: bool
+) -> None:
+    """Damping, friction loss and armature of the actuated joints as asked (default none, as
+    in the Pinocchio model), no spring; joint limits off unless ``joint_limits``."""
     for n in robot.joint_names:
-        j = mj_joints[n]
+        j = spec.joint(n)
         # MuJoCo 4: damping and stiffness are polynomial coefficient vectors
-        j.damping = _poly(j.damping, joint_damping)
+        j.damping = _poly(j.damping, opts.joint_damping)
         j.stiffness = _poly(j.stiffness, 0.0)
-        j.frictionloss = float(joint_frictionloss)
-        j.armature = float(joint_armature)
+        j.frictionloss = opts.joint_frictionloss
+        j.armature = opts.joint_armature
         if not joint_limits:
             j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
 
-    # ---------------- masses
-    if mass_scale != 1.0 or inertia_scale != 1.0:
-        for b in spec.bodies:
-            if b.name == "world" or b is spec.worldbody:
-                continue
-            if not b.explicitinertial and list(b.geoms):
-                spec.adopt_inertial(b)  # MJCF inertia from geoms: make it explicit first
-            b.mass = b.mass * mass_scale
-            fi = np.asarray(b.fullinertia, float)
-            if np.all(np.isfinite(fi)) and np.any(fi != 0):
-                b.fullinertia = fi * inertia_scale
-            b.inertia = np.asarray(b.inertia, float) * inertia_scale
 
-    # ---------------- actuators (existing MJCF actuators are replaced)
+def _scale_masses(spec: mujoco.MjSpec, mass_scale: float, inertia_scale: float) -> None:
+    """Multiply every body's mass and rotational inertia (a plant with model error)."""
+    if mass_scale == 1.0 and inertia_scale == 1.0:
+        return
+    for b in spec.bodies:
+        if b.name == "world" or b is spec.worldbody:
+            continue
+        if not b.explicitinertial and list(b.geoms):
+            spec.adopt_inertial(b)  # MJCF inertia from geoms: make it explicit first
+        b.mass = b.mass * mass_scale
+        fi = np.asarray(b.fullinertia, float)
+        if np.all(np.isfinite(fi)) and np.any(fi != 0):
+            b.fullinertia = fi * inertia_scale
+        b.inertia = np.asarray(b.inertia, float) * inertia_scale
+
+
+def _add_motors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
+    """One torque motor ``motor_<joint>`` per actuated joint (``robot.joint_names`` order),
+    gear 1, ctrlrange +-effort limit (unlimited for a zero or infinite limit); the source's
+    own actuators are removed."""
     for a in list(spec.actuators):
         spec.delete(a)
     for i, n in enumerate(robot.joint_names):
@@ -579,12 +458,12 @@ def build_mjmodel(
         else:
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
-    # ---------------- collision filtering of the robot geoms
-    sole_body_names: dict[str, str] = {}
-    for frame in boxes:
-        sole_body_names[frame] = _sole_body_name(spec, robot, frame)
-    foot_bodies = set()
-    for bname in sole_body_names.values():
+
+def _set_collisions(spec: mujoco.MjSpec, sole_bodies: dict[str, str], ground: _Ground) -> None:
+    """Robot geoms collide with the floor only (never with each other), with the ground's
+    contact parameters; the feet's own geoms are disabled (the sole boxes stand for them)."""
+    foot_bodies: set[str] = set()
+    for bname in sole_bodies.values():
         b = spec.body(bname)
         # the foot: the sole body up to (and including) its nearest jointed ancestor, and
         # every joint-free body hanging from that ancestor
@@ -604,25 +483,30 @@ def build_mjmodel(
             g.contype, g.conaffinity = 0, 0
         else:
             g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
-        g.friction = np.array([mu, 0.005, 0.0001])
-        g.solref = np.array(solref)
-        g.solimp = np.array(ground_solimp)
+        ground.apply(g)
 
-    # ---------------- sole boxes and sites
+
+def _add_soles(
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    boxes: dict[str, tuple[float, ...]],
+    sole_bodies: dict[str, str],
+    ground: _Ground,
+) -> None:
+    """A box geom ``sole_<frame>`` (bottom face in the frame's z = 0 plane, massless, condim 3)
+    and a site ``site_<frame>`` at the frame origin, on the body each sole frame moves with."""
     for frame, (lx, ly, lz, ox, oy) in boxes.items():
-        body = spec.body(sole_body_names[frame])
-        pos, quat = _frame_in_body(spec, robot, frame, sole_body_names[frame])
+        body = spec.body(sole_bodies[frame])
+        pos, quat = _frame_in_body(spec, robot, frame, sole_bodies[frame])
         g = body.add_geom()
         g.name = f"sole_{frame}"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
         g.size = np.array([lx / 2, ly / 2, lz / 2])
-        g.pos = pos + _quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        g.pos = pos + quat_rotate(quat, np.array([ox, oy, lz / 2]))
         g.quat = quat
         g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
         g.condim = 3
-        g.friction = np.array([mu, 0.005, 0.0001])
-        g.solref = np.array(solref)
-        g.solimp = np.array(ground_solimp)
+        ground.apply(g)
         g.mass = 0.0
         g.group = 3
         g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
@@ -631,38 +515,32 @@ def build_mjmodel(
         s.pos = pos
         s.quat = quat
 
-    if floor:
-        g = spec.worldbody.add_geom()
-        g.name = FLOOR_NAME
-        g.type = mujoco.mjtGeom.mjGEOM_PLANE
-        g.size = np.array([0.0, 0.0, 0.05])
-        g.contype, g.conaffinity = _FLOOR_CONTYPE, _FLOOR_CONAFFINITY
-        g.friction = np.array([mu, 0.005, 0.0001])
-        g.solref = np.array(solref)
-        g.solimp = np.array(ground_solimp)
-        g.condim = 3
 
-    # ---------------- options
+def _add_floor(spec: mujoco.MjSpec, ground: _Ground) -> None:
+    """The plane z = 0 (geom ``floor``)."""
+    g = spec.worldbody.add_geom()
+    g.name = FLOOR_NAME
+    g.type = mujoco.mjtGeom.mjGEOM_PLANE
+    g.size = np.array([0.0, 0.0, 0.05])
+    g.contype, g.conaffinity = _FLOOR_CONTYPE, _FLOOR_CONAFFINITY
+    ground.apply(g)
+    g.condim = 3
+
+
+def _set_options(spec: mujoco.MjSpec, robot: RobotModel, opts: _Options) -> None:
+    """Timestep, integrator, friction cone, Pinocchio's gravity; auto-reset off."""
     opt = spec.option
-    opt.timestep = timestep
-    opt.integrator = INTEGRATORS[integrator]
+    opt.timestep = opts.timestep
+    opt.integrator = INTEGRATORS[opts.integrator]
     opt.cone = (
-        mujoco.mjtCone.mjCONE_ELLIPTIC if cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+        mujoco.mjtCone.mjCONE_ELLIPTIC
+        if opts.cone == "elliptic"
+        else mujoco.mjtCone.mjCONE_PYRAMIDAL
     )
     opt.gravity = np.asarray(robot.model.gravity.linear, float)
     # a diverging simulation must show NaN (like the Pinocchio simulator), not silently
     # restart from qpos0 as MuJoCo's auto-reset would
     opt.disableflags = int(opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-
-    try:
-        m = spec.compile()
-    except ValueError as exc:
-        raise ModelError(
-            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
-        ) from exc
-
-    info = _make_info(m, robot, boxes, locked, timestep, integrator, mu, solref, dropped)
-    return m, info
 
 
 def _poly(old, first: float):
@@ -708,9 +586,7 @@ def _frame_in_body(
     # compare both forward kinematics at the reference posture
     m = spec.compile()
     d = mujoco.MjData(m)
-    from mptc.sim.mujoco_sim import _index_map, pin_to_mj_state
-
-    imap = _index_map(m, robot)
+    imap = index_map(m, robot)
     d.qpos[:], d.qvel[:] = pin_to_mj_state(imap, robot.q_reference, np.zeros(robot.nv), m.qpos0)
     mujoco.mj_kinematics(m, d)
     bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
@@ -726,11 +602,14 @@ def _frame_in_body(
 
 
 def _make_info(
-    m: mujoco.MjModel, robot: RobotModel, boxes, locked, timestep, integrator, mu, solref, dropped
+    m: mujoco.MjModel,
+    robot: RobotModel,
+    boxes: dict[str, tuple[float, ...]],
+    locked: dict[str, float],
+    opts: _Options,
+    dropped: list[str],
 ) -> MjBuildInfo:
-    from mptc.sim.mujoco_sim import _index_map
-
-    imap = _index_map(m, robot)
+    imap = index_map(m, robot)
     act_ids = np.array(
         [
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor_{n}")
@@ -756,10 +635,10 @@ def _make_info(
         sole_bodies={},
         sole_boxes=dict(boxes),
         locked_joints=dict(locked),
-        timestep=timestep,
-        integrator=integrator,
-        friction=mu,
-        ground_solref=tuple(solref),
+        timestep=opts.timestep,
+        integrator=opts.integrator,
+        friction=opts.ground.mu,
+        ground_solref=opts.ground.solref,
         mass_mujoco=float(m.body_mass[m.body_weldid != 0].sum()),
         mass_pinocchio=robot.mass,
         dropped_meshes=list(dropped),

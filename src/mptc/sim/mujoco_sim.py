@@ -3,26 +3,7 @@
 The plant is built by :func:`mptc.sim.mujoco_build.build_mjmodel` from the robot's own
 URDF/MJCF file; :class:`MujocoSimulator` speaks the controller's language only:
 
-State conventions (all conversion happens in :func:`pin_to_mj_state`, :func:`mj_to_pin_state`
-and :func:`mj_to_pin_acceleration`, on a joint index map built **by name**, :class:`MjIndexMap`)
-
-=====================  ================================  ====================================
-quantity               Pinocchio (controller, this API)  MuJoCo (inside)
-=====================  ================================  ====================================
-base position          q[0:3], world                     qpos[a:a+3], world (same)
-base orientation       q[3:7] = (x, y, z, w)             qpos[a+3:a+7] = (w, x, y, z)
-base linear velocity   v[0:3] = R^T pdot (base frame)    qvel[b:b+3] = pdot (world frame)
-base angular velocity  v[3:6] = omega, base frame        qvel[b+3:b+6] = omega, base frame
-joints                 order of ``robot.joint_names``    MuJoCo's order, matched by joint name
-=====================  ================================  ====================================
-
-So ``v_mj = X v_pin`` with ``X = blockdiag(R, I_3, I_n)``. Equal kinetic energy and power give
-``M_pin = X^T M_mj X`` and ``tau_pin = X^T tau_mj``; differentiating ``v_mj = X v_pin`` gives
-``qacc = X qdd_pin + Xdot v_pin`` with ``Xdot v_pin = [R (omega x v_lin); 0]``, hence
-``nle_pin = X^T (qfrc_bias + M_mj Xdot v_pin)`` and
-``qdd_pin[0:3] = R^T qacc[0:3] - omega x v_lin``. ``tests/test_mujoco.py`` checks all of this
-against ``pin.crba`` / ``pin.nonLinearEffects`` at random states, and the velocity convention
-against ``mj_integratePos``.
+State conventions: see :mod:`mptc.sim.mujoco_convert` (Pinocchio's everywhere in this API).
 
 Control: :meth:`MujocoSimulator.step` holds the actuated joint torques (``robot.joint_names``
 order, clamped by MuJoCo to +-effort limit) for one control period ``dt`` made of
@@ -33,231 +14,37 @@ at the start of the last MuJoCo step (with RK4: at its last stage), whereas :met
 is the acceleration at the state the controller saw, i.e. at the start of the *first* MuJoCo
 step of the period (what the Lyapunov monitor needs, as with the Pinocchio simulator).
 
-Perturbations: :meth:`add_torque_offset` (joint torque offset, a generalized force not clamped
-by the motor limits), :meth:`apply_wrench` (world-aligned wrench at a body-fixed point, through
-``xfrc_applied``), both persistent until cleared, and the windowed events of
-:mod:`mptc.sim.events` through :meth:`set_perturbations`.
+Perturbations: the windowed events of :mod:`mptc.sim.events` through :meth:`perturb`
+(TorqueOffset: n_act entries, as in every simulator), and the persistent
+:meth:`add_torque_offset` (joint torque offset) and :meth:`apply_wrench` (world-aligned wrench
+at a body-fixed point, through ``xfrc_applied``) until cleared. Torque offsets are generalized
+forces (``qfrc_applied``), not clamped by the motor limits.
+
+Implements :class:`mptc.sim.base.Simulator` and :class:`mptc.sim.base.ContactSimulator`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Iterable
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
-from mptc.errors import (
-    ConfigurationError,
-    ModelError,
-    UnknownFrameError,
-    check_finite_vector,
-)
+from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.model import RobotModel
-from mptc.sim.events import ExternalWrench, TorqueOffset, active
+from mptc.sim.base import StepClock
+from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
-
-
-# ---------------------------------------------------------------------------- conversion
-@dataclass(frozen=True)
-class MjIndexMap:
-    """Where each Pinocchio coordinate lives in MuJoCo's qpos / qvel (built by joint name)."""
-
-    floating_base: bool
-    nq: int  # Pinocchio sizes
-    nv: int
-    nq_mj: int  # MuJoCo sizes
-    nv_mj: int
-    free_qpos_adr: int  # qpos index of the free joint (7 entries), -1 without one
-    free_dof_adr: int  # dof index of the free joint (6 entries), -1 without one
-    root_body: int
-    qpos_adr: np.ndarray  # (n_act,) MuJoCo qpos index of robot.joint_names[i]
-    dof_adr: np.ndarray  # (n_act,) MuJoCo dof index of robot.joint_names[i]
-    pin_q_idx: np.ndarray  # (n_act,) Pinocchio q index of robot.joint_names[i]
-    pin_v_idx: np.ndarray  # (n_act,) Pinocchio v index of robot.joint_names[i]
-
-    @property
-    def v_perm(self) -> np.ndarray:
-        """MuJoCo dof index of every Pinocchio velocity coordinate (base first)."""
-        out = np.empty(self.nv, dtype=int)
-        if self.floating_base:
-            out[:6] = self.free_dof_adr + np.arange(6)
-        out[self.pin_v_idx] = self.dof_adr
-        return out
-
-
-def _index_map(m: mujoco.MjModel, robot: RobotModel) -> MjIndexMap:
-    """Build the map by name; raises ModelError when a joint is missing or of the wrong type."""
-    free_q = free_v = -1
-    root_body = 1 if m.nbody > 1 else 0
-    if robot.floating_base:
-        free = [j for j in range(m.njnt) if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
-        if len(free) != 1:
-            raise ModelError(
-                f"{robot.name}: the MuJoCo model has {len(free)} free joints, expected 1"
-            )
-        free_q, free_v = int(m.jnt_qposadr[free[0]]), int(m.jnt_dofadr[free[0]])
-        root_body = int(m.jnt_bodyid[free[0]])
-    qadr, vadr = [], []
-    for n in robot.joint_names:
-        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
-        if j < 0:
-            raise ModelError(f"{robot.name}: joint {n!r} is not in the MuJoCo model")
-        if int(m.jnt_type[j]) not in (
-            int(mujoco.mjtJoint.mjJNT_HINGE),
-            int(mujoco.mjtJoint.mjJNT_SLIDE),
-        ):
-            raise ModelError(f"{robot.name}: MuJoCo joint {n!r} is not a hinge or slide joint")
-        qadr.append(int(m.jnt_qposadr[j]))
-        vadr.append(int(m.jnt_dofadr[j]))
-    pq, pv = robot.joint_indices(robot.joint_names)
-    n_mapped = (6 if robot.floating_base else 0) + len(vadr)
-    if n_mapped != m.nv:
-        raise ModelError(
-            f"{robot.name}: the MuJoCo model has nv={m.nv} but the Pinocchio model maps only "
-            f"{n_mapped} (nv={robot.nv}); joints must match one to one"
-        )
-    return MjIndexMap(
-        robot.floating_base,
-        robot.nq,
-        robot.nv,
-        m.nq,
-        m.nv,
-        free_q,
-        free_v,
-        root_body,
-        np.array(qadr, dtype=int),
-        np.array(vadr, dtype=int),
-        np.asarray(pq, dtype=int),
-        np.asarray(pv, dtype=int),
-    )
-
-
-def quat_xyzw_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    """Rotation matrix of a unit quaternion given as (x, y, z, w) (Pinocchio order)."""
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    return np.array(
-        [
-            [1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
-            [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
-            [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)],
-        ]
-    )
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-def pin_to_mj_state(
-    imap: MjIndexMap, q: np.ndarray, v: np.ndarray, qpos_template: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """(qpos, qvel) of MuJoCo from Pinocchio (q, v) (see the module table).
-
-    MuJoCo coordinates that Pinocchio does not have (none for models built by
-    :func:`build_mjmodel`) are taken from ``qpos_template`` (zero velocity).
-    """
-    qpos = np.zeros(imap.nq_mj) if qpos_template is None else np.array(qpos_template, dtype=float)
-    qvel = np.zeros(imap.nv_mj)
-    if imap.floating_base:
-        a, b = imap.free_qpos_adr, imap.free_dof_adr
-        qpos[a : a + 3] = q[0:3]
-        qpos[a + 3] = q[6]  # w
-        qpos[a + 4 : a + 7] = q[3:6]  # x, y, z
-        quat = qpos[a + 3 : a + 7].copy()
-        quat /= math.sqrt(float(quat @ quat))
-        lin = np.empty(3)
-        mujoco.mju_rotVecQuat(lin, np.ascontiguousarray(v[0:3], dtype=float), quat)  # R v_lin
-        qvel[b : b + 3] = lin
-        qvel[b + 3 : b + 6] = v[3:6]
-    qpos[imap.qpos_adr] = q[imap.pin_q_idx]
-    qvel[imap.dof_adr] = v[imap.pin_v_idx]
-    return qpos, qvel
-
-
-def _conj_unit(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Conjugate of the normalized quaternion (w, x, y, z): the inverse rotation."""
-    w, x, y, z = quat_wxyz.tolist()
-    s = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    return np.array((w * s, -x * s, -y * s, -z * s))
-
-
-def mj_to_pin_state(
-    imap: MjIndexMap, qpos: np.ndarray, qvel: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio (q, v) from MuJoCo (qpos, qvel) (inverse of :func:`pin_to_mj_state`)."""
-    q = np.empty(imap.nq)
-    v = np.empty(imap.nv)
-    if imap.floating_base:
-        a, b = imap.free_qpos_adr, imap.free_dof_adr
-        q[0:3] = qpos[a : a + 3]
-        q[3:6] = qpos[a + 4 : a + 7]  # x, y, z
-        q[6] = qpos[a + 3]  # w
-        lin = np.empty(3)
-        mujoco.mju_rotVecQuat(
-            lin, qvel[b : b + 3].copy(), _conj_unit(qpos[a + 3 : a + 7])
-        )  # R^T pdot
-        v[0:3] = lin
-        v[3:6] = qvel[b + 3 : b + 6]
-    q[imap.pin_q_idx] = qpos[imap.qpos_adr]
-    v[imap.pin_v_idx] = qvel[imap.dof_adr]
-    return q, v
-
-
-def mj_to_pin_acceleration(
-    imap: MjIndexMap, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray
-) -> np.ndarray:
-    """Pinocchio qdd from MuJoCo qacc at (qpos, qvel): qdd = X^-1 (qacc - Xdot v), i.e.
-    base linear part R^T qacc[0:3] - omega x v_lin (module doc)."""
-    a = np.empty(imap.nv)
-    if imap.floating_base:
-        qa, b = imap.free_qpos_adr, imap.free_dof_adr
-        conj = _conj_unit(qpos[qa + 3 : qa + 7])
-        vl = np.empty(3)
-        mujoco.mju_rotVecQuat(vl, qvel[b : b + 3].copy(), conj)
-        al = np.empty(3)
-        mujoco.mju_rotVecQuat(al, qacc[b : b + 3].copy(), conj)
-        w0, w1, w2 = qvel[b + 3 : b + 6].tolist()
-        v0, v1, v2 = vl.tolist()
-        a[0] = al[0] - (w1 * v2 - w2 * v1)
-        a[1] = al[1] - (w2 * v0 - w0 * v2)
-        a[2] = al[2] - (w0 * v1 - w1 * v0)
-        a[3:6] = qacc[b + 3 : b + 6]
-    a[imap.pin_v_idx] = qacc[imap.dof_adr]
-    return a
-
-
-def velocity_transform(
-    imap: MjIndexMap, q: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(X, Xdot v) with v_mj = X v_pin (MuJoCo dof order rows, Pinocchio order columns)."""
-    X = np.zeros((imap.nv_mj, imap.nv))
-    xdv = np.zeros(imap.nv_mj)
-    if imap.floating_base:
-        b = imap.free_dof_adr
-        R = quat_xyzw_to_matrix(*q[3:7])
-        X[b : b + 3, 0:3] = R
-        X[b + 3 : b + 6, 3:6] = np.eye(3)
-        xdv[b : b + 3] = R @ _cross(v[3:6], v[0:3])
-    X[imap.dof_adr, imap.pin_v_idx] = 1.0
-    return X, xdv
-
-
-def pin_dynamics_from_mj(
-    m: mujoco.MjModel, d: mujoco.MjData, imap: MjIndexMap, q: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """MuJoCo's mass matrix and bias forces at Pinocchio (q, v), in Pinocchio's convention:
-    ``M_pin = X^T M_mj X``, ``nle_pin = X^T (qfrc_bias + M_mj Xdot v)`` (module doc)."""
-    d.qpos[:], d.qvel[:] = pin_to_mj_state(imap, q, v, m.qpos0)
-    mujoco.mj_forward(m, d)
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
-    X, xdv = velocity_transform(imap, q, v)
-    return X.T @ M @ X, X.T @ (d.qfrc_bias + M @ xdv)
+from mptc.sim.mujoco_convert import (
+    cross3,
+    index_map,
+    mj_to_pin_acceleration,
+    mj_to_pin_state,
+    pin_to_mj_state,
+    velocity_transform,
+)
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -316,7 +103,7 @@ class MujocoSimulator:
         self.model: mujoco.MjModel = model
         self.info: MjBuildInfo = info
         self.data = mujoco.MjData(model)
-        self.imap = _index_map(model, robot)
+        self.imap = index_map(model, robot)
         self.n_act = robot.n_act
         self._act = np.asarray(info.actuator_ids, dtype=int)
         self._act_is_range = bool(np.array_equal(self._act, np.arange(model.nu)))
@@ -332,12 +119,19 @@ class MujocoSimulator:
         self._geom_body_name = [
             mj_body_name(model, model.geom_bodyid[g]) for g in range(model.ngeom)
         ]
+        self.sole_body_names = frozenset(mj_body_name(model, b) for b in info.sole_bodies.values())
+        """Names of the MuJoCo bodies carrying the sole boxes."""
         # persistent perturbations set by the user
         self._tau_offset = np.zeros(self.n_act)
         self._wrenches: dict[tuple[int, tuple[float, ...]], tuple[np.ndarray, np.ndarray]] = {}
         self._anchors: dict[str, tuple[int, tuple[np.ndarray, np.ndarray]]] = {}
-        # windowed perturbations (mptc.sim.events)
+        # windowed perturbations (mptc.sim.events): see perturb()
         self.perturbations: list[TorqueOffset | ExternalWrench] = []
+        self._offsets: list[TorqueOffset] = []
+        self._windowed_wrenches: list[ExternalWrench] = []
+        self._clock = StepClock(self.dt)
+        self._scratch: mujoco.MjData | None = None  # for applied_torque()
+        self._xfrc0: np.ndarray | None = None  # xfrc_applied at the start of the last step
         self._qdd: np.ndarray | None = np.zeros(robot.nv)
         self._acc_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.reset(robot.q_reference, np.zeros(robot.nv))
@@ -345,8 +139,9 @@ class MujocoSimulator:
     # ------------------------------------------------------------------ state
     @property
     def time(self) -> float:
-        """Simulated time [s]."""
-        return float(self.data.time)
+        """Simulated time [s], counted in control periods (:class:`~mptc.sim.base.StepClock`;
+        ``data.time`` sums MuJoCo timesteps and drifts from it by round-off)."""
+        return self._clock.time
 
     def reset(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
         """Set the state from Pinocchio (q, v) at time ``t`` [s]; controls set to zero.
@@ -357,6 +152,8 @@ class MujocoSimulator:
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:] = pin_to_mj_state(self.imap, q, v, m.qpos0)
         d.time = float(t)
+        self._clock.reset(float(t))
+        self._xfrc0 = None
         self._xfrc_dirty = False  # mj_resetData zeroed xfrc_applied
         self.diverged_at = None
         mujoco.mj_forward(m, d)
@@ -377,20 +174,18 @@ class MujocoSimulator:
         return self._qdd.copy()
 
     # ------------------------------------------------------------------ perturbations
-    def set_perturbations(self, events: list[TorqueOffset | ExternalWrench]) -> None:
-        """Windowed perturbations (active on [start, end) of simulated time), as the Pinocchio
-        simulator: TorqueOffset (n_act) on the actuated joints, ExternalWrench at a frame."""
-        for e in events:
+    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
+        """Apply these windowed events from now on, each over [start, end) of :attr:`time`:
+        TorqueOffset (n_act, ``robot.joint_names`` order) as a generalized force,
+        ExternalWrench in world axes at the origin of a body or frame. Replaces the previous
+        list. Raises ConfigurationError (wrong size) or UnknownFrameError."""
+        checked = check_perturbations(events, self.n_act, "MujocoSimulator.perturb")
+        for e in checked:
             if isinstance(e, ExternalWrench):
                 self._anchor(e.frame)
-                check_finite_vector("wrench", e.wrench, 6, f"perturbation {e.name!r}")
-            elif isinstance(e, TorqueOffset):
-                check_finite_vector("tau", e.tau, self.n_act, f"perturbation {e.name!r}")
-            else:
-                raise ConfigurationError(
-                    f"perturbation {e!r} is neither a TorqueOffset nor an ExternalWrench"
-                )
-        self.perturbations = list(events)
+        self.perturbations = checked
+        self._offsets = [e for e in checked if isinstance(e, TorqueOffset)]
+        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench)]
 
     def add_torque_offset(self, tau: np.ndarray) -> None:
         """Add a joint torque offset tau_int [Nm] (n_act, ``robot.joint_names`` order), applied
@@ -473,7 +268,7 @@ class MujocoSimulator:
     def _set_wrenches(self, t: float) -> None:
         """Fill xfrc_applied (world force and torque at each body's centre of mass)."""
         d = self.data
-        windowed = [e for e in self.perturbations if isinstance(e, ExternalWrench) and active(e, t)]
+        windowed = [e for e in self._windowed_wrenches if active(e, t)]
         if not self._wrenches and not windowed:
             if self._xfrc_dirty:
                 d.xfrc_applied[:] = 0.0
@@ -490,7 +285,7 @@ class MujocoSimulator:
             p_world = d.xpos[body] + R @ local
             f = w[:3]
             d.xfrc_applied[body, :3] += f
-            d.xfrc_applied[body, 3:] += w[3:] + _cross(p_world - d.xipos[body], f)
+            d.xfrc_applied[body, 3:] += w[3:] + cross3(p_world - d.xipos[body], f)
         self._xfrc_dirty = True
 
     _xfrc_dirty = False
@@ -513,16 +308,16 @@ class MujocoSimulator:
             d.ctrl[:] = tau
         else:
             d.ctrl[self._act] = tau
-        t = float(d.time)
+        t = self._clock.time
         offset = self._tau_offset
-        windowed = [
-            e.tau for e in self.perturbations if isinstance(e, TorqueOffset) and active(e, t)
-        ]
-        if windowed:
-            offset = offset + np.sum(windowed, axis=0)
+        if self._offsets:
+            windowed = [e.tau for e in self._offsets if active(e, t)]
+            if windowed:
+                offset = offset + np.sum(windowed, axis=0)
         d.qfrc_applied[imap.dof_adr] = offset
-        if self._wrenches or self.perturbations or self._xfrc_dirty:
+        if self._wrenches or self._windowed_wrenches or self._xfrc_dirty:
             self._set_wrenches(t)
+        self._xfrc0 = d.xfrc_applied.copy() if self._xfrc_dirty else None
         qpos0 = d.qpos.copy()
         qvel0 = d.qvel.copy()
         if self._rk4:
@@ -535,10 +330,11 @@ class MujocoSimulator:
             qacc0 = d.qacc.copy()
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
-        for _ in range(self.n_substeps - 1):
+        for j in range(1, self.n_substeps):
             if self._xfrc_dirty:
-                self._set_wrenches(float(d.time))
+                self._set_wrenches(t + j * (self.dt / self.n_substeps))
             mujoco.mj_step(m, d)
+        self._clock.tick()
         if self.diverged_at is None and not (
             math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel.sum()))
         ):
@@ -549,10 +345,31 @@ class MujocoSimulator:
     The state and :meth:`acceleration` are then NaN, as with the Pinocchio simulator."""
 
     def applied_torque(self) -> np.ndarray:
-        """Joint torques [Nm] that acted in the last MuJoCo step (after the motor clamp), plus
-        the torque offsets, in ``robot.joint_names`` order."""
-        d = self.data
-        return d.actuator_force[self._act] + d.qfrc_applied[self.imap.dof_adr]
+        """Generalized torque (nv, Pinocchio convention) [N, Nm] at the start of the last step:
+        motor torques (after MuJoCo's clamp to the effort limits) + torque offsets + J^T w of
+        the applied wrenches + MuJoCo's passive joint forces (``joint_damping``); not the
+        contact, joint-limit and friction-loss constraint forces. ``tau_pin = X^T tau_mj``
+        (:mod:`mptc.sim.mujoco_convert`). Computed on demand (one mj_forward on scratch data).
+        """
+        m = self.model
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(m)
+        s, d = self._scratch, self.data
+        if self._acc_state is None:  # after reset: the current state, zero control
+            qpos, qvel = d.qpos, d.qvel
+            s.ctrl[:] = 0.0
+            s.qfrc_applied[:] = 0.0
+            s.xfrc_applied[:] = 0.0
+        else:
+            qpos, qvel, _ = self._acc_state
+            s.ctrl[:] = d.ctrl
+            s.qfrc_applied[:] = d.qfrc_applied
+            s.xfrc_applied[:] = 0.0 if self._xfrc0 is None else self._xfrc0
+        s.qpos[:], s.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, s)
+        q, v = mj_to_pin_state(self.imap, qpos, qvel)
+        X, _ = velocity_transform(self.imap, q, v)
+        return X.T @ (s.qfrc_smooth + s.qfrc_bias)
 
     # ------------------------------------------------------------------ contacts
     def contact_wrenches(self, frames: list[str] | None = None) -> dict[str, np.ndarray]:
@@ -634,20 +451,5 @@ class MujocoSimulator:
                 out.add(names[a])
         return out
 
-    # ------------------------------------------------------------------ checks
-    def pinocchio_dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """MuJoCo's (M, nle) at (q, v) in Pinocchio's convention, on a scratch MjData."""
-        return pin_dynamics_from_mj(self.model, mujoco.MjData(self.model), self.imap, q, v)
 
-
-__all__ = [
-    "MujocoSimulator",
-    "MjIndexMap",
-    "pin_to_mj_state",
-    "mj_to_pin_state",
-    "mj_to_pin_acceleration",
-    "velocity_transform",
-    "pin_dynamics_from_mj",
-    "quat_xyzw_to_matrix",
-    "FREE_JOINT_NAME",
-]
+__all__ = ["MujocoSimulator", "FREE_JOINT_NAME"]

@@ -6,31 +6,38 @@ tau_f = -viscous * v - coulomb * tanh(v / 0.01) to the commanded torque.
 
 Integrators (step ``dt`` [s]):
 
-* ``"rk4"`` (default) -- classic 4th-order Runge-Kutta of the closed loop, the controller
-  evaluated at every stage, as in the paper's "forward integration of (3) that used the
-  computed controller torques as input": continuous-time control, integration error O(dt^4).
+* ``"rk4"`` (default) -- classic 4th-order Runge-Kutta. With ``controller`` set (a
+  :data:`~mptc.sim.base.TorqueFn` (q, v, t) -> tau_act, which :func:`mptc.run.simulate` sets to
+  the run's controller) the controller is re-evaluated at the three later stages, as in the
+  paper's "forward integration of (3) that used the computed controller torques as input":
+  continuous-time control, integration error O(dt^4); the ``tau_act`` given to :meth:`step`
+  is the first stage's. Without a controller ``tau_act`` is held over the step (zero-order
+  hold).
 * ``"semi_implicit_euler"`` -- v += dt qdd, q = integrate(q, dt v): a sampled controller with
-  zero-order hold at 1/dt, like a real control loop.
+  zero-order hold at 1/dt, like a real control loop (``controller`` is not used).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Iterable
 
 import numpy as np
 import pinocchio as pin
 
-from mptc.errors import ConfigurationError
+from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
-from mptc.sim.events import ExternalWrench, TorqueOffset, active
+from mptc.sim.base import StepClock, TorqueFn
+from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
 
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
-TorqueFn = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
-
 
 class PinocchioSimulator:
-    """Integrates M qdd + C v + tau_g = tau_cmd + tau_int + tau_friction + J^T w_ext."""
+    """Integrates M qdd + C v + tau_g = tau_cmd + tau_int + tau_friction + J^T w_ext.
+
+    Implements :class:`~mptc.sim.base.Simulator` and :class:`~mptc.sim.base.StageController`.
+    ``applied_torque()`` is that whole right-hand side at the start of the last step.
+    """
 
     def __init__(
         self,
@@ -39,6 +46,7 @@ class PinocchioSimulator:
         integrator: str = "rk4",
         viscous_friction: float = 0.0,
         coulomb_friction: float = 0.0,
+        controller: TorqueFn | None = None,
     ) -> None:
         if plant.floating_base:
             raise ConfigurationError(
@@ -54,57 +62,112 @@ class PinocchioSimulator:
         self.integrator = integrator
         self.viscous = float(viscous_friction)
         self.coulomb = float(coulomb_friction)
-        self.perturbations: list[TorqueOffset | ExternalWrench] = []
+        self.controller = controller
+        # windowed perturbations: (event, generalized force of a TorqueOffset (nv) or None)
+        self._perturbations: list[tuple[TorqueOffset | ExternalWrench, np.ndarray | None]] = []
         self._frame_ids: dict[str, int] = {}
+        self._clock = StepClock(self.dt)
+        self.reset(plant.q_reference, np.zeros(plant.nv))
 
-    def set_perturbations(self, events: list[TorqueOffset | ExternalWrench]) -> None:
-        for e in events:
+    # ------------------------------------------------------------------ Simulator
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._clock.time
+
+    def reset(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+        """Set the state (q: nq, v: nv) at time ``t`` [s]; acceleration() is then the one at
+        zero control."""
+        q, v = self.plant.check_state(q, v)
+        self._q, self._v = q.copy(), v.copy()
+        self._clock.reset(t)
+        self._tau = self.disturbance(self._q, self._v, self.time)
+        self._qdd = self._aba(self._q, self._v, self._tau)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) now (arrays that later steps replace, never modify)."""
+        return self._q, self._v
+
+    def acceleration(self) -> np.ndarray:
+        """qdd [rad/s^2] at the start state of the last step (its first RK stage)."""
+        return self._qdd
+
+    def applied_torque(self) -> np.ndarray:
+        """tau_act + tau_int + tau_friction + J^T w_ext (nv) [Nm] at the start of the last step."""
+        return self._tau
+
+    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
+        """Apply these windowed events from now on (TorqueOffset: n_act entries)."""
+        checked = check_perturbations(events, self.plant.n_act, "PinocchioSimulator.perturb")
+        out: list[tuple[TorqueOffset | ExternalWrench, np.ndarray | None]] = []
+        for e in checked:
             if isinstance(e, ExternalWrench):
                 self._frame_ids[e.frame] = self.plant.frame_id(e.frame)
-        self.perturbations = list(events)
-
-    def disturbance(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        """tau_int + joint friction + J^T w_ext at (q, v, t) (generalized forces)."""
-        m, d = self.plant.model, self.plant.data
-        tau = -self.viscous * v - self.coulomb * np.tanh(v / 0.01)
-        for e in self.perturbations:
-            if not active(e, t):
-                continue
-            if isinstance(e, TorqueOffset):
-                tau = tau + e.tau
+                out.append((e, None))
             else:
-                fid = self._frame_ids[e.frame]
-                pin.computeJointJacobians(m, d, q)
-                pin.updateFramePlacements(m, d)
-                J = pin.getFrameJacobian(m, d, fid, LWA)
-                tau = tau + J.T @ e.wrench
-        return tau
+                tau = np.zeros(self.plant.nv)
+                tau[self.plant.n_base :] = e.tau
+                out.append((e, tau))
+        self._perturbations = out
 
-    def acceleration(self, q: np.ndarray, v: np.ndarray, tau_total: np.ndarray) -> np.ndarray:
-        return pin.aba(self.plant.model, self.plant.data, q, v, tau_total).copy()
-
-    def step(
-        self, q: np.ndarray, v: np.ndarray, t: float, tau0: np.ndarray, torque: TorqueFn
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance one step from (q, v, t). ``tau0`` is the commanded torque at (q, v, t),
-        ``torque(q, v, t)`` the controller for later RK stages. Returns (q+, v+, qdd0)."""
+    def step(self, tau_act: np.ndarray) -> None:
+        """Advance ``dt`` from the current state; ``tau_act`` [Nm] (n_act) is the torque at the
+        start (and over the whole step without ``controller``, or with semi-implicit Euler)."""
         dt, m = self.dt, self.plant.model
-        a0 = self.acceleration(q, v, tau0 + self.disturbance(q, v, t))
+        q, v, t = self._q, self._v, self.time
+        tau0 = self._generalized(tau_act)
+        self._tau = tau0 + self.disturbance(q, v, t)
+        a0 = self._qdd = self._aba(q, v, self._tau)
         if self.integrator == "semi_implicit_euler":
             v1 = v + dt * a0
-            return pin.integrate(m, q, dt * v1), v1, a0
+            self._q, self._v = pin.integrate(m, q, dt * v1), v1
+            self._clock.tick()
+            return
+        ctrl = self.controller
 
-        def f(dq_v: tuple[np.ndarray, np.ndarray], tt: float) -> tuple[np.ndarray, np.ndarray]:
-            qq, vv = dq_v
-            return vv, self.acceleration(qq, vv, torque(qq, vv, tt) + self.disturbance(qq, vv, tt))
+        def f(qq: np.ndarray, vv: np.ndarray, tt: float) -> tuple[np.ndarray, np.ndarray]:
+            tau = tau0 if ctrl is None else self._generalized(ctrl(qq, vv, tt))
+            return vv, self._aba(qq, vv, tau + self.disturbance(qq, vv, tt))
 
         k1 = (v, a0)
         q2 = pin.integrate(m, q, 0.5 * dt * k1[0])
-        k2 = f((q2, v + 0.5 * dt * k1[1]), t + 0.5 * dt)
+        k2 = f(q2, v + 0.5 * dt * k1[1], t + 0.5 * dt)
         q3 = pin.integrate(m, q, 0.5 * dt * k2[0])
-        k3 = f((q3, v + 0.5 * dt * k2[1]), t + 0.5 * dt)
+        k3 = f(q3, v + 0.5 * dt * k2[1], t + 0.5 * dt)
         q4 = pin.integrate(m, q, dt * k3[0])
-        k4 = f((q4, v + dt * k3[1]), t + dt)
+        k4 = f(q4, v + dt * k3[1], t + dt)
         dq = (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]) / 6.0
         dv = (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]) / 6.0
-        return pin.integrate(m, q, dt * dq), v + dt * dv, a0
+        self._q, self._v = pin.integrate(m, q, dt * dq), v + dt * dv
+        self._clock.tick()
+
+    # ------------------------------------------------------------------ dynamics
+    def disturbance(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """tau_int + joint friction + J^T w_ext at (q, v, t) (generalized forces, nv)."""
+        m, d = self.plant.model, self.plant.data
+        tau = -self.viscous * v - self.coulomb * np.tanh(v / 0.01)
+        for e, offset in self._perturbations:
+            if not active(e, t):
+                continue
+            if offset is not None:
+                tau = tau + offset
+            else:
+                assert isinstance(e, ExternalWrench)
+                pin.computeJointJacobians(m, d, q)
+                pin.updateFramePlacements(m, d)
+                J = pin.getFrameJacobian(m, d, self._frame_ids[e.frame], LWA)
+                tau = tau + J.T @ e.wrench
+        return tau
+
+    def _generalized(self, tau_act: np.ndarray) -> np.ndarray:
+        """Actuated joint torques (n_act) as generalized forces (nv; no base rows here)."""
+        tau = np.asarray(tau_act, dtype=float)
+        if tau.shape != (self.plant.n_act,):
+            raise StateError(
+                f"PinocchioSimulator.step: tau_act must have n_act = {self.plant.n_act} entries, "
+                f"got shape {tau.shape}"
+            )
+        return tau
+
+    def _aba(self, q: np.ndarray, v: np.ndarray, tau_total: np.ndarray) -> np.ndarray:
+        return pin.aba(self.plant.model, self.plant.data, q, v, tau_total).copy()

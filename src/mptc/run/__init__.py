@@ -1,0 +1,18 @@
+"""Closed-loop runs: one loop over any :class:`~mptc.sim.base.Simulator`.
+
+* :mod:`~mptc.run.loop` -- :func:`simulate`: events, controller tick, simulator step, record.
+* :mod:`~mptc.run.recorders` -- what is logged per tick (state and Lyapunov analysis for every
+  run; joint torques and references, contacts, walking for the runs that have them).
+* :mod:`~mptc.run.metrics` -- metrics of a log (``metrics.json``).
+* :mod:`~mptc.run.push` -- push-test sweeps.
+* :mod:`~mptc.run.outputs` -- :class:`RunResult`, files (metrics.json, log.npz, plots),
+  video / viewer.
+* :mod:`~mptc.run.api` -- :func:`run`: a scenario by name or file, with its twin runs.
+"""
+
+from mptc.run.api import run
+from mptc.run.loop import FrameCallback, simulate
+from mptc.run.outputs import RunResult, write
+from mptc.run.recorders import Log
+
+__all__ = ["run", "simulate", "RunResult", "write", "Log", "FrameCallback"]

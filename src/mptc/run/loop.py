@@ -1,0 +1,137 @@
+"""The closed loop: one function for every simulator (:class:`mptc.sim.base.Simulator`).
+
+Per tick k (t = k dt), from the simulator's state (q, v):
+
+    instantaneous events due   VelocityJump -> sim.reset(q, v + delta, t); ReferenceChange
+    res = controller.compute(q, v, t)                 timed: ``tick_us``
+    sim.step(tau_j)                                   windowed events act inside (sim.perturb)
+    qdd = sim.acceleration()                          of the step, at (q, v)
+    every ``log_every`` ticks: each recorder writes one row (:mod:`mptc.run.recorders`)
+
+Ticks k = 0 .. round(duration / dt). The run stops early, and says when, if the controller or
+the simulator raises a SolverError / StateError or qdd is not finite (``diverged_at_s``), or
+when a floating base falls below ``scenario.fall_height``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from mptc.errors import SolverError, StateError
+from mptc.run.recorders import Log, joint_torques, new_log, recorders_for, task_leaves
+from mptc.sim.base import StageController
+from mptc.sim.events import ReferenceChange, VelocityJump
+
+#: ``on_tick(t, q, v, overlay)``: called after every logged tick (videos, viewers); overlay
+#: holds a few numbers of the tick to show (e.g. V, or the CoM error).
+FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
+
+
+def simulate(
+    built: Any,
+    progress: bool = True,
+    label: str = "",
+    on_tick: FrameCallback | None = None,
+) -> Log:
+    """Closed-loop simulation of a built scenario (:func:`mptc.scenarios.loader.build`);
+    returns the log (one row per logged tick, plus ``wall_time_s`` and ``diverged_at_s``)."""
+    sc, model, ctrl, sim, sched = (
+        built.scenario,
+        built.model,
+        built.controller,
+        built.simulator,
+        built.schedule,
+    )
+    dt = sim.dt
+    n_steps = int(round(sc.duration / dt))
+    every = sc.log_every
+    recorders = recorders_for(built)
+    log = new_log(n_steps // every + 1, recorders)
+    overlay = next(r for r in reversed(recorders) if r.overlay(log, 0) is not None).overlay
+    # tasks by name for reference changes: the tasks merged (FC-PTC) ones are made of first
+    by_name = {leaf.name: leaf for e in built.stack.entries for leaf in task_leaves(e.task)}
+    for e in built.stack.entries:
+        by_name.setdefault(e.task.name, e.task)
+    fall_height = sc.fall_height if model.floating_base else -math.inf
+    tick_us = log["tick_us"]
+
+    def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        return joint_torques(ctrl.compute(q, v, t), model)
+
+    staged = isinstance(sim, StageController)
+    if staged:
+        saved, sim.controller = sim.controller, controller  # type: ignore[union-attr]
+    sim.perturb(sched.perturbations())
+    sim.reset(built.q0, built.v0)
+    bar = tqdm(
+        total=n_steps + 1,
+        desc=label or sc.name,
+        unit="tick",
+        delay=1.0,
+        disable=not progress,
+        leave=False,
+    )
+    row = 0
+    diverged_at: float | None = None
+    wall0 = time.perf_counter()
+    try:
+        for i in range(n_steps + 1):
+            t = i * dt
+            q, v = sim.state()
+            for ev in sched.due(t, dt):
+                if isinstance(ev, VelocityJump):
+                    v = v.copy()
+                    v[ev.v_idx] += ev.delta
+                    sim.reset(q, v, t)
+                    q, v = sim.state()
+                elif isinstance(ev, ReferenceChange):
+                    by_name[ev.task].set_reference(ev.reference)
+            logged = i % every == 0
+            if not logged and i == n_steps:
+                break  # the last tick is not logged: nothing left to compute
+            t0 = time.perf_counter()
+            try:
+                res = ctrl.compute(q, v, t)
+                tick = (time.perf_counter() - t0) * 1e6
+                sim.step(joint_torques(res, model))
+            except (SolverError, StateError):
+                diverged_at = t  # an honest outcome of the run: reported, not hidden
+                break
+            qdd = sim.acceleration()
+            if not math.isfinite(float(qdd.sum())):
+                diverged_at = t
+                break
+            if logged:
+                for r in recorders:
+                    r.record(log, row, t, q, v, qdd, res)
+                tick_us[row] = tick
+                if on_tick is not None:
+                    on_tick(t, q, v, overlay(log, row))
+                row += 1
+            bar.update(1)
+            if q[2] < fall_height:  # fallen: nothing more to learn from this run
+                break
+    finally:
+        bar.close()
+        if staged:
+            sim.controller = saved  # type: ignore[union-attr]
+    wall = time.perf_counter() - wall0
+    for k in list(log):
+        log[k] = log[k][:row]
+    log["wall_time_s"] = np.array(wall)
+    log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
+    if diverged_at is not None:
+        tqdm.write(
+            f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
+            f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then"
+        )
+    return log
+
+
+__all__ = ["simulate", "FrameCallback", "Log"]

@@ -1,0 +1,82 @@
+"""Metrics of one run from its log: :func:`mptc.metrics.compute_metrics` for every run, plus
+:func:`floating_metrics` when the log has contacts (the keys of ``metrics.json`` are a
+contract, see :mod:`mptc.metrics` and :func:`floating_metrics`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mptc.metrics import compute_metrics
+from mptc.run.recorders import Log
+
+
+def run_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
+    """All metrics of one run; ``twins``: event name -> log of the run without that event."""
+    m = compute_metrics(built, log, twins)
+    if "wrench_meas" in log:  # a run of a contact simulator (ContactRecorder)
+        m.update(floating_metrics(built, log))
+    return m
+
+
+def floating_metrics(built: Any, log: Log) -> dict:
+    """Metrics of a run with contacts: ``fell`` (base below ``fall_height``, a body other than
+    the soles on the floor, or diverged), ``max_com_error_m``, ``max_foot_slip_m`` (of active
+    contacts, xy), ``contact_force_sum_over_weight``, ``qp_failures``, ``max_abs_torque_nm``,
+    ``simulated_s``; walking runs add ``steps_planned``, ``steps_completed`` (touch-down + 0.1
+    s, unfallen), ``distance_m``, ``max_foot_position_error_m``, ``max_dcm_error_m``."""
+    model, sc = built.model, built.scenario
+    t = log["t"]
+    weight = model.mass * 9.81
+    fz = log["wrench_meas"][:, :, 2].sum(axis=1)
+    slip = 0.0
+    if len(t):
+        p0 = log["contact_pos"][0]
+        act = log["activation"] >= 1.0
+        d = np.linalg.norm((log["contact_pos"] - p0)[:, :, :2], axis=2)
+        slip = float(d[act].max()) if act.any() else 0.0
+    fell = bool(
+        len(t) == 0
+        or (log["base_height"] < sc.fall_height).any()
+        or log["other_contact"].any()
+        or np.isfinite(log["diverged_at_s"])
+    )
+    com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
+    out = {}
+    if built.walk is not None and len(t):
+        walk = built.walk
+        t_end = float(t[-1])
+        touches = [e.t for e in walk.schedule.contact_events() if e.kind == "touch"]
+        # a step counts once its foot has touched down (and carried load for 0.1 s) unfallen
+        done = (
+            [tt for tt in touches if tt + 0.1 <= t_end]
+            if not fell
+            else [tt for tt in touches if tt + 0.1 <= t_end - 0.5]
+        )
+        ferr = np.linalg.norm(log["foot_pos"] - log["foot_ref"], axis=2)
+        act = log["activation"] >= 1.0
+        slip = float(
+            np.linalg.norm((log["foot_pos"] - log["foot_ref"])[:, :, :2], axis=2)[act].max()
+        )
+        out = {
+            "steps_planned": len(touches),
+            "steps_completed": len(done),
+            "distance_m": float(np.linalg.norm(log["com"][-1, :2] - log["com"][0, :2])),
+            "max_foot_position_error_m": float(ferr.max()),
+            "max_dcm_error_m": float(np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1).max()),
+        }
+        com_err = np.linalg.norm(log["com"] - np.array([walk.plan.com(x)[0] for x in t]), axis=1)
+    return out | {
+        "fell": fell,
+        "fall_height_m": sc.fall_height,
+        "max_com_error_m": float(com_err.max()) if len(t) else None,
+        "max_foot_slip_m": slip,
+        "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
+        "qp_failures": int((log["qp_ok"] == 0).sum()),
+        "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
+        "simulated_s": float(t[-1]) if len(t) else 0.0,
+    }
+
+
+__all__ = ["run_metrics", "floating_metrics"]

@@ -1,0 +1,87 @@
+"""Push-test sweeps (``push_test`` of a scenario): the largest impulse the robot survives."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mptc.run.loop import simulate
+from mptc.run.metrics import run_metrics
+from mptc.run.outputs import RunResult, write
+from mptc.run.recorders import Log
+from mptc.scenarios import loader
+from mptc.scenarios.schema import Scenario
+from mptc.sim.events import ExternalWrench
+
+
+def push_sweep(
+    scenario: Scenario,
+    file: str,
+    controller: str | None,
+    weighting: str | None,
+    out_dir: str | Path | None,
+    progress: bool,
+    plots: bool,
+    label: str,
+) -> RunResult:
+    """Per direction of ``scenario.push_test``, one run per impulse [N s] (a force of
+    impulse / duration on ``frame`` over [at, at + duration)) until the robot falls.
+
+    Metrics: those of the last run survived (of the first run if none was), plus
+    ``largest_survived_push_Ns`` (minimum over the directions), ``push_directions`` and
+    ``push_trials``; the log and files are that run's."""
+    pt = scenario.push_test
+    assert pt is not None
+    trials = []
+    per_direction = []
+    kept: tuple[loader.Built, Log, dict] | None = None
+    for raw in pt.directions:
+        direction = np.asarray(raw, float) / np.linalg.norm(raw)
+        survived = 0.0
+        for impulse in pt.impulses:
+            built = loader.build(scenario, file, controller, weighting)
+            force = impulse / pt.duration * direction
+            built.model.frame_id(pt.frame)
+            built.schedule.events.append(
+                ExternalWrench(
+                    f"push_{impulse:g}Ns",
+                    pt.at,
+                    pt.at + pt.duration,
+                    pt.frame,
+                    np.concatenate((force, np.zeros(3))),
+                )
+            )
+            log = simulate(
+                built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}"
+            )
+            m = run_metrics(built, log, {})
+            trials.append(
+                {
+                    "direction": direction.tolist(),
+                    "impulse_Ns": impulse,
+                    "force_N": float(np.linalg.norm(force)),
+                    "fell": m["fell"],
+                    "max_com_error_m": m["max_com_error_m"],
+                }
+            )
+            if m["fell"]:
+                break
+            survived = impulse
+            kept = (built, log, m)
+        per_direction.append(
+            {"direction": direction.tolist(), "largest_survived_push_Ns": survived}
+        )
+    if kept is None:  # fell at the smallest push: keep that run's log
+        kept = (built, log, m)
+    built, log, metrics = kept
+    metrics["largest_survived_push_Ns"] = min(d["largest_survived_push_Ns"] for d in per_direction)
+    metrics["push_directions"] = per_direction
+    metrics["push_trials"] = trials
+    result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
+    if out_dir is not None:
+        result.out_dir = write(result, built, Path(out_dir), plots)
+    return result
+
+
+__all__ = ["push_sweep"]
