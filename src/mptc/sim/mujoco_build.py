@@ -34,6 +34,14 @@ plant for contact simulation:
   ``ground_stiffness`` [N/m per unit of impedance] with ``ground_damping`` [N s/m], passed as
   MuJoCo's direct form ``solref=(-stiffness, -damping)``.
 
+Steps of :func:`build_mjmodel`, one function each: validate the options
+(:mod:`mptc.sim.mujoco_options`), parse the source (:func:`~mptc.sim.mujoco_source.parse_source`),
+add the free joint, lock the joints the Pinocchio model has locked
+(:func:`~mptc.sim.mujoco_source.lock_joints`), set the joint dynamics, scale the masses, add
+the motors, filter the collisions, add the sole boxes and sites, add the floor, set the
+simulation options, compile, and describe the result (:class:`MjBuildInfo`). State conversion
+lives in :mod:`mptc.sim.mujoco_convert` (no import of the simulator: no import cycle).
+
 Integrator: ``"implicitfast"`` (default) or ``"rk4"``, ``"euler"``, ``"implicit"``; timestep
 default 1 ms. Measured (2 s of a standing Talos, joint PD Kp 1000 Nm/rad on legs and torso plus
 gravity compensation, 1 kHz): implicitfast, euler and rk4 all keep both feet flat with the
@@ -55,9 +63,18 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from mptc.errors import ConfigurationError, ModelError, UnknownFrameError
+from mptc.errors import ModelError
 from mptc.model import RobotModel
 from mptc.sim.mujoco_convert import index_map, pin_to_mj_state
+from mptc.sim.mujoco_options import (
+    INTEGRATORS,
+    TALOS_SOLE_BOX,
+    BuildOptions,
+    Ground,
+    default_sole_boxes,
+    sole_boxes_of,
+    validate_options,
+)
 from mptc.sim.mujoco_source import (
     FREE_JOINT_NAME,
     joint_type_name,
@@ -66,22 +83,9 @@ from mptc.sim.mujoco_source import (
     quat_rotate,
 )
 
-#: Talos sole box: (length x [m], width y [m], thickness z [m], centre x [m], centre y [m])
-#: in the sole frame; see the module docstring for where the numbers come from.
-TALOS_SOLE_BOX: tuple[float, float, float, float, float] = (0.214, 0.134, 0.02, -0.0066, 0.0)
-
 #: Name of the floor geom.
 FLOOR_NAME = "floor"
 
-INTEGRATORS = {
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-}
-
-# collision bits: the floor has contype 1; robot geoms that may touch the floor have
-# conaffinity 1 and contype 0, so robot geoms never collide with each other.
 _FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 0
 _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 0, 1
 
@@ -121,54 +125,6 @@ class MjBuildInfo:
 
 
 # ---------------------------------------------------------------------------- helpers
-def _positive(name: str, value: float) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"build_mjmodel: {name} must be a positive number, got {value!r}"
-        ) from None
-    if not (math.isfinite(x) and x > 0):
-        raise ConfigurationError(
-            f"build_mjmodel: {name} must be a finite number > 0, got {value!r}"
-        )
-    return x
-
-
-def _link_frames(robot: RobotModel) -> list[str]:
-    """Frames that can carry a sole: links and operational frames (not joint frames)."""
-    skip = (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
-    return [f.name for f in robot.model.frames if f.type not in skip and f.name != "universe"]
-
-
-def _sole_box_tuple(frame: str, box) -> tuple[float, float, float, float, float]:
-    try:
-        vals = tuple(float(x) for x in box)
-    except (TypeError, ValueError):
-        vals = ()
-    if len(vals) not in (3, 5):
-        raise ConfigurationError(
-            f"sole box of {frame!r} must be (length_x, width_y, thickness_z) or "
-            f"(length_x, width_y, thickness_z, centre_x, centre_y) [m], got {box!r}"
-        )
-    for lbl, x in zip(("length_x", "width_y", "thickness_z"), vals[:3], strict=True):
-        if not (math.isfinite(x) and x > 0):
-            raise ConfigurationError(f"sole box of {frame!r}: {lbl} must be > 0 m, got {x}")
-    if not all(math.isfinite(x) for x in vals):
-        raise ConfigurationError(f"sole box of {frame!r}: entries must be finite, got {box!r}")
-    lx, ly, lz = vals[:3]
-    ox, oy = vals[3:] if len(vals) == 5 else (0.0, 0.0)
-    return lx, ly, lz, ox, oy
-
-
-def default_sole_boxes(robot: RobotModel) -> dict[str, tuple[float, ...]]:
-    """Sole boxes used when ``sole_boxes`` is None: Talos's two feet, if present; else none."""
-    names = set(robot.frame_names)
-    if robot.floating_base and {"left_sole_link", "right_sole_link"} <= names:
-        return {"left_sole_link": TALOS_SOLE_BOX, "right_sole_link": TALOS_SOLE_BOX}
-    return {}
-
-
 # ---------------------------------------------------------------------------- main entry
 def build_mjmodel(
     robot: RobotModel,
@@ -221,12 +177,12 @@ def build_mjmodel(
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
     """
 
-    opts = _options(
+    opts = validate_options(
         robot, floor, friction, ground_solref, ground_stiffness, ground_damping, ground_solimp,
         mass_scale, inertia_scale, timestep, integrator, cone,
         joint_damping, joint_frictionloss, joint_armature,
     )  # fmt: skip
-    boxes = _sole_boxes(robot, sole_boxes)
+    boxes = sole_boxes_of(robot, sole_boxes)
     spec, src, dropped = parse_source(robot, collision_meshes)
     had_free = _add_free_joint(spec, robot, src)
     locked = lock_joints(spec, robot, src, had_free, locked_joints)
@@ -246,136 +202,6 @@ def build_mjmodel(
             f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
         ) from exc
     return m, _make_info(m, robot, boxes, locked, opts, dropped)
-
-
-# ---------------------------------------------------------------------------- options
-@dataclass(frozen=True)
-class _Ground:
-    """Contact parameters of the floor and of the robot geoms that may touch it."""
-
-    mu: float  # sliding friction
-    solref: tuple[float, float]  # (timeconst [s], dampratio) or (-stiffness, -damping)
-    solimp: tuple[float, ...]
-
-    def apply(self, g: mujoco.MjsGeom) -> None:
-        g.friction = np.array([self.mu, 0.005, 0.0001])
-        g.solref = np.array(self.solref)
-        g.solimp = np.array(self.solimp)
-
-
-@dataclass(frozen=True)
-class _Options:
-    """The validated options of :func:`build_mjmodel`."""
-
-    floor: bool
-    ground: _Ground
-    mass_scale: float
-    inertia_scale: float
-    timestep: float
-    integrator: str
-    cone: str
-    joint_damping: float
-    joint_frictionloss: float
-    joint_armature: float
-
-
-def _options(
-    robot: RobotModel,
-    floor: bool | None,
-    friction: float,
-    ground_solref: tuple[float, float] | None,
-    ground_stiffness: float | None,
-    ground_damping: float | None,
-    ground_solimp: tuple[float, ...],
-    mass_scale: float,
-    inertia_scale: float | None,
-    timestep: float,
-    integrator: str,
-    cone: str,
-    joint_damping: float,
-    joint_frictionloss: float,
-    joint_armature: float,
-) -> _Options:
-    """Validate every option before any work (ConfigurationError naming the option)."""
-    mass_scale = _positive("mass_scale", mass_scale)
-    if integrator not in INTEGRATORS:
-        raise ConfigurationError(
-            f"build_mjmodel: unknown integrator {integrator!r}; use one of {list(INTEGRATORS)}"
-        )
-    if cone not in ("elliptic", "pyramidal"):
-        raise ConfigurationError(
-            f"build_mjmodel: cone must be 'elliptic' or 'pyramidal', got {cone!r}"
-        )
-    joint = {
-        "joint_damping": joint_damping,
-        "joint_frictionloss": joint_frictionloss,
-        "joint_armature": joint_armature,
-    }
-    for lbl, x in joint.items():
-        if not (math.isfinite(float(x)) and float(x) >= 0):
-            raise ConfigurationError(f"build_mjmodel: {lbl} must be >= 0, got {x!r}")
-    mu = _positive("friction (mu)", friction)
-    ground = _Ground(
-        mu, _solref(ground_solref, ground_stiffness, ground_damping), tuple(ground_solimp)
-    )
-    return _Options(
-        floor=robot.floating_base if floor is None else bool(floor),
-        ground=ground,
-        mass_scale=mass_scale,
-        inertia_scale=mass_scale
-        if inertia_scale is None
-        else _positive("inertia_scale", inertia_scale),
-        timestep=_positive("timestep [s]", timestep),
-        integrator=integrator,
-        cone=cone,
-        joint_damping=float(joint_damping),
-        joint_frictionloss=float(joint_frictionloss),
-        joint_armature=float(joint_armature),
-    )
-
-
-def _solref(
-    ground_solref: tuple[float, float] | None,
-    ground_stiffness: float | None,
-    ground_damping: float | None,
-) -> tuple[float, float]:
-    """MuJoCo solref of the floor contacts: direct (-stiffness, -damping) when a stiffness is
-    given, else (timeconst, dampratio) (default (0.02, 1.0) for None)."""
-    if ground_stiffness is not None:
-        k = _positive("ground_stiffness [N/m]", ground_stiffness)
-        c = 0.0 if ground_damping is None else float(ground_damping)
-        if not (math.isfinite(c) and c >= 0):
-            raise ConfigurationError(
-                f"build_mjmodel: ground_damping must be >= 0 N s/m, got {ground_damping!r}"
-            )
-        return (-k, -c)
-    if ground_damping is not None:
-        raise ConfigurationError(
-            "build_mjmodel: ground_damping needs ground_stiffness (direct solref form)"
-        )
-    if ground_solref is None:
-        return (0.02, 1.0)
-    if len(ground_solref) != 2:
-        raise ConfigurationError(
-            f"build_mjmodel: ground_solref must be (timeconst, dampratio), got {ground_solref!r}"
-        )
-    return (
-        _positive("ground_solref timeconst [s]", ground_solref[0]),
-        _positive("ground_solref dampratio", ground_solref[1]),
-    )
-
-
-def _sole_boxes(
-    robot: RobotModel, sole_boxes: dict[str, tuple[float, ...]] | None
-) -> dict[str, tuple[float, ...]]:
-    """Validated sole boxes, frame -> (lx, ly, lz, ox, oy) [m] (None: :func:`default_sole_boxes`)."""
-    boxes_in = default_sole_boxes(robot) if sole_boxes is None else dict(sole_boxes)
-    boxes: dict[str, tuple[float, ...]] = {}
-    for frame, box in boxes_in.items():
-        if frame not in robot.frame_names:
-            raise UnknownFrameError(frame, _link_frames(robot), what="sole frame")
-        boxes[frame] = _sole_box_tuple(frame, box)
-    return boxes
 
 
 # ---------------------------------------------------------------------------- build steps
@@ -400,7 +226,7 @@ def _add_free_joint(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> bool:
 
 
 def _set_joint_dynamics(
-    spec: mujoco.MjSpec, robot: RobotModel, opts: _Options, joint_limits: bool
+    spec: mujoco.MjSpec, robot: RobotModel, opts: BuildOptions, joint_limits: bool
 ) -> None:
     """Damping, friction loss and armature of the actuated joints as asked (default none, as
     in the Pinocchio model), no spring; joint limits off unless ``joint_limits``."""
@@ -459,7 +285,7 @@ def _add_motors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
-def _set_collisions(spec: mujoco.MjSpec, sole_bodies: dict[str, str], ground: _Ground) -> None:
+def _set_collisions(spec: mujoco.MjSpec, sole_bodies: dict[str, str], ground: Ground) -> None:
     """Robot geoms collide with the floor only (never with each other), with the ground's
     contact parameters; the feet's own geoms are disabled (the sole boxes stand for them)."""
     foot_bodies: set[str] = set()
@@ -491,7 +317,7 @@ def _add_soles(
     robot: RobotModel,
     boxes: dict[str, tuple[float, ...]],
     sole_bodies: dict[str, str],
-    ground: _Ground,
+    ground: Ground,
 ) -> None:
     """A box geom ``sole_<frame>`` (bottom face in the frame's z = 0 plane, massless, condim 3)
     and a site ``site_<frame>`` at the frame origin, on the body each sole frame moves with."""
@@ -516,7 +342,7 @@ def _add_soles(
         s.quat = quat
 
 
-def _add_floor(spec: mujoco.MjSpec, ground: _Ground) -> None:
+def _add_floor(spec: mujoco.MjSpec, ground: Ground) -> None:
     """The plane z = 0 (geom ``floor``)."""
     g = spec.worldbody.add_geom()
     g.name = FLOOR_NAME
@@ -527,7 +353,7 @@ def _add_floor(spec: mujoco.MjSpec, ground: _Ground) -> None:
     g.condim = 3
 
 
-def _set_options(spec: mujoco.MjSpec, robot: RobotModel, opts: _Options) -> None:
+def _set_options(spec: mujoco.MjSpec, robot: RobotModel, opts: BuildOptions) -> None:
     """Timestep, integrator, friction cone, Pinocchio's gravity; auto-reset off."""
     opt = spec.option
     opt.timestep = opts.timestep
@@ -606,7 +432,7 @@ def _make_info(
     robot: RobotModel,
     boxes: dict[str, tuple[float, ...]],
     locked: dict[str, float],
-    opts: _Options,
+    opts: BuildOptions,
     dropped: list[str],
 ) -> MjBuildInfo:
     imap = index_map(m, robot)
