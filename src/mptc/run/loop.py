@@ -24,7 +24,14 @@ import numpy as np
 from tqdm import tqdm
 
 from mptc.errors import SolverError, StateError
-from mptc.run.recorders import Log, joint_torques, new_log, recorders_for, task_leaves
+from mptc.run.recorders import (
+    Log,
+    joint_torques,
+    new_log,
+    overlay,
+    recorders_for,
+    task_leaves,
+)
 from mptc.sim.base import StageController
 from mptc.sim.events import ReferenceChange, VelocityJump
 
@@ -53,7 +60,6 @@ def simulate(
     every = sc.log_every
     recorders = recorders_for(built)
     log = new_log(n_steps // every + 1, recorders)
-    overlay = next(r for r in reversed(recorders) if r.overlay(log, 0) is not None).overlay
     # tasks by name for reference changes: the tasks merged (FC-PTC) ones are made of first
     by_name = {leaf.name: leaf for e in built.stack.entries for leaf in task_leaves(e.task)}
     for e in built.stack.entries:
@@ -112,7 +118,7 @@ def simulate(
                     r.record(log, row, t, q, v, qdd, res)
                 tick_us[row] = tick
                 if on_tick is not None:
-                    on_tick(t, q, v, overlay(log, row))
+                    on_tick(t, q, v, overlay(recorders, log, row))
                 row += 1
             bar.update(1)
             if q[2] < fall_height:  # fallen: nothing more to learn from this run

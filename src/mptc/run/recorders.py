@@ -130,7 +130,10 @@ class JointRecorder:
         self.model, self.sim = model, sim
         leaves = [leaf for e in stack.entries for leaf in task_leaves(e.task)]
         self.joint_tasks = [t for t in leaves if isinstance(t, JointTask)]
-        self.shapes = {"tau_applied": (model.nv,), "joint_ref": (model.n_act,)}
+        self.shapes: dict[str, tuple[int, ...]] = {
+            "tau_applied": (model.nv,),
+            "joint_ref": (model.n_act,),
+        }
 
     def record(
         self, log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, res: Any
@@ -158,7 +161,7 @@ class ContactRecorder:
         self.com_task = next((e.task for e in stack.entries if isinstance(e.task, CoMTask)), None)
         self.sole_bodies = sim.sole_body_names
         nc = len(contacts)
-        self.shapes = {
+        self.shapes: dict[str, tuple[int, ...]] = {
             "com": (3,),
             "com_ref": (3,),
             "wrench_cmd": (nc, 6),
@@ -207,7 +210,7 @@ class WalkRecorder:
     def __init__(self, model: RobotModel, walk: Any) -> None:
         self.model, self.walk = model, walk
         self.foot_ids = [model.frame_id(walk.frames[s]) for s in ("left", "right")]
-        self.shapes = {
+        self.shapes: dict[str, tuple[int, ...]] = {
             "foot_pos": (2, 3),
             "foot_ref": (2, 3),
             "dcm": (3,),
@@ -235,6 +238,16 @@ class WalkRecorder:
         }
 
 
+def overlay(recorders: list[Recorder], log: Log, row: int) -> dict[str, float]:
+    """What to show of row ``row`` in a video frame: the overlay of the last recorder that has
+    one (walking before contacts before the state's V)."""
+    for r in reversed(recorders):
+        shown = r.overlay(log, row)
+        if shown is not None:
+            return shown
+    return {}
+
+
 def recorders_for(built: Any) -> list[Recorder]:
     """The recorders of a built run: state always; contacts (and walking) for a contact
     simulator, joint torques and references otherwise (the log keys of each kind of run are
@@ -260,6 +273,7 @@ __all__ = [
     "WalkRecorder",
     "recorders_for",
     "new_log",
+    "overlay",
     "joint_torques",
     "task_leaves",
 ]
