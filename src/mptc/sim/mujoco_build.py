@@ -61,11 +61,10 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 from mptc.errors import ModelError
 from mptc.model import RobotModel
-from mptc.sim.mujoco_convert import index_map, pin_to_mj_state
+from mptc.sim.mujoco_convert import frame_in_body, index_map
 from mptc.sim.mujoco_options import (
     INTEGRATORS,
     TALOS_SOLE_BOX,
@@ -409,19 +408,9 @@ def _frame_in_body(
     """Placement (pos, quat w,x,y,z) of a Pinocchio frame in a MuJoCo body's frame."""
     if body == frame:
         return np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
-    # compare both forward kinematics at the reference posture
     m = spec.compile()
-    d = mujoco.MjData(m)
-    imap = index_map(m, robot)
-    d.qpos[:], d.qvel[:] = pin_to_mj_state(imap, robot.q_reference, np.zeros(robot.nv), m.qpos0)
-    mujoco.mj_kinematics(m, d)
     bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, robot.q_reference)
-    oMf = data.oMf[robot.frame_id(frame)]
-    Rb = d.xmat[bid].reshape(3, 3)
-    pos = Rb.T @ (oMf.translation - d.xpos[bid])
-    R = Rb.T @ oMf.rotation
+    pos, R = frame_in_body(m, index_map(m, robot), robot, frame, bid)
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, R.ravel())
     return pos, quat

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from mptc.errors import ModelError
 from mptc.model import RobotModel
@@ -234,7 +235,23 @@ def pin_dynamics_from_mj(
     return X.T @ M @ X, X.T @ (d.qfrc_bias + M @ xdv)
 
 
+def frame_in_body(
+    m: mujoco.MjModel, imap: MjIndexMap, robot: RobotModel, frame: str, body: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Placement (position [m], rotation matrix) of Pinocchio frame ``frame`` in the frame of
+    MuJoCo body ``body``: both forward kinematics compared at ``robot.q_reference``."""
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = pin_to_mj_state(imap, robot.q_reference, np.zeros(robot.nv), m.qpos0)
+    mujoco.mj_kinematics(m, d)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_reference)
+    oMf = data.oMf[robot.frame_id(frame)]
+    Rb = d.xmat[body].reshape(3, 3)
+    return Rb.T @ (oMf.translation - d.xpos[body]), Rb.T @ oMf.rotation
+
+
 __all__ = [
+    "frame_in_body",
     "MjIndexMap",
     "index_map",
     "pin_to_mj_state",

@@ -30,7 +30,6 @@ from collections.abc import Iterable
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.model import RobotModel
@@ -39,6 +38,7 @@ from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturba
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
 from mptc.sim.mujoco_convert import (
     cross3,
+    frame_in_body,
     index_map,
     mj_to_pin_acceleration,
     mj_to_pin_state,
@@ -253,17 +253,7 @@ class MujocoSimulator:
                     "MuJoCo model"
                 )
             bid = int(m.jnt_bodyid[j])
-        # placement of the frame in the body: compare both kinematics at the reference posture
-        d = mujoco.MjData(m)
-        d.qpos[:], d.qvel[:] = pin_to_mj_state(
-            self.imap, robot.q_reference, np.zeros(robot.nv), m.qpos0
-        )
-        mujoco.mj_kinematics(m, d)
-        data = robot.model.createData()
-        pin.framesForwardKinematics(robot.model, data, robot.q_reference)
-        oMf = data.oMf[robot.frame_id(name)]
-        Rb = d.xmat[bid].reshape(3, 3)
-        return bid, (Rb.T @ (oMf.translation - d.xpos[bid]), Rb.T @ oMf.rotation)
+        return bid, frame_in_body(m, self.imap, robot, name, bid)
 
     def _set_wrenches(self, t: float) -> None:
         """Fill xfrc_applied (world force and torque at each body's centre of mass)."""
