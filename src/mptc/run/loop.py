@@ -70,11 +70,11 @@ def simulate(
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         return joint_torques(ctrl.compute(q, v, t), model)
 
-    staged = isinstance(sim, StageController)
-    if staged:
-        saved, sim.controller = sim.controller, controller  # type: ignore[union-attr]
     sim.perturb(sched.perturbations())
     sim.reset(built.q0, built.v0)
+    staged = isinstance(sim, StageController)  # evaluates the controller inside a step
+    if staged:
+        saved, sim.controller = sim.controller, controller  # type: ignore[union-attr]
     bar = tqdm(
         total=n_steps + 1,
         desc=label or sc.name,
@@ -116,7 +116,7 @@ def simulate(
             if logged:
                 for r in recorders:
                     r.record(log, row, t, q, v, qdd, res)
-                tick_us[row] = tick
+                tick_us[row] = tick  # a StateRecorder key, measured here
                 if on_tick is not None:
                     on_tick(t, q, v, overlay(recorders, log, row))
                 row += 1

@@ -1,1 +1,3 @@
-"""Simulators: Pinocchio forward dynamics (fixed base) and the event set they share."""
+"""Simulators behind one protocol (:mod:`mptc.sim.base`): Pinocchio forward dynamics (fixed
+base, :mod:`mptc.sim.pinocchio_sim`), MuJoCo with contacts (:mod:`mptc.sim.mujoco_sim`,
+built by :mod:`mptc.sim.mujoco_build`), and the events they share (:mod:`mptc.sim.events`)."""

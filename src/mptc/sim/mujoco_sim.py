@@ -21,6 +21,9 @@ at a body-fixed point, through ``xfrc_applied``) until cleared. Torque offsets a
 forces (``qfrc_applied``), not clamped by the motor limits.
 
 Implements :class:`mptc.sim.base.Simulator` and :class:`mptc.sim.base.ContactSimulator`.
+(~450 lines: one class whose perturbation and contact-wrench code is written for speed in the
+closed loop, plain Python floats instead of small numpy arrays; splitting it would scatter
+one simulator's state over several modules.)
 """
 
 from __future__ import annotations
