@@ -161,3 +161,34 @@ def test_torque_offset_event_of_a_floating_scenario_acts_in_mujoco():
     motors = np.zeros(talos.nv)
     motors[6:] = sim.data.actuator_force[sim.info.actuator_ids]
     assert_rel_close(sim.applied_torque()[6:] - motors[6:], np.array(tau), 1e-9, what="offset")
+
+
+ARM = """<mujoco model="arm2"><worldbody><body name="link1">
+<joint name="j1" type="hinge" axis="0 1 0"/><geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.04" mass="2"/>
+<body name="link2" pos="0.5 0 0"><joint name="j2" type="hinge" axis="0 1 0"/>
+<geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03" mass="1"/></body></body></worldbody></mujoco>
+"""
+
+
+@pytest.mark.parametrize("simulator", ["pinocchio", "mujoco"])
+def test_a_two_joint_user_robot_runs_in_both_simulators(tmp_path, simulator):
+    """nq = 2 (no base height to check for falls); a fixed-base robot in MuJoCo without
+    contacts runs the pseudo-inverse controller through the same loop."""
+    (tmp_path / "arm2.xml").write_text(ARM)
+    (tmp_path / "arm.yaml").write_text(
+        f"""name: arm
+robot: {tmp_path / "arm2.xml"}
+duration: 0.1
+initial_state: {{q: [0.3, -0.2]}}
+simulator: {{type: {simulator}, dt: 0.001}}
+tasks:
+  - {{name: joints, type: joint, joints: [j1, j2], K: 50, D: 5,
+      reference: {{type: constant, value: [0.0, 0.0]}}}}
+events:
+  - {{type: torque_offset, name: tau_int, start: 0.02, end: 0.05, tau: [1.0, -1.0]}}
+"""
+    )
+    scenario, file = loader.load(str(tmp_path / "arm.yaml"))
+    log = simulate(loader.build(scenario, file), progress=False)
+    assert len(log["t"]) == 101 and not np.isfinite(log["diverged_at_s"])
+    assert np.abs(log["q"][-1]).max() < 0.3  # moving to the setpoint

@@ -64,7 +64,7 @@ def simulate(
     by_name = {leaf.name: leaf for e in built.stack.entries for leaf in task_leaves(e.task)}
     for e in built.stack.entries:
         by_name.setdefault(e.task.name, e.task)
-    fall_height = sc.fall_height if model.floating_base else -math.inf
+    floating, fall_height = model.floating_base, sc.fall_height
     tick_us = log["tick_us"]
 
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
@@ -121,7 +121,7 @@ def simulate(
                     on_tick(t, q, v, overlay(recorders, log, row))
                 row += 1
             bar.update(1)
-            if q[2] < fall_height:  # fallen: nothing more to learn from this run
+            if floating and q[2] < fall_height:  # fallen: nothing more to learn from this run
                 break
     finally:
         bar.close()

@@ -45,7 +45,7 @@ def write(result: RunResult, built: Any, out: Path, plots: bool = True) -> Path:
     title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
     windows = built.schedule.windows()
     if "wrench_meas" in result.log:  # a run with contacts
-        contacts = [c.name for c in built.controller.contacts]
+        contacts = [c.name for c in getattr(built.controller, "contacts", [])]
         P.plot_floating(result.log, names, out, contacts, title=title, windows=windows)
         if built.walk is not None:
             steps = list(built.walk.schedule.footsteps)

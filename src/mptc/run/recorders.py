@@ -152,14 +152,15 @@ class JointRecorder:
 class ContactRecorder:
     """Centre of mass and its reference, commanded (``res.wrenches``, contact frame) and
     measured ground wrenches (rotated into the contact frame's axes), centres of pressure,
-    contact positions and activations, QP status, base height and whether a body other than
-    the soles touches the floor (a fall)."""
+    contact positions and activations, QP status, base height (NaN for a fixed base) and whether
+    a body other than the soles touches the floor (a fall)."""
 
     def __init__(self, model: RobotModel, stack: Any, contacts: list, sim: ContactSimulator):
         self.model, self.contacts, self.sim = model, contacts, sim
         self.frames = [c.frame for c in contacts]
         self.com_task = next((e.task for e in stack.entries if isinstance(e.task, CoMTask)), None)
         self.sole_bodies = sim.sole_body_names
+        self.floating = model.floating_base
         nc = len(contacts)
         self.shapes: dict[str, tuple[int, ...]] = {
             "com": (3,),
@@ -197,7 +198,7 @@ class ContactRecorder:
                 log["contact_pos"][row, k] = pl.translation
                 log["activation"][row, k] = c.activation(t)
         log["qp_ok"][row] = getattr(res, "status", "ok") == "ok"
-        log["base_height"][row] = q[2]
+        log["base_height"][row] = q[2] if self.floating else np.nan  # [m]
         log["other_contact"][row] = bool(self.sim.touching_floor() - self.sole_bodies)
 
     def overlay(self, log: Log, row: int) -> dict[str, float] | None:

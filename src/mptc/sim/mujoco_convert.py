@@ -52,15 +52,6 @@ class MjIndexMap:
     pin_q_idx: np.ndarray  # (n_act,) Pinocchio q index of robot.joint_names[i]
     pin_v_idx: np.ndarray  # (n_act,) Pinocchio v index of robot.joint_names[i]
 
-    @property
-    def v_perm(self) -> np.ndarray:
-        """MuJoCo dof index of every Pinocchio velocity coordinate (base first)."""
-        out = np.empty(self.nv, dtype=int)
-        if self.floating_base:
-            out[:6] = self.free_dof_adr + np.arange(6)
-        out[self.pin_v_idx] = self.dof_adr
-        return out
-
 
 def index_map(m: mujoco.MjModel, robot: RobotModel) -> MjIndexMap:
     """Build the map by name; raises ModelError when a joint is missing or of the wrong type."""
