@@ -89,21 +89,13 @@ class StateRecorder:
     def record(
         self, log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, res: Any
     ) -> None:
-        ly, tau = res.lyapunov, res.tau
-        st = getattr(res, "stacked_terms", None)
+        ly, tau, st = res.lyapunov, res.tau, res.stacked_terms
         log["t"][row] = t
         log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
-        if st is not None:  # the same values from the stacked rows, in fewer numpy calls
-            vdot = lyapunov.actual_rate_stacked(st, qdd, v)
-            log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))
-            log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
-        else:
-            tasks = res.tasks
-            vdot = lyapunov.actual_rate(tasks, qdd, v)
-            log["task_error"][row] = [np.linalg.norm(tt.ev.x_err) for tt in tasks]
-            log["task_force_cmd_err"][row] = max(
-                float(np.abs(tt.f_passive - tt.ts.T.dot(tau)).max()) for tt in tasks
-            )
+        vdot = lyapunov.actual_rate_stacked(st, qdd, v)
+        # |x_err| per task (S sums each task's rows); max |f_k,des - T_k tau| (eq. 25)
+        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.S))
+        log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
         log["V_k"][row], log["V"][row] = ly.V_k, ly.V
         log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
         log["Vdot_cmd"][row], log["Vdot"][row] = ly.Vdot_cmd, vdot
