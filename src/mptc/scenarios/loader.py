@@ -43,8 +43,7 @@ from mptc.scenarios.build_tasks import (
     vector_reference,
 )
 from mptc.scenarios.build_walking import build_walk
-from mptc.sim.events import EventSchedule, ExternalWrench, TorqueOffset
-from mptc.sim.pinocchio_sim import PinocchioSimulator
+from mptc.sim.events import EventSchedule
 from mptc.stack import TaskStack
 from mptc.walking.walk import Walk
 
@@ -176,19 +175,7 @@ def build(
     contacts = build_contacts(scenario.contacts, model, walk, file)
     ctrl = build_controller(scenario.solver, stack, contacts, model, file)
     sim = build_simulator(scenario.simulator, model, file)
-    _temporary_set_perturbations(sim, schedule)
     return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
-
-
-def _temporary_set_perturbations(sim: object, schedule: EventSchedule) -> None:
-    """TEMPORARY (issue #10), delete when the simulators branch merges: the old Pinocchio
-    simulator reads tau_int / w_ext from ``set_perturbations``; in the new design the closed
-    loop calls ``sim.perturb(...)`` itself, so this does nothing for a simulator that has
-    ``perturb`` (no double application after the merge)."""
-    if isinstance(sim, PinocchioSimulator) and not hasattr(sim, "perturb"):
-        sim.set_perturbations(
-            [e for e in schedule.events if isinstance(e, (TorqueOffset, ExternalWrench))]
-        )
 
 
 # kept for callers of the old loader: loader._com(model, q) (tests)
