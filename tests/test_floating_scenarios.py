@@ -35,7 +35,7 @@ def stand_runs(tmp_path_factory):
 def test_talos_stands_and_sways(stand_runs, controller):
     m = stand_runs[controller].metrics
     assert m["fell"] is False
-    assert m["qp_failures"] == 0
+    assert m["qp_failures"] == m["qp_recoveries"] == m["max_consecutive_qp_failures"] == 0
     assert m["max_com_error_m"] < 0.02  # tracks the +-5 cm lateral sway
     assert m["max_foot_slip_m"] < 0.01
     assert abs(m["contact_force_sum_over_weight"] - 1.0) < 0.05

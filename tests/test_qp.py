@@ -480,3 +480,10 @@ def test_releasing_a_contact_on_the_ground_keeps_the_qp_feasible():
     assert statuses.count("ok") == len(statuses)
     assert np.abs(res.wrenches[0]).max() < 1e-9  # released: no wrench
     assert sim.state()[0][2] > 0.85  # still standing
+
+
+def test_longest_run_of_failures():
+    from mptc.run.metrics import _longest_run
+
+    assert _longest_run(np.array([False, True, True, False, True])) == 2
+    assert _longest_run(np.zeros(3, dtype=bool)) == 0

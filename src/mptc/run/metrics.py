@@ -74,9 +74,20 @@ def floating_metrics(built: Any, log: Log) -> dict:
         "max_foot_slip_m": slip,
         "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
         "qp_failures": int((log["qp_ok"] == 0).sum()),
+        "qp_recoveries": int(log["qp_recovered"].sum()) if "qp_recovered" in log else 0,
+        "max_consecutive_qp_failures": _longest_run(log["qp_ok"] == 0),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
         "simulated_s": float(t[-1]) if len(t) else 0.0,
     }
+
+
+def _longest_run(flags: np.ndarray) -> int:
+    """The longest run of consecutive True entries."""
+    best = run = 0
+    for f in flags.tolist():
+        run = run + 1 if f else 0
+        best = max(best, run)
+    return best
 
 
 __all__ = ["run_metrics", "floating_metrics"]

@@ -10,7 +10,8 @@ contract read by other tools (plots, ``mptc compare``, metrics):
   task_force_cmd_err (eq. 25), tick_us, regularization.
 * :class:`JointRecorder` (simulators without contacts): tau_applied, joint_ref.
 * :class:`ContactRecorder` (contact simulators): com, com_ref, commanded / measured
-  wrenches, CoPs, contact positions, activations, qp_ok, base_height, other_contact.
+  wrenches, CoPs, contact positions, activations, qp_ok, qp_recovered, base_height,
+  other_contact.
 * :class:`WalkRecorder` (scenarios with a walking plan): feet, DCM and VRP with references.
 
 Recorders read only the public fields of a controller result: ``tau``, ``tau_j``,
@@ -163,6 +164,7 @@ class ContactRecorder:
             "contact_pos": (nc, 3),
             "activation": (nc,),
             "qp_ok": (),
+            "qp_recovered": (),
             "base_height": (),
             "other_contact": (),
         }
@@ -189,7 +191,10 @@ class ContactRecorder:
                 log["wrench_cmd"][row, k, : c.dim] = res.wrenches[k]  # the rest stays zero
                 log["contact_pos"][row, k] = pl.translation
                 log["activation"][row, k] = c.activation(t)
-        log["qp_ok"][row] = getattr(res, "status", "ok") == "ok"
+        # qp_ok: a QP solution was commanded (first try or recovered, see mptc.solvers.qp)
+        status = getattr(res, "status", "ok")
+        log["qp_ok"][row] = not status.startswith("failed")
+        log["qp_recovered"][row] = status.startswith("recovered")
         log["base_height"][row] = q[2] if self.floating else np.nan  # [m]
         log["other_contact"][row] = bool(self.sim.touching_floor() - self.sole_bodies)
 
