@@ -66,25 +66,33 @@ class PiecewiseLinear:
 
 
 class Contact:
-    """A contact: activation, the wrench-to-generalized-force map L and constraints G w <= h.
+    """A contact at ``frame``: activation, the wrench-to-generalized-force map L and
+    constraints G w <= h.
 
-    Subclasses set ``dim`` (3: force, 6: wrench) and implement :meth:`constraints`.
+    ``mu``: friction coefficient; ``f_min``, ``f_max`` [N]: normal force bounds when fully
+    active (``f_min`` defaults to the class's ``default_f_min``); ``name`` (default: the
+    frame); ``f_ramp`` [N]: force scale of ramps (module docstring). Subclasses set ``dim``
+    (3: force, 6: wrench) and give their constraint matrix (:meth:`constraint_matrix`, rows 0
+    and 1 the normal-force bounds) or override :meth:`constraints`.
     """
 
     dim: int
     name: str
     frame: str
+    default_f_min: float = 0.0
 
     def __init__(
         self,
         model: RobotModel,
         frame: str,
-        mu: float,
-        f_min: float,
-        f_max: float,
-        name: str | None,
+        mu: float = 0.7,
+        f_min: float | None = None,
+        f_max: float = 5000.0,
+        name: str | None = None,
         f_ramp: float | None = None,
     ) -> None:
+        if f_min is None:
+            f_min = self.default_f_min
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame
@@ -106,6 +114,7 @@ class Contact:
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
         #: the activation schedule s(t) set by :meth:`follow` (replaces ramps), or None
         self.schedule: Callable[[float], float] | None = None
+        self.G = self.constraint_matrix()
 
     # ------------------------------------------------------------------ activation
     def follow(self, schedule: Callable[[float], float] | None) -> None:
@@ -147,9 +156,10 @@ class Contact:
             return self.f_min, self.f_max
         return s * self.f_min, s * min(self.f_ramp, self.f_max)
 
-    #: constraint matrix of the built-in contacts: rows 0 and 1 are -f_z <= -lower and
-    #: f_z <= upper (:meth:`normal_bounds`), the other rows have h = 0 (cone, CoP, ...)
-    G: np.ndarray
+    def constraint_matrix(self) -> np.ndarray:
+        """G of :meth:`constraints` (built once): rows 0 and 1 are -f_z <= -lower and
+        f_z <= upper (:meth:`normal_bounds`), the other rows have h = 0 (cone, CoP, ...)."""
+        raise NotImplementedError(f"{type(self).__name__} gives no constraint matrix")
 
     def constraints(self, s: float) -> tuple[np.ndarray, np.ndarray]:
         """(G, h) of G w <= h at activation s. G is the same array while it does not change
@@ -172,6 +182,7 @@ class SurfaceContact(Contact):
     """
 
     dim = 6
+    default_f_min = 5.0
 
     def __init__(
         self,
@@ -180,21 +191,27 @@ class SurfaceContact(Contact):
         length: float,
         width: float,
         mu: float = 0.7,
-        f_min: float = 5.0,
+        f_min: float | None = None,
         f_max: float = 5000.0,
         name: str | None = None,
         f_ramp: float | None = None,
     ) -> None:
-        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
+        """``length``, ``width`` [m] of the sole; the other arguments are :class:`Contact`'s."""
         if not (length > 0 and width > 0):
             raise ConfigurationError(
-                f"contact {self.name!r}: sole length and width must be > 0 m, got {length} x {width}"
+                f"contact {name or frame!r}: sole length and width must be > 0 m, "
+                f"got {length} x {width}"
             )
         self.length, self.width = float(length), float(width)
-        X, Y, m = 0.5 * length, 0.5 * width, mu
+        self.half_length, self.half_width = 0.5 * self.length, 0.5 * self.width
+        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
+        self.mu_yaw = self.mu * min(self.half_length, self.half_width)
+
+    def constraint_matrix(self) -> np.ndarray:
+        X, Y, m = self.half_length, self.half_width, self.mu
         myaw = m * min(X, Y)
         #                fx   fy    fz   mx   my   mz
-        self.G = np.array(
+        return np.array(
             [
                 [0, 0, -1, 0, 0, 0],
                 [0, 0, 1, 0, 0, 0],
@@ -211,7 +228,6 @@ class SurfaceContact(Contact):
             ],
             dtype=float,
         )
-        self.half_length, self.half_width, self.mu_yaw = X, Y, myaw
 
     def cop(self, w: np.ndarray) -> np.ndarray:
         """Centre of pressure [m] in the contact frame (x, y), NaN without normal force."""
@@ -226,18 +242,8 @@ class PointContact(Contact):
 
     dim = 3
 
-    def __init__(
-        self,
-        model: RobotModel,
-        frame: str,
-        mu: float = 0.7,
-        f_min: float = 0.0,
-        f_max: float = 5000.0,
-        name: str | None = None,
-        f_ramp: float | None = None,
-    ) -> None:
-        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
-        m = mu
-        self.G = np.array(
+    def constraint_matrix(self) -> np.ndarray:
+        m = self.mu
+        return np.array(
             [[0, 0, -1], [0, 0, 1], [1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m]], dtype=float
         )

@@ -47,12 +47,27 @@ class ControlResult:
     ``lyapunov`` (eqs. 26-30 for ``tau``) are formed on first access.
     """
 
-    __slots__ = ("t", "solution", "stacked_terms", "contacts", "_tasks", "_lyapunov", "_tau_cmd")
+    __slots__ = (
+        "t",
+        "tau",
+        "tau_j",
+        "wrenches",
+        "status",
+        "regularization",
+        "solution",
+        "stacked_terms",
+        "contacts",
+        "_tasks",
+        "_lyapunov",
+        "_tau_cmd",
+    )
 
     def __init__(
         self, t: float, solution: Solution, stacked_terms: StackedTerms, contacts: list
     ) -> None:
         self.t = t
+        self.tau, self.tau_j, self.wrenches = solution.tau, solution.tau_j, solution.wrenches
+        self.status, self.regularization = solution.status, solution.regularization
         self.solution = solution
         self.stacked_terms = stacked_terms
         self.contacts = contacts
@@ -60,26 +75,6 @@ class ControlResult:
         self._lyapunov: LyapunovSample | None = None
         # the torque the Lyapunov sample is of (tau may be edited in place by the caller)
         self._tau_cmd = solution.tau.copy()
-
-    @property
-    def tau(self) -> np.ndarray:
-        return self.solution.tau
-
-    @property
-    def tau_j(self) -> np.ndarray:
-        return self.solution.tau_j
-
-    @property
-    def wrenches(self) -> list[np.ndarray]:
-        return self.solution.wrenches
-
-    @property
-    def status(self) -> str:
-        return self.solution.status
-
-    @property
-    def regularization(self) -> float:
-        return self.solution.regularization
 
     @property
     def tasks(self) -> list[TaskTerms]:

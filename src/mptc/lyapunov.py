@@ -49,14 +49,14 @@ def commanded(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
     """V_k, V, Vdot_des and the commanded rates of eqs. (26)-(30) for the torque tau_cmd, from
     the stacked rows of one tick (per-task sums as one product with the row-to-task map S)."""
     xd = st.xd_err
-    P = np.empty((3, st.n))
+    P = np.empty((3, st.layout.n))
     # row 0: 2 V_k density, row 1: xd^T D xd density, row 2: xd^T (f_passive - T tau) density
     np.multiply(xd, st.ts.Mk.dot(xd), out=P[0])
-    P[0] += st.x_err * st.K.dot(st.x_err)
-    np.multiply(xd, st.D.dot(xd), out=P[1])
+    P[0] += st.x_err * st.layout.K.dot(st.x_err)
+    np.multiply(xd, st.layout.D.dot(xd), out=P[1])
     np.multiply(xd, st.f_passive - st.ts.T.dot(tau_cmd), out=P[2])
-    R = P.dot(st.S)  # per-task sums (3, n_tasks)
-    psi = st.psi.copy()
+    R = P.dot(st.layout.S)  # per-task sums (3, n_tasks)
+    psi = st.layout.psi.copy()
     V2, des, cmd = R.dot(psi).tolist()
     V_k = 0.5 * R[0]
     Vdot_des = -des
@@ -74,8 +74,8 @@ def actual_rate_stacked(st: StackedTerms, qdd: np.ndarray, v: np.ndarray) -> flo
     z -= st.Jdot.dot(v)
     z += st.ts.coriolis_accel
     dens = xd * st.ts.Mk.dot(z)
-    dens += st.x_err * st.K.dot(xd)
-    return float(dens.dot(st.psi_rows))
+    dens += st.x_err * st.layout.K.dot(xd)
+    return float(dens.dot(st.layout.psi_rows))
 
 
 #: the actual rate of a tick (eq. 32's Vdot)

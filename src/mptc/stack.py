@@ -152,9 +152,10 @@ class StackedTerms:
     Public fields: ``x_err, xd_err, xd_ref, xdd_ref`` (n_T,all), ``J, Jdot`` (n_T,all x nv)
     (eq. 7); ``ts`` (:class:`mptc.taskspace.StackedTaskSpace`, eqs. 5-12); ``f_des`` (each
     law's desired force); ``f_passive`` (eq. 17 with each task's impedance, for the
-    Lyapunov monitor); ``K, D`` (block-diagonal impedances), ``psi`` (per task), ``psi_rows``,
-    ``psi_mask`` (psi_k on task k's diagonal block), ``sizes``, ``bounds``, ``S`` (row-to-task
-    indicator), ``weighting``; :meth:`task_terms` gives per-task views. Every array is
+    Lyapunov monitor); ``layout`` (:class:`mptc.layout.StackLayout`: row blocks ``bounds``,
+    ``sizes``, block-diagonal impedances ``K, D``, weights ``psi``, ``psi_rows``, ``psi_mask``,
+    the row-to-task indicator ``S``, the ``weighting``); :meth:`task_terms` gives per-task
+    views. Every array is
     allocated for this tick and never written again, so a kept result stays valid.
     """
 
@@ -237,49 +238,9 @@ class StackedTerms:
 
     # ---------------------------------------------------------------- public views
     @property
-    def n(self) -> int:
-        return self.layout.n
-
-    @property
     def T(self) -> np.ndarray:
         """Stacked T of eq. (21)."""
         return self.ts.T
-
-    @property
-    def K(self) -> np.ndarray:
-        return self.layout.K
-
-    @property
-    def D(self) -> np.ndarray:
-        return self.layout.D
-
-    @property
-    def psi(self) -> np.ndarray:
-        return self.layout.psi
-
-    @property
-    def psi_rows(self) -> np.ndarray:
-        return self.layout.psi_rows
-
-    @property
-    def psi_mask(self) -> np.ndarray:
-        return self.layout.psi_mask
-
-    @property
-    def S(self) -> np.ndarray:
-        return self.layout.S
-
-    @property
-    def sizes(self) -> list[int]:
-        return self.layout.sizes
-
-    @property
-    def bounds(self) -> list[tuple[int, int]]:
-        return self.layout.bounds
-
-    @property
-    def weighting(self) -> Weighting:
-        return self.layout.weighting
 
     @property
     def W(self) -> np.ndarray:

@@ -76,7 +76,7 @@ class PWOW(Weighting):
     name = "pwow"
 
     def matrix(self, st: StackedTerms) -> np.ndarray:
-        return st.ts.Li * st.psi_mask
+        return st.ts.Li * st.layout.psi_mask
 
     def qp_cost(
         self, st: StackedTerms, act: Actuation, eps: float
@@ -88,7 +88,9 @@ class PWOW(Weighting):
         Lc = st.ts.Lc
         if cost is None or Lc is None:
             return super().qp_cost(st, act, eps)
-        return cost(st.ts.JMinv, Lc, st.sizes, st.psi_rows, act.L, act.n_base, st.f_des, eps)
+        return cost(
+            st.ts.JMinv, Lc, st.layout.sizes, st.layout.psi_rows, act.L, act.n_base, st.f_des, eps
+        )
 
 
 class IdentityWeighting(Weighting):
@@ -97,7 +99,7 @@ class IdentityWeighting(Weighting):
     name = "identity"
 
     def matrix(self, st: StackedTerms) -> np.ndarray:
-        return st.psi_mask * eye(st.n)
+        return st.layout.psi_mask * eye(st.layout.n)
 
 
 class AccelerationWeighting(Weighting):
@@ -107,7 +109,7 @@ class AccelerationWeighting(Weighting):
 
     def matrix(self, st: StackedTerms) -> np.ndarray:
         Li = st.ts.Li
-        return Li.dot(Li) * st.psi_mask
+        return Li.dot(Li) * st.layout.psi_mask
 
 
 class MatrixWeighting(Weighting):
@@ -136,7 +138,7 @@ class MatrixWeighting(Weighting):
             )
 
     def matrix(self, st: StackedTerms) -> np.ndarray:
-        self.check_size(st.n)
+        self.check_size(st.layout.n)
         return self.W
 
     def __repr__(self) -> str:

@@ -95,7 +95,7 @@ class StateRecorder:
         log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
         vdot = lyapunov.actual_rate_stacked(st, qdd, v)
         # |x_err| per task (S sums each task's rows); max |f_k,des - T_k tau| (eq. 25)
-        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.S))
+        log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))
         log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
         log["V_k"][row], log["V"][row] = ly.V_k, ly.V
         log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err

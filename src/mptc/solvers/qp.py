@@ -177,7 +177,7 @@ class QPSolver:
     def build(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> QPProblem:
         """The problem of eq. (50) at time t for the stack's rows ``st``."""
         act = self.actuation()
-        H, g = st.weighting.qp_cost(st, act, self.eps)
+        H, g = st.layout.weighting.qp_cost(st, act, self.eps)
         G, active = self._contact_rows(t)
         A_eq = b_eq = None
         if self.rigid_contacts and active:
