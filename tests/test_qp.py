@@ -487,3 +487,26 @@ def test_longest_run_of_failures():
 
     assert _longest_run(np.array([False, True, True, False, True])) == 2
     assert _longest_run(np.zeros(3, dtype=bool)) == 0
+
+
+def test_a_contact_type_of_ones_own(talos, rng):
+    """A new contact type is one subclass with dim and constraints; one that returns a new G
+    at every call (no caching) gives the same solution as the built-in one."""
+
+    class FreshPoint(PointContact):
+        def constraints(self, s):
+            G, h = super().constraints(s)
+            return G.copy(), h
+
+    def solve(cls):
+        contacts = [cls(talos, f"{s}_sole_link", name=f"{s}_sole") for s in ("left", "right")]
+        ctrl = QPController(_talos_stack(talos), contacts)
+        out = []
+        for i in range(3):
+            q, v = _talos_state(talos, np.random.default_rng(i))
+            out.append(ctrl.compute(q, v, 0.01 * i))
+        return out
+
+    for a, b in zip(solve(PointContact), solve(FreshPoint), strict=True):
+        assert a.status == b.status == "ok"
+        assert np.allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)

@@ -192,36 +192,38 @@ class QPSolver:
         entries of u, its rows made inactive (h = +big): as rows, w = 0 would be the
         intersection of many degenerate constraints (0 <= f_z <= 0 and a cone of zero width),
         on which daqp's active set reports infeasibility (exitflag -1) at feasible problems."""
-        blocks, hs, full, released = [], [], [], []
-        for c in self.contacts:
+        full = self._fill_rows(t, check=True)
+        if full is None:  # a contact gave another matrix: rebuild G and the bound vectors
+            self._build_rows([c.constraints(c.activation(t))[0] for c in self.contacts])
+            full = self._fill_rows(t, check=False)
+            assert full is not None
+        return self._G, full
+
+    def _fill_rows(self, t: float, check: bool) -> list[Contact] | None:
+        """Write every contact's h (and the bounds of released wrenches); the fully active
+        contacts, or None when ``check`` finds a contact matrix that is not the cached one."""
+        full: list[Contact] = []
+        key, up, lo, was = self._G_key, self._upper, self._lower, self._released
+        if check and len(key) != len(self.contacts):
+            return None
+        r, i = self.n_u, self.model.n_act
+        for k, c in enumerate(self.contacts):
             s = c.activation(t)
             if s >= 1.0:
                 full.append(c)
             Gc, hc = c.constraints(s)
-            blocks.append(Gc)
-            hs.append(hc)
-            released.append(s <= 0.0)
-        key = self._G_key
-        stale = len(key) != len(blocks)
-        if not stale:
-            for a, b in zip(blocks, key):  # noqa: B905 (same lengths)
-                if a is not b:
-                    stale = True
-                    break
-        if stale:
-            self._build_rows(blocks)
-            self._released = [False] * len(blocks)  # the new bound vectors' state
-        up, lo = self._upper, self._lower
-        r, i = self.n_u, self.model.n_act
-        for k, (c, hc, rel) in enumerate(zip(self.contacts, hs, released, strict=True)):
-            up[r : r + hc.shape[0]] = _BIG if rel else hc
-            r += hc.shape[0]
-            if rel != self._released[k]:
-                self._released[k] = rel
+            if check and Gc is not key[k]:
+                return None
+            n = hc.shape[0]
+            rel = s <= 0.0
+            up[r : r + n] = _BIG if rel else hc
+            if rel is not was[k]:
+                was[k] = rel
                 up[i : i + c.dim] = 0.0 if rel else _BIG
                 lo[i : i + c.dim] = 0.0 if rel else -_BIG
+            r += n
             i += c.dim
-        return self._G, full
+        return full
 
     def _build_rows(self, blocks: list[np.ndarray]) -> None:
         n_ineq = sum(b.shape[0] for b in blocks)
@@ -241,6 +243,7 @@ class QPSolver:
         self._lower = np.concatenate((self.lb, np.full(n_ineq, _DAQP_NO_LOWER)))
         self._G = G if blocks else None
         self._G_key = list(blocks)
+        self._released = [False] * len(blocks)  # the new bound vectors: no wrench fixed
         self._sense = np.zeros(m, dtype=c_int)
 
     def _rigid_contact_rows(
