@@ -71,3 +71,16 @@ def test_04_own_robot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
         np.testing.assert_allclose(r[kind]["tau"], r[kind]["expected"], rtol=1e-8, atol=1e-10)
     # the same arm written two ways gives the same torques
     np.testing.assert_allclose(r["mjcf"]["tau"], r["urdf"]["tau"], rtol=1e-8, atol=1e-10)
+
+
+def test_05_extend(capsys: pytest.CaptureFixture[str]) -> None:
+    """The recipes of docs/architecture.md: a task, a law, a contact type of one's own."""
+    mod = _load("05_extend")
+    assert mod.main(["--duration", "0.05"]) == 0
+    assert "octagonal point contacts: QP ok" in capsys.readouterr().out
+    r = mod.run(duration=1.5)
+    assert r["hand_height_error_m"] < 1e-3  # the hand rose 5 cm
+    assert r["V_end"] < 1e-2 * r["V_start"]
+    assert r["qp_status"] == "ok"
+    assert r["contact_force_over_weight"] == pytest.approx(1.0, abs=1e-3)
+    assert r["max_friction_use"] <= 0.7 * np.cos(np.pi / 8) + 1e-9
