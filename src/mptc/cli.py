@@ -153,6 +153,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    from mptc.sweep.cli import add_parser as add_sweep
+
+    add_sweep(sub)
     return p
 
 
@@ -320,6 +323,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_new(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "sweep":
+            from mptc.sweep.cli import command as sweep
+
+            return sweep(args)
         return _cmd_run(args)
     except MptcError as exc:
         if args.debug:

@@ -1,0 +1,22 @@
+# Talos standing under model error and random pushes: MPTC against ID (paired trials: trial i
+# of both controllers sees the same plant and the same push).
+name: robustness-stand
+description: >
+  Talos standing (talos-stand, 4 s) with the plant heavier than the model, joint friction,
+  a softer or harder ground and one random horizontal push at the pelvis per trial.
+scenario: talos-stand
+duration: 4.0
+trials: 200
+seed: 2026
+variants:
+  - {name: mptc, controller: mptc}
+  - {name: id, controller: id}
+perturbations:
+  simulator.plant.mass_scale: {uniform: [1.0, 1.25]}
+  simulator.plant.coulomb_friction: {uniform: [0.0, 3.0]}      # [Nm]
+  simulator.ground.timeconst: {choice: [0.005, 0.02, 0.04]}     # [s]
+push:
+  frame: base_link
+  start: {uniform: [1.0, 2.5]}     # [s]
+  duration: 0.1                    # [s]
+  force: {uniform: [100.0, 500.0]} # [N]

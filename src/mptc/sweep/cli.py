@@ -1,0 +1,63 @@
+"""The ``mptc sweep`` subcommand (registered by :mod:`mptc.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser(
+        "sweep",
+        help="run a robustness campaign (many perturbed trials, several controllers)",
+        description="Run the trials of a campaign file (base scenario, controller variants, "
+        "perturbation distributions, trials per variant, seed) in parallel; finished trials "
+        "are kept, so an interrupted campaign resumes with the same command. Writes "
+        "trials/<id>.json, results.parquet (one row per trial), report.md (survival with 95 % "
+        "Wilson intervals per controller and perturbation level), survival.png, errors.png. "
+        "The campaign format is in docs/sweep.md.",
+        epilog="examples:\n  mptc sweep robustness-stand --workers 2\n"
+        "  mptc sweep robustness-stand --limit 20      # 20 more trials, then the report\n"
+        "  mptc sweep robustness-stand --replay mptc-00007\n"
+        "  mptc sweep my_campaign.yaml --scheduler tcp://10.0.0.5:8786",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    s.add_argument("campaign", help="built-in campaign name or path of a campaign YAML file")
+    s.add_argument("--out", default=None, metavar="DIR", help="default: runs/sweep-<name>")
+    s.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    s.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask distributed cluster (tcp://host:port) instead of local processes",
+    )
+    s.add_argument("--limit", type=int, default=None, help="at most this many new trials now")
+    s.add_argument(
+        "--replay",
+        default=None,
+        metavar="ID",
+        help="rerun one trial (e.g. mptc-00007) and compare it with its stored row",
+    )
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def command(args: argparse.Namespace) -> int:
+    from mptc.sweep import replay, run_campaign
+
+    if args.replay:
+        r = replay(args.campaign, args.replay, args.out)
+        print(json.dumps(r["row"], indent=1, sort_keys=True, default=str))
+        if r["identical"] is None:
+            print(f"no stored row of {args.replay} to compare with")
+            return 0
+        if r["identical"]:
+            print(f"{args.replay}: identical to the stored row")
+            return 0
+        for k, (a, b) in r["differences"].items():
+            print(f"  {k}: stored {a!r}, now {b!r}")
+        return 1
+    out, ran = run_campaign(
+        args.campaign, args.out, args.workers, args.scheduler, args.limit, not args.quiet
+    )
+    print(f"{ran} trials run now; results in {out}/results.parquet, report {out}/report.md")
+    return 0

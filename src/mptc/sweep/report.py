@@ -1,0 +1,144 @@
+"""The campaign report: survival with 95 % Wilson intervals per variant and perturbation
+level, error distributions, and plots (``report.md``, ``survival.png``, ``errors.png``).
+
+Levels: the values of a ``choice``/``grid`` perturbation; a continuous one is cut into four
+bins at the quartiles of all trials (two halves below 20 trials) (the same edges for every variant, so trial i of two
+variants, which share their perturbations, fall in the same bin).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mptc.sweep.campaign import LoadedCampaign
+
+Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a proportion k/n (Wilson 1927): (low, high)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _levels(lc: LoadedCampaign, rows: list[dict[str, Any]], key: str) -> list[tuple[str, Any]]:
+    """(label, predicate on a value) per level of perturbation column ``key``."""
+    name = key[2:]
+    dist = lc.spec.perturbations.get(name)
+    if dist is not None and dist.levels is not None:
+        return [(f"{v:g}", lambda x, v=v: x == v) for v in sorted(set(dist.levels))]
+    vals = np.array([r[key] for r in rows if key in r], dtype=float)
+    if len(vals) == 0:
+        return []
+    nb = 4 if len(vals) >= 20 else 2  # quartiles; halves for a handful of trials
+    edges = np.quantile(vals, np.linspace(0.0, 1.0, nb + 1))
+    out = []
+    for i in range(nb):
+        lo, hi = edges[i], edges[i + 1]
+        last = i == nb - 1
+        out.append((f"[{lo:.3g}, {hi:.3g}{']' if last else ')'}",
+                    lambda x, lo=lo, hi=hi, last=last: lo <= x <= hi if last else lo <= x < hi))  # fmt: skip
+    return out
+
+
+def survival_table(lc: LoadedCampaign, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One entry per variant and level (level "all" first): n, survived, rate, Wilson CI."""
+    out = []
+    pkeys = sorted({k for r in rows for k in r if k.startswith("p:")})
+    for v in lc.spec.variants:
+        mine = [r for r in rows if r["variant"] == v.name]
+        groups: list[tuple[str, str, list[dict[str, Any]]]] = [("all", "", mine)]
+        for key in pkeys:
+            for label, pred in _levels(lc, rows, key):
+                groups.append((key[2:], label, [r for r in mine if key in r and pred(r[key])]))
+        for key, label, rs in groups:
+            k = sum(bool(r["survived"]) for r in rs)
+            lo, hi = wilson(k, len(rs))
+            out.append({"variant": v.name, "perturbation": key, "level": label, "n": len(rs),
+                        "survived": k, "rate": k / len(rs) if rs else math.nan,
+                        "ci_low": lo, "ci_high": hi})  # fmt: skip
+    return out
+
+
+def write_report(lc: LoadedCampaign, rows: list[dict[str, Any]], out: Path) -> Path:
+    """``report.md`` with the survival table and error summaries, plus the plots."""
+    table = survival_table(lc, rows)
+    lines = [f"# Campaign {lc.name}", "", lc.spec.description.strip(), "",
+             f"{len(rows)} trials finished of {len(lc.trial_ids())}; base scenario "
+             f"`{lc.spec.scenario}`, seed {lc.spec.seed}.", "",
+             "| variant | perturbation | level | n | survived | rate | 95 % Wilson CI |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for e in table:
+        lines.append(f"| {e['variant']} | {e['perturbation'] or 'all'} | {e['level'] or '-'} | "
+                     f"{e['n']} | {e['survived']} | {e['rate']:.3f} | "
+                     f"[{e['ci_low']:.3f}, {e['ci_high']:.3f}] |")  # fmt: skip
+    metrics = [k for k in ("m:max_com_error_m", "m:max_dcm_error_m", "torque_hf_ms_Nm2",
+                           "m:qp_failures") if any(k in r for r in rows)]  # fmt: skip
+    if metrics:
+        lines += [
+            "",
+            "| variant | metric | median | 90 % quantile | max |",
+            "|---|---|---|---|---|",
+        ]
+        for v in lc.spec.variants:
+            for k in metrics:
+                x = np.array([float(r[k]) for r in rows if r["variant"] == v.name
+                              and r.get(k) is not None], dtype=float)  # fmt: skip
+                x = x[np.isfinite(x)]
+                if len(x):
+                    lines.append(f"| {v.name} | {k.split(':')[-1]} | {np.median(x):.4g} | "
+                                 f"{np.quantile(x, 0.9):.4g} | {x.max():.4g} |")  # fmt: skip
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    _plots(lc, rows, table, metrics, out)
+    return path
+
+
+def _plots(lc: LoadedCampaign, rows: list[dict[str, Any]], table: list[dict[str, Any]],
+           metrics: list[str], out: Path) -> None:  # fmt: skip
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = sorted({e["perturbation"] for e in table if e["perturbation"] != "all"})
+    if keys:
+        fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
+        for ax, key in zip(axes[0], keys, strict=True):
+            for v in lc.spec.variants:
+                es = [e for e in table if e["variant"] == v.name and e["perturbation"] == key]
+                x = np.arange(len(es))
+                y = np.array([e["rate"] for e in es])
+                lo = y - np.array([e["ci_low"] for e in es])
+                hi = np.array([e["ci_high"] for e in es]) - y
+                ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3, label=v.name)
+                ax.set_xticks(x, [e["level"] for e in es], rotation=30, fontsize=7)
+            ax.set_title(key, fontsize=9)
+            ax.set_ylim(-0.05, 1.05)
+            ax.set_ylabel("survival rate (95 % Wilson CI)")
+        axes[0][0].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "survival.png", dpi=110)
+        plt.close(fig)
+    if metrics:
+        fig, axes = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.4), squeeze=False)
+        for ax, k in zip(axes[0], metrics, strict=True):
+            data = []
+            for v in lc.spec.variants:
+                x = np.array([float(r[k]) for r in rows if r["variant"] == v.name
+                              and r.get(k) is not None], dtype=float)  # fmt: skip
+                data.append(x[np.isfinite(x)])
+            ax.boxplot(data, tick_labels=[v.name for v in lc.spec.variants])
+            ax.set_title(k.split(":")[-1], fontsize=9)
+        fig.tight_layout()
+        fig.savefig(out / "errors.png", dpi=110)
+        plt.close(fig)

@@ -1,0 +1,77 @@
+"""Where a campaign's results live: one JSON file per finished trial, and a Parquet table.
+
+``OUT/trials/<id>.json`` is written atomically (a temporary file renamed into place), so an
+interrupted campaign leaves only complete trials behind and resumes with the ones missing;
+no trial is run twice. ``OUT/results.parquet`` holds one row per trial (pyarrow), rebuilt
+from the trial files whenever a campaign (or a part of it) finishes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from mptc.errors import ConfigurationError
+
+
+class TrialStore:
+    """The trial files of one campaign output folder."""
+
+    def __init__(self, out: str | Path) -> None:
+        self.out = Path(out)
+        self.trials = self.out / "trials"
+        self.trials.mkdir(parents=True, exist_ok=True)
+
+    def done(self) -> set[str]:
+        """Ids of the finished trials."""
+        return {p.stem for p in self.trials.glob("*.json")}
+
+    def save(self, row: dict[str, Any]) -> None:
+        """Write one trial's row atomically."""
+        fd, tmp = tempfile.mkstemp(dir=self.trials, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(_jsonable(row), f, sort_keys=True)
+        os.replace(tmp, self.trials / f"{row['id']}.json")
+
+    def load(self, trial_id: str) -> dict[str, Any] | None:
+        p = self.trials / f"{trial_id}.json"
+        return _from_json(json.loads(p.read_text())) if p.is_file() else None
+
+    def rows(self) -> list[dict[str, Any]]:
+        return [_from_json(json.loads(p.read_text())) for p in sorted(self.trials.glob("*.json"))]
+
+    def write_parquet(self) -> Path:
+        """``results.parquet`` from every finished trial (needs pyarrow: ``mptc[sweep]``)."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ConfigurationError(
+                "writing results.parquet needs pyarrow: pip install 'mptc[sweep]'"
+            ) from None
+        rows = self.rows()
+        keys = sorted({k for r in rows for k in r})
+        table = pa.Table.from_pylist([{k: r.get(k) for k in keys} for r in rows])
+        path = self.out / "results.parquet"
+        pq.write_table(table, path)
+        return path
+
+
+def _jsonable(row: dict[str, Any]) -> dict[str, Any]:
+    """NaN/inf as strings (JSON has none), numpy scalars as Python numbers."""
+    out: dict[str, Any] = {}
+    for k, v in row.items():
+        if hasattr(v, "item"):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = repr(v)
+        out[k] = v
+    return out
+
+
+def _from_json(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: float(v) if v in ("nan", "inf", "-inf") else v for k, v in row.items()}
