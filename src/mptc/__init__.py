@@ -10,14 +10,7 @@ Quick start::
     tau = Controller(stack).compute(q, v, t).tau
 """
 
-import os as _os
-
-# offscreen rendering on machines with no display: EGL through Mesa (see mptc.video);
-# MuJoCo reads this when it is first imported
-if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
-    _os.environ["MUJOCO_GL"] = "egl"
-
-from mptc import errors, references, robots  # noqa: E402
+from mptc import errors, references, robots
 from mptc.controller import Controller, ControlResult, QPController
 from mptc.granularity import fully_coupled, fully_decoupled, with_law
 from mptc.laws import IDLaw, Law, MPTCLaw

@@ -309,6 +309,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mptc`` command; returns the exit code (2 on bad input)."""
+    from mptc.video import select_offscreen_gl
+
+    select_offscreen_gl()  # before MuJoCo is imported: --video works without a display
     parser = _parser()
     args = parser.parse_args(argv)
     if args.command is None:

@@ -4,7 +4,8 @@ Rendering needs an OpenGL platform: on a machine with no display mptc selects EG
 (``MUJOCO_GL=egl``, through Mesa's software renderer: Debian packages ``libegl1`` and
 ``libegl-mesa0``) unless ``MUJOCO_GL`` is set; ``MUJOCO_GL=osmesa`` works after installing
 Debian's ``libosmesa6``. The variable must be set before ``mujoco`` is first imported,
-which ``import mptc`` does. Videos are H.264 MP4 files written with PyAV (``av``).
+which the ``mptc`` command does at its start (:func:`select_offscreen_gl`; ``import mptc``
+changes no environment variable). Videos are H.264 MP4 files written with PyAV (``av``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,13 @@ from typing import Any
 import numpy as np
 
 from mptc.errors import ConfigurationError
+
+
+def select_offscreen_gl() -> None:
+    """Select EGL for MuJoCo's renderer when there is no display and ``MUJOCO_GL`` is not
+    set (MuJoCo reads it when it is first imported: call this before)."""
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
 
 
 class VideoRecorder:
