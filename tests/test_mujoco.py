@@ -369,3 +369,30 @@ def test_simulator_errors_are_typed(talos, talos_built):
         sim.apply_wrench("no_such_link", np.zeros(6))
     with pytest.raises(ConfigurationError, match="timestep"):
         MujocoSimulator(talos, dt=1e-3, n_substeps=2, model=talos_built[0], info=talos_built[1])
+
+
+def test_package_paths_resolve_through_package_dirs_and_ros2_prefixes(tmp_path, monkeypatch):
+    """package://<pkg>/... meshes: through RobotModel.package_dirs (from_urdf's package_dirs)
+    and through AMENT_PREFIX_PATH's <prefix>/share (ROS 2), not dropped."""
+    from mptc.sim.mujoco_source import _urdf_text
+
+    mesh = tmp_path / "pkgs" / "my_robot" / "meshes" / "box.stl"
+    mesh.parent.mkdir(parents=True)
+    mesh.write_bytes(b"solid x\nendsolid x\n")
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(
+        '<robot name="r"><link name="a"><collision><geometry>'
+        '<mesh filename="package://my_robot/meshes/box.stl"/></geometry></collision></link></robot>'
+    )
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    robot = RobotModel.from_urdf(str(urdf), package_dirs=[str(tmp_path / "pkgs")])
+    assert robot.package_dirs == [str(tmp_path / "pkgs")] == robot.copy().package_dirs
+    text, dropped = _urdf_text(urdf, True, robot.package_dirs)
+    assert not dropped and str(mesh) in text
+    share = tmp_path / "install" / "share" / "my_robot" / "meshes"
+    share.mkdir(parents=True)
+    (share / "box.stl").write_bytes(mesh.read_bytes())
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "install"))
+    text, dropped = _urdf_text(urdf, True, [])
+    assert not dropped and str(share / "box.stl") in text

@@ -88,6 +88,10 @@ class RobotModel:
         self.data = model.createData()
         self.name = name
         self.source = source
+        #: folders that ``package://<pkg>/...`` mesh paths of ``source`` resolve against
+        #: (each a package's parent folder, as Pinocchio's ``package_dirs``); the MuJoCo
+        #: builder searches them first
+        self.package_dirs: list[str] = []
         if floating_base is None:
             floating_base = (
                 model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
@@ -137,7 +141,9 @@ class RobotModel:
         package_dirs: list[str] | None = None,
         name: str | None = None,
     ) -> RobotModel:
-        """Load a URDF file; ``floating_base`` adds a free-flyer root joint."""
+        """Load a URDF file; ``floating_base`` adds a free-flyer root joint; ``package_dirs``:
+        folders holding the packages that ``package://`` mesh paths name (the dynamics need
+        no mesh: they are used when a MuJoCo plant is built from the file)."""
         try:
             if floating_base:
                 model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
@@ -145,7 +151,9 @@ class RobotModel:
                 model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
             raise ModelError(f"could not load URDF {path}: {exc}") from exc
-        return cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
+        out = cls(model, name=name or str(path), floating_base=floating_base, source=str(path))
+        out.package_dirs = [str(d) for d in (package_dirs or [])]
+        return out
 
     @classmethod
     def from_mjcf(
@@ -200,24 +208,28 @@ class RobotModel:
             model.inertias[i] = pin.Inertia(
                 Y.mass * mass_scale, Y.lever.copy(), Y.inertia * inertia_scale
             )
-        return RobotModel(
+        out = RobotModel(
             model,
             name=f"{self.name}-scaled",
             floating_base=self.floating_base,
             q_reference=self.q_reference,
             source=self.source,
         )
+        out.package_dirs = list(self.package_dirs)
+        return out
 
     def copy(self) -> RobotModel:
         """An independent copy (own ``pin.Model`` and ``pin.Data``) without reparsing any file:
         a simulator's robot must not share per-tick data with the controller's."""
-        return RobotModel(
+        out = RobotModel(
             self.model.copy(),
             name=self.name,
             floating_base=self.floating_base,
             q_reference=self.q_reference,
             source=self.source,
         )
+        out.package_dirs = list(self.package_dirs)
+        return out
 
     def com_at(self, q: np.ndarray) -> np.ndarray:
         """Centre of mass [m] (world) at configuration ``q``; leaves :attr:`data` untouched."""

@@ -49,7 +49,9 @@ def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | N
     return p if p.is_file() else None
 
 
-def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
+def _urdf_text(
+    path: Path, collision_meshes: bool, package_dirs: list[str] | None = None
+) -> tuple[str, list[str]]:
     """URDF text MuJoCo can compile: no visuals, collision mesh paths absolute (or dropped),
     and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc."""
     try:
@@ -57,7 +59,7 @@ def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
     except (ET.ParseError, OSError) as exc:
         raise ModelError(f"could not read URDF {path}: {exc}") from exc
     root = tree.getroot()
-    search: list[Path] = []
+    search: list[Path] = [Path(d) for d in package_dirs or []]
     try:
         from mptc.robots import robots_dir
 
@@ -65,8 +67,11 @@ def _urdf_text(path: Path, collision_meshes: bool) -> tuple[str, list[str]]:
         search += [rd.parent.parent, rd.parent, rd]  # share/, example-robot-data/, robots/
     except ModelError:
         pass
-    for env in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH"):
-        search += [Path(p) for p in os.environ.get(env, "").split(os.pathsep) if p]
+    # ROS 1: package folders' parents; ROS 2: install prefixes, packages under <prefix>/share
+    search += [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    search += [
+        Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p
+    ]
     search.append(path.parent)
     dropped: list[str] = []
     for link in root.iter("link"):
@@ -209,7 +214,7 @@ def parse_source(
     dropped: list[str] = []
     try:
         if is_urdf(src):
-            text, dropped = _urdf_text(src, collision_meshes)
+            text, dropped = _urdf_text(src, collision_meshes, robot.package_dirs)
             spec = mujoco.MjSpec.from_string(text)
             spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
         elif src.suffix.lower() in (".xml", ".mjcf"):
