@@ -381,8 +381,12 @@ def test_package_paths_resolve_through_package_dirs_and_ros2_prefixes(tmp_path, 
     mesh.write_bytes(b"solid x\nendsolid x\n")
     urdf = tmp_path / "r.urdf"
     urdf.write_text(
-        '<robot name="r"><link name="a"><collision><geometry>'
-        '<mesh filename="package://my_robot/meshes/box.stl"/></geometry></collision></link></robot>'
+        '<robot name="r"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+        '<collision><geometry><mesh filename="package://my_robot/meshes/box.stl"/></geometry>'
+        '</collision></link><joint name="j" type="revolute"><parent link="a"/>'
+        '<child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" '
+        'velocity="1"/></joint></robot>'
     )
     monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
@@ -396,3 +400,10 @@ def test_package_paths_resolve_through_package_dirs_and_ros2_prefixes(tmp_path, 
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "install"))
     text, dropped = _urdf_text(urdf, True, [])
     assert not dropped and str(share / "box.stl") in text
+
+
+def test_a_robot_without_joints_is_a_model_error(tmp_path):
+    urdf = tmp_path / "rigid.urdf"
+    urdf.write_text('<robot name="rigid"><link name="a"/></robot>')
+    with pytest.raises(ModelError, match="no joints"):
+        RobotModel.from_urdf(str(urdf))

@@ -84,6 +84,11 @@ class RobotModel:
         q_reference: np.ndarray | None = None,
         source: str = "",
     ) -> None:
+        if model.nv == 0:  # Pinocchio's dynamics crash the process on a model without joints
+            raise ModelError(
+                f"robot {name!r} has no joints (nv = 0): a URDF/MJCF with at least one "
+                "revolute, prismatic, continuous or free joint is needed"
+            )
         self.model = model
         self.data = model.createData()
         self.name = name
