@@ -182,10 +182,12 @@ def _fmt(v: object) -> str:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from mptc.run.loop import check_log_size
     from mptc.scenarios import loader
 
     scenario, file = loader.load(args.scenario, args.overrides)
     built = loader.build(scenario, file)
+    check_log_size(built)
     sc = built.scenario
     print(
         f"{file}: ok -- {sc.name}: robot {sc.robot} (nv {built.model.nv}), "

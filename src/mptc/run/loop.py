@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from mptc.errors import SolverError, StateError
+from mptc.errors import ScenarioError, SolverError, StateError
 from mptc.run.recorders import (
     Log,
     joint_torques,
@@ -38,6 +38,34 @@ from mptc.sim.events import ReferenceChange, VelocityJump
 #: ``on_tick(t, q, v, overlay)``: called after every logged tick (videos, viewers); overlay
 #: holds a few numbers of the tick to show (e.g. V, or the CoM error).
 FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
+
+
+#: the largest log a run may allocate [bytes] (float64 rows, preallocated at the start)
+MAX_LOG_BYTES = 2 * 1024**3
+
+
+def log_size(built: Any) -> tuple[int, int]:
+    """(rows, floats per row) of the log of a built scenario (what :func:`simulate`
+    preallocates)."""
+    sc = built.scenario
+    n_steps = int(round(sc.duration / built.simulator.dt))
+    width = sum(int(np.prod(s)) for r in recorders_for(built) for s in r.shapes.values())
+    return n_steps // sc.log_every + 1, width
+
+
+def check_log_size(built: Any) -> None:
+    """Refuse, before anything is allocated, a run whose log would exceed
+    :data:`MAX_LOG_BYTES`; the ScenarioError names ``duration`` and the keys to change."""
+    rows, width = log_size(built)
+    size = rows * width * 8
+    if size > MAX_LOG_BYTES:
+        raise ScenarioError(
+            f"the log of this run would take {size / 1024**3:.3g} GiB ({rows} rows of "
+            f"{width} numbers), more than the cap of {MAX_LOG_BYTES / 1024**3:g} GiB: "
+            "shorten duration, or log less often (log_every) or make simulator.dt larger",
+            built.file,
+            "duration",
+        )
 
 
 def simulate(
@@ -58,6 +86,7 @@ def simulate(
     dt = sim.dt
     n_steps = int(round(sc.duration / dt))
     every = sc.log_every
+    check_log_size(built)
     recorders = recorders_for(built)
     log = new_log(n_steps // every + 1, recorders)
     # tasks by name for reference changes: the tasks merged (FC-PTC) ones are made of first

@@ -14,13 +14,24 @@ from mptc.errors import MptcError, ScenarioError
 @contextmanager
 def at_key(file: str, key: str) -> Iterator[None]:
     """Re-raise a typed mptc error of the block as ScenarioError(message, ``file``, ``key``);
-    a ScenarioError passes unchanged (it already names its own, more precise key)."""
+    a ScenarioError passes unchanged (it already names its own, more precise key). The
+    numerical errors a library raises on values it cannot use (numpy's LinAlgError, an
+    overflow, Pinocchio's ValueError / RuntimeError on a non-physical inertia) become one too:
+    a builder is where scenario values reach the libraries."""
     try:
         yield
     except ScenarioError:
         raise
     except MptcError as exc:
         raise ScenarioError(str(exc), file, key) from None
+    except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+        text = str(exc)[:300]
+        raise ScenarioError(
+            f"the values of this section cannot be used ({type(exc).__name__}: {text}); "
+            "check them against docs/scenarios.md",
+            file,
+            key,
+        ) from None
 
 
 def sized(value: object, n: int, file: str, key: str) -> np.ndarray:

@@ -80,17 +80,187 @@ def scenario_path(name_or_path: str) -> Path:
     )
 
 
+#: the largest scenario file read [bytes]
+MAX_FILE_BYTES = 1_000_000
+#: the most YAML nodes a file may expand to (aliases counted at every use)
+MAX_NODES = 100_000
+#: the most characters of the offending input an error message echoes
+MAX_ECHO = 200
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses duplicate keys in a mapping (``merge`` keys ``<<``
+    excepted: their values are overridden by explicit keys, as YAML defines)."""
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> dict:
+    seen: dict[object, yaml.Node] = {}
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            first = seen.get(key)
+        except TypeError:  # an unhashable key: construct_mapping reports it
+            continue
+        if first is not None:
+            raise yaml.constructor.ConstructorError(
+                "while reading a mapping",
+                node.start_mark,
+                f"duplicate key {_short(key)} (first given on line {first.start_mark.line + 1}); "
+                "give each key once",
+                key_node.start_mark,
+            )
+        seen[key] = key_node
+    return loader.construct_mapping(node, deep=True)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _short(value: object, limit: int = MAX_ECHO) -> str:
+    """repr of ``value``, cut to ``limit`` characters (error messages echo input)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
+def _expanded_nodes(value: object) -> int:
+    """The number of nodes ``value`` expands to with every alias use counted (shared objects
+    counted at each use, memoised, so an alias bomb is measured without expanding it); a
+    recursive alias counts as too many."""
+    memo: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(v: object) -> int:
+        if not isinstance(v, dict | list):
+            return 1
+        key = id(v)
+        if key in memo:
+            return memo[key]
+        if key in active:
+            return MAX_NODES + 1  # a recursive structure
+        active.add(key)
+        children = list(v.items()) if isinstance(v, dict) else [(None, x) for x in v]
+        total = 1
+        for k, x in children:
+            total += size(k) + size(x)
+            if total > MAX_NODES:
+                break
+        active.discard(key)
+        memo[key] = total
+        return total
+
+    return size(value)
+
+
+def parse_yaml(text: str, file: str, key: str | None = None) -> object:
+    """YAML ``text`` as Python objects; duplicate keys, syntax errors and documents that
+    expand to more than :data:`MAX_NODES` nodes (alias bombs) are ScenarioErrors."""
+    try:
+        value = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = str(exc.problem or exc.context or "")[:300]
+        raise ScenarioError(f"not valid YAML{where}: {problem}", file, key) from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"not valid YAML: {str(exc)[:300]}", file, key) from None
+    except RecursionError:
+        raise ScenarioError("not valid YAML: nested too deeply", file, key) from None
+    if _expanded_nodes(value) > MAX_NODES:
+        raise ScenarioError(
+            f"the YAML expands to more than {MAX_NODES} values (aliases counted at every "
+            "use, or a recursive alias); a scenario needs far fewer: remove the aliases",
+            file,
+            key,
+        )
+    return value
+
+
+def read_text(path: Path) -> str:
+    """The text of a scenario file: at most :data:`MAX_FILE_BYTES`, UTF-8 (a BOM allowed);
+    anything else is a ScenarioError naming the file and the line of the first bad byte."""
+    file = str(path)
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read the file: {exc.strerror}", file) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            f"the file is larger than {MAX_FILE_BYTES} bytes; a scenario file is a few kB",
+            file,
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError(
+            f"not UTF-8 text: byte 0x{data[exc.start]:02x} at line {line}, column {col}; "
+            "save the file as UTF-8",
+            file,
+        ) from None
+
+
+_TYPE_LABELS = {"float", "int", "str", "bool", "list", "dict", "tuple", "none", "is-instance"}
+
+
+def _key_path(loc: tuple, raw: object) -> str:
+    """A pydantic error location as the key path of the file, ``tasks[2].K``: the tags
+    pydantic adds for a discriminated union (``tasks.2.joint.K``) are dropped by following
+    the location through the raw data."""
+    out = ""
+    node = raw
+    for p in loc:
+        if isinstance(p, str) and not (isinstance(node, dict) and p in node):
+            if "[" in p or p in _TYPE_LABELS or not isinstance(node, dict):
+                continue  # the label of a union member (``list[float]``), not a key
+            if node.get("type", "constant") == p or p in ("constant", "min_jerk", "sine"):
+                continue  # a union tag, not a key of the file
+        if isinstance(p, int):
+            out += f"[{p}]"
+            node = node[p] if isinstance(node, list) and 0 <= p < len(node) else None
+        else:
+            out += f".{p}" if out else str(p)
+            node = node.get(p) if isinstance(node, dict) else None
+    return out
+
+
+def _validation_error(exc: ValidationError, file: str, raw: object) -> ScenarioError:
+    # an unknown key explains the other errors it causes (a misspelt required key): first
+    errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+    err = errs[0]
+    loc = tuple(err["loc"])
+    cause = (err.get("ctx") or {}).get("error")
+    if isinstance(cause, S.SpecError):
+        # a cross-key check: loc is the model that raised it, cause.key the key below it
+        prefix = _key_path(loc, raw)
+        key = f"{prefix}.{cause.key}" if prefix else cause.key
+        return ScenarioError(cause.message, file, key)
+    key = _key_path(loc, raw)
+    if err["type"] == "extra_forbidden":
+        msg = f"unknown key {_short(loc[-1])}; see docs/scenarios.md for the valid keys"
+    elif err["type"] == "finite_number":
+        msg = f"must be a finite number, got {_short(err.get('input'))}"
+    else:
+        text = str(err["msg"]).removeprefix("Value error, ")
+        msg = f"{text} (got {_short(err.get('input'))})"
+    if not key:
+        key = "(top level)"
+    return ScenarioError(msg, file, key)
+
+
 def load(name_or_path: str, overrides: list[str] | None = None) -> tuple[S.Scenario, str]:
     """Validate a scenario file; returns (scenario, file path as text).
 
     ``overrides``: ``"dotted.key=value"`` strings applied before validation, the value read as
     YAML (e.g. ``"simulator.plant.mass_scale=1.1"``, ``"tasks.0.K=[100, 100, 100]"``).
+    Every problem is a ScenarioError naming the file and the key (or the line of a file that
+    is not UTF-8 or not YAML); messages echo at most :data:`MAX_ECHO` characters of input.
     """
     path = scenario_path(name_or_path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"not valid YAML: {exc}", str(path)) from None
+    raw = parse_yaml(read_text(path), str(path))
     if not isinstance(raw, dict):
         raise ScenarioError("a scenario file must be a mapping of keys to values", str(path))
     for item in overrides or []:
@@ -98,25 +268,16 @@ def load(name_or_path: str, overrides: list[str] | None = None) -> tuple[S.Scena
     try:
         return S.Scenario.model_validate(raw), str(path)
     except ValidationError as exc:
-        # an unknown key explains the other errors it causes (a misspelt required key): first
-        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-        err = errs[0]
-        key = ".".join(str(p) for p in err["loc"])
-        if err["type"] == "extra_forbidden":
-            msg = f"unknown key '{err['loc'][-1]}'; see docs/scenarios.md for the valid keys"
-        else:
-            msg = f"{err['msg']} (got {err.get('input')!r})"
-        raise ScenarioError(msg, str(path), key) from None
+        raise _validation_error(exc, str(path), raw) from None
+    except RecursionError:
+        raise ScenarioError("the file is nested too deeply", str(path)) from None
 
 
 def _override(raw: dict, item: str, file: str) -> None:
     key, sep, text = item.partition("=")
     if not sep or not key.strip():
         raise ScenarioError(f"an override must look like key.path=value, got {item!r}", file)
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"override value is not valid YAML: {exc}", file, key) from None
+    value = parse_yaml(text, file, key)
     parts = key.strip().split(".")
     node: object = raw
     for i, p in enumerate(parts[:-1]):
@@ -170,6 +331,12 @@ def build(
     walk = build_walk(scenario.walking, model, q0, file)
     if walk is not None and scenario.duration is None:
         scenario = scenario.model_copy(update={"duration": walk.schedule.duration + 0.5})
+        try:
+            S.check_timing(scenario)
+        except S.SpecError as exc:
+            raise ScenarioError(
+                f"{exc.message} (duration defaults to the walk + 0.5 s)", file, exc.key
+            ) from None
     stack = build_stack(scenario.tasks, model, q0, walk, kind, override, wname, file)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)

@@ -1,5 +1,10 @@
 """The scenario file format (YAML), validated with pydantic: unknown keys are errors.
 
+Every number of every section must be finite: NaN and inf are refused wherever a float is
+accepted (``allow_inf_nan=False`` in :class:`Strict`, the base of every section; no key gives
+inf a meaning). Checks that span keys (duplicate names, a step longer than the run, a push
+sweep's impulses) raise :class:`SpecError`, which names the key it is about.
+
 See ``docs/scenarios.md`` for every key with its unit and default; the built-in scenarios
 in this folder are examples of the format.
 """
@@ -8,7 +13,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Number = float
 Vector = list[float]
@@ -16,8 +21,24 @@ Vector = list[float]
 Gain = float | list[float] | list[list[float]]
 
 
+#: the most control ticks a run may have (duration / simulator.dt)
+MAX_TICKS = 10**9
+
+
+class SpecError(ValueError):
+    """A value error of a validator that spans keys: ``key`` is the key path it is about,
+    relative to the model that raised it (e.g. ``events[2].name``, ``simulator.dt``)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
+        self.message = message
+
+
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """Base of every section: unknown keys are errors, and so is a NaN or inf number."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class ConstantRef(Strict):
@@ -230,7 +251,7 @@ class SimulatorSpec(Strict):
     type: Literal["pinocchio", "mujoco"] = "pinocchio"
     dt: float = Field(1e-3, gt=0, description="[s]; the control period for mujoco")
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
-    substeps: int = Field(1, ge=1, description="MuJoCo steps per control period")
+    substeps: int = Field(1, ge=1, le=10000, description="MuJoCo steps per control period")
     plant: PlantSpec = Field(default_factory=PlantSpec)
     ground: GroundSpec = Field(default_factory=GroundSpec)
 
@@ -259,14 +280,37 @@ class PushTest(Strict):
     directions: list[Vector] = Field(min_length=1, description="world axes, normalised")
     at: float = Field(1.0, ge=0)
     duration: float = Field(0.1, gt=0)
-    impulses: list[float] = Field(min_length=1, description="[Ns], increasing")
+    impulses: list[float] = Field(min_length=1, description="[Ns], > 0, strictly increasing")
+
+    @field_validator("directions")
+    @classmethod
+    def _directions(cls, value: list[list[float]]) -> list[list[float]]:
+        for i, d in enumerate(value):
+            if len(d) != 3:
+                raise ValueError(f"directions[{i}] must have 3 entries (x, y, z), got {len(d)}")
+            if sum(x * x for x in d) < 1e-12:
+                raise ValueError(f"directions[{i}] = {d} has no direction (zero length)")
+        return value
+
+    @field_validator("impulses")
+    @classmethod
+    def _impulses(cls, value: list[float]) -> list[float]:
+        if value[0] <= 0:
+            raise ValueError(f"impulses must be > 0 [Ns], got {value[0]}")
+        for a, b in zip(value, value[1:], strict=False):
+            if b <= a:
+                raise ValueError(
+                    f"impulses must be strictly increasing (the sweep stops at the first "
+                    f"fall), got {a} then {b}"
+                )
+        return value
 
 
 class WalkingSpec(Strict):
     """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height.
     The keys are the keywords of :meth:`mptc.walking.walk.Walk.from_robot`."""
 
-    steps: int = Field(ge=1, description="walking steps (a closing step is added)")
+    steps: int = Field(ge=1, le=10000, description="walking steps (a closing step is added)")
     step_length: float = Field(0.15, description="[m] forward advance per step")
     step_width: float | None = Field(None, gt=0, description="[m] default: initial feet distance")
     turn: float = Field(0.0, description="[rad] total yaw change of the walk")
@@ -307,6 +351,52 @@ class Scenario(Strict):
     def _duration(self) -> Scenario:
         if self.duration is None and self.walking is None:
             raise ValueError("'duration' is required (it defaults to the walk only with 'walking')")
+        check_timing(self)
+        return self
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> Scenario:
+        for section, items in (("tasks", self.tasks), ("events", self.events)):
+            seen: dict[str, int] = {}
+            for i, item in enumerate(items):
+                if item.name in seen:
+                    raise SpecError(
+                        f"{section}[{i}].name",
+                        f"duplicate name {item.name!r} (also {section}[{seen[item.name]}]); "
+                        "names must be unique",
+                    )
+                seen[item.name] = i
+        seen_c: dict[str, int] = {}
+        for i, c in enumerate(self.contacts):
+            if c.name is not None and c.name in seen_c:
+                raise SpecError(
+                    f"contacts[{i}].name",
+                    f"duplicate name {c.name!r} (also contacts[{seen_c[c.name]}])",
+                )
+            if c.name is not None:
+                seen_c[c.name] = i
         return self
 
     log_every: int = Field(1, ge=1, description="log every n-th step")
+
+
+def check_timing(scenario: Scenario) -> None:
+    """A run has at least one and at most :data:`MAX_TICKS` control ticks (``duration`` /
+    ``simulator.dt``); raises SpecError naming the key to change. ``duration`` None (a walk
+    not yet planned) is checked once the loader knows it."""
+    if scenario.duration is None:
+        return
+    dt, duration = scenario.simulator.dt, scenario.duration
+    if dt > duration:
+        raise SpecError(
+            "simulator.dt",
+            f"the step dt = {dt:g} s is longer than duration = {duration:g} s: the run would "
+            "have no step; make simulator.dt smaller (e.g. 0.001)",
+        )
+    if duration / dt > MAX_TICKS:
+        raise SpecError(
+            "duration",
+            f"duration / simulator.dt = {duration:g} / {dt:g} = {duration / dt:.3g} control "
+            f"ticks; at most {MAX_TICKS:.0e} are allowed: shorten duration or make "
+            "simulator.dt larger",
+        )
