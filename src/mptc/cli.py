@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 
 from mptc import __version__
-from mptc.errors import MptcError
+from mptc.errors import MptcError, RunInterrupted
+
+#: the most characters of an error message printed (messages may echo input)
+MAX_MESSAGE = 4000
 
 SUMMARY_KEYS = (
     "diverged_at_s",
@@ -226,26 +229,13 @@ def _print_table(labels: list[str], metrics: list[dict]) -> None:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from mptc import plots
-    from mptc.errors import ConfigurationError
+    from mptc.run.outputs import read_run
 
     runs = []
     for d in map(Path, args.runs):
-        if not (d / "metrics.json").is_file() or not (d / "log.npz").is_file():
-            raise ConfigurationError(
-                f"{d} is not a run folder: it needs metrics.json and log.npz "
-                "(written by `mptc run ... --out DIR`)"
-            )
-        m = json.loads((d / "metrics.json").read_text())
-        runs.append(
-            (
-                f"{d.name}: {m.get('controller')}/{m.get('weighting')}",
-                m,
-                dict(np.load(d / "log.npz")),
-            )
-        )
+        m, log = read_run(d)  # refuses incomplete, damaged or interrupted runs
+        runs.append((f"{d.name}: {m.get('controller')}/{m.get('weighting')}", m, log))
     _print_table([r[0] for r in runs], [r[1] for r in runs])
     out = Path(args.out) if args.out else Path(args.runs[0]).parent
     out.mkdir(parents=True, exist_ok=True)
@@ -326,9 +316,17 @@ def main(argv: list[str] | None = None) -> int:
     except MptcError as exc:
         if args.debug:
             raise
-        print(f"mptc: error: {exc}", file=sys.stderr)
+        text = str(exc)
+        if len(text) > MAX_MESSAGE:
+            text = text[:MAX_MESSAGE] + f"... ({len(text)} characters)"
+        print(f"mptc: error: {text}", file=sys.stderr)
         return 2
+    except RunInterrupted as exc:
+        where = f"; what was simulated is in {exc.out_dir} (metrics.json: interrupted: true)"
+        print(f"mptc: interrupted{where if exc.out_dir else ''}", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
+        print("mptc: interrupted (no partial run was written)", file=sys.stderr)
         return 130
 
 

@@ -89,3 +89,15 @@ def check_finite_vector(name: str, value: object, size: int, context: str) -> No
     if not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.isfinite(arr)).tolist()
         raise StateError(f"{context}: {name} has NaN/inf entries at indices {bad}")
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (SIGINT) during simulation. What was simulated was kept:
+    ``result`` (a :class:`mptc.run.RunResult` whose metrics hold ``"interrupted": true``),
+    written to ``result.out_dir`` when the run had an output folder. A KeyboardInterrupt, so
+    code that does not know it still stops."""
+
+    def __init__(self, result: object, out_dir: object = None) -> None:
+        super().__init__(f"run interrupted; partial results in {out_dir}")
+        self.result = result
+        self.out_dir = out_dir

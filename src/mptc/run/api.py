@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-from mptc.errors import ConfigurationError
+from mptc.errors import ConfigurationError, RunInterrupted
 from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
-from mptc.run.outputs import Display, RunResult, write
+from mptc.run.outputs import Display, RunResult, check_out_dir, write
 from mptc.run.push import push_sweep
 from mptc.run.recorders import Log
 from mptc.scenarios import loader
@@ -30,8 +31,16 @@ def run(
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
     ``video``: an .mp4 path to render the run offscreen (:mod:`mptc.video`); ``view``: show
     it in MuJoCo's interactive viewer (needs a display). A twin run (the scenario without one
-    event) is simulated for every event a decoupling check names."""
+    event) is simulated for every event a decoupling check names.
+
+    Ctrl-C (KeyboardInterrupt) during a simulation keeps what was simulated: the metrics of
+    it, marked ``"interrupted": true``, are written to ``out_dir`` and
+    :class:`~mptc.errors.RunInterrupted` (a KeyboardInterrupt) is raised with the result;
+    ``"interrupted": false`` otherwise. Files are written atomically
+    (:func:`mptc.run.outputs.write`)."""
     scenario, file = loader.load(name_or_path, overrides)
+    if out_dir is not None:
+        check_out_dir(Path(out_dir))
     built = loader.build(scenario, file, controller, weighting)
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
@@ -47,16 +56,65 @@ def run(
     finally:
         if show is not None:
             show.close()
+    interrupted = bool(log["interrupted"])
     twins: dict[str, Log] = {}
     for chk in scenario.decoupling_checks:
-        if chk.event not in twins:
-            twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
-            twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
-    metrics = run_metrics(built, log, twins)
+        if chk.event in twins:
+            continue
+        if interrupted:  # not simulated: the check covers nothing
+            twins[chk.event] = _no_rows(log)
+            continue
+        twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
+        twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
+        interrupted = bool(twins[chk.event]["interrupted"])
+    return finish(built, log, twins, interrupted, out_dir, plots)
+
+
+def _no_rows(log: Log) -> Log:
+    """A log with ``log``'s keys and no rows (a twin that was not simulated)."""
+    return {k: (v[:0] if v.ndim else v) for k, v in log.items()}
+
+
+def interrupted_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
+    """The metrics of an interrupted run: those of what was simulated, or (no complete tick)
+    the names of the run only."""
+    try:
+        return run_metrics(built, log, twins)
+    except (IndexError, ValueError):  # no rows to reduce
+        return {
+            "scenario": built.scenario.name,
+            "controller": built.controller_kind,
+            "weighting": built.weighting,
+            "robot": built.scenario.robot,
+            "duration_s": 0.0,
+        }
+
+
+def finish(
+    built: Any,
+    log: Log,
+    twins: dict[str, Log],
+    interrupted: bool,
+    out_dir: str | Path | None,
+    plots: bool,
+    extra: dict | None = None,
+) -> RunResult:
+    """Metrics (``"interrupted"`` set), the result, its files; raises RunInterrupted after
+    writing when ``interrupted``."""
+    if interrupted:
+        metrics = interrupted_metrics(built, log, twins)
+    else:
+        metrics = run_metrics(built, log, twins)
+    metrics.update(extra or {})
+    metrics["interrupted"] = interrupted
+    if interrupted:
+        metrics["interrupted_at_s"] = float(log["t"][-1]) if len(log["t"]) else 0.0
     result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
+    if interrupted:
+        raise RunInterrupted(result, result.out_dir)
     return result
 
 
-__all__ = ["run"]
+__all__ = ["run", "finish"]

@@ -10,7 +10,9 @@ Per tick k (t = k dt), from the simulator's state (q, v):
 
 Ticks k = 0 .. round(duration / dt). The run stops early, and says when, if the controller or
 the simulator raises a SolverError / StateError or qdd is not finite (``diverged_at_s``), or
-when a floating base falls below ``scenario.fall_height``.
+when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
+SIGINT) stops it too: the log then holds the ticks completed before it and
+``log["interrupted"]`` is True (a row being written when it arrived is dropped).
 """
 
 from __future__ import annotations
@@ -114,6 +116,7 @@ def simulate(
     )
     row = 0
     diverged_at: float | None = None
+    interrupted = False
     wall0 = time.perf_counter()
     try:
         for i in range(n_steps + 1):
@@ -152,6 +155,8 @@ def simulate(
             bar.update(1)
             if floating and q[2] < fall_height:  # fallen: nothing more to learn from this run
                 break
+    except KeyboardInterrupt:
+        interrupted = True  # keep the rows completed so far (row counts only finished ones)
     finally:
         bar.close()
         if staged:
@@ -161,6 +166,10 @@ def simulate(
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
+    log["interrupted"] = np.array(interrupted)
+    if interrupted:
+        t_end = float(log["t"][-1]) if row else 0.0
+        tqdm.write(f"{label or sc.name}: interrupted at t = {t_end:.4f} s ({row} ticks logged)")
     if diverged_at is not None:
         tqdm.write(
             f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "

@@ -1,15 +1,34 @@
 """What a run leaves behind: :class:`RunResult`, the files of :func:`write` (metrics.json,
-log.npz, PNG plots) and the live :class:`Display` (video and/or MuJoCo viewer)."""
+log.npz, PNG plots), :func:`read_run` (a finished run folder, checked) and the live
+:class:`Display` (video and/or MuJoCo viewer).
+
+Outputs are atomic: :func:`write` writes every file into a temporary folder next to the
+target and moves them into place only when all are written. A new folder is renamed into
+place in one step; an existing one has its ``metrics.json`` removed first and the new one
+renamed in last, so at any moment the folder holds the previous complete run, the new
+complete run, or no ``metrics.json`` (incomplete: :func:`read_run` refuses it).
+``metrics.json`` and ``log.npz`` carry the same ``run_id``; ``metrics.json`` says
+``"interrupted": true`` for a run stopped by Ctrl-C (what was simulated until then).
+"""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import signal
+import tempfile
+import threading
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mptc.errors import ConfigurationError
 from mptc.run.recorders import Log
 from mptc.scenarios.schema import Scenario
 
@@ -26,20 +45,96 @@ class RunResult:
     out_dir: Path | None = None
 
 
+#: the plots :func:`write` may produce (a previous run's that the new run does not are removed)
+PLOT_FILES = (
+    "joints.png",
+    "lyapunov.png",
+    "torques.png",
+    "com.png",
+    "contacts.png",
+    "walk_top.png",
+    "foot_errors.png",
+)
+
+
+def check_out_dir(out: Path) -> None:
+    """Refuse, before a run starts, an output path that is an existing file."""
+    if out.exists() and not out.is_dir():
+        raise ConfigurationError(f"--out {out} is a file; give a folder for the run's files")
+
+
 def write(result: RunResult, built: Any, out: Path, plots: bool = True) -> Path:
     """metrics.json, log.npz (the log plus task_names, joint_names, psi) and the PNG plots of
-    one run into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2, sort_keys=True) + "\n")
+    one run into ``out``, atomically (see the module docstring): nothing in ``out`` changes
+    until every file is written."""
+    out = Path(out)
+    check_out_dir(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        _write_files(result, built, tmp, plots)
+        with _sigint_deferred():
+            _move_into_place(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+@contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) that arrives in the block until the block is done, then raise
+    KeyboardInterrupt: the few renames that swap a run into place are not cut in half. Only
+    in the main thread (elsewhere Python delivers no SIGINT anyway)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
+def _move_into_place(tmp: Path, out: Path) -> None:
+    if not out.exists():
+        try:
+            os.rename(tmp, out)  # the complete folder appears at once
+            return
+        except OSError:  # created meanwhile by someone else: move the files
+            out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").unlink(missing_ok=True)  # the folder is now incomplete
+    new = {p.name for p in tmp.iterdir()}
+    for name in PLOT_FILES:
+        if name not in new:
+            (out / name).unlink(missing_ok=True)
+    for p in sorted(tmp.iterdir()):
+        if p.name != "metrics.json":
+            os.replace(p, out / p.name)
+    os.replace(tmp / "metrics.json", out / "metrics.json")  # complete again, the new run
+
+
+def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
+    """The files of one run into the (temporary) folder ``out``; metrics.json last."""
+    run_id = uuid.uuid4().hex
+    metrics = result.metrics
+    metrics["run_id"] = run_id
+    metrics.setdefault("interrupted", False)
     names = {
         "task_names": np.array([e.task.name for e in built.stack.entries]),
         "joint_names": np.array(built.model.joint_names),
         "psi": np.array([e.weight for e in built.stack.entries]),
     }
-    arrays: dict[str, Any] = {**result.log, **names}
+    arrays: dict[str, Any] = {**result.log, **names, "run_id": np.array(run_id)}
     np.savez_compressed(out / "log.npz", **arrays)
-    if not plots:
-        return out
+    if plots and len(result.log.get("t", ())) > 0:
+        _write_plots(result, built, out, names)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+
+
+def _write_plots(result: RunResult, built: Any, out: Path, names: dict) -> None:
     from mptc import plots as P
 
     title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
@@ -53,7 +148,52 @@ def write(result: RunResult, built: Any, out: Path, plots: bool = True) -> Path:
     else:
         instants = built.schedule.instants()
         P.plot_run(result.log, names, out, title=title, windows=windows, instants=instants)
-    return out
+
+
+def read_run(folder: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """(metrics, log) of a finished run folder written by :func:`write`. A folder without a
+    complete ``metrics.json`` and ``log.npz`` of the same run, or marked interrupted, is a
+    ConfigurationError that says what is wrong (never a zlib or JSON traceback)."""
+    d = Path(folder)
+    what = "(written by `mptc run ... --out DIR`)"
+    if not d.is_dir():
+        raise ConfigurationError(f"{d} is not a run folder: no such folder {what}")
+    if not (d / "metrics.json").is_file() or not (d / "log.npz").is_file():
+        missing = [f for f in ("metrics.json", "log.npz") if not (d / f).is_file()]
+        raise ConfigurationError(
+            f"{d} is not a complete run folder: {' and '.join(missing)} missing (a run still "
+            f"being written, or stopped while writing?) {what}"
+        )
+    try:
+        metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    except (ValueError, OSError) as exc:
+        raise ConfigurationError(
+            f"{d}/metrics.json is damaged or incomplete ({type(exc).__name__}: "
+            f"{str(exc)[:200]}); run the scenario again"
+        ) from None
+    if not isinstance(metrics, dict):
+        raise ConfigurationError(f"{d}/metrics.json is not a mapping of metrics")
+    if metrics.get("interrupted") is True:
+        raise ConfigurationError(
+            f"{d} holds an interrupted run (stopped by Ctrl-C after "
+            f"{metrics.get('duration_s', 0)} s of simulated time): its metrics cover only "
+            "part of the scenario; run it again to compare it"
+        )
+    try:
+        with np.load(d / "log.npz", allow_pickle=False) as z:
+            log = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile, zlib, OSError, ValueError ... of a damaged file
+        raise ConfigurationError(
+            f"{d}/log.npz is damaged or incomplete ({type(exc).__name__}: "
+            f"{str(exc)[:200]}); run the scenario again"
+        ) from None
+    run_id = metrics.get("run_id")
+    if run_id is not None and str(log.get("run_id", "")) != run_id:
+        raise ConfigurationError(
+            f"{d}: metrics.json and log.npz are of different runs (run_id differs); "
+            "run the scenario again"
+        )
+    return metrics, log
 
 
 class Display:
@@ -109,4 +249,4 @@ class Display:
             self.viewer.close()
 
 
-__all__ = ["RunResult", "write", "Display"]
+__all__ = ["RunResult", "write", "read_run", "check_out_dir", "Display", "PLOT_FILES"]

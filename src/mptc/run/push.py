@@ -30,11 +30,15 @@ def push_sweep(
 
     Metrics: those of the last run survived (of the first run if none was), plus
     ``largest_survived_push_Ns`` (minimum over the directions), ``push_directions`` and
-    ``push_trials``; the log and files are that run's."""
+    ``push_trials``; the log and files are that run's. Ctrl-C during a trial stops the sweep:
+    that trial's partial run is written, marked ``"interrupted": true`` (with the trials
+    finished so far), and :class:`~mptc.errors.RunInterrupted` is raised."""
+    from mptc.run.api import finish
+
     pt = scenario.push_test
     assert pt is not None
-    trials = []
-    per_direction = []
+    trials: list[dict] = []
+    per_direction: list[dict] = []
     kept: tuple[loader.Built, Log, dict] | None = None
     for raw in pt.directions:
         direction = np.asarray(raw, float) / np.linalg.norm(raw)
@@ -55,6 +59,9 @@ def push_sweep(
             log = simulate(
                 built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}"
             )
+            if bool(log["interrupted"]):
+                extra = {"push_trials": trials, "push_directions": per_direction}
+                return finish(built, log, {}, True, out_dir, plots, extra)
             m = run_metrics(built, log, {})
             trials.append(
                 {
@@ -78,6 +85,7 @@ def push_sweep(
     metrics["largest_survived_push_Ns"] = min(d["largest_survived_push_Ns"] for d in per_direction)
     metrics["push_directions"] = per_direction
     metrics["push_trials"] = trials
+    metrics["interrupted"] = False
     result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
