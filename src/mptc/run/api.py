@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mptc.errors import ConfigurationError, RunInterrupted
 from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
@@ -100,7 +102,8 @@ def finish(
     extra: dict | None = None,
 ) -> RunResult:
     """Metrics (``"interrupted"`` set), the result, its files; raises RunInterrupted after
-    writing when ``interrupted``."""
+    writing when ``interrupted`` (a twin run cut short marks the run's log too)."""
+    log["interrupted"] = np.array(interrupted)
     if interrupted:
         metrics = interrupted_metrics(built, log, twins)
     else:

@@ -1,0 +1,240 @@
+"""Ctrl-C (SIGINT) at several points of `mptc run`: the output folder always holds either a
+complete run (the previous one or the new one) or the simulated part of the new one marked
+``"interrupted": true``; `mptc compare` refuses everything but complete runs (exit 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mptc.cli import main
+from mptc.run import outputs
+from mptc.scenarios import loader
+from mptc.sim.pinocchio_sim import PinocchioSimulator
+
+# 0.3 s at dt 1 ms with twin runs for the two decoupling checks (events at 1 s and 2 s are
+# moved into the run so that the twins differ)
+SHORT = (
+    Path(loader.scenario_path("fixed-base-regulation"))
+    .read_text()
+    .replace("duration: 5.0", "duration: 0.3")
+    .replace("at: 1.0, task: A", "at: 0.1, task: A")
+    .replace("at: 2.0", "at: 0.2")
+    .replace("window: [1.0, 2.0]", "window: [0.1, 0.2]")
+    .replace("window: [2.0, 3.0]", "window: [0.2, 0.3]")
+)
+TICKS = 301  # logged rows of a complete run
+
+
+@pytest.fixture
+def scenario(tmp_path: Path) -> Path:
+    f = tmp_path / "short.yaml"
+    f.write_text(SHORT)
+    return f
+
+
+def _run(scenario: Path, out: Path, *extra: str) -> int:
+    return main(["run", str(scenario), "--out", str(out), "--quiet", "--no-plots", *extra])
+
+
+def _state(out: Path) -> tuple[str, dict | None]:
+    """'complete' | 'interrupted' | 'incomplete' and the metrics of the folder."""
+    if not (out / "metrics.json").is_file():
+        return "incomplete", None
+    m = json.loads((out / "metrics.json").read_text())
+    with np.load(out / "log.npz") as z:
+        assert str(z["run_id"]) == m["run_id"]  # the two files are of one run
+        rows = len(z["t"])
+    if m["interrupted"]:
+        assert rows <= TICKS  # a main run can be complete when a twin was cut
+        return "interrupted", m
+    assert rows == TICKS
+    return "complete", m
+
+
+def _no_temp_left(out: Path) -> None:
+    assert not [p for p in out.parent.iterdir() if ".partial-" in p.name]
+
+
+def _interrupt_step_after(monkeypatch: pytest.MonkeyPatch, n: int) -> None:
+    """PinocchioSimulator.step raises KeyboardInterrupt at its n-th call (counted over the
+    main run and its twins)."""
+    real = PinocchioSimulator.step
+    calls = {"n": 0}
+
+    def step(self: PinocchioSimulator, tau: np.ndarray) -> None:
+        calls["n"] += 1
+        if calls["n"] > n:
+            raise KeyboardInterrupt
+        real(self, tau)
+
+    monkeypatch.setattr(PinocchioSimulator, "step", step)
+
+
+def test_a_complete_run_is_marked_not_interrupted_and_compares(scenario, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 0
+    state, m = _state(out)
+    assert state == "complete" and m is not None and m["interrupted"] is False
+    _no_temp_left(out)
+    assert main(["compare", str(out), "--out", str(tmp_path / "c")]) == 0
+
+
+@pytest.mark.parametrize("n", [0, 1, 120, 300, 350, 700])
+def test_sigint_during_simulation_writes_what_was_simulated(
+    scenario, tmp_path, monkeypatch, capsys, n
+):
+    """n = 0, 1: before the first tick is logged; 120, 300: mid-run and at its last tick;
+    350, 700: during the first and second twin run (the main run is complete)."""
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 0
+    _, before = _state(out)
+    _interrupt_step_after(monkeypatch, n)
+    assert _run(scenario, out) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+    state, m = _state(out)
+    assert state == "interrupted" and m is not None
+    assert m["run_id"] != before["run_id"]  # the new, partial run replaced the previous
+    with np.load(out / "log.npz") as z:
+        assert len(z["t"]) == min(n, TICKS)
+        assert bool(z["interrupted"])
+    _no_temp_left(out)
+    # an interrupted run is refused by compare with a clear message, exit 2
+    assert main(["compare", str(out)]) == 2
+    assert "interrupted run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["savez", "plots", "metrics"])
+def test_sigint_while_writing_keeps_the_previous_run(
+    scenario, tmp_path, monkeypatch, capsys, where
+):
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 0
+    _, before = _state(out)
+
+    def boom(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    if where == "savez":
+        monkeypatch.setattr(outputs.np, "savez_compressed", boom)
+    elif where == "plots":
+        monkeypatch.setattr(outputs, "_write_plots", boom)
+    else:  # the last file written into the temporary folder
+        real = Path.write_text
+
+        def write_text(self: Path, *a: object, **k: object) -> int:
+            if self.name == "metrics.json":
+                raise KeyboardInterrupt
+            return real(self, *a, **k)  # type: ignore[arg-type]
+
+        monkeypatch.setattr(Path, "write_text", write_text)
+    extra = () if where != "plots" else ("--controller", "mptc")
+    args = ["run", str(scenario), "--out", str(out), "--quiet", *extra]
+    if where != "plots":
+        args.append("--no-plots")
+    assert main(args) == 130
+    monkeypatch.undo()
+    state, m = _state(out)
+    assert state == "complete" and m is not None and m["run_id"] == before["run_id"]
+    _no_temp_left(out)
+    assert main(["compare", str(out), "--out", str(tmp_path / "c")]) == 0
+
+
+def test_sigint_while_moving_files_into_place_is_held_until_done(
+    scenario, tmp_path, monkeypatch, capsys
+):
+    """A real SIGINT during the renames: they finish (the new run is complete), then the
+    command stops with 130."""
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 0
+    _, before = _state(out)
+    real = os.replace
+
+    def replace(src: object, dst: object) -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        real(src, dst)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(outputs.os, "replace", replace)
+    assert _run(scenario, out) == 130
+    monkeypatch.undo()
+    state, m = _state(out)
+    assert state == "complete" and m is not None and m["run_id"] != before["run_id"]
+    _no_temp_left(out)
+
+
+def test_sigint_into_a_new_folder_leaves_no_folder_or_a_marked_one(
+    scenario, tmp_path, monkeypatch, capsys
+):
+    out = tmp_path / "fresh"
+
+    def boom(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs.np, "savez_compressed", boom)
+    assert _run(scenario, out) == 130
+    assert not out.exists()
+    _no_temp_left(out)
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["no_log", "no_metrics", "truncated_log", "garbage_log", "bad_json", "other_run", "empty"],
+)
+def test_compare_refuses_incomplete_or_damaged_folders(scenario, tmp_path, capsys, damage):
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 0
+    log, met = out / "log.npz", out / "metrics.json"
+    if damage == "no_log":
+        log.unlink()
+    elif damage == "no_metrics":
+        met.unlink()
+    elif damage == "truncated_log":
+        log.write_bytes(log.read_bytes()[: log.stat().st_size // 2])
+    elif damage == "garbage_log":
+        data = bytearray(log.read_bytes())
+        data[200:400] = b"\x00" * 200  # inside the compressed data: a zlib error
+        log.write_bytes(bytes(data))
+    elif damage == "bad_json":
+        met.write_text(met.read_text()[:50])
+    elif damage == "other_run":
+        m = json.loads(met.read_text())
+        m["run_id"] = "0" * 32
+        met.write_text(json.dumps(m))
+    else:
+        met.write_text("")
+    capsys.readouterr()
+    assert main(["compare", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "Traceback" not in err
+    assert any(w in err for w in ("incomplete", "damaged", "different runs", "missing"))
+
+
+def test_sigint_during_a_push_sweep_writes_the_trials_so_far(tmp_path, monkeypatch, capsys):
+    from mptc.sim.mujoco_sim import MujocoSimulator
+
+    real = MujocoSimulator.step
+    calls = {"n": 0}
+
+    def step(self: MujocoSimulator, tau: np.ndarray) -> None:
+        calls["n"] += 1
+        if calls["n"] > 70:  # the first trial has 51 ticks: cut the second
+            raise KeyboardInterrupt
+        real(self, tau)
+
+    monkeypatch.setattr(MujocoSimulator, "step", step)
+    out = tmp_path / "push"
+    sets = ["duration=0.05", "push_test.at=0.01", "push_test.duration=0.01"]
+    sets += ["push_test.impulses=[1,2]", "push_test.directions=[[1,0,0]]"]
+    args = ["run", "talos-push", "--out", str(out), "--quiet", "--no-plots"]
+    assert main(args + [x for s in sets for x in ("--set", s)]) == 130
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["interrupted"] is True
+    assert [t["impulse_Ns"] for t in m["push_trials"]] == [1.0]
+    with np.load(out / "log.npz") as z:
+        assert str(z["run_id"]) == m["run_id"] and 0 < len(z["t"]) < 51
