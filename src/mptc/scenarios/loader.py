@@ -43,6 +43,7 @@ from mptc.scenarios.build_tasks import (
     vector_reference,
 )
 from mptc.scenarios.build_walking import build_walk
+from mptc.scenarios.common import at_key
 from mptc.sim.events import EventSchedule
 from mptc.stack import TaskStack
 from mptc.walking.walk import Walk
@@ -227,6 +228,20 @@ def _key_path(loc: tuple, raw: object) -> str:
     return out
 
 
+def _missing_tag(err: Any) -> str:
+    """The message of a mapping without the key that says its kind (``type``): a misspelt
+    key is named as such."""
+    import difflib
+
+    tag = str((err.get("ctx") or {}).get("discriminator", "type")).strip("'")
+    given = err.get("input")
+    keys = [str(k) for k in given] if isinstance(given, dict) else []
+    close = difflib.get_close_matches(tag, keys, n=1, cutoff=0.6)
+    if close:
+        return f"unknown key {close[0]!r}; did you mean {tag!r}? (it says which kind this is)"
+    return f"missing key {tag!r} (it says which kind this is; see docs/scenarios.md)"
+
+
 def _validation_error(exc: ValidationError, file: str, raw: object) -> ScenarioError:
     # an unknown key explains the other errors it causes (a misspelt required key): first
     errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
@@ -241,6 +256,13 @@ def _validation_error(exc: ValidationError, file: str, raw: object) -> ScenarioE
     key = _key_path(loc, raw)
     if err["type"] == "extra_forbidden":
         msg = f"unknown key {_short(loc[-1])}; see docs/scenarios.md for the valid keys"
+    elif err["type"] == "union_tag_not_found":
+        msg = _missing_tag(err)
+    elif err["type"] == "union_tag_invalid":
+        ctx = err.get("ctx") or {}
+        tag = str(ctx.get("discriminator", "type")).strip("'")
+        key = f"{key}.{tag}" if key else tag
+        msg = f"unknown {tag} {_short(ctx.get('tag'))}; expected one of {ctx.get('expected_tags')}"
     elif err["type"] == "finite_number":
         msg = f"must be a finite number, got {_short(err.get('input'))}"
     else:
@@ -338,6 +360,9 @@ def build(
                 f"{exc.message} (duration defaults to the walk + 0.5 s)", file, exc.key
             ) from None
     stack = build_stack(scenario.tasks, model, q0, walk, kind, override, wname, file)
+    if scenario.push_test is not None:
+        with at_key(file, "push_test.frame"):
+            model.frame_id(scenario.push_test.frame)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
     ctrl = build_controller(scenario.solver, stack, contacts, model, file)

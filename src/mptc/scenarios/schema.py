@@ -89,6 +89,18 @@ class IdGains(Strict):
     kp: Gain
     kd: Gain
 
+    @field_validator("kp", "kd")
+    @classmethod
+    def _not_negative(cls, value: Gain) -> Gain:
+        # scalars and diagonals here; a full matrix is checked (PSD) where the law is built
+        if isinstance(value, float | int) and value < 0:
+            raise ValueError(f"an ID gain must be >= 0, got {value}")
+        if isinstance(value, list):
+            flat = [x for x in value if isinstance(x, float | int)]
+            if len(flat) == len(value) and flat and min(flat) < 0:
+                raise ValueError(f"an ID gain must be >= 0, got {value}")
+        return value
+
 
 class TaskBase(Strict):
     name: str
@@ -269,6 +281,13 @@ class DecouplingCheck(Strict):
     group: str
     window: tuple[float, float]
 
+    @field_validator("window")
+    @classmethod
+    def _window(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not 0 <= value[0] < value[1]:
+            raise ValueError(f"window must be [t0, t1] [s] with 0 <= t0 < t1, got {list(value)}")
+        return value
+
 
 class PushTest(Strict):
     """Push recovery sweep: per direction, one run per impulse (increasing) with a force of
@@ -382,7 +401,9 @@ class Scenario(Strict):
 
 def check_timing(scenario: Scenario) -> None:
     """A run has at least one and at most :data:`MAX_TICKS` control ticks (``duration`` /
-    ``simulator.dt``); raises SpecError naming the key to change. ``duration`` None (a walk
+    ``simulator.dt``), and a push test's push ends within it; raises SpecError naming the key
+    to change. (Events after the end are allowed: a shortened run simply does not reach
+    them.) ``duration`` None (a walk
     not yet planned) is checked once the loader knows it."""
     if scenario.duration is None:
         return
@@ -392,6 +413,13 @@ def check_timing(scenario: Scenario) -> None:
             "simulator.dt",
             f"the step dt = {dt:g} s is longer than duration = {duration:g} s: the run would "
             "have no step; make simulator.dt smaller (e.g. 0.001)",
+        )
+    pt = scenario.push_test
+    if pt is not None and pt.at + pt.duration > duration:
+        raise SpecError(
+            "push_test.at",
+            f"the push over [{pt.at:g}, {pt.at + pt.duration:g}] s does not end before the run "
+            f"does (duration = {duration:g} s): every impulse would count as survived",
         )
     if duration / dt > MAX_TICKS:
         raise SpecError(
