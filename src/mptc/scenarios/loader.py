@@ -168,7 +168,11 @@ def parse_yaml(text: str, file: str, key: str | None = None) -> object:
         raise ScenarioError(f"not valid YAML: {str(exc)[:300]}", file, key) from None
     except RecursionError:
         raise ScenarioError("not valid YAML: nested too deeply", file, key) from None
-    if _expanded_nodes(value) > MAX_NODES:
+    try:
+        nodes = _expanded_nodes(value)
+    except RecursionError:
+        raise ScenarioError("not valid YAML: nested too deeply", file, key) from None
+    if nodes > MAX_NODES:
         raise ScenarioError(
             f"the YAML expands to more than {MAX_NODES} values (aliases counted at every "
             "use, or a recursive alias); a scenario needs far fewer: remove the aliases",

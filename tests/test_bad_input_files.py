@@ -1,0 +1,147 @@
+"""The bad scenario inputs of issue 12, one by one: each is exit 2 from `mptc check` and
+`mptc run` with one message naming the file and the key, never a traceback or a silent
+acceptance."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+from mptc.cli import main
+from mptc.scenarios import loader
+
+REG = Path(loader.scenario_path("fixed-base-regulation")).read_text()
+REG_FILE = str(loader.scenario_path("fixed-base-regulation"))
+WALK_FILE = str(loader.scenario_path("talos-walk"))
+PUSH_FILE = str(loader.scenario_path("talos-push"))
+
+
+def _exit2(capsys: pytest.CaptureFixture[str], args: list[str], *expect: str) -> str:
+    capsys.readouterr()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for e in expect:
+        assert e in err, (e, err)
+    return err
+
+
+@pytest.mark.parametrize("command", ["check", "run"])
+@pytest.mark.parametrize(
+    ("scenario", "override", "file", "key", "words"),
+    [
+        ("fixed-base-regulation", "duration=.inf", REG_FILE, "duration", "finite"),
+        ("fixed-base-regulation", "duration=.nan", REG_FILE, "duration", "finite"),
+        ("fixed-base-regulation", "duration=1e12", REG_FILE, "duration", "ticks"),
+        ("fixed-base-regulation", "duration=1e6", REG_FILE, "duration", "GiB"),
+        ("fixed-base-regulation", "simulator.dt=.inf", REG_FILE, "simulator.dt", "finite"),
+        ("fixed-base-regulation", "simulator.dt=10", REG_FILE, "simulator.dt", "longer"),
+        (
+            "fixed-base-regulation",
+            "simulator.plant.mass_scale=.inf",
+            REG_FILE,
+            "simulator.plant.mass_scale",
+            "",
+        ),
+        ("fixed-base-regulation", "events.2.end=.nan", REG_FILE, "events[2].end", "finite"),
+        ("fixed-base-regulation", "events.2.tau=[1,.nan,1,1,1,1]", REG_FILE, "events[2].tau", ""),
+        (
+            "fixed-base-regulation",
+            "initial_state.q=[.nan,0,0,0,0,0]",
+            REG_FILE,
+            "initial_state.q[0]",
+            "finite",
+        ),
+        ("fixed-base-regulation", "tasks.0.K=.inf", REG_FILE, "tasks[0].K", ""),
+        ("fixed-base-regulation", "tasks.0.type=jiont", REG_FILE, "tasks[0].type", "joint"),
+        ("talos-walk", "walking.contact_ramp=5", WALK_FILE, "walking.contact_ramp", "ramp"),
+        ("talos-walk", "walking.steps=1e12", WALK_FILE, "walking.steps", ""),
+        ("talos-walk", "walking.t_final=1e7", WALK_FILE, "walking", ""),
+        ("talos-push", "push_test.directions=[[0,0,0]]", PUSH_FILE, "push_test.directions", ""),
+        ("talos-push", "push_test.impulses=[10,30,20]", PUSH_FILE, "push_test.impulses", ""),
+        ("talos-push", "push_test.impulses=[10,10]", PUSH_FILE, "push_test.impulses", ""),
+        ("talos-push", "push_test.frame=no_link", PUSH_FILE, "push_test.frame", "unknown"),
+        ("talos-push", "push_test.at=10", PUSH_FILE, "push_test.at", "survived"),
+        ("talos-push", "contacts.0.mu=.nan", PUSH_FILE, "contacts[0].mu", "finite"),
+    ],
+)
+def test_bad_value_names_file_and_key(
+    capsys, tmp_path, command, scenario, override, file, key, words
+):
+    args = [command, scenario, "--set", override]
+    if command == "run":
+        args += ["--quiet", "--no-plots", "--out", str(tmp_path / "o")]
+    _exit2(capsys, args, file, f"at '{key}", words)
+    assert not (tmp_path / "o").exists()
+
+
+def _file(tmp_path: Path, text: str | bytes) -> str:
+    f = tmp_path / "bad.yaml"
+    if isinstance(text, bytes):
+        f.write_bytes(text)
+    else:
+        f.write_text(text)
+    return str(f)
+
+
+def test_not_utf8_names_the_line(capsys, tmp_path):
+    f = _file(tmp_path, REG.encode().replace(b"Task A", b"Task \xff"))
+    _exit2(capsys, ["check", f], f, "not UTF-8", "line 7")
+    f = _file(tmp_path, b"\xef\xbb\xbf" + REG.encode())  # a BOM is fine
+    assert main(["check", f]) == 0
+
+
+def test_duplicate_yaml_keys_are_refused_merge_keys_are_not(capsys, tmp_path):
+    f = _file(tmp_path, REG.replace("duration: 5.0", "duration: 5.0\nduration: 6.0"))
+    _exit2(capsys, ["check", f], f, "duplicate key 'duration'", "line 12")
+    nested = REG.replace("    K: 40\n", "    K: 40\n    K: 41\n")
+    _exit2(capsys, ["check", _file(tmp_path, nested)], "duplicate key 'K'")
+    merged = REG.replace("simulator:\n", "gains: &g {K: 40, D: 2}\nsimulator:\n", 1)
+    merged = merged.replace("    K: 40\n    D: 2\n", "    <<: *g\n    D: 3\n")
+    # the merge works (only an unknown top-level key 'gains' is left to complain about)
+    _exit2(capsys, ["check", _file(tmp_path, merged)], "unknown key 'gains'")
+
+
+def test_duplicate_names_are_refused(capsys, tmp_path):
+    f = _file(tmp_path, REG.replace("name: move_B", "name: kick_A"))
+    _exit2(capsys, ["check", f], f, "at 'events[1].name'", "duplicate name 'kick_A'")
+    f = _file(tmp_path, REG.replace("  - name: B\n", "  - name: A\n"))
+    _exit2(capsys, ["check", f], "at 'tasks[1].name'", "duplicate name 'A'")
+
+
+def test_alias_bomb_is_refused_quickly_with_a_short_message(capsys, tmp_path):
+    bomb = "a: &a [x,x,x,x,x,x,x,x,x]\n"
+    for i, name in enumerate("bcdefghi"):
+        prev = "abcdefgh"[i]
+        bomb += f"{name}: &{name} [{','.join(['*' + prev] * 9)}]\n"
+    assert len(bomb) < 2000
+    f = _file(tmp_path, bomb + REG.replace("description: >", "description: *i\nx: >"))
+    t0 = time.perf_counter()
+    err = _exit2(capsys, ["check", f], f, "expands to more than")
+    assert time.perf_counter() - t0 < 1.0 and len(err) < 600
+    # aliases inside a value that is echoed (10 x 10 x 10 numbers): the echo is capped
+    value = "[&y [&x [1,2,3,4,5,6,7,8,9,10]" + ",*x" * 9 + "]" + ",*y" * 9 + "]"
+    f = _file(tmp_path, REG.replace("duration: 5.0", f"duration: {value}"))
+    err = _exit2(capsys, ["check", f], f, "at 'duration'")
+    assert len(err) < 600
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "a: &a [*a]\n",  # a recursive alias
+        "[" * 3000 + "]" * 3000 + "\n",  # nested too deeply
+        "name: x\n" + "# padding\n" * 200_000,  # larger than the file cap
+    ],
+)
+def test_pathological_yaml_is_refused(capsys, tmp_path, text):
+    f = _file(tmp_path, text)
+    _exit2(capsys, ["check", f], f)
+
+
+def test_error_messages_echo_at_most_a_few_hundred_characters(capsys, tmp_path):
+    f = _file(tmp_path, REG.replace("duration: 5.0", "duration: '" + "x" * 100_000 + "'"))
+    err = _exit2(capsys, ["check", f], f, "at 'duration'")
+    assert len(err) < 600
