@@ -165,9 +165,16 @@ else:  # an evenly spread subset, every class and scenario represented
     SELECTED = ALL[::step]
     # the file-level classes are few: keep all of them
     SELECTED += [c for i, c in enumerate(ALL) if c[1] in ("broken_yaml", "not_utf8") and i % step]
+    # every scenario and class at least once
+    have = {(c[0], c[1]) for c in SELECTED}
+    for c in ALL:
+        if (c[0], c[1]) not in have:
+            SELECTED.append(c)
+            have.add((c[0], c[1]))
 
 TALLY: Counter[str] = Counter()
 FAILED: list[str] = []
+SLOWEST = [0.0]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -180,6 +187,7 @@ def _report() -> Iterator[None]:
         "mutations_generated": len(ALL),
         "mutations_tried": sum(v for k, v in TALLY.items() if k.startswith("tried:")),
         "all_passed": not FAILED,
+        "slowest_case_s": round(SLOWEST[0], 3),
         "counts": dict(sorted(TALLY.items())),
     }
     print("\nscenario fuzz:", json.dumps(summary, indent=1))
@@ -211,6 +219,7 @@ def test_mutated_scenario_exits_2_naming_file_and_key(tmp_path, scenario, cls):
             problems.append(f"{what}: raised {type(exc).__name__}: {str(exc)[:200]}")
             continue
         TALLY[f"tried:{cls}"] += 1
+        SLOWEST[0] = max(SLOWEST[0], seconds)
         TALLY[f"exit{rc}:{cls}"] += 1
         if seconds > MAX_SECONDS:
             problems.append(f"{what}: took {seconds:.2f} s")

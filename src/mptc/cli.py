@@ -282,7 +282,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     _print_table(labels, [r.metrics for r in results])
     if len(results) > 1:
         summary = {lab: r.metrics for lab, r in zip(labels, results, strict=True)}
-        (base / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
+        tmp = base / ".comparison.json.partial"
+        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+        tmp.replace(base / "comparison.json")  # never a half-written file
         if not args.no_plots:
             from mptc import plots
 
