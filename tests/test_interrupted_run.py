@@ -146,6 +146,25 @@ def test_sigint_while_writing_keeps_the_previous_run(
     assert main(["compare", str(out), "--out", str(tmp_path / "c")]) == 0
 
 
+def test_a_real_sigint_mid_run(scenario, tmp_path, monkeypatch, capsys):
+    """SIGINT sent to the process at the 100th step (not a raised KeyboardInterrupt)."""
+    real = PinocchioSimulator.step
+    calls = {"n": 0}
+
+    def step(self: PinocchioSimulator, tau: np.ndarray) -> None:
+        calls["n"] += 1
+        if calls["n"] == 100:
+            os.kill(os.getpid(), signal.SIGINT)
+        real(self, tau)
+
+    monkeypatch.setattr(PinocchioSimulator, "step", step)
+    out = tmp_path / "out"
+    assert _run(scenario, out) == 130
+    state, m = _state(out)
+    assert state == "interrupted" and m is not None and 0 < m["interrupted_at_s"] < 0.15
+    _no_temp_left(out)
+
+
 def test_sigint_while_moving_files_into_place_is_held_until_done(
     scenario, tmp_path, monkeypatch, capsys
 ):

@@ -260,6 +260,8 @@ def _validation_error(exc: ValidationError, file: str, raw: object) -> ScenarioE
     key = _key_path(loc, raw)
     if err["type"] == "extra_forbidden":
         msg = f"unknown key {_short(loc[-1])}; see docs/scenarios.md for the valid keys"
+    elif err["type"] == "missing":
+        msg = f"missing key {_short(loc[-1])} (required; see docs/scenarios.md)"
     elif err["type"] == "union_tag_not_found":
         msg = _missing_tag(err)
     elif err["type"] == "union_tag_invalid":
