@@ -130,7 +130,13 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
     arrays: dict[str, Any] = {**result.log, **names, "run_id": np.array(run_id)}
     np.savez_compressed(out / "log.npz", **arrays)
     if plots and len(result.log.get("t", ())) > 0:
-        _write_plots(result, built, out, names)
+        if metrics["interrupted"]:
+            try:  # the plots of a partial run are a courtesy: never lose its metrics for them
+                _write_plots(result, built, out, names)
+            except Exception:  # noqa: BLE001
+                pass
+        else:
+            _write_plots(result, built, out, names)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
 
 
