@@ -10,7 +10,9 @@ Per tick k (t = k dt), from the simulator's state (q, v):
 
 Ticks k = 0 .. round(duration / dt). The run stops early, and says when, if the controller or
 the simulator raises a SolverError / StateError or qdd is not finite (``diverged_at_s``), or
-when a floating base falls below ``scenario.fall_height``.
+when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
+SIGINT) stops it too: the log then holds the ticks completed before it and
+``log["interrupted"]`` is True (a row being written when it arrived is dropped).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from mptc.errors import SolverError, StateError
+from mptc.errors import ScenarioError, SolverError, StateError
 from mptc.run.recorders import (
     Log,
     joint_torques,
@@ -38,6 +40,34 @@ from mptc.sim.events import ReferenceChange, VelocityJump
 #: ``on_tick(t, q, v, overlay)``: called after every logged tick (videos, viewers); overlay
 #: holds a few numbers of the tick to show (e.g. V, or the CoM error).
 FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
+
+
+#: the largest log a run may allocate [bytes] (float64 rows, preallocated at the start)
+MAX_LOG_BYTES = 2 * 1024**3
+
+
+def log_size(built: Any) -> tuple[int, int]:
+    """(rows, floats per row) of the log of a built scenario (what :func:`simulate`
+    preallocates)."""
+    sc = built.scenario
+    n_steps = int(round(sc.duration / built.simulator.dt))
+    width = sum(int(np.prod(s)) for r in recorders_for(built) for s in r.shapes.values())
+    return n_steps // sc.log_every + 1, width
+
+
+def check_log_size(built: Any) -> None:
+    """Refuse, before anything is allocated, a run whose log would exceed
+    :data:`MAX_LOG_BYTES`; the ScenarioError names ``duration`` and the keys to change."""
+    rows, width = log_size(built)
+    size = rows * width * 8
+    if size > MAX_LOG_BYTES:
+        raise ScenarioError(
+            f"the log of this run would take {size / 1024**3:.3g} GiB ({rows} rows of "
+            f"{width} numbers), more than the cap of {MAX_LOG_BYTES / 1024**3:g} GiB: "
+            "shorten duration, or log less often (log_every) or make simulator.dt larger",
+            built.file,
+            "duration",
+        )
 
 
 def simulate(
@@ -58,6 +88,7 @@ def simulate(
     dt = sim.dt
     n_steps = int(round(sc.duration / dt))
     every = sc.log_every
+    check_log_size(built)
     recorders = recorders_for(built)
     log = new_log(n_steps // every + 1, recorders)
     # tasks by name for reference changes: the tasks merged (FC-PTC) ones are made of first
@@ -85,6 +116,7 @@ def simulate(
     )
     row = 0
     diverged_at: float | None = None
+    interrupted = False
     wall0 = time.perf_counter()
     try:
         for i in range(n_steps + 1):
@@ -123,6 +155,8 @@ def simulate(
             bar.update(1)
             if floating and q[2] < fall_height:  # fallen: nothing more to learn from this run
                 break
+    except KeyboardInterrupt:
+        interrupted = True  # keep the rows completed so far (row counts only finished ones)
     finally:
         bar.close()
         if staged:
@@ -132,6 +166,10 @@ def simulate(
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
+    log["interrupted"] = np.array(interrupted)
+    if interrupted:
+        t_end = float(log["t"][-1]) if row else 0.0
+        tqdm.write(f"{label or sc.name}: interrupted at t = {t_end:.4f} s ({row} ticks logged)")
     if diverged_at is not None:
         tqdm.write(
             f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
