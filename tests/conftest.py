@@ -25,6 +25,11 @@ import pytest
 
 from mptc import robots
 from mptc.model import RobotModel
+from mptc.video import select_offscreen_gl
+
+# as the mptc command does at its start: EGL for MuJoCo's renderer on a machine without a
+# display, before any test imports MuJoCo (import mptc itself sets no variable)
+select_offscreen_gl()
 
 FD_STEP = 1e-6
 FD_RTOL = 1e-6
