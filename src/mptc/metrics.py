@@ -82,26 +82,26 @@ def compute_metrics(
         from mptc.scenarios.loader import expand_joints
 
         joints = expand_joints(spec.joints, model)
-        qi, _ = model.joint_indices(list(joints))
+        _, vi = model.joint_indices(list(joints))
+        ji = vi - model.n_base  # columns of joint_pos (angles, also of continuous joints)
         twin = twins[chk.event]
         n = min(len(twin["t"]), len(t))
         w = (t[:n] >= chk.window[0] - 1e-9) & (t[:n] <= chk.window[1] + 1e-9)
         if not w.any():  # the run ended before the window
             continue
-        dev = float(np.abs(log["q"][:n][w][:, qi] - twin["q"][:n][w][:, qi]).max())
+        dev = float(np.abs(log["joint_pos"][:n][w][:, ji] - twin["joint_pos"][:n][w][:, ji]).max())
         # how far the untouched group still was from rest at its setpoint when the event hit:
         # exact decoupling of the positions needs it at rest (its M_k, C_k depend on the rest)
         ev = next(e for e in sc.events if e.name == chk.event)
         i = int(np.searchsorted(t, getattr(ev, "at", getattr(ev, "start", 0.0)) - 1e-9))
-        _, vi = model.joint_indices(list(joints))
-        ref = log["joint_ref"][i, vi - model.n_base]
+        ref = log["joint_ref"][i, ji]
         checks.append(
             {
                 "event": chk.event,
                 "group": chk.group,
                 "window": list(chk.window),
                 "max_deviation_rad": dev,
-                "group_error_at_event_rad": float(np.linalg.norm(log["q"][i, qi] - ref)),
+                "group_error_at_event_rad": float(np.linalg.norm(log["joint_pos"][i, ji] - ref)),
                 "group_speed_at_event_rad_s": float(np.linalg.norm(log["v"][i, vi])),
             }
         )

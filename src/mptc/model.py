@@ -114,6 +114,22 @@ class RobotModel:
             self.joint_names.append(model.names[jid])
             self._joint_v_index[model.names[jid]] = model.idx_vs[jid]
         self.frame_names: list[str] = [f.name for f in model.frames]
+        # joint coordinates of the actuated joints (n_act, velocity order): the q index of each
+        # (for a continuous joint, stored by Pinocchio as (cos, sin), the cos entry) and which
+        # of them are continuous (nq 2, nv 1: its angle is atan2(sin, cos))
+        ids = [model.getJointId(n) for n in self.joint_names]
+        self._joint_q_first = np.array([model.idx_qs[j] for j in ids], dtype=int)
+        self.continuous = np.array([model.nqs[j] == 2 for j in ids], dtype=bool)
+        self._cont = np.flatnonzero(self.continuous)
+        self._cont_cos = self._joint_q_first[self._cont]
+        v_first = np.array([model.idx_vs[j] for j in ids], dtype=int)
+        lo = np.asarray(model.lowerPositionLimit, float)[self._joint_q_first]
+        hi = np.asarray(model.upperPositionLimit, float)[self._joint_q_first]
+        lo[self._cont], hi[self._cont] = -np.inf, np.inf  # a continuous joint has no limit
+        #: position limits [rad or m] of the actuated joints (-inf/inf: none); velocity
+        #: limits [rad/s or m/s] (inf: none); Pinocchio reads both from the URDF / MJCF
+        self.position_lower, self.position_upper = lo, hi
+        self.velocity_limit = np.asarray(model.velocityLimit, float)[v_first].copy()
         self.effort_limit = np.asarray(model.effortLimit, float)[self.n_base :].copy()
         self.terms: DynamicsTerms | None = None
         self._q: np.ndarray | None = None
@@ -244,7 +260,8 @@ class RobotModel:
             raise UnknownJointError(name, self.joint_names) from None
 
     def joint_q_index(self, name: str) -> int:
-        """Index in q of actuated joint ``name``."""
+        """Index in q of actuated joint ``name`` (for a continuous joint, whose q entries are
+        (cos, sin), the cos entry: read angles with :meth:`joint_positions`)."""
         self.joint_v_index(name)
         return self.model.idx_qs[self.model.getJointId(name)]
 
@@ -254,6 +271,29 @@ class RobotModel:
             np.array([self.joint_q_index(n) for n in names], dtype=int),
             np.array([self.joint_v_index(n) for n in names], dtype=int),
         )
+
+    def joint_continuous(self, names: list[str]) -> np.ndarray:
+        """Per joint of ``names``: True for a continuous joint ((cos, sin) in q, nq 2, nv 1)."""
+        return np.array([self.continuous[self.joint_v_index(n) - self.n_base] for n in names])
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """The actuated joints' coordinates (n_act, ``joint_names`` order) of configuration
+        ``q``: angles [rad] of revolute joints, atan2(sin, cos) in (-pi, pi] of continuous
+        ones, displacements [m] of prismatic ones. Works on a (N, nq) array of rows too."""
+        q = np.asarray(q, float)
+        x = q[..., self._joint_q_first]
+        if self._cont.size:
+            c = self._cont_cos
+            x[..., self._cont] = np.arctan2(q[..., c + 1], q[..., c])
+        return x
+
+    def integrate_joints(self, q: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        """``q`` moved by ``dx`` (n_act: [rad] / [m] per actuated joint) through
+        ``pin.integrate`` on each joint's configuration space (a continuous joint's
+        (cos, sin) stays on the unit circle)."""
+        dv = np.zeros(self.nv)
+        dv[self.n_base :] = dx
+        return np.asarray(pin.integrate(self.model, np.asarray(q, float), dv), float)
 
     @property
     def mass(self) -> float:

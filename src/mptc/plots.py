@@ -32,12 +32,14 @@ def plot_run(
     joints = [str(j) for j in names["joint_names"]]
     tasks = [str(n) for n in names["task_names"]]
     psi = np.asarray(names["psi"], float)
-    nb = log["q"].shape[1] - log["joint_ref"].shape[1]
+    # joint angles: log key joint_pos (a continuous joint's angle); logs written before it
+    # existed have only q, whose last n_act entries are the angles of a revolute robot
+    pos = log["joint_pos"] if "joint_pos" in log else log["q"][:, -log["joint_ref"].shape[1] :]
     files = []
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for j, name in enumerate(joints):
-        (line,) = ax.plot(t, log["q"][:, nb + j], lw=1.2, label=name)
+        (line,) = ax.plot(t, pos[:, j], lw=1.2, label=name)
         if np.isfinite(log["joint_ref"][:, j]).any():
             ax.plot(t, log["joint_ref"][:, j], ls="--", lw=1.0, color=line.get_color())
     _mark(ax, windows, instants)

@@ -5,7 +5,8 @@ the loop preallocates all rows once) and writes row ``row`` in place from the ti
 the simulated accelerations and the controller result. The keys of ``log.npz`` are a
 contract read by other tools (plots, ``mptc compare``, metrics):
 
-* :class:`StateRecorder` (every run): t, q, v, qdd, tau_cmd, the Lyapunov analysis
+* :class:`StateRecorder` (every run): t, q, v, qdd, joint_pos (the actuated joints'
+  coordinates [rad or m]: a continuous joint's angle, not its (cos, sin) entries of q), tau_cmd, the Lyapunov analysis
   (V, V_k, Vdot_des, Vdot_cmd_err, Vdot_cmd, Vdot, Vdot_real; eqs. 26-33), task_error,
   task_force_cmd_err (eq. 25), tick_us, regularization.
 * :class:`JointRecorder` (simulators without contacts): tau_applied, joint_ref.
@@ -72,6 +73,7 @@ class StateRecorder:
             "V_k": (n_tasks,),
             "task_error": (n_tasks,),
             "tau_cmd": (model.n_act,),
+            "joint_pos": (model.n_act,),
         }
         for k in (
             "t",
@@ -93,6 +95,7 @@ class StateRecorder:
         ly, tau, st = res.lyapunov, res.tau, res.stacked_terms
         log["t"][row] = t
         log["q"][row], log["v"][row], log["qdd"][row] = q, v, qdd
+        log["joint_pos"][row] = self.model.joint_positions(q)
         vdot = lyapunov.actual_rate_stacked(st, qdd, v)
         # |x_err| per task (S sums each task's rows); max |f_k,des - T_k tau| (eq. 25)
         log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))

@@ -115,8 +115,9 @@ def reference_anchors(
     reference sets: joint angles [rad], CoM [m] or frame position [m] (world); None for
     tasks without a vector reference."""
     if isinstance(spec, S.JointTaskSpec):
-        qi, _ = model.joint_indices(expand_joints(spec.joints, model))
-        return model.q_reference[qi], q0[qi]
+        _, vi = model.joint_indices(expand_joints(spec.joints, model))
+        vi = vi - model.n_base
+        return model.joint_positions(model.q_reference)[vi], model.joint_positions(q0)[vi]
     if isinstance(spec, S.CoMTaskSpec):
         return model.com_at(model.q_reference), model.com_at(q0)
     if isinstance(spec, S.CartesianTaskSpec):
@@ -159,7 +160,7 @@ def build_task(
             )
     if isinstance(spec, S.JointTaskSpec):
         task = JointTask(model, expand_joints(spec.joints, model), name=spec.name)
-        at_ref, at_init = model.q_reference[task.q_idx], q0[task.q_idx]
+        at_ref, at_init = task.positions(model, model.q_reference), task.positions(model, q0)
         task.set_reference(
             vector_reference(spec.reference, at_ref, at_init, file, f"{key}.reference")
         )

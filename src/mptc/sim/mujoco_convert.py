@@ -25,7 +25,7 @@ against ``mj_integratePos``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -51,6 +51,9 @@ class MjIndexMap:
     dof_adr: np.ndarray  # (n_act,) MuJoCo dof index of robot.joint_names[i]
     pin_q_idx: np.ndarray  # (n_act,) Pinocchio q index of robot.joint_names[i]
     pin_v_idx: np.ndarray  # (n_act,) Pinocchio v index of robot.joint_names[i]
+    # entries i of the arrays above that are continuous joints: Pinocchio (cos, sin) at
+    # pin_q_idx[i], pin_q_idx[i] + 1; MuJoCo one hinge angle
+    cont: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def index_map(m: mujoco.MjModel, robot: RobotModel) -> MjIndexMap:
@@ -97,6 +100,7 @@ def index_map(m: mujoco.MjModel, robot: RobotModel) -> MjIndexMap:
         np.array(vadr, dtype=int),
         np.asarray(pq, dtype=int),
         np.asarray(pv, dtype=int),
+        np.flatnonzero(robot.continuous),
     )
 
 
@@ -141,6 +145,9 @@ def pin_to_mj_state(
         qvel[b : b + 3] = lin
         qvel[b + 3 : b + 6] = v[3:6]
     qpos[imap.qpos_adr] = q[imap.pin_q_idx]
+    if imap.cont.size:  # continuous joints: (cos, sin) -> angle
+        c = imap.pin_q_idx[imap.cont]
+        qpos[imap.qpos_adr[imap.cont]] = np.arctan2(q[c + 1], q[c])
     qvel[imap.dof_adr] = v[imap.pin_v_idx]
     return qpos, qvel
 
@@ -170,6 +177,9 @@ def mj_to_pin_state(
         v[0:3] = lin
         v[3:6] = qvel[b + 3 : b + 6]
     q[imap.pin_q_idx] = qpos[imap.qpos_adr]
+    if imap.cont.size:  # continuous joints: angle -> (cos, sin)
+        c, a = imap.pin_q_idx[imap.cont], qpos[imap.qpos_adr[imap.cont]]
+        q[c], q[c + 1] = np.cos(a), np.sin(a)
     v[imap.pin_v_idx] = qvel[imap.dof_adr]
     return q, v
 

@@ -168,7 +168,9 @@ def locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
     for jid in range(first, full.njoints):
         name = full.names[jid]
         if name in robot._joint_v_index:
-            q[full.idx_qs[jid]] = robot.q_reference[robot.joint_q_index(name)]
+            a, n = full.idx_qs[jid], full.nqs[jid]  # n = 2 for a continuous joint (cos, sin)
+            b = robot.joint_q_index(name)
+            q[a : a + n] = robot.q_reference[b : b + n]
     out: dict[str, float] = {}
     for jid in range(first, full.njoints):
         name = full.names[jid]
