@@ -14,6 +14,11 @@ q = q_reference + 0.3 N(0,1), v ~ N(0,1) rad/s) visited in turn, t advancing by 
 warm-up. Reported: median, p90 and mean [us] over all timed ticks, and the best of the
 per-round medians (this 2-core machine's speed drifts by tens of percent over minutes).
 
+The solver is eq. (36) alone (``PinvSolver(model, torque_limits=False)``): the random states
+ask for torques beyond the effort limits on many ticks. ``--limits`` times the default solver
+instead (effort limits on: a QP with the same cost on the ticks where eq. 36 exceeds them) and
+prints the fraction of ticks solved as a QP.
+
 ``--full`` also reads ``result.lyapunov`` and ``result.tasks`` in the timed region (they are
 built lazily, on first access, so plain ``compute`` does not pay for them).
 
@@ -32,8 +37,9 @@ import numpy as np
 from _timing import calibration_ms, summary
 
 
-def build(name: str):
+def build(name: str, limits: bool = False):
     from mptc import CartesianTask, Controller, JointTask, MPTCLaw, PostureTask, TaskStack, robots
+    from mptc.solvers import PinvSolver
 
     model = robots.load(name)
     joints = model.joint_names
@@ -54,7 +60,7 @@ def build(name: str):
         stack.add(PostureTask(model), MPTCLaw(10, 1), weight=0.1)
     else:
         raise SystemExit(f"unknown setup {name!r}")
-    return model, Controller(stack)
+    return model, Controller(stack, PinvSolver(model, torque_limits=None if limits else False))
 
 
 def states(model, n: int = 50, seed: int = 7):
@@ -65,8 +71,8 @@ def states(model, n: int = 50, seed: int = 7):
     ]
 
 
-def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
-    model, ctrl = build(name)
+def bench(name: str, n: int, rounds: int, warmup: int, full: bool, limits: bool = False) -> dict:
+    model, ctrl = build(name, limits)
     sts = states(model)
     pc = time.perf_counter
     k = len(sts)
@@ -97,6 +103,7 @@ def bench(name: str, n: int, rounds: int, warmup: int, full: bool) -> dict:
         "setup": name,
         "nv": model.nv,
         "rows": sum(e.task.dim for e in ctrl.stack.entries),
+        "qp_fraction": ctrl.solver.limited_ticks / (warmup + n * rounds),
         **summary(samples, medians),
     }
 
@@ -110,6 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         "--full",
         action="store_true",
         help="also build result.lyapunov and result.tasks inside the timed region",
+    )
+    p.add_argument(
+        "--limits", action="store_true", help="the default solver, within the effort limits"
     )
     p.add_argument("--setups", nargs="+", default=["talos_left_leg", "panda"])
     a = p.parse_args(argv)
@@ -125,10 +135,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{'best-round':>10s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]"
     )
     for name in a.setups:
-        r = bench(name, a.n, a.rounds, a.warmup, a.full)
+        r = bench(name, a.n, a.rounds, a.warmup, a.full, a.limits)
         print(
             f"{r['setup']:16s} {r['nv']:3d} {r['rows']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
             f"{r['mean']:8.1f} {r['best_round_median']:10.1f}"
+            + (f"   QP on {100 * r['qp_fraction']:.0f} % of ticks" if a.limits else "")
         )
     return 0
 

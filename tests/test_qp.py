@@ -20,6 +20,7 @@ from mptc.contacts import PointContact, SurfaceContact
 from mptc.controller import QPController
 from mptc.errors import ConfigurationError, UnknownFrameError
 from mptc.model import centroidal
+from mptc.solvers import PinvSolver
 from mptc.tasks import AngularMomentumTask, CoMTask
 
 SOLE = (0.18, 0.11)
@@ -78,6 +79,36 @@ def test_com_task_jacobians_match_finite_differences(talos, rng):
     assert np.allclose(-ev.xd_err, hg.angular, atol=1e-9)
 
 
+def test_pinv_within_effort_limits_is_the_qp_with_the_same_cost(rng):
+    """The default fixed-base solver: eq. (36) where it is within the effort limits, else the
+    QP of eq. (50) with the same cost and the limits (U = I): the same torque as QPSolver."""
+    model = robots.load("panda")
+    s = TaskStack(model)
+    s.add(
+        CartesianTask(model, "panda_hand", name="hand"),
+        MPTCLaw([800] * 3 + [50] * 3, [80] * 3 + [5] * 3),
+    )
+    s.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
+    pinv = Controller(s)
+    free = Controller(s, PinvSolver(model, torque_limits=False))
+    qp = QPController(s, [], eps=1e-14)
+    lim = model.effort_limit
+    limited = 0
+    for _ in range(10):
+        q = model.q_reference + 0.5 * rng.standard_normal(model.nq)
+        v = 2 * rng.standard_normal(model.nv)
+        a = pinv.compute(q, v, 0.3).tau
+        unconstrained = free.compute(q, v, 0.3).tau
+        b = qp.compute(q, v, 0.3).tau
+        assert (np.abs(a) <= lim).all()
+        np.testing.assert_allclose(a, b, atol=1e-6 * np.abs(b).max())
+        if (np.abs(unconstrained) > lim).any():
+            limited += 1
+        else:  # no limit active: exactly eq. (36)
+            np.testing.assert_array_equal(a, unconstrained)
+    assert limited == pinv.solver.limited_ticks > 0
+
+
 def test_qp_without_active_inequality_equals_pseudo_inverse(rng):
     """Fully actuated robot, no contacts, generous torque limits: QP (eq. 50) = eq. (36)."""
     model = robots.load("panda")
@@ -88,7 +119,7 @@ def test_qp_without_active_inequality_equals_pseudo_inverse(rng):
     )
     s.add(JointTask(model, model.joint_names[:4], name="j4"), MPTCLaw(100, 10), 0.5)
     s.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
-    pinv = Controller(s)
+    pinv = Controller(s, PinvSolver(model, torque_limits=False))
     qp = QPController(s, [], torque_limits=np.full(model.n_act, 1e4), eps=1e-14)
     for _ in range(5):
         q = model.q_reference + 0.2 * rng.standard_normal(model.nq)

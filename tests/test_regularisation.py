@@ -12,8 +12,18 @@ import numpy as np
 import pytest
 
 from conftest import ID_RTOL, assert_rel_close, random_states
-from mptc import CartesianTask, Controller, IDLaw, JointTask, MPTCLaw, PostureTask, TaskStack
+from mptc import CartesianTask, IDLaw, JointTask, MPTCLaw, PostureTask, TaskStack
+from mptc import Controller as _Controller
 from mptc.linalg import block_diag
+from mptc.solvers import PinvSolver
+
+
+def Controller(stack, solver=None):  # noqa: N802 - stands in for mptc.Controller
+    """mptc.Controller solving eq. (36) alone: these tests check its formulas at random
+    states whose torques are often beyond the effort limits (the default solver then solves
+    the limited QP instead, tested in test_qp.py and test_limits.py)."""
+    return _Controller(stack, solver or PinvSolver(stack.model, torque_limits=False))
+
 
 K6 = [2000.0] * 3 + [100.0] * 3
 D6 = [500.0] * 3 + [20.0] * 3

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from mptc import robots
 from mptc.run import run
 
 
@@ -71,8 +72,15 @@ def test_regulation_converges(regulation):
 
 def test_conflicting_pwow_is_passive_identity_is_not(conflicting_pwow, conflicting_identity):
     p, i = conflicting_pwow.metrics, conflicting_identity.metrics
-    # eq. (43): Vdot_cmd_err = 0 in the conflicting regulation case under PWOW
-    assert p["max_abs_commanded_lyapunov_rate_error"] < 1e-8
+    log = conflicting_pwow.log
+    # within the effort limits (the first ticks ask for more than leg_left_3's 160 Nm: the
+    # limited QP commands the best torque within them, eq. 36 does not hold there)
+    assert p["max_torque_over_limit_Nm"] == 0 and p["torque_saturation_fraction"] == 0
+    lim = robots.load("talos_left_leg").effort_limit
+    at_limit = (np.abs(log["tau_cmd"]) >= lim - 1e-6).any(axis=1)
+    assert 0 < at_limit.sum() < 10 and log["t"][at_limit].max() < 0.01
+    # eq. (43): Vdot_cmd_err = 0 in the conflicting regulation case under PWOW (no limit active)
+    assert np.abs(log["Vdot_cmd_err"][~at_limit]).max() < 1e-8
     assert p["max_lyapunov_rate_between_events"] <= 1e-6
     assert np.all(np.diff(conflicting_pwow.log["V"]) <= 1e-9)  # V decreases monotonically
     # eq. (40): with W = Psi the commanded rate error is clearly non-zero

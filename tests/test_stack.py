@@ -23,7 +23,6 @@ import reference_formulas as rf
 from conftest import ID_RTOL, assert_rel_close, random_states
 from mptc import (
     CartesianTask,
-    Controller,
     IDLaw,
     JointTask,
     MPTCLaw,
@@ -31,8 +30,18 @@ from mptc import (
     fully_coupled,
     fully_decoupled,
 )
+from mptc import Controller as _Controller
 from mptc.linalg import block_diag
 from mptc.references import Constant, OrientationReference, Sinusoid
+from mptc.solvers import PinvSolver
+
+
+def Controller(stack, solver=None):  # noqa: N802 - stands in for mptc.Controller
+    """mptc.Controller solving eq. (36) alone: these tests check its formulas at random
+    states whose torques are often beyond the effort limits (the default solver then solves
+    the limited QP instead, tested in test_qp.py and test_limits.py)."""
+    return _Controller(stack, solver or PinvSolver(stack.model, torque_limits=False))
+
 
 EE = {"talos_left_leg": "left_sole_link", "panda": "panda_hand"}
 K_A, D_A = 300.0, [40.0, 20.0, 10.0]

@@ -12,6 +12,14 @@ Keys (a contract read by other tools):
   of the tasks are exactly decoupled (non-conflicting stacks).
 * ``final_task_errors`` -- per task, |x_err| at the end [rad or m/rad mixed for 6-D tasks].
 * ``controller_tick_median_us`` -- median wall time of one controller tick.
+* ``max_torque_over_limit_Nm`` -- max over ticks and joints of |tau_cmd| - effort limit,
+  0 when the solver kept every commanded torque within the model's effort limits.
+* ``torque_saturation_fraction`` -- fraction of logged ticks at which some commanded torque
+  exceeded its effort limit (by > 1e-6 Nm), i.e. the simulator's actuators saturated (both
+  simulators clip to the limits; the torque that acted enters the actual Vdot).
+* ``max_joint_limit_violation_rad`` -- max distance of a joint beyond its position limits
+  [rad; m for a prismatic joint] (0 inside; joints without limits do not count).
+* ``max_velocity_limit_violation_rad_s`` -- max of |v_j| - v_max,j [rad/s or m/s] (0 within).
 * ``compiled_kernel`` -- whether the tick ran on the compiled kernel (:mod:`mptc.kernel`)
   or on the numpy path: the tick time depends on it.
 """
@@ -30,6 +38,29 @@ def _outside(t: np.ndarray, windows: list[tuple[float, float]], dt: float) -> np
     for a, b in windows:
         mask &= ~((t >= a - 0.5 * dt) & (t <= b + 0.5 * dt))
     return mask
+
+
+def limit_metrics(model: Any, log: dict[str, np.ndarray]) -> dict[str, float]:
+    """The four limit metrics of the module docstring from the log (joint_pos, v, tau_cmd)."""
+    tau = np.abs(log["tau_cmd"])
+    lim = model.effort_limit
+    limited = np.isfinite(lim) & (lim > 0)
+    over = tau[:, limited] - lim[limited]
+    n = tau.shape[0]
+    out = {
+        "max_torque_over_limit_Nm": float(max(over.max(initial=0.0), 0.0)) if n else 0.0,
+        "torque_saturation_fraction": float((over > 1e-6).any(axis=1).mean()) if n else 0.0,
+    }
+    pos = log["joint_pos"] if "joint_pos" in log else model.joint_positions(log["q"])
+    lo, hi = model.position_lower, model.position_upper
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (hi - lo < 1e10)
+    viol = np.maximum(lo[ok] - pos[:, ok], pos[:, ok] - hi[ok])
+    out["max_joint_limit_violation_rad"] = float(max(viol.max(initial=0.0), 0.0)) if n else 0.0
+    vmax = model.velocity_limit
+    vok = (vmax > 0) & (vmax < 1e10)
+    vv = np.abs(log["v"][:, model.n_base :][:, vok]) - vmax[vok]
+    out["max_velocity_limit_violation_rad_s"] = float(max(vv.max(initial=0.0), 0.0)) if n else 0.0
+    return out
 
 
 def compute_metrics(
@@ -71,6 +102,7 @@ def compute_metrics(
         "controller_tick_median_us": float(np.median(log["tick_us"])),
         "compiled_kernel": kernel.in_use(),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
+        **limit_metrics(model, log),
         "max_regularization": float(log["regularization"].max()),
         "realtime_factor": float(t[-1] / float(log["wall_time_s"]))
         if float(log["wall_time_s"]) > 0

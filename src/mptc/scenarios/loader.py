@@ -173,7 +173,7 @@ def build(
     stack = build_stack(scenario.tasks, model, q0, walk, kind, override, wname, file)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
-    ctrl = build_controller(scenario.solver, stack, contacts, model, file)
+    ctrl = build_controller(scenario.solver, stack, contacts, model, file, scenario.simulator.dt)
     sim = build_simulator(scenario.simulator, model, file)
     return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
 

@@ -153,7 +153,22 @@ class SolverSpec(Strict):
     rigid_contacts: bool = Field(
         False, description="add J_c qdd + Jdot_c v = 0 for active contacts"
     )
-    torque_limits: bool = Field(True, description="use the model's effort limits")
+    torque_limits: bool = Field(
+        True,
+        description="keep the commanded torques within the model's effort limits (pinv: a QP "
+        "with the same cost on the ticks where eq. 36 would leave them)",
+    )
+    joint_limits: bool = Field(
+        True,
+        description="acceleration bounds that keep joints inside their position and velocity "
+        "limits (viability, Del Prete 2018), for the joints whose model has finite limits",
+    )
+    max_joint_acceleration: float | None = Field(
+        None,
+        gt=0,
+        description="[rad/s^2] deceleration the joint-limit bounds count on; default "
+        "0.5 tau_max / M_jj at the reference posture per joint",
+    )
     warm_start: bool = Field(
         False, description="start daqp from the previous tick's active set (fewer iterations)"
     )

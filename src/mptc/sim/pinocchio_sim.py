@@ -2,7 +2,10 @@
 
 The plant is its own :class:`~mptc.model.RobotModel` (it may be a scaled copy of the
 controller's model, :meth:`RobotModel.scaled`) and adds joint friction
-tau_f = -viscous * v - coulomb * tanh(v / 0.01) to the commanded torque.
+tau_f = -viscous * v - coulomb * tanh(v / 0.01) to the commanded torque. Actuators
+saturate: the commanded torque is clipped to +-the plant's effort limits (a zero or
+infinite limit: none) before it acts, as MuJoCo's ``ctrlrange`` does (``saturate=False``
+turns this off); ``applied_torque`` and ``acceleration`` are those of the clipped torque.
 
 Integrators (step ``dt`` [s]):
 
@@ -28,6 +31,7 @@ from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
 from mptc.sim.base import StepClock, TorqueFn
 from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.solvers.limits import NO_LIMIT, effort_bounds
 
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
@@ -47,6 +51,7 @@ class PinocchioSimulator:
         viscous_friction: float = 0.0,
         coulomb_friction: float = 0.0,
         controller: TorqueFn | None = None,
+        saturate: bool = True,
     ) -> None:
         if plant.floating_base:
             raise ConfigurationError(
@@ -63,6 +68,7 @@ class PinocchioSimulator:
         self.viscous = float(viscous_friction)
         self.coulomb = float(coulomb_friction)
         self.controller = controller
+        self.tau_max = effort_bounds(plant) if saturate else np.full(plant.n_act, NO_LIMIT)
         # windowed perturbations: (event, generalized force of a TorqueOffset (nv) or None)
         self._perturbations: list[tuple[TorqueOffset | ExternalWrench, np.ndarray | None]] = []
         self._frame_ids: dict[str, int] = {}
@@ -167,7 +173,7 @@ class PinocchioSimulator:
                 f"PinocchioSimulator.step: tau_act must have n_act = {self.plant.n_act} entries, "
                 f"got shape {tau.shape}"
             )
-        return tau
+        return np.clip(tau, -self.tau_max, self.tau_max)
 
     def _aba(self, q: np.ndarray, v: np.ndarray, tau_total: np.ndarray) -> np.ndarray:
         return pin.aba(self.plant.model, self.plant.data, q, v, tau_total).copy()

@@ -5,6 +5,7 @@ problem (:meth:`QPSolver.build`) apart from solving it (one path per backend).
 """
 
 from mptc.solvers.actuation import Actuation
+from mptc.solvers.limits import JointLimits
 from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
 from mptc.solvers.qp import BACKENDS, QPProblem, QPSolver
 from mptc.solvers.solution import Solution
@@ -12,6 +13,7 @@ from mptc.solvers.solution import Solution
 __all__ = [
     "Actuation",
     "BACKENDS",
+    "JointLimits",
     "PinvSolver",
     "QPProblem",
     "QPSolver",

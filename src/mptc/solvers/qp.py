@@ -3,6 +3,7 @@
     minimise_u   1/2 u^T (T_u^T W T_u + R) u - f_des^T W T_u u          (eq. 50)
     subject to   contact constraints G_c w_c <= h_c(s_c)                 (friction, CoP, f_z bounds)
                  -tau_max <= tau_j <= tau_max                             (joint torque limits)
+                 [optional] qdd_lo <= (M^-1 (U u - C v - tau_g))_j <= qdd_hi   (joint limits)
                  [optional] J_c qdd + Jdot_c v = 0 for fully active contacts (rigid contacts)
 
 with u = [tau_j; w_1; ...; w_nc], tau = U u, U = [S^T, L_1^T, ..., L_nc^T] (eq. 48),
@@ -34,6 +35,12 @@ When the backend fails, a recovery ladder runs (never NaN, never an unbounded ho
    (d_safe [Nms/rad], default 1), clipped to the torque limits, no contact wrench: status
    "failed (safe command)". The first tick, with nothing to hold, goes here directly.
 
+With ``joint_limits`` (a :class:`~mptc.solvers.limits.JointLimits`) the acceleration
+bounds that keep the joints inside their position and velocity limits are rows of the
+problem (after the contact rows). When the problem with them fails on both backends, it is
+solved once more without them before the ladder goes on (status "recovered (joint limits
+relaxed)", counted in ``recoveries`` and ``relaxed``).
+
 ``failures`` counts the ticks without a QP solution (rungs 2 and 3), ``max_consecutive``
 the longest run of them; the first failure of a solver prints one line on stderr with the
 backend's reason and the time.
@@ -54,6 +61,7 @@ from mptc.contacts import Contact
 from mptc.errors import ConfigurationError
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.solvers.actuation import Actuation
+from mptc.solvers.limits import JointLimits
 from mptc.solvers.solution import Solution
 
 if TYPE_CHECKING:
@@ -87,6 +95,25 @@ class QPProblem:
     actuation: Actuation
     terms: DynamicsTerms | None = None  # the state's terms (the safe command needs them)
     t: float = 0.0
+    #: joint-limit rows lo <= A u <= hi (None: none)
+    A_lim: np.ndarray | None = None
+    lo_lim: np.ndarray | None = None
+    hi_lim: np.ndarray | None = None
+
+    def without_joint_limits(self) -> QPProblem:
+        """The same problem without its joint-limit rows."""
+        return QPProblem(
+            self.H,
+            self.g,
+            self.G,
+            self.upper,
+            self.lower,
+            self.A_eq,
+            self.b_eq,
+            self.actuation,
+            self.terms,
+            self.t,
+        )
 
     @property
     def n_u(self) -> int:
@@ -112,6 +139,7 @@ class QPSolver:
         warm_start: bool = False,
         max_hold: int = 10,
         safe_damping: float = 1.0,
+        joint_limits: JointLimits | None = None,
     ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
@@ -133,6 +161,8 @@ class QPSolver:
                 f"torque limits must be {model.n_act} positive values [Nm], got {lim.tolist()}"
             )
         self.tau_max = lim
+        self.joint_limits = joint_limits if joint_limits and joint_limits.n_rows else None
+        self.relaxed = 0  # ticks solved only once the joint-limit rows were dropped
         self.n_u = model.n_act + sum(c.dim for c in contacts)
         self.lb = np.concatenate((-lim, np.full(self.n_u - model.n_act, -_BIG)))
         self.ub = -self.lb
@@ -182,7 +212,14 @@ class QPSolver:
         A_eq = b_eq = None
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, terms)
-        return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
+        p = QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
+        jl = self.joint_limits
+        if jl is not None:
+            m = self.model
+            h = terms.C.dot(m.v) + terms.tau_g
+            U = act.U if (m.n_base or act.L.shape[0]) else None
+            p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v)
+        return p
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
@@ -277,6 +314,12 @@ class QPSolver:
                 status = "recovered (other backend)"
                 self.recoveries += 1
             self.last_failure = f"{primary}; {self.fallback}: {self.last_failure}"
+        if u is None and p.A_lim is not None:
+            u = self._solve_with(self.backend, p.without_joint_limits())
+            if u is not None:
+                status = "recovered (joint limits relaxed)"
+                self.recoveries += 1
+                self.relaxed += 1
         if u is None:
             self.failures += 1
             self.consecutive += 1
@@ -335,6 +378,11 @@ class QPSolver:
         starts from the previous active set (``sense`` ACTIVE, and LOWER for a lower bound,
         from the signs of the multipliers), retries cold if that fails."""
         A, up, lo, sense = p.G, p.upper, p.lower, self._sense
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            A = p.A_lim if A is None else np.vstack((A, p.A_lim))
+            up = np.concatenate((up, p.hi_lim))
+            lo = np.concatenate((lo, p.lo_lim))
+            sense = np.concatenate((sense, np.zeros(p.A_lim.shape[0], dtype=c_int)))
         if p.A_eq is not None and p.b_eq is not None:
             meq = p.A_eq.shape[0]
             A = p.A_eq if A is None else np.vstack((A, p.A_eq))
@@ -345,7 +393,8 @@ class QPSolver:
             )
         elif A is None:
             A = np.zeros((0, p.n_u))
-        warm = self.warm_start and p.A_eq is None  # else sense stays all zero: a cold start
+        # a warm start only for the plain problem (else sense stays all zero: a cold start)
+        warm = self.warm_start and p.A_eq is None and p.A_lim is None
         x, _, exitflag, info = self._daqp_solve(p.H, p.g, A, up, lo, sense)
         if not warm:
             if exitflag > 0:
@@ -365,10 +414,15 @@ class QPSolver:
         return x
 
     def _solve_qpsolvers(self, p: QPProblem, backend: str) -> np.ndarray | None:
+        G = None if p.G is None else p.G
         h = None if p.G is None else p.h.copy()
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            rows = [p.A_lim, -p.A_lim] if G is None else [G, p.A_lim, -p.A_lim]
+            vals = [p.hi_lim, -p.lo_lim] if h is None else [h, p.hi_lim, -p.lo_lim]
+            G, h = np.vstack(rows), np.concatenate(vals)
         n = p.n_u
         u = qpsolvers.solve_qp(
-            p.H, p.g, p.G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
+            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
         )
         if u is None:
             self.last_failure = f"{backend} found no solution"
