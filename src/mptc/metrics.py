@@ -20,6 +20,11 @@ Keys (a contract read by other tools):
 * ``max_joint_limit_violation_rad`` -- max distance of a joint beyond its position limits
   [rad; m for a prismatic joint] (0 inside; joints without limits do not count).
 * ``max_velocity_limit_violation_rad_s`` -- max of |v_j| - v_max,j [rad/s or m/s] (0 within).
+* ``limited_solves`` -- solves of the fixed-base solver that ran the limited QP (eq. 36
+  would have left a torque or joint limit); ``joint_limits_relaxed`` -- solves whose
+  joint-limit bounds could not be met within the torque limits and were dropped;
+  ``limit_qp_failures`` -- limited QPs that failed altogether (eq. 36's torque clipped).
+  Counted per solve (four per control period with the RK4 simulator).
 * ``compiled_kernel`` -- whether the tick ran on the compiled kernel (:mod:`mptc.kernel`)
   or on the numpy path: the tick time depends on it.
 """
@@ -63,6 +68,17 @@ def limit_metrics(model: Any, log: dict[str, np.ndarray]) -> dict[str, float]:
     return out
 
 
+def solver_limit_counts(solver: Any) -> dict[str, int]:
+    """limited_solves, joint_limits_relaxed, limit_qp_failures of the module docstring."""
+    return {
+        "limited_solves": int(getattr(solver, "limited_ticks", 0)),
+        "joint_limits_relaxed": int(
+            getattr(solver, "relaxed_ticks", 0) + getattr(solver, "relaxed", 0)
+        ),
+        "limit_qp_failures": int(getattr(solver, "failed_ticks", 0)),
+    }
+
+
 def compute_metrics(
     built: Any, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]
 ) -> dict:
@@ -103,6 +119,7 @@ def compute_metrics(
         "compiled_kernel": kernel.in_use(),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
         **limit_metrics(model, log),
+        **solver_limit_counts(getattr(built.controller, "solver", None)),
         "max_regularization": float(log["regularization"].max()),
         "realtime_factor": float(t[-1] / float(log["wall_time_s"]))
         if float(log["wall_time_s"]) > 0

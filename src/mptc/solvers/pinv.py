@@ -39,7 +39,8 @@ class PinvSolver:
     non-zero on those ticks: the Lyapunov log shows it. ``limited_ticks`` counts the ticks
     solved as a QP; if that QP fails (position / velocity bounds that the torque limits cannot
     meet) the joint bounds are dropped (``relaxed_ticks``), and if that fails too eq. (36)'s
-    torque is clipped to the limits.
+    torque is clipped to the limits (``failed_ticks``). The counters count solves (with the
+    RK4 simulator, four per control period).
     """
 
     contacts: list = []
@@ -67,6 +68,7 @@ class PinvSolver:
         self.joint_limits = joint_limits if joint_limits and joint_limits.n_rows else None
         self.limited_ticks = 0
         self.relaxed_ticks = 0
+        self.failed_ticks = 0
 
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
         T, W = st.T, st.W
@@ -105,6 +107,7 @@ class PinvSolver:
         x = solve_bounded_qp(Hq, g, -tau_max, tau_max)
         if x is not None:
             return x
+        self.failed_ticks += 1
         tau, _ = regularized_spd_solve(H, rhs, terms.tau_g, self.eps_rel)
         return np.clip(tau, -tau_max, tau_max)
 

@@ -361,6 +361,9 @@ class QPSolver:
         if not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all():
             self.last_failure = "non-finite solution"
             return None
+        # the backends meet the torque bounds up to round-off: clip, never beyond a limit
+        n = self.model.n_act
+        np.clip(u[:n], -self.tau_max, self.tau_max, out=u[:n])
         return u
 
     def _safe_command(self, p: QPProblem) -> np.ndarray:
