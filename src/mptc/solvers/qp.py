@@ -37,7 +37,8 @@ When the backend fails, a recovery ladder runs (never NaN, never an unbounded ho
 
 With ``joint_limits`` (a :class:`~mptc.solvers.limits.JointLimits`) the acceleration
 bounds that keep the joints inside their position and velocity limits are rows of the
-problem (after the contact rows). When the problem with them fails on both backends, it is
+problem (after the contact rows), added only on ticks where the solution without them
+leaves the bounds (:meth:`QPSolver.solve`). When the problem with them fails on both backends, it is
 solved once more without them before the ladder goes on (status "recovered (joint limits
 relaxed)", counted in ``recoveries`` and ``relaxed``).
 
@@ -212,14 +213,24 @@ class QPSolver:
         A_eq = b_eq = None
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, terms)
-        p = QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
-        jl = self.joint_limits
-        if jl is not None:
-            m = self.model
-            h = terms.C.dot(m.v) + terms.tau_g
-            U = act.U if (m.n_base or act.L.shape[0]) else None
-            p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v)
-        return p
+        return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
+
+    def add_joint_limit_rows(self, p: QPProblem) -> None:
+        """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`) at the state of
+        the last model update."""
+        jl, m, terms = self.joint_limits, self.model, p.terms
+        assert jl is not None and terms is not None
+        h = terms.C.dot(m.v) + terms.tau_g
+        act = p.actuation
+        U = act.U if (m.n_base or act.L.shape[0]) else None
+        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v)
+
+    def leaves_joint_limits(self, p: QPProblem, u: np.ndarray) -> bool:
+        """Whether the qdd of ``u`` leaves the joint-limit bounds."""
+        jl, m, terms = self.joint_limits, self.model, p.terms
+        assert jl is not None and terms is not None
+        qdd = terms.Minv.dot(p.actuation.tau(u) - terms.C.dot(m.v) - terms.tau_g)
+        return jl.violated(qdd, m.q, m.v)
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
@@ -300,8 +311,19 @@ class QPSolver:
 
     # ------------------------------------------------------------------ solving
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
-        """Build and solve eq. (50) at time t; a failed solve holds the last command."""
-        return self.solve_problem(self.build(st, terms, t))
+        """Build and solve eq. (50) at time t; a failed solve holds the last command.
+
+        With ``joint_limits`` the problem is solved without the joint-limit rows first; only
+        when that solution leaves the bounds are the rows added and the problem solved again
+        (the optimum of the relaxed problem, when it meets the bounds, is the optimum of the
+        full one): a robot away from its limits pays one check, not the rows."""
+        p = self.build(st, terms, t)
+        if self.joint_limits is not None:
+            u = self._solve_with(self.backend, p)
+            if u is not None and not self.leaves_joint_limits(p, u):
+                return self._accept(p, u, "ok")
+            self.add_joint_limit_rows(p)
+        return self.solve_problem(p)
 
     def solve_problem(self, p: QPProblem) -> Solution:
         """Solve a built problem; a failure goes down the recovery ladder (module docstring)."""
@@ -337,8 +359,16 @@ class QPSolver:
             else:
                 u, status = self._safe_command(p), "failed (safe command)"
         else:
-            self.consecutive = 0
-            self._last = u.copy()
+            return self._accept(p, u, status)
+        return self._solution(p, u, status)
+
+    def _accept(self, p: QPProblem, u: np.ndarray, status: str) -> Solution:
+        """A solved tick: reset the failure run, remember u (rung 2 holds it)."""
+        self.consecutive = 0
+        self._last = u.copy()
+        return self._solution(p, u, status)
+
+    def _solution(self, p: QPProblem, u: np.ndarray, status: str) -> Solution:
         act = p.actuation
         n_act = act.n_act
         wrenches, i = [], n_act
