@@ -115,3 +115,24 @@ def test_closed_loop_converges_and_v_is_monotone(tmp_path: Path) -> None:
     )
     np.testing.assert_allclose(V_int, log["V"], atol=2e-3 * log["V"][0])
     assert (tmp_path / "out" / "joints.png").exists()
+
+
+def test_mujoco_maps_continuous_joints_to_one_hinge_angle(model: RobotModel) -> None:
+    """MuJoCo has one hinge angle where Pinocchio has (cos, sin): the state round-trips and
+    the accelerations match Pinocchio's for the same torque."""
+    from mptc.sim.mujoco_sim import MujocoSimulator
+    from mptc.sim.pinocchio_sim import PinocchioSimulator
+
+    sim = MujocoSimulator(model.copy(), dt=1e-3, floor=False)
+    q = model.integrate_joints(model.q_reference, np.array([2.5, 0.3, 0.1, -3.0]))
+    v = np.array([0.3, -0.2, 0.1, 0.5])
+    sim.reset(q, v)
+    q2, v2 = sim.state()
+    np.testing.assert_allclose(q2, q, atol=1e-12)
+    np.testing.assert_allclose(v2, v, atol=1e-12)
+    tau = np.array([1.0, 2.0, 3.0, 0.5])
+    sim.step(tau)
+    ref = PinocchioSimulator(model.copy(), integrator="semi_implicit_euler")
+    ref.reset(q, v)
+    ref.step(tau)
+    np.testing.assert_allclose(sim.acceleration(), ref.acceleration(), atol=1e-8)
