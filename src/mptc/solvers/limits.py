@@ -32,6 +32,8 @@ from mptc.model import RobotModel
 
 #: what stands for "no limit" in the QP's bound vectors [Nm] / [rad/s^2]
 NO_LIMIT = 1e9
+#: a position [rad, m] / velocity [rad/s, m/s] limit that stands for none
+FAR = 1e9
 
 
 def effort_bounds(model: RobotModel, torque_limits: np.ndarray | None = None) -> np.ndarray:
@@ -45,6 +47,24 @@ def effort_bounds(model: RobotModel, torque_limits: np.ndarray | None = None) ->
     return np.where(np.isfinite(lim) & (lim > 0), np.minimum(lim, NO_LIMIT), NO_LIMIT)
 
 
+def upper_acceleration_bound(
+    q: np.ndarray, v: np.ndarray, q_max: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, dt: float
+) -> np.ndarray:
+    """hi of qdd [rad/s^2 or m/s^2] per joint from the upper limits (module docstring); the
+    lower bound is ``-upper_acceleration_bound(-q, -v, -q_min, v_max, a_max, dt)``. Limits
+    must be finite (a joint without one has a far one, :data:`FAR`)."""
+    dt2 = dt * dt
+    room = q_max - q - dt * v  # what is left to the limit after one step at qdd = 0
+    # viability: dt^2 a^2 + dt (2 v + a_max dt) a + v^2 - 2 a_max room <= 0, larger root;
+    # no real root (disc < 0): only a <= -v/dt (v1 <= 0) is viable, which max() gives since
+    # the root of the clipped disc is -v/dt - a_max/2
+    b = dt * (2.0 * v + a_max * dt)
+    disc = b * b - 4.0 * dt2 * (v * v - 2.0 * a_max * room)
+    viab = np.maximum(-v / dt, (np.sqrt(np.maximum(disc, 0.0)) - b) / (2.0 * dt2))
+    # with the one-step position bound and the velocity bound
+    return np.minimum(np.minimum(2.0 * room / dt2, viab), (v_max - v) / dt)
+
+
 def acceleration_bounds(
     q: np.ndarray,
     v: np.ndarray,
@@ -54,32 +74,18 @@ def acceleration_bounds(
     a_max: np.ndarray,
     dt: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) of qdd [rad/s^2 or m/s^2] per joint (module docstring); infinite q_min /
-    q_max / v_max mean no such limit."""
-    dt2 = dt * dt
-    with np.errstate(invalid="ignore", over="ignore"):
-        # position, one step ahead
-        hi = 2.0 * (q_max - q - dt * v) / dt2
-        lo = 2.0 * (q_min - q - dt * v) / dt2
-        # viability: dt^2 a^2 + dt (2 v + a_max dt) a + v^2 - 2 a_max (q_max - q - dt v) <= 0
-        b = dt * (2.0 * v + a_max * dt)
-        c = v * v - 2.0 * a_max * (q_max - q - dt * v)
-        disc = b * b - 4.0 * dt2 * c
-        root = (-b + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * dt2)
-        viab_hi = np.where(disc >= 0.0, np.maximum(-v / dt, root), -v / dt)
-        # lower limit: the same with q -> -q
-        b = dt * (-2.0 * v + a_max * dt)
-        c = v * v - 2.0 * a_max * (q + dt * v - q_min)
-        disc = b * b - 4.0 * dt2 * c
-        root = (-b + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * dt2)
-        viab_lo = -np.where(disc >= 0.0, np.maximum(v / dt, root), v / dt)
-    finite_hi, finite_lo = np.isfinite(q_max), np.isfinite(q_min)
-    hi = np.where(finite_hi, np.minimum(hi, viab_hi), np.inf)
-    lo = np.where(finite_lo, np.maximum(lo, viab_lo), -np.inf)
-    # velocity
-    vel = np.isfinite(v_max)
-    hi = np.where(vel, np.minimum(hi, (v_max - v) / dt), hi)
-    lo = np.where(vel, np.maximum(lo, (-v_max - v) / dt), lo)
+    """(lo, hi) of qdd [rad/s^2 or m/s^2] per joint (module docstring), both sides in one
+    pass (the lower limit is the upper one with q -> -q); finite limits (:data:`FAR`)."""
+    n = q.shape[0]
+    both = upper_acceleration_bound(
+        np.concatenate((q, -q)),
+        np.concatenate((v, -v)),
+        np.concatenate((q_max, -q_min)),
+        np.concatenate((v_max, v_max)),
+        np.concatenate((a_max, a_max)),
+        dt,
+    )
+    hi, lo = both[:n], -both[n:]
     # outside the limits (or both bounds binding at once): keep lo <= hi, towards the inside
     bad = lo > hi
     if bad.any():
@@ -131,7 +137,12 @@ class JointLimits:
         self.dt = float(dt)
         self.rows = np.flatnonzero(has)
         self.v_idx = self.rows + model.n_base
-        self.q_min, self.q_max, self.v_max = lo[self.rows], hi[self.rows], vmax[self.rows]
+        self._any_pos = bool((np.isfinite(lo) | np.isfinite(hi))[self.rows].any())
+        # finite stand-ins for "none": the bounds then need no special cases
+        fin = np.nan_to_num
+        self.q_min = fin(lo[self.rows], neginf=-FAR)
+        self.q_max = fin(hi[self.rows], posinf=FAR)
+        self.v_max = fin(vmax[self.rows], posinf=FAR)
         if max_acceleration is None:
             M = _mass_matrix(model)
             tau = effort_bounds(model, torque_limits)
@@ -145,48 +156,76 @@ class JointLimits:
                 )
         self.a_max = np.minimum(amax, NO_LIMIT)[self.rows]
         self._inv_2a = 0.5 / self.a_max
-        self._any_pos = bool((np.isfinite(self.q_min) | np.isfinite(self.q_max)).any())
 
     @property
     def n_rows(self) -> int:
         return int(self.rows.size)
 
-    def bounds(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi) of qdd on :attr:`rows` at state (q, v) (module docstring)."""
+    def bounds(
+        self, q: np.ndarray, v: np.ndarray, mask: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) of qdd on :attr:`rows` (``mask``: on those of them) at state (q, v)."""
         x = self.model.joint_positions(q)[self.rows]
+        vj = v[self.v_idx]
+        if mask is None:
+            return acceleration_bounds(
+                x, vj, self.q_min, self.q_max, self.v_max, self.a_max, self.dt
+            )
         return acceleration_bounds(
-            x, v[self.v_idx], self.q_min, self.q_max, self.v_max, self.a_max, self.dt
+            x[mask],
+            vj[mask],
+            self.q_min[mask],
+            self.q_max[mask],
+            self.v_max[mask],
+            self.a_max[mask],
+            self.dt,
         )
 
     def rows_on_u(
-        self, Minv: np.ndarray, h: np.ndarray, U: np.ndarray | None, q: np.ndarray, v: np.ndarray
+        self,
+        Minv: np.ndarray,
+        h: np.ndarray,
+        U: np.ndarray | None,
+        q: np.ndarray,
+        v: np.ndarray,
+        mask: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A, lo, hi) with lo <= A u <= hi the bounds on qdd = M^-1 (U u - h), h = C v +
-        tau_g; ``U`` None for a fixed base (U = I)."""
-        Mr = Minv[self.v_idx]
+        tau_g; ``U`` None for a fixed base (U = I); ``mask`` (n_rows bools) keeps only some
+        of the rows."""
+        lo, hi = self.bounds(q, v, mask)
+        r = self.v_idx if mask is None else self.v_idx[mask]
+        Mr = Minv[r]
         A = Mr if U is None else Mr.dot(U)
         b = Mr.dot(h)
-        lo, hi = self.bounds(q, v)
         return A, np.maximum(lo, -NO_LIMIT) + b, np.minimum(hi, NO_LIMIT) + b
 
-    def violated(self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray, tol: float = 1e-9) -> bool:
-        """Whether ``qdd`` (nv) leaves the bounds at (q, v), checked on the state it leads to
-        (cheaper than :meth:`bounds`): (q1, v1) one step ahead inside the position and
-        velocity limits and able to stop, |v1| / (2 a_max) v1 short of the limit ahead."""
+    def excess(self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Per row, how far ``qdd`` (nv) leaves the bounds at (q, v) (> 0: beyond; < 0: the
+        margin), checked on the state it leads to (cheaper than :meth:`bounds`): (q1, v1)
+        one step ahead inside the position [rad, m] and velocity [rad/s, m/s] limits and able
+        to stop, |v1| v1 / (2 a_max) short of the limit ahead. The largest of the three."""
         dt, r = self.dt, self.v_idx
         vj = v[r]
         v1 = vj + dt * qdd[r]
+        ev = np.abs(v1) - self.v_max
         if not self._any_pos:
-            return bool((np.abs(v1) > self.v_max + tol).any())
+            return ev
         q1 = self.model.joint_positions(q)[self.rows] + 0.5 * dt * (vj + v1)  # x + dt v + ..
-        s = v1 * np.abs(v1) * self._inv_2a  # signed stopping distance
-        return bool(
-            (
-                (np.maximum(q1, q1 + s) > self.q_max + tol)
-                | (np.minimum(q1, q1 + s) < self.q_min - tol)
-                | (np.abs(v1) > self.v_max + tol)
-            ).any()
+        s = q1 + v1 * np.abs(v1) * self._inv_2a  # where it stops at a_max
+        return np.maximum(
+            np.maximum(np.maximum(q1, s) - self.q_max, self.q_min - np.minimum(q1, s)), ev
         )
+
+    def violations(
+        self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray, tol: float = 1e-9
+    ) -> np.ndarray:
+        """Per row, whether ``qdd`` (nv) leaves the bounds at (q, v) by more than ``tol``."""
+        return self.excess(qdd, q, v) > tol
+
+    def violated(self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray, tol: float = 1e-9) -> bool:
+        """Whether ``qdd`` (nv) leaves the bounds at (q, v) (:meth:`violations`)."""
+        return bool((self.excess(qdd, q, v) > tol).any())
 
 
 def _mass_matrix(model: RobotModel) -> np.ndarray:

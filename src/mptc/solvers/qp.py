@@ -164,6 +164,8 @@ class QPSolver:
         self.tau_max = lim
         self.joint_limits = joint_limits if joint_limits and joint_limits.n_rows else None
         self.relaxed = 0  # ticks solved only once the joint-limit rows were dropped
+        # joint-limit rows put into the next tick's problem from the start (binding last tick)
+        self._limit_rows = np.zeros(self.joint_limits.n_rows if self.joint_limits else 0, bool)
         self.n_u = model.n_act + sum(c.dim for c in contacts)
         self.lb = np.concatenate((-lim, np.full(self.n_u - model.n_act, -_BIG)))
         self.ub = -self.lb
@@ -215,22 +217,23 @@ class QPSolver:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, terms)
         return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
 
-    def add_joint_limit_rows(self, p: QPProblem) -> None:
-        """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`) at the state of
-        the last model update."""
+    def add_joint_limit_rows(self, p: QPProblem, mask: np.ndarray | None = None) -> None:
+        """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`; ``mask``: only
+        those rows) at the state of the last model update."""
         jl, m, terms = self.joint_limits, self.model, p.terms
         assert jl is not None and terms is not None
         h = terms.C.dot(m.v) + terms.tau_g
         act = p.actuation
         U = act.U if (m.n_base or act.L.shape[0]) else None
-        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v)
+        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v, mask)
 
-    def leaves_joint_limits(self, p: QPProblem, u: np.ndarray) -> bool:
-        """Whether the qdd of ``u`` leaves the joint-limit bounds."""
+    def joint_limit_excess(self, p: QPProblem, u: np.ndarray) -> np.ndarray:
+        """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
+        (:meth:`JointLimits.excess`: > 0 beyond)."""
         jl, m, terms = self.joint_limits, self.model, p.terms
         assert jl is not None and terms is not None
         qdd = terms.Minv.dot(p.actuation.tau(u) - terms.C.dot(m.v) - terms.tau_g)
-        return jl.violated(qdd, m.q, m.v)
+        return jl.excess(qdd, m.q, m.v)
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
@@ -313,16 +316,33 @@ class QPSolver:
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
         """Build and solve eq. (50) at time t; a failed solve holds the last command.
 
-        With ``joint_limits`` the problem is solved without the joint-limit rows first; only
-        when that solution leaves the bounds are the rows added and the problem solved again
-        (the optimum of the relaxed problem, when it meets the bounds, is the optimum of the
-        full one): a robot away from its limits pays one check, not the rows."""
+        With ``joint_limits`` only the rows that can matter enter the problem: those that
+        were binding on the last tick; when the solution leaves the bounds of other joints,
+        their rows are added and it is solved again (twice at most, then with all rows). An
+        optimum of a problem with fewer rows that meets every bound is the full problem's,
+        so this is exact; a robot away from its limits pays one check, one resting at a
+        limit (a gripper closed at its stop) one small row."""
         p = self.build(st, terms, t)
-        if self.joint_limits is not None:
+        jl = self.joint_limits
+        if jl is None:
+            return self.solve_problem(p)
+        mask = self._limit_rows
+        if mask.any():
+            self.add_joint_limit_rows(p, mask)
+        for _ in range(2):
             u = self._solve_with(self.backend, p)
-            if u is not None and not self.leaves_joint_limits(p, u):
+            if u is None:
+                break
+            ex = self.joint_limit_excess(p, u)
+            new = (ex > 1e-9) & ~mask
+            if not new.any():
+                # keep the rows at (or within 1e-6 of) their bound for the next tick
+                self._limit_rows = mask & (ex > -1e-6)
                 return self._accept(p, u, "ok")
-            self.add_joint_limit_rows(p)
+            mask = mask | new
+            self.add_joint_limit_rows(p, mask)
+        self._limit_rows = np.zeros(jl.n_rows, dtype=bool)
+        self.add_joint_limit_rows(p)
         return self.solve_problem(p)
 
     def solve_problem(self, p: QPProblem) -> Solution:
