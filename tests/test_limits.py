@@ -128,3 +128,13 @@ def test_reaching_out_without_joint_limits_reports_the_violation(tmp_path: Path)
     m = run(str(f), progress=False, overrides=["solver.joint_limits=false"]).metrics
     assert m["max_joint_limit_violation_rad"] > 0.1
     assert m["max_velocity_limit_violation_rad_s"] > 0.1
+
+
+def test_a_joint_without_a_range_gets_no_position_bound() -> None:
+    """A URDF revolute joint with lower = upper (no range given) is not held at that value."""
+    model = robots.load("panda")
+    model.position_lower[0] = model.position_upper[0] = 0.0
+    jl = JointLimits(model, 1e-3)
+    lo, hi = jl.bounds(model.q_reference, np.zeros(7))
+    assert jl.q_min[0] < -1e8 and jl.q_max[0] > 1e8
+    assert hi[0] > 1e3 and lo[0] < -1e3  # only the velocity bound (2.175 rad/s / dt) is left

@@ -129,9 +129,8 @@ class JointLimits:
         lo = np.where(lo < -1e10, -np.inf, lo)
         hi = np.where(hi > 1e10, np.inf, hi)
         vmax = np.where((vmax > 0) & (vmax < 1e10), vmax, np.inf)
-        unbounded = (hi <= lo) | ~np.isfinite(hi - lo)  # both ends needed to be a range
-        lo = np.where(unbounded & (hi <= lo), -np.inf, lo)
-        hi = np.where(unbounded & (hi <= lo), np.inf, hi)
+        empty = hi <= lo  # no range given (a URDF joint with lower = upper = 0): no limit
+        lo, hi = np.where(empty, -np.inf, lo), np.where(empty, np.inf, hi)
         has = np.isfinite(lo) | np.isfinite(hi) | np.isfinite(vmax)
         self.model = model
         self.dt = float(dt)
