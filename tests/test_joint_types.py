@@ -136,3 +136,32 @@ def test_mujoco_maps_continuous_joints_to_one_hinge_angle(model: RobotModel) -> 
     ref.reset(q, v)
     ref.step(tau)
     np.testing.assert_allclose(sim.acceleration(), ref.acceleration(), atol=1e-8)
+
+
+def test_a_continuous_joint_takes_the_short_way_across_pi(model: RobotModel) -> None:
+    """From -3.0 rad to a reference of 3.0 rad: the error is the wrapped -0.283 rad, so the
+    joint turns 0.283 rad through +-pi (not 6 rad back), and V decreases all the way."""
+    from mptc import Controller, MPTCLaw, TaskStack
+    from mptc.sim.pinocchio_sim import PinocchioSimulator
+
+    x_ref = np.array([3.0, 0.0, 0.0, 0.0])
+    stack = TaskStack(model, weighting="pwow")
+    # gains for the wrist's small inertia (|lambda| dt << 1 with semi-implicit Euler)
+    law = MPTCLaw(K=[40, 40, 40, 2], D=[12, 12, 12, 0.2])
+    stack.add(JointTask(model, model.joint_names, Constant(x_ref)), law)
+    ctrl = Controller(stack)
+    sim = PinocchioSimulator(model.copy(), dt=1e-3, integrator="semi_implicit_euler")
+    q0 = model.integrate_joints(pin.neutral(model.model), np.array([-3.0, 0.0, 0.0, 0.0]))
+    sim.reset(q0, np.zeros(4))
+    V, travelled = [], 0.0
+    for k in range(3000):
+        q, v = sim.state()
+        res = ctrl.compute(q, v, k * 1e-3)
+        V.append(res.lyapunov.V)
+        travelled += abs(v[0]) * 1e-3
+        sim.step(res.tau_j)
+    err = res.stacked_terms.x_err[0]
+    assert abs(err) < 1e-3
+    assert abs(model.joint_positions(sim.state()[0])[0]) == pytest.approx(3.0, abs=1e-3)
+    assert travelled < 0.35  # the short way (2 pi - 6 = 0.283 rad)
+    assert np.diff(V).max() <= 1e-9
