@@ -321,7 +321,8 @@ class QPSolver:
         their rows are added and it is solved again (twice at most, then with all rows). An
         optimum of a problem with fewer rows that meets every bound is the full problem's,
         so this is exact; a robot away from its limits pays one check, one resting at a
-        limit (a gripper closed at its stop) one small row."""
+        limit (a gripper closed at its stop) one row (kept while the joint is within 1e-3
+        of its bound)."""
         p = self.build(st, terms, t)
         jl = self.joint_limits
         if jl is None:
@@ -336,8 +337,9 @@ class QPSolver:
             ex = self.joint_limit_excess(p, u)
             new = (ex > 1e-9) & ~mask
             if not new.any():
-                # keep the rows at (or within 1e-6 of) their bound for the next tick
-                self._limit_rows = mask & (ex > -1e-6)
+                # keep the rows at or near (1e-3 rad, rad/s) their bound for the next tick:
+                # a joint resting at its stop keeps its row rather than re-adding it
+                self._limit_rows = mask & (ex > -1e-3)
                 return self._accept(p, u, "ok")
             mask = mask | new
             self.add_joint_limit_rows(p, mask)
