@@ -371,7 +371,7 @@ def build(
             model.frame_id(scenario.push_test.frame)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
-    ctrl = build_controller(scenario.solver, stack, contacts, model, file)
+    ctrl = build_controller(scenario.solver, stack, contacts, model, file, scenario.simulator.dt)
     sim = build_simulator(scenario.simulator, model, file)
     return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
 

@@ -3,6 +3,7 @@
     minimise_u   1/2 u^T (T_u^T W T_u + R) u - f_des^T W T_u u          (eq. 50)
     subject to   contact constraints G_c w_c <= h_c(s_c)                 (friction, CoP, f_z bounds)
                  -tau_max <= tau_j <= tau_max                             (joint torque limits)
+                 [optional] qdd_lo <= (M^-1 (U u - C v - tau_g))_j <= qdd_hi   (joint limits)
                  [optional] J_c qdd + Jdot_c v = 0 for fully active contacts (rigid contacts)
 
 with u = [tau_j; w_1; ...; w_nc], tau = U u, U = [S^T, L_1^T, ..., L_nc^T] (eq. 48),
@@ -34,6 +35,13 @@ When the backend fails, a recovery ladder runs (never NaN, never an unbounded ho
    (d_safe [Nms/rad], default 1), clipped to the torque limits, no contact wrench: status
    "failed (safe command)". The first tick, with nothing to hold, goes here directly.
 
+With ``joint_limits`` (a :class:`~mptc.solvers.limits.JointLimits`) the acceleration
+bounds that keep the joints inside their position and velocity limits are rows of the
+problem (after the contact rows), added only on ticks where the solution without them
+leaves the bounds (:meth:`QPSolver.solve`). When the problem with them fails on both backends, it is
+solved once more without them before the ladder goes on (status "recovered (joint limits
+relaxed)", counted in ``recoveries`` and ``relaxed``).
+
 ``failures`` counts the ticks without a QP solution (rungs 2 and 3), ``max_consecutive``
 the longest run of them; the first failure of a solver prints one line on stderr with the
 backend's reason and the time.
@@ -54,6 +62,7 @@ from mptc.contacts import Contact
 from mptc.errors import ConfigurationError
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.solvers.actuation import Actuation
+from mptc.solvers.limits import JointLimits
 from mptc.solvers.solution import Solution
 
 if TYPE_CHECKING:
@@ -87,6 +96,25 @@ class QPProblem:
     actuation: Actuation
     terms: DynamicsTerms | None = None  # the state's terms (the safe command needs them)
     t: float = 0.0
+    #: joint-limit rows lo <= A u <= hi (None: none)
+    A_lim: np.ndarray | None = None
+    lo_lim: np.ndarray | None = None
+    hi_lim: np.ndarray | None = None
+
+    def without_joint_limits(self) -> QPProblem:
+        """The same problem without its joint-limit rows."""
+        return QPProblem(
+            self.H,
+            self.g,
+            self.G,
+            self.upper,
+            self.lower,
+            self.A_eq,
+            self.b_eq,
+            self.actuation,
+            self.terms,
+            self.t,
+        )
 
     @property
     def n_u(self) -> int:
@@ -112,6 +140,7 @@ class QPSolver:
         warm_start: bool = False,
         max_hold: int = 10,
         safe_damping: float = 1.0,
+        joint_limits: JointLimits | None = None,
     ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
@@ -133,6 +162,10 @@ class QPSolver:
                 f"torque limits must be {model.n_act} positive values [Nm], got {lim.tolist()}"
             )
         self.tau_max = lim
+        self.joint_limits = joint_limits if joint_limits and joint_limits.n_rows else None
+        self.relaxed = 0  # ticks solved only once the joint-limit rows were dropped
+        # joint-limit rows put into the next tick's problem from the start (binding last tick)
+        self._limit_rows = np.zeros(self.joint_limits.n_rows if self.joint_limits else 0, bool)
         self.n_u = model.n_act + sum(c.dim for c in contacts)
         self.lb = np.concatenate((-lim, np.full(self.n_u - model.n_act, -_BIG)))
         self.ub = -self.lb
@@ -183,6 +216,24 @@ class QPSolver:
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, terms)
         return QPProblem(H, g, G, self._upper, self._lower, A_eq, b_eq, act, terms, t)
+
+    def add_joint_limit_rows(self, p: QPProblem, mask: np.ndarray | None = None) -> None:
+        """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`; ``mask``: only
+        those rows) at the state of the last model update."""
+        jl, m, terms = self.joint_limits, self.model, p.terms
+        assert jl is not None and terms is not None
+        h = terms.C.dot(m.v) + terms.tau_g
+        act = p.actuation
+        U = act.U if (m.n_base or act.L.shape[0]) else None
+        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(terms.Minv, h, U, m.q, m.v, mask)
+
+    def joint_limit_excess(self, p: QPProblem, u: np.ndarray) -> np.ndarray:
+        """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
+        (:meth:`JointLimits.excess`: > 0 beyond)."""
+        jl, m, terms = self.joint_limits, self.model, p.terms
+        assert jl is not None and terms is not None
+        qdd = terms.Minv.dot(p.actuation.tau(u) - terms.C.dot(m.v) - terms.tau_g)
+        return jl.excess(qdd, m.q, m.v)
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
         """G (rebuilt when a contact's constraints come with another matrix) with the current
@@ -263,8 +314,38 @@ class QPSolver:
 
     # ------------------------------------------------------------------ solving
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
-        """Build and solve eq. (50) at time t; a failed solve holds the last command."""
-        return self.solve_problem(self.build(st, terms, t))
+        """Build and solve eq. (50) at time t; a failed solve holds the last command.
+
+        With ``joint_limits`` only the rows that can matter enter the problem: those that
+        were binding on the last tick; when the solution leaves the bounds of other joints,
+        their rows are added and it is solved again (twice at most, then with all rows). An
+        optimum of a problem with fewer rows that meets every bound is the full problem's,
+        so this is exact; a robot away from its limits pays one check, one resting at a
+        limit (a gripper closed at its stop) one row (kept while the joint is within 1e-3
+        of its bound)."""
+        p = self.build(st, terms, t)
+        jl = self.joint_limits
+        if jl is None:
+            return self.solve_problem(p)
+        mask = self._limit_rows
+        if mask.any():
+            self.add_joint_limit_rows(p, mask)
+        for _ in range(2):
+            u = self._solve_with(self.backend, p)
+            if u is None:
+                break
+            ex = self.joint_limit_excess(p, u)
+            new = (ex > 1e-9) & ~mask
+            if not new.any():
+                # keep the rows at or near (1e-3 rad, rad/s) their bound for the next tick:
+                # a joint resting at its stop keeps its row rather than re-adding it
+                self._limit_rows = mask & (ex > -1e-3)
+                return self._accept(p, u, "ok")
+            mask = mask | new
+            self.add_joint_limit_rows(p, mask)
+        self._limit_rows = np.zeros(jl.n_rows, dtype=bool)
+        self.add_joint_limit_rows(p)
+        return self.solve_problem(p)
 
     def solve_problem(self, p: QPProblem) -> Solution:
         """Solve a built problem; a failure goes down the recovery ladder (module docstring)."""
@@ -277,6 +358,12 @@ class QPSolver:
                 status = "recovered (other backend)"
                 self.recoveries += 1
             self.last_failure = f"{primary}; {self.fallback}: {self.last_failure}"
+        if u is None and p.A_lim is not None:
+            u = self._solve_with(self.backend, p.without_joint_limits())
+            if u is not None:
+                status = "recovered (joint limits relaxed)"
+                self.recoveries += 1
+                self.relaxed += 1
         if u is None:
             self.failures += 1
             self.consecutive += 1
@@ -294,8 +381,16 @@ class QPSolver:
             else:
                 u, status = self._safe_command(p), "failed (safe command)"
         else:
-            self.consecutive = 0
-            self._last = u.copy()
+            return self._accept(p, u, status)
+        return self._solution(p, u, status)
+
+    def _accept(self, p: QPProblem, u: np.ndarray, status: str) -> Solution:
+        """A solved tick: reset the failure run, remember u (rung 2 holds it)."""
+        self.consecutive = 0
+        self._last = u.copy()
+        return self._solution(p, u, status)
+
+    def _solution(self, p: QPProblem, u: np.ndarray, status: str) -> Solution:
         act = p.actuation
         n_act = act.n_act
         wrenches, i = [], n_act
@@ -318,6 +413,9 @@ class QPSolver:
         if not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all():
             self.last_failure = "non-finite solution"
             return None
+        # the backends meet the torque bounds up to round-off: clip, never beyond a limit
+        n = self.model.n_act
+        np.clip(u[:n], -self.tau_max, self.tau_max, out=u[:n])
         return u
 
     def _safe_command(self, p: QPProblem) -> np.ndarray:
@@ -335,6 +433,11 @@ class QPSolver:
         starts from the previous active set (``sense`` ACTIVE, and LOWER for a lower bound,
         from the signs of the multipliers), retries cold if that fails."""
         A, up, lo, sense = p.G, p.upper, p.lower, self._sense
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            A = p.A_lim if A is None else np.vstack((A, p.A_lim))
+            up = np.concatenate((up, p.hi_lim))
+            lo = np.concatenate((lo, p.lo_lim))
+            sense = np.concatenate((sense, np.zeros(p.A_lim.shape[0], dtype=c_int)))
         if p.A_eq is not None and p.b_eq is not None:
             meq = p.A_eq.shape[0]
             A = p.A_eq if A is None else np.vstack((A, p.A_eq))
@@ -345,7 +448,8 @@ class QPSolver:
             )
         elif A is None:
             A = np.zeros((0, p.n_u))
-        warm = self.warm_start and p.A_eq is None  # else sense stays all zero: a cold start
+        # a warm start only for the plain problem (else sense stays all zero: a cold start)
+        warm = self.warm_start and p.A_eq is None and p.A_lim is None
         x, _, exitflag, info = self._daqp_solve(p.H, p.g, A, up, lo, sense)
         if not warm:
             if exitflag > 0:
@@ -365,10 +469,15 @@ class QPSolver:
         return x
 
     def _solve_qpsolvers(self, p: QPProblem, backend: str) -> np.ndarray | None:
+        G = None if p.G is None else p.G
         h = None if p.G is None else p.h.copy()
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            rows = [p.A_lim, -p.A_lim] if G is None else [G, p.A_lim, -p.A_lim]
+            vals = [p.hi_lim, -p.lo_lim] if h is None else [h, p.hi_lim, -p.lo_lim]
+            G, h = np.vstack(rows), np.concatenate(vals)
         n = p.n_u
         u = qpsolvers.solve_qp(
-            p.H, p.g, p.G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
+            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
         )
         if u is None:
             self.last_failure = f"{backend} found no solution"
