@@ -15,7 +15,10 @@ simulator:
   dt: 0.001          # control period [s]
   substeps: 1
   ground: {friction: 1.0}
-solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true}
+# joint_limits off: Talos stays far from its joint limits here except the grippers, which
+# rest at their stops (max_joint_limit_violation_rad 2.6e-4 without the bounds, reported in
+# every run), and the bounds' rows cost ~120 us per tick (talos-stand 404 vs 285 us)
+solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true, joint_limits: false}
 contacts:
   # Talos soles are about 0.21 m x 0.13 m (foot plate of talos_reduced.urdf); the QP uses a
   # slightly smaller sole so the centre of pressure keeps a margin from the edges
