@@ -42,6 +42,18 @@ def snap_activation(s: float) -> float:
     return s
 
 
+def _check_real(kind: str, who: object, arg: str, value: object, none_ok: bool = False) -> None:
+    """ConfigurationError unless ``value`` is a real number (None allowed if ``none_ok``)."""
+    if value is None and none_ok:
+        return
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ConfigurationError(
+            f"{kind} {who!r}: {arg} must be a number, got {value!r} ({type(value).__name__})"
+        )
+
+
 class PiecewiseLinear:
     """s(t) linear between knots (t_i, s_i), constant outside them (as ``numpy.interp`` for
     one scalar t, without its array conversions: it is evaluated every control tick)."""
@@ -91,8 +103,15 @@ class Contact:
         name: str | None = None,
         f_ramp: float | None = None,
     ) -> None:
+        if not isinstance(frame, str):
+            raise ConfigurationError(
+                f"{type(self).__name__}: frame must be a frame name (str), e.g. one of "
+                f"model.frame_names, got {frame!r} ({type(frame).__name__})"
+            )
         if f_min is None:
             f_min = self.default_f_min
+        for arg, val in (("mu", mu), ("f_min", f_min), ("f_max", f_max), ("f_ramp", f_ramp)):
+            _check_real(type(self).__name__, name or frame, arg, val, none_ok=arg == "f_ramp")
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame
@@ -197,6 +216,8 @@ class SurfaceContact(Contact):
         f_ramp: float | None = None,
     ) -> None:
         """``length``, ``width`` [m] of the sole; the other arguments are :class:`Contact`'s."""
+        _check_real("SurfaceContact", name or frame, "length", length)
+        _check_real("SurfaceContact", name or frame, "width", width)
         if not (length > 0 and width > 0):
             raise ConfigurationError(
                 f"contact {name or frame!r}: sole length and width must be > 0 m, "

@@ -19,7 +19,7 @@ import numpy as np
 
 from mptc import lyapunov
 from mptc.contacts import Contact
-from mptc.errors import SolverError
+from mptc.errors import SolverError, StateError
 from mptc.lyapunov import LyapunovSample
 from mptc.model import DynamicsTerms
 from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
@@ -130,6 +130,8 @@ class Controller:
 
     def compute(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> ControlResult:
         """Torques for state (q, v) at time t [s]. Raises before returning non-finite torque."""
+        if type(t) is not float or not math.isfinite(t):
+            t = _check_time(t)
         terms = self.model.update(q, v)
         st = self.stack.evaluate_stacked(t)
         sol = self.solver.solve(st, terms, t)
@@ -138,6 +140,18 @@ class Controller:
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
         return ControlResult(t, sol, st, self.solver.contacts)
+
+
+def _check_time(t: object) -> float:
+    """``t`` as a finite float [s], else StateError naming the argument."""
+    ok = isinstance(t, (int, float, np.integer, np.floating)) and not isinstance(
+        t, (bool, np.bool_)
+    )
+    if not ok or not math.isfinite(float(t)):  # type: ignore[arg-type]
+        raise StateError(
+            f"Controller.compute: t must be a finite time in seconds (a float), got {t!r}"
+        )
+    return float(t)  # type: ignore[arg-type]
 
 
 class QPController(Controller):

@@ -18,6 +18,17 @@ from mptc.stack import TaskStack
 from mptc.tasks.base import RowBuffers, Task
 
 
+def _check_not_empty(stack: TaskStack, what: str) -> None:
+    if not isinstance(stack, TaskStack):
+        raise ConfigurationError(
+            f"{what}(stack): stack must be a TaskStack, got {type(stack).__name__}"
+        )
+    if not stack.entries:
+        raise ConfigurationError(
+            f"{what}(stack): the stack has no tasks; add them with TaskStack.add(...) first"
+        )
+
+
 class MergedTask(Task):
     """Several tasks stacked into one (their rows in order): the building block of FC-PTC."""
 
@@ -68,6 +79,7 @@ def fully_coupled(stack: TaskStack, name: str = "pdplus") -> TaskStack:
     With a square, invertible stacked Jacobian this is PD+ control (Sec. IV-B); with more
     rows than DoF the task inertia is a pseudo-inverse and tau = J^T f_des.
     """
+    _check_not_empty(stack, "fully_coupled")
     tasks = [e.task for e in stack.entries]
     K = block_diag([e.law.K for e in stack.entries])
     D = block_diag([e.law.D for e in stack.entries])
@@ -78,6 +90,7 @@ def fully_coupled(stack: TaskStack, name: str = "pdplus") -> TaskStack:
 
 def fully_decoupled(stack: TaskStack) -> TaskStack:
     """FD-PTC: every row of every task becomes its own task (diagonal K and D required)."""
+    _check_not_empty(stack, "fully_decoupled")
     out = TaskStack(stack.model, stack.weighting_object)
     for e in stack.entries:
         K, D = e.law.K, e.law.D
@@ -104,6 +117,7 @@ def fully_decoupled(stack: TaskStack) -> TaskStack:
 def with_law(stack: TaskStack, kind: str) -> TaskStack:
     """A copy of ``stack`` with every task's law replaced by ``kind`` ("mptc" or "id"),
     keeping each task's impedance (K, D) and weight."""
+    _check_not_empty(stack, "with_law")
     if kind not in ("mptc", "id"):
         raise ConfigurationError(f"unknown law {kind!r}; use 'mptc' or 'id'")
     out = TaskStack(stack.model, stack.weighting_object)

@@ -36,6 +36,28 @@ from mptc.errors import GainError
 from mptc.linalg import block_diag
 
 
+def _numeric(value: object, task: str, param: str) -> np.ndarray:
+    """``value`` as a float array; GainError naming task and parameter for strings, None,
+    complex numbers and anything else that is not numbers."""
+    raw = value if isinstance(value, np.ndarray) else None
+    try:
+        if raw is None:
+            if value is None or isinstance(value, (str, bytes)):
+                raise TypeError
+            raw = np.asarray(value)
+        if raw.dtype.kind not in "biuf":
+            if raw.dtype.kind != "O":
+                raise TypeError
+            if any(isinstance(x, (str, bytes, complex)) or x is None for x in raw.flat):
+                raise TypeError
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise GainError(
+            f"task {task!r}: {param} must be a number, a vector or a matrix of numbers "
+            f"(not strings or None), got {value!r}"
+        ) from None
+
+
 def gain_matrix(
     value: object, dim: int, task: str, param: str, *, definite: bool = True
 ) -> np.ndarray:
@@ -44,7 +66,7 @@ def gain_matrix(
     Raises GainError naming task and parameter when the shape is wrong, an entry is not finite,
     the matrix is not symmetric, or it is not positive definite (semi-definite if not ``definite``).
     """
-    arr = np.asarray(value, dtype=float)
+    arr = _numeric(value, task, param)
     if arr.ndim == 0:
         arr = float(arr) * np.eye(dim)
     elif arr.ndim == 1 and arr.shape[0] == dim:
@@ -239,7 +261,7 @@ class IDLaw(Law):
 
 
 def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = _numeric(value, task, param)
     if arr.ndim == 0:
         arr = float(arr) * np.eye(dim)
     elif arr.ndim == 1 and arr.shape[0] == dim:

@@ -232,6 +232,11 @@ class RobotModel:
     # ------------------------------------------------------------------ names
     def frame_id(self, name: str) -> int:
         """Index of frame ``name``; raises UnknownFrameError listing the valid frames."""
+        if not isinstance(name, str):
+            raise ModelError(
+                f"{self.name}: a frame is given by its name (a str), got {name!r} "
+                f"({type(name).__name__}); valid frames are listed by model.frame_names"
+            )
         if not self.model.existFrame(name):
             raise UnknownFrameError(name, self.frame_names)
         return self.model.getFrameId(name)
@@ -325,9 +330,9 @@ class RobotModel:
     def check_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Validate sizes and finiteness; return float arrays. Raises StateError."""
         if type(q) is not np.ndarray or q.dtype != np.float64:
-            q = np.asarray(q, dtype=float)
+            q = self._as_float("q", q)
         if type(v) is not np.ndarray or v.dtype != np.float64:
-            v = np.asarray(v, dtype=float)
+            v = self._as_float("v", v)
         # fast path: right shapes and a finite sum of all entries (Python floats: no numpy
         # warnings); any NaN/inf entry makes the sum NaN/inf, so a finite sum proves every entry
         # finite. Otherwise (also when huge finite entries overflow) the exact checks decide.
@@ -350,6 +355,27 @@ class RobotModel:
         if self.floating_base:
             self._check_quaternion(q)
         return q, v
+
+    def _as_float(self, label: str, value: object) -> np.ndarray:
+        """``value`` as a float array; StateError for strings, None, complex numbers ..."""
+        arr = value if isinstance(value, np.ndarray) else None
+        try:
+            if arr is None:
+                if value is None or isinstance(value, (str, bytes)):
+                    raise TypeError
+                arr = np.asarray(value)
+            if arr.dtype.kind not in "iuf":
+                if arr.dtype.kind != "O" or any(
+                    x is None or isinstance(x, (str, bytes, complex, bool)) for x in arr.flat
+                ):
+                    raise TypeError
+            return np.asarray(arr, dtype=float)
+        except (TypeError, ValueError):
+            kind = getattr(arr, "dtype", type(value).__name__)
+            raise StateError(
+                f"{self.name}: {label} must be a real vector of numbers (float64), got {kind} "
+                f"{value!r:.200}"
+            ) from None
 
     def _check_quaternion(self, q: np.ndarray) -> None:
         x, y, z, w = q[3:7].tolist()

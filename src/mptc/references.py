@@ -17,8 +17,22 @@ from mptc.errors import TaskReferenceError
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+#: the shortest duration [s] a trajectory accepts (its accelerations scale with 1/duration^2)
+MIN_DURATION = 1e-9
+
+
 def _vec(name: str, value: object, size: int | None = None) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    raw = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    if raw.dtype.kind not in "biuf":
+        try:  # e.g. a list of Decimals (object array); strings and complex numbers are refused
+            if raw.dtype.kind in "USVcM" or isinstance(value, (str, bytes)):
+                raise TypeError
+            raw = raw.astype(float)
+        except (TypeError, ValueError):
+            raise TaskReferenceError(
+                f"{name} must be a finite number or vector of numbers, got {value!r}"
+            ) from None
+    arr = np.atleast_1d(np.asarray(raw, dtype=float))
     if arr.ndim != 1 or not np.isfinite(arr).all():
         raise TaskReferenceError(f"{name} must be a finite vector, got {value!r}")
     if size is not None:
@@ -27,6 +41,23 @@ def _vec(name: str, value: object, size: int | None = None) -> np.ndarray:
         elif arr.size != size:
             raise TaskReferenceError(f"{name} must have {size} entries, got {arr.size}")
     return arr
+
+
+def _time(name: str, value: object, *, duration: bool = False, allow_zero: bool = False) -> float:
+    """``value`` as a finite float [s]; a duration must be 0 (if ``allow_zero``) or
+    >= MIN_DURATION. Raises TaskReferenceError naming ``name``."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+    x = float(value) if ok else float("nan")  # type: ignore[arg-type]
+    if not (ok and np.isfinite(x)):
+        raise TaskReferenceError(f"{name} must be a finite number of seconds, got {value!r}")
+    if duration and not ((allow_zero and x == 0.0) or x >= MIN_DURATION):
+        least = "0 (none) or " if allow_zero else ""
+        raise TaskReferenceError(
+            f"{name} must be {least}>= {MIN_DURATION:g} s (a finite duration), got {value!r}"
+        )
+    return x
 
 
 class VectorReference(ABC):
@@ -61,9 +92,8 @@ class MinimumJerk(VectorReference):
     def __init__(self, start: object, goal: object, t_start: float, duration: float) -> None:
         self.start = _vec("min_jerk start", start)
         self.goal = _vec("min_jerk goal", goal, self.start.size)
-        if not duration > 0:
-            raise TaskReferenceError(f"min_jerk duration must be > 0 s, got {duration}")
-        self.t_start, self.duration = float(t_start), float(duration)
+        self.t_start = _time("min_jerk t_start", t_start)
+        self.duration = _time("min_jerk duration", duration, duration=True)
         self.size = self.start.size
 
     def __call__(self, t: float) -> Triple:
@@ -96,9 +126,7 @@ class Sinusoid(VectorReference):
         self.amplitude = _vec("sine amplitude", amplitude, n)
         self.omega = 2 * np.pi * _vec("sine frequency", frequency, n)
         self.phase = _vec("sine phase", phase, n)
-        if not ramp >= 0:
-            raise TaskReferenceError(f"sine ramp must be >= 0 s, got {ramp}")
-        self.ramp = float(ramp)
+        self.ramp = _time("sine ramp", ramp, duration=True, allow_zero=True)
         self.size = n
 
     def __call__(self, t: float) -> Triple:
@@ -126,14 +154,22 @@ class OrientationReference:
     def __init__(
         self, R0: np.ndarray, axis: object = None, angle: VectorReference | None = None
     ) -> None:
-        R0 = np.asarray(R0, dtype=float)
-        if R0.shape != (3, 3) or not np.allclose(R0 @ R0.T, np.eye(3), atol=1e-6):
+        try:
+            R0 = np.asarray(R0, dtype=float)
+        except (TypeError, ValueError):
+            R0 = np.full(1, np.nan)
+        if (
+            R0.shape != (3, 3)
+            or not np.isfinite(R0).all()
+            or not np.allclose(R0 @ R0.T, np.eye(3), atol=1e-6)
+            or np.linalg.det(R0) <= 0
+        ):
             raise TaskReferenceError(
                 f"orientation reference must be a 3x3 rotation matrix, got {R0!r}"
             )
         self.R0 = R0
         if angle is not None:
-            if angle.size != 1:
+            if not isinstance(angle, VectorReference) or angle.size != 1:
                 raise TaskReferenceError("orientation angle trajectory must be scalar")
             ax = _vec("rotation axis", axis, 3)
             n = np.linalg.norm(ax)

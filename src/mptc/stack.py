@@ -76,6 +76,18 @@ class TaskStack:
 
     def add(self, task: Task, law: Law, weight: float = 1.0) -> StackEntry:
         """Add a task with its law and weight psi_k (> 0). Returns the entry."""
+        if not isinstance(task, Task):
+            raise ConfigurationError(
+                f"TaskStack.add: task must be an mptc Task (JointTask, CartesianTask, ...), "
+                f"got {type(task).__name__}"
+            )
+        if isinstance(weight, (bool, np.bool_)) or not isinstance(
+            weight, (int, float, np.integer, np.floating)
+        ):
+            raise GainError(
+                f"task {task.name!r}: weight psi must be a finite number > 0 (int or float), "
+                f"got {weight!r} ({type(weight).__name__})"
+            )
         if any(e.task.name == task.name for e in self.entries):
             raise ConfigurationError(f"a task named {task.name!r} is already in the stack")
         if not (np.isfinite(weight) and weight > 0):

@@ -118,14 +118,25 @@ class MatrixWeighting(Weighting):
     name = "matrix"
 
     def __init__(self, W: object) -> None:
-        arr = np.array(W, dtype=float)
+        try:
+            if isinstance(W, (str, bytes)) or np.asarray(W).dtype.kind not in "biufO":
+                raise TypeError
+            arr = np.array(W, dtype=float)
+        except (TypeError, ValueError):
+            raise GainError(
+                f"user weighting matrix must be a square SPD matrix of numbers, got {W!r:.200}"
+            ) from None
         if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
             raise GainError(f"user weighting matrix must be square, got shape {arr.shape}")
         if not np.isfinite(arr).all():
             raise GainError("user weighting matrix has non-finite entries")
         if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
             raise GainError("user weighting matrix must be symmetric")
-        if np.linalg.eigvalsh(0.5 * (arr + arr.T))[0] <= 0:
+        try:
+            lowest = np.linalg.eigvalsh(0.5 * (arr + arr.T))[0]
+        except np.linalg.LinAlgError:
+            lowest = np.nan
+        if not lowest > 0:
             raise GainError("user weighting matrix must be positive definite")
         arr.setflags(write=False)
         self.W = arr

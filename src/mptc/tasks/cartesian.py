@@ -41,6 +41,20 @@ class CartesianTask(Task):
         orientation: OrientationReference | None = None,
         name: str | None = None,
     ) -> None:
+        if not isinstance(frame, str):
+            raise TaskReferenceError(
+                f"CartesianTask: frame must be a frame name (str), e.g. one of "
+                f"model.frame_names, got {frame!r} ({type(frame).__name__})"
+            )
+        if name is not None and not isinstance(name, str):
+            raise TaskReferenceError(f"CartesianTask: name must be a str, got {name!r}")
+        if isinstance(axes, str) and axes not in AXES:
+            raise TaskReferenceError(
+                f"task {name or frame!r}: axes must be a list of entries of {list(AXES)}, "
+                f"got the string {axes!r}"
+            )
+        if isinstance(axes, str):
+            axes = [axes]
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame

@@ -25,6 +25,11 @@ class JointTask(Task):
         reference: VectorReference | None = None,
         name: str = "joints",
     ) -> None:
+        if isinstance(joints, str) or not all(isinstance(j, str) for j in joints or ()):
+            raise TaskReferenceError(
+                f"task {name!r}: joints must be a list of joint names (str), e.g. "
+                f"model.joint_names, got {joints!r}"
+            )
         if not joints:
             raise TaskReferenceError(f"task {name!r}: joint list is empty")
         self.name = name
