@@ -252,3 +252,30 @@ def test_inconsistent_sizes_are_a_value_error_not_a_crash(talos, rng):
             st.ts.JMinv, np.zeros(3), lay.sizes, lay.psi_rows, np.zeros((0, talos.nv)), 6,
             st.f_des, 0.0,
         )  # fmt: skip
+
+
+def test_qp_cost_pwow_checks_block_sizes(talos, rng):
+    """Negative or zero block sizes never reach BLAS (issue 12): sizes that sum to the right
+    row count but contain a block <= 0, or that do not sum to it, are a ValueError."""
+    q, v = _state(talos, rng)
+    stack = _mptc_stack(talos)
+    talos.update(q, v)
+    st = stack.evaluate_stacked(0.0)
+    lay = st.layout
+    compiled = kernel._compiled
+    L = np.zeros((0, talos.nv))
+    good = [st.ts.JMinv, st.ts.Lc, list(lay.sizes), lay.psi_rows, L, 6, st.f_des, 1e-9]
+    H, g = compiled.qp_cost_pwow(*good)
+    assert np.isfinite(H).all() and np.isfinite(g).all()
+    n = lay.n
+    for sizes in ([n + 2, -2], [0, n], [n, 0], [-n, 2 * n]):
+        args = list(good)
+        args[2] = sizes
+        args[1] = np.zeros(sum(d * d for d in sizes))  # a packed length that fits the sizes
+        with pytest.raises(ValueError, match="block sizes must be > 0"):
+            compiled.qp_cost_pwow(*args)
+    for i, bad in ((2, [n + 1]), (3, lay.psi_rows[:-1]), (6, st.f_des[:-1]), (5, -1)):
+        args = list(good)
+        args[i] = bad
+        with pytest.raises(ValueError, match="inconsistent sizes"):
+            compiled.qp_cost_pwow(*args)

@@ -271,6 +271,7 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
   const Index n_w = L.rows();
   Index n_packed = 0, n_rows = 0;
   for (const int d : sizes) {
+    if (d <= 0) throw std::invalid_argument("qp_cost_pwow: block sizes must be > 0");
     n_rows += d;
     n_packed += static_cast<Index>(d) * d;
   }
