@@ -26,6 +26,26 @@ import pytest
 from mptc import robots
 from mptc.model import RobotModel
 
+# ----------------------------------------------------------------------------- hypothesis
+# Profiles of the property-based suite (tests/test_properties.py): "ci" (default; the whole
+# file in well under a minute on a 2-core machine, the same cases on every run) and "long"
+# (>= 10,000 cases over the suite, new random cases on every run):
+#     python -m pytest tests/test_properties.py --hypothesis-profile long
+# Each test takes its share of a profile's max_examples (tests/test_properties.py).
+try:
+    from hypothesis import HealthCheck, settings
+
+    _slow_ok = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
+    settings.register_profile(
+        "ci", max_examples=60, deadline=None, derandomize=True, suppress_health_check=_slow_ok
+    )
+    settings.register_profile(
+        "long", max_examples=2000, deadline=None, suppress_health_check=_slow_ok
+    )
+    settings.load_profile("ci")  # pytest --hypothesis-profile NAME loads another one after this
+except ImportError:  # pragma: no cover - hypothesis is a test extra
+    pass
+
 FD_STEP = 1e-6
 FD_RTOL = 1e-6
 ID_RTOL = 1e-8

@@ -23,6 +23,7 @@ f_err = f_des - T tau = f_err_cmd + T (tau_cmd - tau_actual)).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -43,11 +44,35 @@ class LyapunovSample:
     Vdot_cmd_err: float
     Vdot_cmd: float
     Vdot_k_cmd_err: np.ndarray
+    #: None when every field is finite; else why not (a value beyond the double range)
+    note: str | None = None
+
+    @property
+    def finite(self) -> bool:
+        """True when V, V_k and every rate are finite numbers."""
+        return self.note is None
 
 
 def commanded(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
     """V_k, V, Vdot_des and the commanded rates of eqs. (26)-(30) for the torque tau_cmd, from
-    the stacked rows of one tick (per-task sums as one product with the row-to-task map S)."""
+    the stacked rows of one tick (per-task sums as one product with the row-to-task map S).
+
+    At extreme states (velocities of ~1e100 and more: the torque is still finite, the products
+    xd_err^T M_k xd_err, xd_err^T f are not) the products overflow; the sample is then
+    evaluated with every vector scaled to unit size first (:func:`_commanded_scaled`), so it is
+    finite whenever the values are representable, and otherwise says why in ``note`` (values
+    +-inf, never a NaN from inf - inf)."""
+    out = _commanded_direct(st, tau_cmd)
+    if (
+        math.isfinite(out.V + out.Vdot_des + out.Vdot_cmd_err + out.Vdot_cmd)
+        and np.isfinite(out.Vdot_k_cmd_err).all()
+    ):
+        return out
+    return _commanded_scaled(st, tau_cmd)
+
+
+def _commanded_direct(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
+    """:func:`commanded` in plain products (the hot path)."""
     xd = st.xd_err
     P = np.empty((3, st.layout.n))
     # row 0: 2 V_k density, row 1: xd^T D xd density, row 2: xd^T (f_passive - T tau) density
@@ -61,6 +86,50 @@ def commanded(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
     V_k = 0.5 * R[0]
     Vdot_des = -des
     return LyapunovSample(V_k, psi, 0.5 * V2, Vdot_des, cmd, Vdot_des + cmd, R[2])
+
+
+def _unit(x: np.ndarray) -> tuple[np.ndarray, float]:
+    """(x / s, s) with s = max |x| (s = 1 for a zero vector; s = inf if x is not finite)."""
+    s = float(np.abs(x).max(initial=0.0))
+    if s == 0.0 or not math.isfinite(s):
+        return x, 1.0 if s == 0.0 else s
+    return x / s, s
+
+
+def _commanded_scaled(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
+    """:func:`commanded` with xd_err, x_err and the force residual f_passive - T tau_cmd
+    scaled to unit size: per-task sums in the unit scale, the scales multiplied in last
+    (a zero sum stays zero). Non-finite results get a ``note``."""
+    S, psi = st.layout.S, st.layout.psi.copy()
+    xs, a = _unit(st.xd_err)
+    es, b = _unit(st.x_err)
+    rs, c = _unit(st.f_passive - st.ts.T.dot(tau_cmd))
+    with np.errstate(over="ignore", invalid="ignore"):
+        kin = (xs * st.ts.Mk.dot(xs)).dot(S)  # 2 V_k kinetic / a^2
+        pot = (es * st.layout.K.dot(es)).dot(S)  # 2 V_k potential / b^2
+        dis = (xs * st.layout.D.dot(xs)).dot(S)  # xd^T D xd / a^2
+        cmd_s = (xs * rs).dot(S)  # Vdot_k_cmd_err / (a c)
+        V_k = 0.5 * (kin * a * a + pot * b * b)
+        Vk_cmd = cmd_s * a * c
+        V = float(psi.dot(kin) * a * a + psi.dot(pot) * b * b) * 0.5
+        Vdot_des = -float(psi.dot(dis) * a * a)
+        Vdot_cmd_err = float(psi.dot(cmd_s) * a * c)
+        # Vdot_des + Vdot_cmd_err as one sum in the scale a
+        Vdot_cmd = float((-(psi.dot(dis) * a) + psi.dot(cmd_s) * c) * a)
+    note = None
+    values = [V, Vdot_des, Vdot_cmd_err, Vdot_cmd]
+    if not (
+        all(math.isfinite(x) for x in values)
+        and np.isfinite(V_k).all()
+        and np.isfinite(Vk_cmd).all()
+    ):
+        note = (
+            f"t={st.t}: the Lyapunov sample exceeds the double range at this state "
+            f"(max |xd_err| = {a:.3g}, max |x_err| = {b:.3g}, max |f_passive - T tau| = {c:.3g}): "
+            "the state is far outside any physical range; V and its rates are not representable "
+            "although the torque is finite"
+        )
+    return LyapunovSample(V_k, psi, V, Vdot_des, Vdot_cmd_err, Vdot_cmd, Vk_cmd, note)
 
 
 def actual_rate_stacked(st: StackedTerms, qdd: np.ndarray, v: np.ndarray) -> float:
