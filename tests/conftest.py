@@ -37,7 +37,7 @@ try:
 
     _slow_ok = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
     settings.register_profile(
-        "ci", max_examples=60, deadline=None, derandomize=True, suppress_health_check=_slow_ok
+        "ci", max_examples=100, deadline=None, derandomize=True, suppress_health_check=_slow_ok
     )
     settings.register_profile(
         "long", max_examples=2000, deadline=None, suppress_health_check=_slow_ok
