@@ -225,3 +225,16 @@ def test_state_of_the_wrong_size(panda, which, shape):
 def test_integer_and_list_states_are_accepted(panda):
     res = _ctrl(panda).compute(panda.q_reference.tolist(), np.zeros(panda.nv, dtype=int))
     assert np.isfinite(res.tau).all()
+
+
+@pytest.mark.parametrize(
+    "arg,value", [("target", np.nan), ("t0", np.nan), ("duration", np.nan), ("duration", "1")]
+)
+def test_contact_ramp_with_a_bad_number(load_robot, arg, value):
+    model = load_robot("talos")
+    contact = SurfaceContact(model, "left_sole_link", 0.2, 0.1)
+    kw: dict[str, object] = {"target": 0.0, "t0": 0.0, "duration": 0.5}
+    kw[arg] = value
+    with pytest.raises(errors.ConfigurationError, match=arg):
+        contact.ramp_to(**kw)  # type: ignore[arg-type]
+    assert contact.activation(0.25) == 1.0  # unchanged

@@ -143,6 +143,12 @@ class Contact:
 
     def ramp_to(self, target: float, t0: float, duration: float) -> None:
         """Ramp the activation linearly from its value at t0 to ``target`` over ``duration`` [s]."""
+        for arg, val in (("target", target), ("t0", t0), ("duration", duration)):
+            _check_real("ramp_to of contact", self.name, arg, val)
+            if not np.isfinite(val):
+                raise ConfigurationError(
+                    f"contact {self.name!r}: ramp_to {arg} must be finite, got {val!r}"
+                )
         if not 0.0 <= target <= 1.0:
             raise ConfigurationError(
                 f"contact {self.name!r}: activation must be in [0, 1], got {target}"
