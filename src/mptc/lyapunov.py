@@ -63,10 +63,10 @@ def commanded(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
     finite whenever the values are representable, and otherwise says why in ``note`` (values
     +-inf, never a NaN from inf - inf)."""
     out = _commanded_direct(st, tau_cmd)
-    if (
-        math.isfinite(out.V + out.Vdot_des + out.Vdot_cmd_err + out.Vdot_cmd)
-        and np.isfinite(out.Vdot_k_cmd_err).all()
-    ):
+    # one finite sum proves every field finite (a NaN or inf entry makes it non-finite; a
+    # finite overflow only sends a good sample through the scaled path)
+    total = out.V + out.Vdot_des + out.Vdot_cmd_err + out.Vdot_cmd
+    if math.isfinite(total + sum(out.Vdot_k_cmd_err.tolist()) + sum(out.V_k.tolist())):
         return out
     return _commanded_scaled(st, tau_cmd)
 
