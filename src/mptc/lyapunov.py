@@ -60,8 +60,8 @@ def commanded(st: StackedTerms, tau_cmd: np.ndarray) -> LyapunovSample:
     At extreme states (velocities of ~1e100 and more: the torque is still finite, the products
     xd_err^T M_k xd_err, xd_err^T f are not) the products overflow; the sample is then
     evaluated with every vector scaled to unit size first (:func:`_commanded_scaled`), so it is
-    finite whenever the values are representable, and otherwise says why in ``note`` (values
-    +-inf, never a NaN from inf - inf)."""
+    finite whenever the values are representable, and otherwise says why in ``note`` (the
+    values beyond the range are +-inf; V, V_k and Vdot_des are never NaN)."""
     out = _commanded_direct(st, tau_cmd)
     # one finite sum proves every field finite (a NaN or inf entry makes it non-finite; a
     # finite overflow only sends a good sample through the scaled path)
