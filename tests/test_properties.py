@@ -290,6 +290,7 @@ def test_fixed_base_tick_is_finite_or_a_typed_error(name, data):
         stack = data.draw(fixed_base_stacks(name), label="stack")
     except errors.MptcError as exc:  # e.g. FD-PTC of a task with a full gain matrix
         note(f"stack refused: {exc}")
+        event(f"stack refused: {type(exc).__name__}")
         return
     use = data.draw(st.booleans(), label="kernel")
     with _kernel(use):
@@ -333,6 +334,7 @@ def test_floating_base_qp_tick_is_finite_or_a_typed_error(data):
         stack = _talos_stack(data.draw, model)
     except errors.MptcError as exc:
         note(f"stack refused: {exc}")
+        event(f"stack refused: {type(exc).__name__}")
         return
     contacts = [
         SurfaceContact(model, f"{s}_sole_link", *SOLE, name=f"{s}_sole") for s in ("left", "right")
