@@ -260,7 +260,8 @@ def test_qp_cost_pwow_checks_block_sizes(talos, rng):
     q, v = _state(talos, rng)
     stack = _mptc_stack(talos)
     talos.update(q, v)
-    st = stack.evaluate_stacked(0.0)
+    with kernel_on(True):  # Lc comes from the kernel's stacked terms
+        st = stack.evaluate_stacked(0.0)
     lay = st.layout
     compiled = kernel._compiled
     L = np.zeros((0, talos.nv))
