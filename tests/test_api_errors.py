@@ -238,3 +238,17 @@ def test_contact_ramp_with_a_bad_number(load_robot, arg, value):
     with pytest.raises(errors.ConfigurationError, match=arg):
         contact.ramp_to(**kw)  # type: ignore[arg-type]
     assert contact.activation(0.25) == 1.0  # unchanged
+
+
+@pytest.mark.parametrize("arg", ["position", "orientation"])
+def test_cartesian_references_of_the_wrong_kind(panda, arg):
+    kw: dict[str, object] = {arg: np.zeros(3) if arg == "position" else np.eye(3)}
+    with pytest.raises(errors.TaskReferenceError, match=f"{arg} must be"):
+        CartesianTask(panda, "panda_hand", **kw)  # type: ignore[arg-type]
+
+
+def test_dcm_gain_given_as_a_string(load_robot):
+    from mptc.tasks.dcm import DCMTask
+
+    with pytest.raises(errors.ConfigurationError, match="k_xi must be a number"):
+        DCMTask(load_robot("talos"), plan=None, k_xi="3")  # type: ignore[arg-type]

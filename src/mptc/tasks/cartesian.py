@@ -81,8 +81,16 @@ class CartesianTask(Task):
         }.get(self._layout, slice(None))
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
-        if self.position.size != 3:
-            raise TaskReferenceError(f"task {self.name!r}: position reference must have size 3")
+        if not isinstance(self.position, VectorReference) or self.position.size != 3:
+            raise TaskReferenceError(
+                f"task {self.name!r}: position must be a VectorReference of size 3 (e.g. "
+                f"mptc.references.Constant([x, y, z])), got {position!r}"
+            )
+        if orientation is not None and not isinstance(orientation, OrientationReference):
+            raise TaskReferenceError(
+                f"task {self.name!r}: orientation must be an OrientationReference (e.g. "
+                f"OrientationReference(R)), got {type(orientation).__name__}"
+            )
         self.orientation = (
             orientation
             if orientation is not None

@@ -40,6 +40,10 @@ class DCMTask(Task):
     def __init__(
         self, model: RobotModel, plan: DCMReference, k_xi: float = 3.0, name: str = "dcm"
     ) -> None:
+        if isinstance(k_xi, (bool, np.bool_)) or not isinstance(
+            k_xi, (int, float, np.integer, np.floating)
+        ):
+            raise ConfigurationError(f"task {name!r}: DCM gain k_xi must be a number, got {k_xi!r}")
         if not (np.isfinite(k_xi) and k_xi > 0):
             raise ConfigurationError(f"task {name!r}: DCM gain k_xi must be > 0 1/s, got {k_xi}")
         self.name, self.dim = name, 3
