@@ -41,6 +41,20 @@ class CartesianTask(Task):
         orientation: OrientationReference | None = None,
         name: str | None = None,
     ) -> None:
+        if not isinstance(frame, str):
+            raise TaskReferenceError(
+                f"CartesianTask: frame must be a frame name (str), e.g. one of "
+                f"model.frame_names, got {frame!r} ({type(frame).__name__})"
+            )
+        if name is not None and not isinstance(name, str):
+            raise TaskReferenceError(f"CartesianTask: name must be a str, got {name!r}")
+        if isinstance(axes, str) and axes not in AXES:
+            raise TaskReferenceError(
+                f"task {name or frame!r}: axes must be a list of entries of {list(AXES)}, "
+                f"got the string {axes!r}"
+            )
+        if isinstance(axes, str):
+            axes = [axes]
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame
@@ -67,8 +81,16 @@ class CartesianTask(Task):
         }.get(self._layout, slice(None))
         placement = _placement_at(model, self.frame_id, model.q_reference)
         self.position = position if position is not None else Constant(placement.translation.copy())
-        if self.position.size != 3:
-            raise TaskReferenceError(f"task {self.name!r}: position reference must have size 3")
+        if not isinstance(self.position, VectorReference) or self.position.size != 3:
+            raise TaskReferenceError(
+                f"task {self.name!r}: position must be a VectorReference of size 3 (e.g. "
+                f"mptc.references.Constant([x, y, z])), got {position!r}"
+            )
+        if orientation is not None and not isinstance(orientation, OrientationReference):
+            raise TaskReferenceError(
+                f"task {self.name!r}: orientation must be an OrientationReference (e.g. "
+                f"OrientationReference(R)), got {type(orientation).__name__}"
+            )
         self.orientation = (
             orientation
             if orientation is not None
