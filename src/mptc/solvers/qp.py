@@ -69,6 +69,8 @@ if TYPE_CHECKING:
     from mptc.stack import StackedTerms
 
 BACKENDS = ("daqp", "proxqp")
+#: iteration cap of proxqp (as backend or as the fallback of the recovery ladder)
+PROXQP_MAX_ITER = 200
 
 #: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
 _DAQP_NO_LOWER = -1e30
@@ -476,8 +478,11 @@ class QPSolver:
             vals = [p.hi_lim, -p.lo_lim] if h is None else [h, p.hi_lim, -p.lo_lim]
             G, h = np.vstack(rows), np.concatenate(vals)
         n = p.n_u
+        # a bounded effort: as the fallback of a failed tick, an unbounded interior-point
+        # run took minutes at extreme states (|v| ~ 1e20); the ladder goes on instead
+        opts = {"max_iter": PROXQP_MAX_ITER} if backend == "proxqp" else {}
         u = qpsolvers.solve_qp(
-            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend
+            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend, **opts
         )
         if u is None:
             self.last_failure = f"{backend} found no solution"
