@@ -70,7 +70,7 @@ if TYPE_CHECKING:
 
 BACKENDS = ("daqp", "proxqp")
 #: iteration cap of proxqp (as backend or as the fallback of the recovery ladder)
-PROXQP_MAX_ITER = 200
+PROXQP_MAX_ITER = 5000
 
 #: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
 _DAQP_NO_LOWER = -1e30
