@@ -541,3 +541,17 @@ def test_a_contact_type_of_ones_own(talos, rng):
     for a, b in zip(solve(PointContact), solve(FreshPoint), strict=True):
         assert a.status == b.status == "ok"
         assert np.allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)
+
+
+def test_a_base_still_falling_at_the_end_has_not_survived():
+    from mptc.run.metrics import falling_at_end
+
+    t = np.arange(0, 3.0, 1e-3)
+    standing = np.full_like(t, 1.02)
+    sinking = 1.02 - np.clip(t - 2.0, 0, None) * 0.2  # 0.2 m/s down for the last second
+    assert not falling_at_end(t, standing)
+    assert falling_at_end(t, sinking)
+    settled = np.where(t < 2.5, 1.02 - 0.16 * t / 2.5, 0.86)  # crouched after a push, still
+    assert not falling_at_end(t, settled)
+    floating = np.full_like(t, np.nan)  # fixed base: no base height
+    assert not falling_at_end(t, floating)

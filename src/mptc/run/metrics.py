@@ -22,7 +22,7 @@ def run_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
 
 def floating_metrics(built: Any, log: Log) -> dict:
     """Metrics of a run with contacts: ``fell`` (base below ``fall_height``, a body other than
-    the soles on the floor, or diverged), ``max_com_error_m``, ``max_foot_slip_m`` (of active
+    the soles on the floor, diverged, or ``falling_at_end``: see :func:`falling_at_end`), ``max_com_error_m``, ``max_foot_slip_m`` (of active
     contacts, xy), ``contact_force_sum_over_weight``, ``qp_failures``, ``max_abs_torque_nm``,
     ``simulated_s``; walking runs add ``steps_planned``, ``steps_completed`` (touch-down + 0.1
     s, unfallen), ``distance_m``, ``max_foot_position_error_m``, ``max_dcm_error_m``."""
@@ -36,11 +36,13 @@ def floating_metrics(built: Any, log: Log) -> dict:
         act = log["activation"] >= 1.0
         d = np.linalg.norm((log["contact_pos"] - p0)[:, :, :2], axis=2)
         slip = float(d[act].max()) if act.any() else 0.0
+    falling = falling_at_end(t, log["base_height"])
     fell = bool(
         len(t) == 0
         or (log["base_height"] < sc.fall_height).any()
         or log["other_contact"].any()
         or np.isfinite(log["diverged_at_s"])
+        or falling
     )
     com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
     out = {}
@@ -69,6 +71,7 @@ def floating_metrics(built: Any, log: Log) -> dict:
         com_err = np.linalg.norm(log["com"] - np.array([walk.plan.com(x)[0] for x in t]), axis=1)
     return out | {
         "fell": fell,
+        "falling_at_end": falling,
         "fall_height_m": sc.fall_height,
         "max_com_error_m": float(com_err.max()) if len(t) else None,
         "max_foot_slip_m": slip,
@@ -79,6 +82,27 @@ def floating_metrics(built: Any, log: Log) -> dict:
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
         "simulated_s": float(t[-1]) if len(t) else 0.0,
     }
+
+
+#: a base still this far [m] below its start and sinking this fast [m/s] at the end falls
+FALLING_DROP_M, FALLING_RATE_M_S = 0.05, 0.1
+
+
+def falling_at_end(t: np.ndarray, base_height: np.ndarray, window_s: float = 0.2) -> bool:
+    """Whether the base is still going down at the end of the run: more than
+    :data:`FALLING_DROP_M` below its initial height and sinking faster than
+    :data:`FALLING_RATE_M_S` over the last ``window_s``. Such a run has not survived, even if
+    the base has not reached ``fall_height`` yet (a push run 3 s long counted a robot that
+    was falling slowly as survived)."""
+    h = np.asarray(base_height, dtype=float)
+    if len(t) < 2 or not np.isfinite(h).all():
+        return False
+    k = int(np.searchsorted(t, t[-1] - window_s))
+    dt = float(t[-1] - t[k])
+    if dt <= 0.0:
+        return False
+    rate = (h[-1] - h[k]) / dt
+    return bool(h[-1] < h[0] - FALLING_DROP_M and rate < -FALLING_RATE_M_S)
 
 
 def _longest_run(flags: np.ndarray) -> int:
