@@ -555,3 +555,27 @@ def test_a_base_still_falling_at_the_end_has_not_survived():
     assert not falling_at_end(t, settled)
     floating = np.full_like(t, np.nan)  # fixed base: no base height
     assert not falling_at_end(t, floating)
+
+
+def test_an_active_contact_in_the_air_is_reported():
+    """Issue 12: a contact active while its foot is far from the ground is counted in
+    contact_mismatch_s (frame away from the floor, or commanded force the floor does not
+    give); a contact in the air that is released is not."""
+    from mptc.run.metrics import contact_mismatch_s
+
+    n = 1000
+    t = np.arange(n) * 1e-3
+    act = np.ones((n, 2))
+    pos = np.zeros((n, 2, 3))
+    cmd = np.zeros((n, 2, 6))
+    meas = np.zeros((n, 2, 6))
+    cmd[:, :, 2] = meas[:, :, 2] = 450.0
+    assert contact_mismatch_s(t, act, pos, cmd, meas) == 0.0
+    pos[500:, 1, 2] = 0.11  # the right foot 11 cm up for the last 0.5 s, still active
+    assert contact_mismatch_s(t, act, pos, cmd, meas) == pytest.approx(0.5)
+    act[500:, 1] = 0.0  # released: no mismatch
+    assert contact_mismatch_s(t, act, pos, cmd, meas) == 0.0
+    pos[:, 1, 2] = 0.0
+    act[:, 1] = 1.0
+    meas[200:300, 1, 2] = 0.0  # commanded 450 N, the floor gives none (0.1 s)
+    assert contact_mismatch_s(t, act, pos, cmd, meas) == pytest.approx(0.1)

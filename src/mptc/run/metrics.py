@@ -77,11 +77,41 @@ def floating_metrics(built: Any, log: Log) -> dict:
         "max_foot_slip_m": slip,
         "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
         "qp_failures": int((log["qp_ok"] == 0).sum()),
+        "contact_mismatch_s": contact_mismatch_s(
+            t, log["activation"], log["contact_pos"], log["wrench_cmd"], log["wrench_meas"]
+        ),
         "qp_recoveries": int(log["qp_recovered"].sum()) if "qp_recovered" in log else 0,
         "max_consecutive_qp_failures": _longest_run(log["qp_ok"] == 0),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
         "simulated_s": float(t[-1]) if len(t) else 0.0,
     }
+
+
+#: an active contact whose frame is this far [m] from the floor (z = 0) is not in contact
+MISMATCH_GAP_M = 0.02
+#: ... nor one that is commanded this much normal force [N] while the floor gives under 1 N
+MISMATCH_FORCE_N = 50.0
+
+
+def contact_mismatch_s(
+    t: np.ndarray,
+    activation: np.ndarray,
+    contact_pos: np.ndarray,
+    wrench_cmd: np.ndarray,
+    wrench_meas: np.ndarray,
+) -> float:
+    """Time [s] during which some contact is active (s > 0) in the controller but not in the
+    simulation: its frame more than :data:`MISMATCH_GAP_M` from the floor, or more than
+    :data:`MISMATCH_FORCE_N` of normal force commanded while the floor gives less than 1 N
+    (e.g. a contact declared active with its foot in the air, whose commanded force then
+    acts on nothing)."""
+    if len(t) < 2 or activation.size == 0:
+        return 0.0
+    active = activation > 0.0
+    away = np.abs(contact_pos[:, :, 2]) > MISMATCH_GAP_M
+    unloaded = (wrench_cmd[:, :, 2] > MISMATCH_FORCE_N) & (wrench_meas[:, :, 2] < 1.0)
+    bad = (active & (away | unloaded)).any(axis=1)
+    return float(bad.sum() * np.median(np.diff(t)))
 
 
 #: a base still this far [m] below its start and sinking this fast [m/s] at the end falls
