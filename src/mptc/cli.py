@@ -178,6 +178,11 @@ def _cmd_list() -> int:
     print("robots:")
     for name, desc in robots.names().items():
         print(f"  {name:28s} {desc}")
+    from mptc.sweep.campaign import builtin_campaigns
+
+    print("campaigns (mptc sweep NAME):")
+    for name, desc in builtin_campaigns().items():
+        print(f"  {name:28s} {desc[:90]}")
     return 0
 
 

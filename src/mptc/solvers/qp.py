@@ -53,7 +53,7 @@ import math
 import sys
 from ctypes import c_int
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import qpsolvers
@@ -480,7 +480,7 @@ class QPSolver:
         n = p.n_u
         # a bounded effort: as the fallback of a failed tick, an unbounded interior-point
         # run took minutes at extreme states (|v| ~ 1e20); the ladder goes on instead
-        opts = {"max_iter": PROXQP_MAX_ITER} if backend == "proxqp" else {}
+        opts: dict[str, Any] = {"max_iter": PROXQP_MAX_ITER} if backend == "proxqp" else {}
         u = qpsolvers.solve_qp(
             p.H, p.g, G, h, p.A_eq, p.b_eq, p.lower[:n], p.upper[:n], solver=backend, **opts
         )

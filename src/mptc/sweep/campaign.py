@@ -194,6 +194,18 @@ class LoadedCampaign:
         return out
 
 
+def builtin_campaigns() -> dict[str, str]:
+    """Name -> description of the campaigns shipped in ``mptc/campaigns``."""
+    from importlib import resources
+
+    out = {}
+    for f in sorted(resources.files("mptc.campaigns").iterdir(), key=lambda x: x.name):
+        if f.name.endswith(".yaml"):
+            raw = yaml.safe_load(f.read_text(encoding="utf-8")) or {}
+            out[f.name[:-5]] = " ".join(str(raw.get("description", "")).split())
+    return out
+
+
 def campaign_path(name_or_path: str) -> Path:
     """A built-in campaign name (``mptc/campaigns/NAME.yaml``) or a file path."""
     from importlib import resources
