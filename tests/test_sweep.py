@@ -172,3 +172,16 @@ def test_builtin_campaigns_load():
         lc = load_campaign(name)
         assert lc.spec.trials >= 200 and len(lc.spec.variants) >= 2
         assert any(o.startswith("events=") for o in lc.overrides(lc.spec.variants[0], lc.sample(0)))
+
+
+def test_paired_comparison_counts_discordant_pairs(tiny):
+    from mptc.sweep.report import paired_comparison
+
+    lc = load_campaign(str(tiny))
+    surv = {"mptc": [True, True, False], "id": [False, True, False]}
+    rows = [
+        {"variant": v, "index": i, "survived": surv[v][i]} for v in ("mptc", "id") for i in range(3)
+    ]
+    (e,) = paired_comparison(lc, rows)
+    assert (e["both"], e["neither"], e["only_reference"], e["only_variant"]) == (1, 1, 1, 0)
+    assert e["p_value"] == pytest.approx(1.0)

@@ -69,6 +69,31 @@ def survival_table(lc: LoadedCampaign, rows: list[dict[str, Any]]) -> list[dict[
     return out
 
 
+def paired_comparison(lc: LoadedCampaign, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each variant against the first on the trials both finished (trial i of two variants
+    shares its perturbations): how many survived in both, neither, only the first, only the
+    other, and the exact two-sided McNemar p-value of the discordant pairs (a binomial test
+    of one side's count against half of them)."""
+    from scipy.stats import binomtest
+
+    by = {(r["variant"], r["index"]): bool(r["survived"]) for r in rows}
+    ref = lc.spec.variants[0].name
+    out = []
+    for v in lc.spec.variants[1:]:
+        idx = [i for i in range(lc.spec.trials) if (ref, i) in by and (v.name, i) in by]
+        a = [by[(ref, i)] for i in idx]
+        b = [by[(v.name, i)] for i in idx]
+        only_ref = sum(x and not y for x, y in zip(a, b, strict=True))
+        only_v = sum(y and not x for x, y in zip(a, b, strict=True))
+        n = only_ref + only_v
+        out.append({"reference": ref, "variant": v.name, "pairs": len(idx),
+                    "both": sum(x and y for x, y in zip(a, b, strict=True)),
+                    "neither": sum(not x and not y for x, y in zip(a, b, strict=True)),
+                    "only_reference": only_ref, "only_variant": only_v,
+                    "p_value": float(binomtest(only_ref, n, 0.5).pvalue) if n else 1.0})  # fmt: skip
+    return out
+
+
 def write_report(lc: LoadedCampaign, rows: list[dict[str, Any]], out: Path) -> Path:
     """``report.md`` with the survival table and error summaries, plus the plots."""
     table = survival_table(lc, rows)
@@ -81,6 +106,16 @@ def write_report(lc: LoadedCampaign, rows: list[dict[str, Any]], out: Path) -> P
         lines.append(f"| {e['variant']} | {e['perturbation'] or 'all'} | {e['level'] or '-'} | "
                      f"{e['n']} | {e['survived']} | {e['rate']:.3f} | "
                      f"[{e['ci_low']:.3f}, {e['ci_high']:.3f}] |")  # fmt: skip
+    pairs = paired_comparison(lc, rows)
+    if pairs:
+        lines += ["", "Paired (trial i of both sees the same plant and push): survived in both, "
+                  "neither, only one; exact McNemar p of the discordant pairs.", "",
+                  "| reference | variant | pairs | both | neither | only reference | only variant "
+                  "| McNemar p |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for e in pairs:
+            lines.append(f"| {e['reference']} | {e['variant']} | {e['pairs']} | {e['both']} | "
+                         f"{e['neither']} | {e['only_reference']} | {e['only_variant']} | "
+                         f"{e['p_value']:.3g} |")  # fmt: skip
     metrics = [k for k in ("m:max_com_error_m", "m:max_dcm_error_m", "torque_hf_ms_Nm2",
                            "m:qp_failures") if any(k in r for r in rows)]  # fmt: skip
     if metrics:
@@ -112,8 +147,12 @@ def _plots(lc: LoadedCampaign, rows: list[dict[str, Any]], table: list[dict[str,
 
     keys = sorted({e["perturbation"] for e in table if e["perturbation"] != "all"})
     if keys:
-        fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
-        for ax, key in zip(axes[0], keys, strict=True):
+        ncol = min(3, len(keys))
+        nrow = math.ceil(len(keys) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.4 * nrow), squeeze=False)
+        for ax in axes.ravel()[len(keys) :]:
+            ax.set_visible(False)
+        for ax, key in zip(axes.ravel(), keys, strict=False):
             for v in lc.spec.variants:
                 es = [e for e in table if e["variant"] == v.name and e["perturbation"] == key]
                 x = np.arange(len(es))
