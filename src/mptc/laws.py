@@ -33,24 +33,14 @@ from typing import ClassVar, Literal
 import numpy as np
 
 from mptc.errors import GainError
-from mptc.linalg import block_diag
+from mptc.linalg import block_diag, real_array
 
 
 def _numeric(value: object, task: str, param: str) -> np.ndarray:
     """``value`` as a float array; GainError naming task and parameter for strings, None,
     complex numbers and anything else that is not numbers."""
-    raw = value if isinstance(value, np.ndarray) else None
     try:
-        if raw is None:
-            if value is None or isinstance(value, (str, bytes)):
-                raise TypeError
-            raw = np.asarray(value)
-        if raw.dtype.kind not in "biuf":
-            if raw.dtype.kind != "O":
-                raise TypeError
-            if any(isinstance(x, (str, bytes, complex)) or x is None for x in raw.flat):
-                raise TypeError
-        return np.asarray(raw, dtype=float)
+        return real_array(value)
     except (TypeError, ValueError):
         raise GainError(
             f"task {task!r}: {param} must be a number, a vector or a matrix of numbers "

@@ -112,3 +112,19 @@ def block_diag(blocks: list[np.ndarray]) -> np.ndarray:
         out[i : i + k, i : i + k] = b
         i += k
     return out
+
+
+def real_array(value: object, *, allow_bool: bool = True) -> np.ndarray:
+    """``value`` as a float array; TypeError for strings, None, complex numbers, objects that
+    are not numbers (and bools unless ``allow_bool``). Callers turn it into their typed error."""
+    arr = value if isinstance(value, np.ndarray) else None
+    if arr is None:
+        if value is None or isinstance(value, (str, bytes)):
+            raise TypeError(f"not numbers: {value!r:.100}")
+        arr = np.asarray(value)
+    kinds = "biuf" if allow_bool else "iuf"
+    if arr.dtype.kind not in kinds:
+        bad = (str, bytes, complex) if allow_bool else (str, bytes, complex, bool)
+        if arr.dtype.kind != "O" or any(x is None or isinstance(x, bad) for x in arr.flat):
+            raise TypeError(f"not real numbers: dtype {arr.dtype}")
+    return np.asarray(arr, dtype=float)

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from mptc.errors import ModelError, StateError, UnknownFrameError, UnknownJointError
+from mptc.linalg import real_array
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -415,20 +416,10 @@ class RobotModel:
 
     def _as_float(self, label: str, value: object) -> np.ndarray:
         """``value`` as a float array; StateError for strings, None, complex numbers ..."""
-        arr = value if isinstance(value, np.ndarray) else None
         try:
-            if arr is None:
-                if value is None or isinstance(value, (str, bytes)):
-                    raise TypeError
-                arr = np.asarray(value)
-            if arr.dtype.kind not in "iuf":
-                if arr.dtype.kind != "O" or any(
-                    x is None or isinstance(x, (str, bytes, complex, bool)) for x in arr.flat
-                ):
-                    raise TypeError
-            return np.asarray(arr, dtype=float)
+            return real_array(value, allow_bool=False)
         except (TypeError, ValueError):
-            kind = getattr(arr, "dtype", type(value).__name__)
+            kind = getattr(value, "dtype", type(value).__name__)
             raise StateError(
                 f"{self.name}: {label} must be a real vector of numbers (float64), got {kind} "
                 f"{value!r:.200}"
