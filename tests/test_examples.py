@@ -84,3 +84,11 @@ def test_05_extend(capsys: pytest.CaptureFixture[str]) -> None:
     assert r["qp_status"] == "ok"
     assert r["contact_force_over_weight"] == pytest.approx(1.0, abs=1e-3)
     assert r["max_friction_use"] <= 0.7 * np.cos(np.pi / 8) + 1e-9
+
+
+def test_06_live_targets(capsys: pytest.CaptureFixture[str]) -> None:
+    mod = _load("06_live_targets")
+    assert mod.main(["--duration", "0.05"]) == 0
+    assert "hand tracking error" in capsys.readouterr().out
+    r = mod.run(duration=3.0)
+    assert r["final_second_max_error_m"] < 3e-3  # a 5 cm circle at 0.5 Hz, tracked

@@ -295,6 +295,62 @@ class RobotModel:
             np.array([self.joint_v_index(n) for n in names], dtype=int),
         )
 
+    def state_from(
+        self,
+        names: list[str],
+        positions: object,
+        velocities: object = None,
+        base_pose: object = None,
+        base_twist: object = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) from a joint-state message: joint ``names`` with their ``positions`` (angles
+        [rad], also of continuous joints; prismatic [m]) and ``velocities`` (default 0), and
+        for a floating base its ``base_pose`` (a ``pin.SE3``, or [x, y, z, qx, qy, qz, qw],
+        world) and ``base_twist`` ([v; w] in the base frame, Pinocchio's convention; default
+        0). Every actuated joint must be named once: UnknownJointError for a name the robot
+        does not have, StateError for missing or repeated ones or wrong sizes."""
+        names = list(names)
+        pos = real_array(positions, allow_bool=False).ravel()
+        vel = np.zeros(len(names)) if velocities is None else real_array(velocities).ravel()
+        if pos.shape != (len(names),) or vel.shape != (len(names),):
+            raise StateError(
+                f"{self.name}: {len(names)} joint names need as many positions and velocities, "
+                f"got {pos.size} and {vel.size}"
+            )
+        for n in names:
+            self.joint_v_index(n)  # UnknownJointError listing the valid names
+        missing = [n for n in self.joint_names if n not in names]
+        if missing or len(set(names)) != len(names):
+            raise StateError(
+                f"{self.name}: the joint state must name every actuated joint once; missing "
+                f"{missing}, repeated {sorted({n for n in names if names.count(n) > 1})}"
+            )
+        q = np.array(pin.neutral(self.model))
+        v = np.zeros(self.nv)
+        for n, x, xd in zip(names, pos.tolist(), vel.tolist(), strict=True):
+            iq, iv = self.joint_q_index(n), self.joint_v_index(n)
+            if self.continuous[iv - self.n_base]:
+                q[iq], q[iq + 1] = math.cos(x), math.sin(x)
+            else:
+                q[iq] = x
+            v[iv] = xd
+        if self.floating_base:
+            if base_pose is None:
+                raise StateError(f"{self.name}: a floating-base robot needs base_pose")
+            if isinstance(base_pose, pin.SE3):
+                q[:7] = pin.SE3ToXYZQUAT(base_pose)
+            else:
+                b = real_array(base_pose).ravel()
+                if b.shape != (7,):
+                    raise StateError(f"{self.name}: base_pose must be an SE3 or 7 numbers")
+                q[:7] = b
+            if base_twist is not None:
+                tw = real_array(base_twist).ravel()
+                if tw.shape != (6,):
+                    raise StateError(f"{self.name}: base_twist must have 6 entries [v; w]")
+                v[:6] = tw
+        return self.check_state(q, v)
+
     def joint_continuous(self, names: list[str]) -> np.ndarray:
         """Per joint of ``names``: True for a continuous joint ((cos, sin) in q, nq 2, nv 1)."""
         return np.array([self.continuous[self.joint_v_index(n) - self.n_base] for n in names])

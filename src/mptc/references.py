@@ -191,3 +191,43 @@ def rpy_to_matrix(rpy: object) -> np.ndarray:
     """Rotation matrix from roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
     r = _vec("rpy", rpy, 3)
     return pin.rpy.rpyToMatrix(r[0], r[1], r[2])
+
+
+class LiveTarget(VectorReference):
+    """A target set from the user's own loop (:meth:`set`), e.g. from another program: the
+    reference is whatever was set last, whatever t. Safe to call between ticks: one tuple is
+    swapped, so a tick reads either the old or the new target, never a mix."""
+
+    def __init__(self, x: object, xd: object = None, xdd: object = None) -> None:
+        self.size = _vec("target", x).size
+        self.set(x, xd, xdd)
+
+    def set(self, x: object, xd: object = None, xdd: object = None) -> None:
+        """x [task units], xd (default 0), xdd (default 0), each of :attr:`size` entries."""
+        n = self.size
+        xs = _vec("target", x, n)
+        xds = np.zeros(n) if xd is None else _vec("target velocity", xd, n)
+        xdds = np.zeros(n) if xdd is None else _vec("target acceleration", xdd, n)
+        self._triple = (xs, xds, xdds)
+
+    def __call__(self, t: float) -> Triple:
+        return self._triple
+
+
+class LiveOrientation(OrientationReference):
+    """An orientation target set from the user's own loop (:meth:`set`): rotation R (3x3),
+    angular velocity w and acceleration wd [rad/s, rad/s^2] in world axes."""
+
+    def __init__(self, R: np.ndarray, w: object = None, wd: object = None) -> None:
+        super().__init__(R)
+        self.set(R, w, wd)
+
+    def set(self, R: np.ndarray, w: object = None, wd: object = None) -> None:
+        OrientationReference(R)  # validates the rotation (TaskReferenceError)
+        Rm = np.array(R, dtype=float)
+        ws = np.zeros(3) if w is None else _vec("target angular velocity", w, 3)
+        wds = np.zeros(3) if wd is None else _vec("target angular acceleration", wd, 3)
+        self._triple = (Rm, ws, wds)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._triple

@@ -16,7 +16,7 @@ import numpy as np
 
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
-from mptc.references import VectorReference
+from mptc.references import LiveTarget, VectorReference
 
 
 class RowBuffers:
@@ -108,6 +108,20 @@ class Task(ABC):
 
     def set_reference(self, reference: object) -> None:  # pragma: no cover - overridden
         raise NotImplementedError(f"{type(self).__name__} has no settable reference")
+
+    def set_target(self, x: object, xd: object = None, xdd: object = None) -> None:
+        """Track the target x (xdot xd, xddot xdd; default 0) from now on, set from the user's
+        own loop between ticks (a :class:`~mptc.references.LiveTarget`; later calls update
+        it in place). Units of the task's coordinates (joint tasks: joint angles [rad] or
+        positions [m])."""
+        ref = getattr(self, "reference", None)
+        if isinstance(ref, LiveTarget):
+            ref.set(x, xd, xdd)
+            return
+        if ref is None:
+            raise TaskReferenceError(f"task {self.name!r} ({type(self).__name__}) takes no target")
+        live = LiveTarget(x, xd, xdd)
+        self.set_reference(live)
 
     def row_labels(self) -> list[str]:
         """Names of the task coordinates, for logs and plots."""

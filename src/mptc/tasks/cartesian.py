@@ -17,7 +17,13 @@ import pinocchio as pin
 
 from mptc.errors import TaskReferenceError
 from mptc.model import FrameTerms, RobotModel
-from mptc.references import Constant, OrientationReference, VectorReference
+from mptc.references import (
+    Constant,
+    LiveOrientation,
+    LiveTarget,
+    OrientationReference,
+    VectorReference,
+)
 from mptc.tasks.base import RowBuffers, Task
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -97,6 +103,41 @@ class CartesianTask(Task):
             else OrientationReference(placement.rotation.copy())
         )
 
+    def set_target(  # type: ignore[override]
+        self,
+        pose: pin.SE3 | None = None,
+        twist: object = None,
+        acceleration: object = None,
+        *,
+        position: object = None,
+        rotation: np.ndarray | None = None,
+    ) -> None:
+        """Track a target set from the user's own loop between ticks: ``pose`` (a ``pin.SE3``,
+        world) or ``position`` [m] and/or ``rotation`` (3x3); ``twist`` [v; w] [m/s, rad/s]
+        and ``acceleration`` [m/s^2, rad/s^2] (6 entries each, world axes, default 0). What
+        is not given keeps its current reference."""
+        if pose is not None:
+            if not isinstance(pose, pin.SE3):
+                raise TaskReferenceError(f"task {self.name!r}: pose must be a pinocchio.SE3")
+            position, rotation = pose.translation, pose.rotation
+        tw = np.zeros(6) if twist is None else _six(self.name, "twist", twist)
+        acc = np.zeros(6) if acceleration is None else _six(self.name, "acceleration", acceleration)
+        if position is not None:
+            if isinstance(self.position, LiveTarget):
+                self.position.set(position, tw[:3], acc[:3])
+            else:
+                live = LiveTarget(position, tw[:3], acc[:3])
+                if live.size != 3:
+                    raise TaskReferenceError(f"task {self.name!r}: position needs 3 entries")
+                self.position = live
+        if rotation is not None:
+            if isinstance(self.orientation, LiveOrientation):
+                self.orientation.set(rotation, tw[3:], acc[3:])
+            else:
+                self.orientation = LiveOrientation(rotation, tw[3:], acc[3:])
+        if position is None and rotation is None:
+            raise TaskReferenceError(f"task {self.name!r}: give a pose, a position or a rotation")
+
     def set_reference(self, reference: object) -> None:
         """Replace the position (VectorReference) or orientation (OrientationReference) reference."""
         if isinstance(reference, OrientationReference):
@@ -150,3 +191,12 @@ def _placement_at(model: RobotModel, frame_id: int, q: np.ndarray) -> pin.SE3:
     data = model.model.createData()
     pin.framesForwardKinematics(model.model, data, q)
     return data.oMf[frame_id].copy()
+
+
+def _six(task: str, what: str, value: object) -> np.ndarray:
+    arr = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if arr is None or arr.shape != (6,) or not np.isfinite(arr).all():
+        raise TaskReferenceError(
+            f"task {task!r}: {what} must be 6 finite numbers [linear; angular], got {value!r}"
+        )
+    return arr
