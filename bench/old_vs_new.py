@@ -71,6 +71,7 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+from _timing import calibration_ms
 
 # ------------------------------------------------------------------ adapters (one place)
 # Every call into either package goes through these functions; when the new version renames
@@ -667,18 +668,6 @@ BENCHES = {
     "loop-stand": lambda o, n, a: bench_loop(o, n, a, "talos-stand"),
     "loop-walk": lambda o, n, a: bench_loop(o, n, a, "talos-walk"),
 }
-
-
-def calibration_ms() -> float:
-    """A fixed pure-Python loop [ms] (best of 5): how fast the machine is right now."""
-    best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(200_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best * 1e3
 
 
 def main(argv: list[str] | None = None) -> int:

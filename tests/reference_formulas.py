@@ -3,8 +3,6 @@ against (tests only; the package computes all tasks at once, see docs/architectu
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from mptc.linalg import STACK_EPS, TASK_INERTIA_EPS, damped_spd_inverse, regularized_spd_solve
@@ -12,17 +10,7 @@ from mptc.lyapunov import LyapunovSample
 from mptc.model import DynamicsTerms
 from mptc.stack import TaskTerms
 from mptc.tasks.base import TaskEval
-
-
-@dataclass
-class TaskSpace:
-    JMinv: np.ndarray
-    Li: np.ndarray
-    Mk: np.ndarray
-    T: np.ndarray
-    Qv: np.ndarray
-    Ck: np.ndarray
-    damped: bool
+from mptc.taskspace import TaskSpace
 
 
 def task_space(
