@@ -362,7 +362,7 @@ def test_grouped_cholesky_keeps_the_damping_of_each_block(rng):
     for a, b in bounds:
         mask[a:b, a:b] = 1.0
     assert len(_cholesky_groups(bounds)) > 1
-    ts = stacked_task_space(Minv, C, J, Jdot, v, bounds, mask)
+    ts = stacked_task_space(Minv, C, J, Jdot, v, bounds, mask, np.zeros(nv), np.zeros(44))
     assert ts.damped == [True, False, False, False]
     Li = J @ Minv @ J.T
     for a, b in bounds:

@@ -30,8 +30,6 @@ from mptc.tasks.base import RowBuffers, Task, TaskEval
 from mptc.taskspace import StackedTaskSpace, TaskSpace, stacked_task_space
 from mptc.weighting import MatrixWeighting, Weighting, make_weighting
 
-WEIGHTINGS = ("pwow", "identity", "acceleration")
-
 
 @dataclass
 class StackEntry:
@@ -210,8 +208,8 @@ class StackedTerms:
         f = self._compiled(lay, terms, v, JJ, buf) if laws else None
         if f is None:
             self.ts = stacked_task_space(
-                terms.Minv, terms.C, J, self.Jdot, v, lay.bounds, lay.mask,
-                groups=lay.groups_chol, tau_g=terms.tau_g, xd_err=xd,
+                terms.Minv, terms.C, J, self.Jdot, v, lay.bounds, lay.mask, terms.tau_g, xd,
+                groups=lay.groups_chol,
             )  # fmt: skip
             if not laws:
                 self.f_des = lay.zeros

@@ -90,6 +90,8 @@ class StackedTaskSpace:
         v: np.ndarray,
         damped: list[bool],
         bounds: list[tuple[int, int]],
+        tau_g: np.ndarray,
+        xd_err: np.ndarray,
     ) -> None:
         self._Li: np.ndarray | None = Li
         self._Mk: np.ndarray | None = Mk
@@ -102,7 +104,8 @@ class StackedTaskSpace:
         self._Ck: np.ndarray | None = None
         self.Qv = JMinv.dot(C.dot(v))
         self.Qv -= Jdot.dot(v)  # eq. (6) applied to v
-        self.T_tau_g = self.coriolis_accel = self.Qv  # set by stacked_task_space
+        self.T_tau_g = self.T.dot(tau_g)
+        self.coriolis_accel = coriolis_accel(self, xd_err, bounds)
 
     @classmethod
     def from_parts(
@@ -250,13 +253,14 @@ def stacked_task_space(
     v: np.ndarray,
     bounds: list[tuple[int, int]],
     mask: np.ndarray,
+    tau_g: np.ndarray,
+    xd_err: np.ndarray,
     eps_rel: float = TASK_INERTIA_EPS,
     groups: list[tuple[int, int, list[int]]] | None = None,
-    tau_g: np.ndarray | None = None,
-    xd_err: np.ndarray | None = None,
 ) -> StackedTaskSpace:
-    """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``
-    (and its ``T_tau_g`` and ``coriolis_accel`` when ``tau_g`` and ``xd_err`` are given).
+    """:class:`StackedTaskSpace` of the stacked J, Jdot with task row blocks ``bounds``, with
+    its ``T_tau_g`` (of the gravity torque ``tau_g``) and ``coriolis_accel`` (of the stacked
+    velocity errors ``xd_err``).
 
     ``mask`` is 1 on the diagonal blocks and 0 elsewhere. The block-diagonal Li is inverted
     through one Cholesky factorisation (or one per group of consecutive blocks when a large
@@ -314,12 +318,7 @@ def stacked_task_space(
                     continue
                 if sum(dl[a:b]) * sum(dm[a:b]) * eps_rel >= 1.0:
                     Mk[a:b, a:b], damped[k] = damped_spd_inverse(Li[a:b, a:b].copy(), eps_rel)
-    ts = StackedTaskSpace(JMinv, Lb, Mk, C, Jdot, v, damped, bounds)
-    if tau_g is not None:
-        ts.T_tau_g = ts.T.dot(tau_g)
-    if xd_err is not None:
-        ts.coriolis_accel = coriolis_accel(ts, xd_err, bounds)
-    return ts
+    return StackedTaskSpace(JMinv, Lb, Mk, C, Jdot, v, damped, bounds, tau_g, xd_err)
 
 
 def coriolis_accel(
