@@ -139,3 +139,33 @@ def test_walking_keys_are_the_keywords_of_walk_from_robot() -> None:
     for name, field in WalkingSpec.model_fields.items():
         if not field.is_required():
             assert keywords[name].default == field.default, name
+
+
+def test_granularity_key_builds_fc_and_fd_ptc_stacks():
+    """Key ``granularity`` (Sec. IV-C): fully_decoupled gives one task per row (names
+    <task>.<row>), fully_coupled one merged task; the rows' errors equal the tasks'."""
+    from mptc.granularity import MergedTask, RowTask
+    from mptc.scenarios import loader
+
+    sc, f = loader.load("fixed-base-conflicting")
+    written = loader.build(sc, f)
+    rows = sum(e.task.dim for e in written.stack.entries)
+    fd = loader.build(*loader.load("fixed-base-conflicting", ["granularity=fully_decoupled"]))
+    assert len(fd.stack.entries) == rows
+    assert all(isinstance(e.task, RowTask) and e.task.dim == 1 for e in fd.stack.entries)
+    fc = loader.build(*loader.load("fixed-base-conflicting", ["granularity=fully_coupled"]))
+    assert len(fc.stack.entries) == 1 and isinstance(fc.stack.entries[0].task, MergedTask)
+    q = written.q0 + 0.1
+    for b in (written, fd, fc):
+        b.model.update(q, np.zeros(b.model.nv))
+    err = [np.concatenate([t.ev.x_err for t in b.stack.evaluate(0.0)]) for b in (written, fd, fc)]
+    np.testing.assert_allclose(err[1], err[0], atol=1e-12)
+    np.testing.assert_allclose(err[2], err[0], atol=1e-12)
+
+
+def test_granularity_key_rejects_unknown_values():
+    from mptc.errors import ScenarioError
+    from mptc.scenarios import loader
+
+    with pytest.raises(ScenarioError, match="granularity"):
+        loader.load("fixed-base-conflicting", ["granularity=fd"])

@@ -1,5 +1,5 @@
-# Talos standing under model error and random pushes: MPTC against ID (paired trials: trial i
-# of both controllers sees the same plant and the same push).
+# Talos standing under model error and random pushes: MPTC against ID and FD-PTC (paired
+# trials: trial i of every controller sees the same plant and the same push).
 name: robustness-stand
 description: >
   Talos standing (talos-stand, 4 s) with the plant heavier than the model, joint friction,
@@ -11,6 +11,7 @@ seed: 2026
 variants:
   - {name: mptc, controller: mptc}
   - {name: id, controller: id}
+  - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
 perturbations:
   simulator.plant.mass_scale: {uniform: [1.0, 1.25]}
   simulator.plant.coulomb_friction: {uniform: [0.0, 3.0]}      # [Nm]

@@ -1,20 +1,23 @@
-# Talos walking under compound plant errors: MPTC feet against ID (paired trials).
+# Talos walking under compound plant errors: MPTC against ID and FD-PTC (paired trials).
 name: robustness-walk
 description: >
-  talos-walk with the plant heavier than the model, joint friction and a softer ground
-  together, and one random horizontal pelvis push per trial.
+  talos-walk shortened to six steps (about 8.3 s), every task MPTC, ID or FD-PTC, with the
+  plant heavier than the model, joint friction and a softer ground together, and one random
+  horizontal pelvis push per trial during the stepping.
 scenario: talos-walk
+set: ["walking.steps=6"]
 trials: 200
 seed: 2027
 variants:
-  - {name: mptc, controller: null}
+  - {name: mptc, controller: mptc}
   - {name: id, controller: id}
+  - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
 perturbations:
   simulator.plant.mass_scale: {uniform: [1.0, 1.25]}
   simulator.plant.coulomb_friction: {uniform: [0.0, 3.0]}      # [Nm]
   simulator.ground.timeconst: {choice: [0.005, 0.02, 0.04]}     # [s]
 push:
   frame: base_link
-  start: {uniform: [2.0, 8.0]}     # [s]
+  start: {uniform: [1.5, 6.0]}     # [s]
   duration: 0.1                    # [s]
   force: {uniform: [50.0, 250.0]}  # [N]

@@ -13,7 +13,7 @@ import numpy as np
 
 from mptc import references as refs
 from mptc.errors import ScenarioError, UnknownJointError
-from mptc.granularity import fully_coupled
+from mptc.granularity import fully_coupled, fully_decoupled
 from mptc.laws import IDLaw, Law, MPTCLaw
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
@@ -46,11 +46,13 @@ def build_stack(
     override: str | None,
     weighting: str,
     file: str,
+    granularity: str = "tasks",
 ) -> TaskStack:
     """The TaskStack of key ``tasks`` (``specs``) under ``weighting`` (pwow | identity |
-    acceleration), laws from :func:`law`;
-    for ``kind`` "pdplus" all tasks merged into one (FC-PTC). A bad task is a ScenarioError
-    at ``tasks[i] (name)`` or one of its keys."""
+    acceleration), laws from :func:`law`, at ``granularity`` (Sec. IV-C): "tasks" as written,
+    "fully_coupled" all tasks merged into one (FC-PTC; also for ``kind`` "pdplus"),
+    "fully_decoupled" every row its own task (FD-PTC). A bad task is a ScenarioError at
+    ``tasks[i] (name)`` or one of its keys."""
     stack = TaskStack(model, weighting=weighting)
     for i, spec in enumerate(specs):
         key = f"tasks[{i}] ({spec.name})"
@@ -58,7 +60,12 @@ def build_stack(
             stack.add(
                 build_task(spec, model, q0, key, file, walk), law(spec, override), spec.weight
             )
-    return fully_coupled(stack) if kind == "pdplus" else stack
+    if kind == "pdplus" or granularity == "fully_coupled":
+        return fully_coupled(stack)
+    if granularity == "fully_decoupled":
+        with at_key(file, "granularity"):
+            return fully_decoupled(stack)
+    return stack
 
 
 def law(spec: S.TaskSpec, override: str | None) -> Law:

@@ -365,7 +365,9 @@ def build(
             raise ScenarioError(
                 f"{exc.message} (duration defaults to the walk + 0.5 s)", file, exc.key
             ) from None
-    stack = build_stack(scenario.tasks, model, q0, walk, kind, override, wname, file)
+    stack = build_stack(
+        scenario.tasks, model, q0, walk, kind, override, wname, file, scenario.granularity
+    )
     if scenario.push_test is not None:
         with at_key(file, "push_test.frame"):
             model.frame_id(scenario.push_test.frame)

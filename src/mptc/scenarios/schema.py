@@ -370,6 +370,11 @@ class Scenario(Strict):
         None, description="override every task's law; None keeps each task's 'law'"
     )
     weighting: Literal["pwow", "identity", "acceleration"] = "pwow"
+    granularity: Literal["tasks", "fully_coupled", "fully_decoupled"] = Field(
+        "tasks",
+        description="tasks: as written; fully_coupled: one task (FC-PTC); fully_decoupled: "
+        "every row its own task (FD-PTC, Sec. IV-C)",
+    )
     initial_state: InitialState = Field(default_factory=InitialState)
     simulator: SimulatorSpec = Field(default_factory=SimulatorSpec)
     tasks: list[TaskSpec] = Field(min_length=1)

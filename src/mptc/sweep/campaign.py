@@ -3,6 +3,7 @@
     name: robustness-stand
     scenario: talos-stand            # built-in name or path (relative to the campaign file)
     duration: 4.0                    # optional: overrides the scenario's [s]
+    set: ["walking.steps=6"]         # optional: --set edits of the base scenario, every variant
     trials: 50                       # per variant
     seed: 1
     hf_cutoff_hz: 20.0               # cut-off of the high-frequency torque power [Hz]
@@ -10,6 +11,7 @@
       - {name: mptc, controller: mptc}
       - {name: id, controller: id}
       - {name: mptc-soft-feet, controller: mptc, set: ["tasks.5.K=1000"]}
+      - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
     perturbations:                   # scenario key -> distribution
       simulator.plant.mass_scale: {uniform: [0.95, 1.2]}
       simulator.ground.timeconst: {choice: [0.005, 0.02, 0.04]}
@@ -115,6 +117,7 @@ class Campaign(_Strict):
     description: str = ""
     scenario: str
     duration: Finite | None = Field(default=None, gt=0)
+    set: list[str] = Field(default=[], description="--set edits of the base, every variant")
     trials: int = Field(ge=1, le=100_000)
     seed: int = Field(ge=0)
     hf_cutoff_hz: Finite = Field(default=20.0, gt=0)
@@ -177,8 +180,9 @@ class LoadedCampaign:
         return out
 
     def overrides(self, variant: Variant, values: dict[str, float]) -> list[str]:
-        """The ``--set`` edits of one trial: the variant's, the duration, the perturbations."""
-        out = list(variant.set)
+        """The ``--set`` edits of one trial: the campaign's, the variant's, the duration, the
+        perturbations (later edits of the same key win)."""
+        out = [*self.spec.set, *variant.set]
         if self.spec.duration is not None:
             out.append(f"duration={self.spec.duration!r}")
         out += [f"{k}={v!r}" for k, v in values.items() if not k.startswith("push.")]
@@ -256,8 +260,9 @@ def load_campaign(name_or_path: str) -> LoadedCampaign:
     for key in spec.perturbations:
         _check_key(lc, [f"{key}={spec.perturbations[key].draw(np.random.default_rng(0), 0)!r}"],
                    file, f"perturbations.{key}")  # fmt: skip
+    _check_key(lc, spec.set, file, "set")
     for i, v in enumerate(spec.variants):
-        _check_key(lc, v.set, file, f"variants[{i}].set")
+        _check_key(lc, [*spec.set, *v.set], file, f"variants[{i}].set")
     if spec.push is not None:
         _check_key(lc, lc.overrides(Variant(name="check"), lc.sample(0)), file, "push")
         model_frames = _frames(base.robot)
