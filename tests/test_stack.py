@@ -534,3 +534,28 @@ def test_fully_decoupled_with_tasks_sharing_joints_gives_finite_torque():
     assert len({e.task.name for e in fd.entries}) == 4 + model.nv
     tau = Controller(fd).compute(model.q_reference + 0.1, np.zeros(model.nv), 0.0).tau
     assert np.isfinite(tau).all()
+
+
+def test_fully_decoupled_evaluates_each_task_once_per_tick(robot, rng):
+    """The rows of one task share its evaluation: per tick each parent's write_rows runs once
+    (not once per row), and a new state or time is never served from the previous one."""
+    stack = build_stack(robot, "pwow", cart=False, tracking=True)
+    calls: dict[str, int] = {}
+    for e in stack.entries:
+        original = e.task.write_rows
+
+        def counted(model, t, out, _orig=original, _name=e.task.name):
+            calls[_name] = calls.get(_name, 0) + 1
+            _orig(model, t, out)
+
+        e.task.write_rows = counted  # type: ignore[method-assign]
+    fd = fully_decoupled(stack)
+    ctrl, ref = (
+        Controller(fd),
+        Controller(fully_decoupled(build_stack(robot, "pwow", cart=False, tracking=True))),
+    )
+    for i, (q, v) in enumerate(random_states(robot, rng, 3)):
+        calls.clear()
+        res = ctrl.compute(q, v, 0.1 * i)
+        assert calls and all(n == 1 for n in calls.values()), calls
+        np.testing.assert_allclose(res.tau, ref.compute(q, v, 0.1 * i).tau, rtol=1e-12, atol=1e-9)

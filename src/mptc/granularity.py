@@ -45,26 +45,44 @@ class MergedTask(Task):
         return [lab for t in self.tasks for lab in t.row_labels()]
 
 
-class RowTask(Task):
-    """One row of another task (FD-PTC); the parent is evaluated once per state and time."""
+class ParentRows:
+    """A task's rows, evaluated once per state and time and shared by its :class:`RowTask`
+    s (FD-PTC would otherwise evaluate a task once per row)."""
 
-    def __init__(self, parent: Task, row: int) -> None:
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self._key: tuple[object, float] | None = None
+        self._rows: tuple[np.ndarray, ...] = ()
+
+    def rows(self, model: RobotModel, t: float) -> tuple[np.ndarray, ...]:
+        """(x_err, xd_ref, xdd_ref, J, Jdot) of the task at the model's state and ``t``."""
+        key = self._key
+        if key is None or key[0] is not model.terms or key[1] != t:
+            buffers = RowBuffers()
+            self.task.write_rows(model, t, buffers)
+            self._rows = buffers.concatenated()
+            self._key = (model.terms, t)
+        return self._rows
+
+
+class RowTask(Task):
+    """One row of another task (FD-PTC); the parent is evaluated once per state and time
+    (through a :class:`ParentRows` shared by its rows)."""
+
+    def __init__(self, parent: Task, row: int, shared: ParentRows | None = None) -> None:
         self.parent, self.row = parent, row
+        if shared is not None and shared.task is not parent:
+            raise ConfigurationError(f"RowTask: shared rows belong to {shared.task.name!r}")
+        self.shared = shared or ParentRows(parent)
         label = parent.row_labels()[row]
         # joint rows are labelled by joint name: prefix the task so rows of tasks that share
         # joints (e.g. a joint subset and a posture task) stay distinct
         self.name = label if label.startswith(f"{parent.name}.") else f"{parent.name}.{label}"
         self.dim = 1
-        self._cache: tuple[object, float, tuple[np.ndarray, ...]] | None = None
 
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
-        c = self._cache
-        if c is None or c[0] is not model.terms or c[1] != t:
-            parent = RowBuffers()
-            self.parent.write_rows(model, t, parent)
-            c = self._cache = (model.terms, t, parent.concatenated())
         r = slice(self.row, self.row + 1)
-        x, xd_ref, xdd_ref, J, Jdot = c[2]
+        x, xd_ref, xdd_ref, J, Jdot = self.shared.rows(model, t)
         out.add(x[r], xd_ref[r], xdd_ref[r], J[r], Jdot[r])
 
     def set_reference(self, reference: object) -> None:
@@ -98,6 +116,7 @@ def fully_decoupled(stack: TaskStack) -> TaskStack:
             raise ConfigurationError(
                 f"task {e.task.name!r}: FD-PTC needs diagonal K and D (rows are decoupled)"
             )
+        shared = ParentRows(e.task)
         for i in range(e.task.dim):
             law: Law
             if isinstance(e.law, IDLaw):
@@ -110,7 +129,7 @@ def fully_decoupled(stack: TaskStack) -> TaskStack:
                 )
             else:
                 law = MPTCLaw(K[i, i], D[i, i])
-            out.add(RowTask(e.task, i), law, e.weight)
+            out.add(RowTask(e.task, i, shared), law, e.weight)
     return out
 
 
