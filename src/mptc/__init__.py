@@ -21,7 +21,23 @@ from mptc.tasks import CartesianTask, JointTask, PostureTask, RowBuffers, Task, 
 
 __version__ = "0.1.0"
 
+#: closed-loop runs need the simulator extras: imported on first use, not with ``import mptc``
+_RUN_API = ("run_scenario", "load_run", "RunResult", "RunRecord")
+
+
+def __getattr__(name: str) -> object:
+    if name in _RUN_API:
+        from mptc import run
+
+        return getattr(run, name)
+    raise AttributeError(f"module 'mptc' has no attribute {name!r}")
+
+
 __all__ = [
+    "run_scenario",
+    "load_run",
+    "RunResult",
+    "RunRecord",
     "errors",
     "references",
     "robots",

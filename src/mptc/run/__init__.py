@@ -10,9 +10,9 @@
 * :mod:`~mptc.run.api` -- :func:`run`: a scenario by name or file, with its twin runs.
 """
 
-from mptc.run.api import run
+from mptc.run.api import RunRecord, load_run, run, run_scenario
 from mptc.run.loop import FrameCallback, simulate
 from mptc.run.outputs import RunResult, read_run, write
 from mptc.run.recorders import Log
 
-__all__ = ["run", "simulate", "RunResult", "write", "read_run", "Log", "FrameCallback"]
+__all__ = ["run", "run_scenario", "load_run", "RunRecord", "simulate", "RunResult", "write", "read_run", "Log", "FrameCallback"]

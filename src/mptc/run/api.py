@@ -2,22 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
+
+import yaml
 
 import numpy as np
 
 from mptc.errors import ConfigurationError, RunInterrupted
 from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
-from mptc.run.outputs import Display, RunResult, check_out_dir, write
+from mptc.run.outputs import Display, RunResult, check_out_dir, read_run, write
 from mptc.run.push import push_sweep
 from mptc.run.recorders import Log
 from mptc.scenarios import loader
 
 
 def run(
-    name_or_path: str,
+    name_or_path: str | Path | Mapping[str, Any],
     controller: str | None = None,
     weighting: str | None = None,
     out_dir: str | Path | None = None,
@@ -27,7 +30,9 @@ def run(
     video: str | Path | None = None,
     view: bool = False,
 ) -> RunResult:
-    """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``.
+    """Run a scenario (built-in name, file, or a mapping with a scenario file's keys), with its
+    twin runs; write files if ``out_dir``. (:func:`run_scenario` is the same with
+    Python-friendly defaults.)
 
     ``controller`` ("mptc" | "id" | "pdplus") and ``weighting`` override the file;
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
@@ -120,4 +125,48 @@ def finish(
     return result
 
 
-__all__ = ["run", "finish"]
+def run_scenario(
+    scenario: str | Path | Mapping[str, Any],
+    overrides: Mapping[str, Any] | list[str] | None = None,
+    out: str | Path | None = None,
+    controller: str | None = None,
+    weighting: str | None = None,
+    progress: bool = False,
+    plots: bool = True,
+    video: str | Path | None = None,
+) -> RunResult:
+    """Run a scenario from Python and return its :class:`RunResult` (``metrics``, ``log``).
+
+    ``scenario``: a built-in name (``mptc list``), a YAML file path, or a dict with the keys
+    of a scenario file (docs/scenarios.md). ``overrides``: ``{"dotted.key": value}`` (e.g.
+    ``{"duration": 2.0, "simulator.plant.mass_scale": 1.1}``) or ``--set`` strings
+    ``["duration=2"]``. ``out``: a folder for metrics.json, log.npz and plots (``plots``),
+    None for nothing on disk. ``controller`` ("mptc" | "id" | "pdplus") and ``weighting``
+    override the scenario's; ``video``: an .mp4 path (MuJoCo renderer). Errors in the
+    scenario are :class:`~mptc.errors.ScenarioError` naming the key."""
+    if isinstance(overrides, Mapping):
+        edits = [
+            f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}"
+            for k, v in overrides.items()
+        ]
+    else:
+        edits = list(overrides or [])
+    return run(scenario, controller, weighting, out, progress, plots, edits, video)
+
+
+class RunRecord(NamedTuple):
+    """A finished run read back from its folder: ``metrics`` (metrics.json) and ``log``
+    (log.npz arrays; keys, shapes and units in docs/logs.md)."""
+
+    metrics: dict
+    log: dict[str, np.ndarray]
+
+
+def load_run(folder: str | Path) -> RunRecord:
+    """Read a run folder written by :func:`run_scenario` (``out=``) or ``mptc run --out``;
+    an incomplete, damaged or interrupted run is a ConfigurationError saying so."""
+    metrics, log = read_run(folder)
+    return RunRecord(metrics, log)
+
+
+__all__ = ["run", "run_scenario", "load_run", "RunRecord", "finish"]

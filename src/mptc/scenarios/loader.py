@@ -18,6 +18,8 @@ Everything is built fresh, so twin runs share no state.
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -279,26 +281,47 @@ def _validation_error(exc: ValidationError, file: str, raw: object) -> ScenarioE
     return ScenarioError(msg, file, key)
 
 
-def load(name_or_path: str, overrides: list[str] | None = None) -> tuple[S.Scenario, str]:
-    """Validate a scenario file; returns (scenario, file path as text).
+#: the "file" named in errors about a scenario given as a mapping (its relative paths are
+#: relative to the working directory)
+DICT_SOURCE = "<dict>"
+
+
+def load(
+    name_or_path: str | Path | Mapping[str, Any], overrides: list[str] | None = None
+) -> tuple[S.Scenario, str]:
+    """Validate a scenario: a built-in name, a file path, or a mapping with the keys of a
+    scenario file (errors then name the file :data:`DICT_SOURCE`); returns (scenario, file
+    path as text).
 
     ``overrides``: ``"dotted.key=value"`` strings applied before validation, the value read as
     YAML (e.g. ``"simulator.plant.mass_scale=1.1"``, ``"tasks.0.K=[100, 100, 100]"``).
     Every problem is a ScenarioError naming the file and the key (or the line of a file that
     is not UTF-8 or not YAML); messages echo at most :data:`MAX_ECHO` characters of input.
     """
-    path = scenario_path(name_or_path)
-    raw = parse_yaml(read_text(path), str(path))
+    raw: object
+    if not isinstance(name_or_path, (str, Path, Mapping)):
+        raise ScenarioError(
+            "a scenario is a built-in name, a file path or a mapping of a scenario file's keys, "
+            f"got {type(name_or_path).__name__}",
+            DICT_SOURCE,
+        )
+    if isinstance(name_or_path, Mapping):
+        file = DICT_SOURCE
+        raw = copy.deepcopy(dict(name_or_path))
+    else:
+        path = scenario_path(str(name_or_path))
+        file = str(path)
+        raw = parse_yaml(read_text(path), file)
     if not isinstance(raw, dict):
-        raise ScenarioError("a scenario file must be a mapping of keys to values", str(path))
+        raise ScenarioError("a scenario file must be a mapping of keys to values", file)
     for item in overrides or []:
-        _override(raw, item, str(path))
+        _override(raw, item, file)
     try:
-        return S.Scenario.model_validate(raw), str(path)
+        return S.Scenario.model_validate(raw), file
     except ValidationError as exc:
-        raise _validation_error(exc, str(path), raw) from None
+        raise _validation_error(exc, file, raw) from None
     except RecursionError:
-        raise ScenarioError("the file is nested too deeply", str(path)) from None
+        raise ScenarioError("the file is nested too deeply", file) from None
 
 
 def _override(raw: dict, item: str, file: str) -> None:
