@@ -15,4 +15,15 @@ from mptc.run.loop import FrameCallback, simulate
 from mptc.run.outputs import RunResult, read_run, write
 from mptc.run.recorders import Log
 
-__all__ = ["run", "run_scenario", "load_run", "RunRecord", "simulate", "RunResult", "write", "read_run", "Log", "FrameCallback"]
+__all__ = [
+    "run",
+    "run_scenario",
+    "load_run",
+    "RunRecord",
+    "simulate",
+    "RunResult",
+    "write",
+    "read_run",
+    "Log",
+    "FrameCallback",
+]

@@ -6,9 +6,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import yaml
-
 import numpy as np
+import yaml
 
 from mptc.errors import ConfigurationError, RunInterrupted
 from mptc.run.loop import simulate
