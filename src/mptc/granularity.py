@@ -44,6 +44,9 @@ class MergedTask(Task):
     def row_labels(self) -> list[str]:
         return [lab for t in self.tasks for lab in t.row_labels()]
 
+    def row_units(self) -> list[str]:
+        return [u for t in self.tasks for u in t.row_units()]
+
 
 class ParentRows:
     """A task's rows, evaluated once per state and time and shared by its :class:`RowTask`
@@ -84,6 +87,9 @@ class RowTask(Task):
         r = slice(self.row, self.row + 1)
         x, xd_ref, xdd_ref, J, Jdot = self.shared.rows(model, t)
         out.add(x[r], xd_ref[r], xdd_ref[r], J[r], Jdot[r])
+
+    def row_units(self) -> list[str]:
+        return [self.parent.row_units()[self.row]]
 
     def set_reference(self, reference: object) -> None:
         raise ConfigurationError(

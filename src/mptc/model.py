@@ -355,6 +355,16 @@ class RobotModel:
         """Per joint of ``names``: True for a continuous joint ((cos, sin) in q, nq 2, nv 1)."""
         return np.array([self.continuous[self.joint_v_index(n) - self.n_base] for n in names])
 
+    def joint_units(self, names: list[str]) -> list[str]:
+        """Per joint of ``names``: the unit of its coordinate, "m" for a prismatic joint, else
+        "rad" (revolute and continuous)."""
+        out = []
+        for n in names:
+            self.joint_v_index(n)
+            kind = self.model.joints[self.model.getJointId(n)].shortname()
+            out.append("m" if kind.startswith("JointModelP") and "Planar" not in kind else "rad")
+        return out
+
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """The actuated joints' coordinates (n_act, ``joint_names`` order) of configuration
         ``q``: angles [rad] of revolute joints, atan2(sin, cos) in (-pi, pi] of continuous

@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 
 from mptc.errors import ConfigurationError
-from mptc.run.recorders import Log
+from mptc.run.recorders import Log, stack_leaves
 from mptc.scenarios.schema import Scenario
+from mptc.tasks import CartesianTask
 
 
 @dataclass
@@ -126,6 +127,13 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
         "task_names": np.array([e.task.name for e in built.stack.entries]),
         "joint_names": np.array(built.model.joint_names),
         "psi": np.array([e.weight for e in built.stack.entries]),
+        "task_row_labels": np.array(
+            [lab for e in built.stack.entries for lab in e.task.row_labels()]
+        ),
+        "task_row_units": np.array([u for e in built.stack.entries for u in e.task.row_units()]),
+        "cartesian_task_names": np.array(
+            [t.name for t in stack_leaves(built.stack) if isinstance(t, CartesianTask)], dtype=str
+        ),
     }
     arrays: dict[str, Any] = {**result.log, **names, "run_id": np.array(run_id)}
     np.savez_compressed(out / "log.npz", **arrays)

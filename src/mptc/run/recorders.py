@@ -8,7 +8,9 @@ contract read by other tools (plots, ``mptc compare``, metrics):
 * :class:`StateRecorder` (every run): t, q, v, qdd, joint_pos (the actuated joints'
   coordinates [rad or m]: a continuous joint's angle, not its (cos, sin) entries of q), tau_cmd, the Lyapunov analysis
   (V, V_k, Vdot_des, Vdot_cmd_err, Vdot_cmd, Vdot, Vdot_real; eqs. 26-33), task_error,
+  task_error_rows / task_velocity_error_rows (every row of x_err / xd_err in its own unit),
   task_force_cmd_err (eq. 25), tick_us, regularization.
+* :class:`CartesianRecorder` (stacks with Cartesian tasks): cartesian_target, cartesian_pose.
 * :class:`JointRecorder` (simulators without contacts): tau_applied, joint_ref.
 * :class:`ContactRecorder` (contact simulators): com, com_ref, commanded / measured
   wrenches, CoPs, contact positions, activations, qp_ok, qp_recovered, base_height,
@@ -24,11 +26,12 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from mptc import lyapunov
 from mptc.model import RobotModel, centroidal
 from mptc.sim.base import ContactSimulator
-from mptc.tasks import CoMTask, JointTask
+from mptc.tasks import CartesianTask, CoMTask, JointTask
 
 Log = dict[str, np.ndarray]
 
@@ -64,7 +67,7 @@ class StateRecorder:
     """State, commanded joint torques and the Lyapunov analysis of every tick (eqs. 25-33);
     the actual Vdot comes from the simulated accelerations ``qdd``."""
 
-    def __init__(self, model: RobotModel, n_tasks: int) -> None:
+    def __init__(self, model: RobotModel, n_tasks: int, n_rows: int) -> None:
         self.model = model
         self.shapes: dict[str, tuple[int, ...]] = {
             "q": (model.nq,),
@@ -72,6 +75,8 @@ class StateRecorder:
             "qdd": (model.nv,),
             "V_k": (n_tasks,),
             "task_error": (n_tasks,),
+            "task_error_rows": (n_rows,),
+            "task_velocity_error_rows": (n_rows,),
             "tau_cmd": (model.n_act,),
             "joint_pos": (model.n_act,),
         }
@@ -99,6 +104,8 @@ class StateRecorder:
         vdot = lyapunov.actual_rate_stacked(st, qdd, v)
         # |x_err| per task (S sums each task's rows); max |f_k,des - T_k tau| (eq. 25)
         log["task_error"][row] = np.sqrt((st.x_err * st.x_err).dot(st.layout.S))
+        # every row in its own unit (task_row_units): x_err and xd_err of eq. (7)
+        log["task_error_rows"][row], log["task_velocity_error_rows"][row] = st.x_err, st.xd_err
         log["task_force_cmd_err"][row] = np.abs(st.f_passive - st.ts.T.dot(tau)).max()
         log["V_k"][row], log["V"][row] = ly.V_k, ly.V
         log["Vdot_des"][row], log["Vdot_cmd_err"][row] = ly.Vdot_des, ly.Vdot_cmd_err
@@ -112,9 +119,52 @@ class StateRecorder:
 
 
 def task_leaves(task: object) -> list:
-    """The task itself, or the tasks a merged (FC-PTC) task is made of."""
+    """The task itself, the tasks a merged (FC-PTC) task is made of, or the task a row
+    (FD-PTC) belongs to."""
+    parent = getattr(task, "parent", None)
+    if parent is not None:
+        return task_leaves(parent)
     sub = getattr(task, "tasks", None)
     return [task] if sub is None else [leaf for t in sub for leaf in task_leaves(t)]
+
+
+def stack_leaves(stack: Any) -> list:
+    """The distinct user tasks of a stack (:func:`task_leaves` of every entry, once each)."""
+    out: list = []
+    for e in stack.entries:
+        out += [leaf for leaf in task_leaves(e.task) if all(leaf is not o for o in out)]
+    return out
+
+
+class CartesianRecorder:
+    """Target and actual pose of every Cartesian task (foot tasks of a walk included): position
+    [m] and orientation as a unit quaternion (x, y, z, w), world frame."""
+
+    def __init__(self, model: RobotModel, stack: Any) -> None:
+        self.model = model
+        self.tasks = [t for t in stack_leaves(stack) if isinstance(t, CartesianTask)]
+        n = len(self.tasks)
+        # the pose of the logged q: the model may hold a later state (RK4 stages)
+        self._data = model.model.createData()
+        self.shapes: dict[str, tuple[int, ...]] = {
+            "cartesian_target": (n, 7),
+            "cartesian_pose": (n, 7),
+        }
+
+    def record(
+        self, log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, res: Any
+    ) -> None:
+        pin.framesForwardKinematics(self.model.model, self._data, q)
+        for k, task in enumerate(self.tasks):
+            target, pose = log["cartesian_target"][row, k], log["cartesian_pose"][row, k]
+            target[:3] = task.position(t)[0]
+            target[3:] = pin.Quaternion(task.orientation(t)[0]).coeffs()
+            pl = self._data.oMf[task.frame_id]
+            pose[:3] = pl.translation
+            pose[3:] = pin.Quaternion(pl.rotation).coeffs()
+
+    def overlay(self, log: Log, row: int) -> dict[str, float] | None:
+        return None
 
 
 class JointRecorder:
@@ -124,8 +174,7 @@ class JointRecorder:
 
     def __init__(self, model: RobotModel, stack: Any, sim: Any) -> None:
         self.model, self.sim = model, sim
-        leaves = [leaf for e in stack.entries for leaf in task_leaves(e.task)]
-        self.joint_tasks = [t for t in leaves if isinstance(t, JointTask)]
+        self.joint_tasks = [t for t in stack_leaves(stack) if isinstance(t, JointTask)]
         self.shapes: dict[str, tuple[int, ...]] = {
             "tau_applied": (model.nv,),
             "joint_ref": (model.n_act,),
@@ -254,7 +303,10 @@ def recorders_for(built: Any) -> list[Recorder]:
     simulator, joint torques and references otherwise (the log keys of each kind of run are
     a contract)."""
     model, sim = built.model, built.simulator
-    recs: list[Recorder] = [StateRecorder(model, len(built.stack.entries))]
+    stack = built.stack
+    recs: list[Recorder] = [StateRecorder(model, len(stack.entries), stack.dim)]
+    if any(isinstance(t, CartesianTask) for t in stack_leaves(stack)):
+        recs.append(CartesianRecorder(model, stack))
     if isinstance(sim, ContactSimulator):
         contacts = list(getattr(built.controller, "contacts", []))
         recs.append(ContactRecorder(model, built.stack, contacts, sim))
@@ -270,6 +322,7 @@ __all__ = [
     "Recorder",
     "StateRecorder",
     "JointRecorder",
+    "CartesianRecorder",
     "ContactRecorder",
     "WalkRecorder",
     "recorders_for",
@@ -277,4 +330,5 @@ __all__ = [
     "overlay",
     "joint_torques",
     "task_leaves",
+    "stack_leaves",
 ]

@@ -126,3 +126,8 @@ class Task(ABC):
     def row_labels(self) -> list[str]:
         """Names of the task coordinates, for logs and plots."""
         return [f"{self.name}[{i}]" for i in range(self.dim)]
+
+    def row_units(self) -> list[str]:
+        """Unit of each task coordinate (of x_err; xd_err is in it per second), for logs and
+        plots; "1" when a task does not say."""
+        return ["1"] * self.dim

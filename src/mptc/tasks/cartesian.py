@@ -186,6 +186,9 @@ class CartesianTask(Task):
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]
 
+    def row_units(self) -> list[str]:
+        return ["rad" if a.startswith("r") else "m" for a in self.axes]
+
 
 def _placement_at(model: RobotModel, frame_id: int, q: np.ndarray) -> pin.SE3:
     data = model.model.createData()

@@ -58,3 +58,6 @@ class CoMTask(Task):
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in self.axes]
+
+    def row_units(self) -> list[str]:
+        return ["m"] * self.dim

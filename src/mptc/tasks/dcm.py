@@ -71,3 +71,6 @@ class DCMTask(Task):
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in "xyz"]
+
+    def row_units(self) -> list[str]:
+        return ["m"] * 3

@@ -41,6 +41,7 @@ class JointTask(Task):
         self.joints = list(joints)
         self.q_idx, self.v_idx = model.joint_indices(self.joints)
         self.dim = len(self.joints)
+        self._units = model.joint_units(self.joints)
         # continuous joints among them: rows, and the q index of their (cos, sin) pairs
         self._cont = np.flatnonzero(model.joint_continuous(self.joints))
         self._cos = self.q_idx[self._cont]
@@ -73,6 +74,9 @@ class JointTask(Task):
 
     def row_labels(self) -> list[str]:
         return list(self.joints)
+
+    def row_units(self) -> list[str]:
+        return list(self._units)
 
 
 def PostureTask(

@@ -39,3 +39,7 @@ class AngularMomentumTask(Task):
 
     def row_labels(self) -> list[str]:
         return [f"{self.name}.{a}" for a in ("Lx", "Ly", "Lz")]
+
+    def row_units(self) -> list[str]:
+        # no task position (x_err = 0); the velocity error is the momentum's [kg m^2/s]
+        return ["kg m^2"] * 3
