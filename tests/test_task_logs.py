@@ -80,3 +80,16 @@ def _stack(model, task):
     stack = mptc.TaskStack(model)
     stack.add(task, mptc.MPTCLaw(K=10, D=1))
     return stack
+
+
+def test_row_owners_name_the_scenario_tasks_at_every_granularity():
+    """FD-PTC and FC-PTC stacks log which scenario task each row is (the campaign's per-task
+    columns and plots group rows by it)."""
+    base = mptc.run_scenario("fixed-base-conflicting", {"duration": 0.02}, plots=False)
+    want = list(base.log["task_row_owner"])
+    assert want == ["A"] * 3 + ["B"] * 3 + ["foot"] * 6
+    for g in ("fully_decoupled", "fully_coupled"):
+        res = mptc.run_scenario(
+            "fixed-base-conflicting", {"duration": 0.02, "granularity": g}, plots=False
+        )
+        assert list(res.log["task_row_owner"]) == want

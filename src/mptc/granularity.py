@@ -88,6 +88,9 @@ class RowTask(Task):
         x, xd_ref, xdd_ref, J, Jdot = self.shared.rows(model, t)
         out.add(x[r], xd_ref[r], xdd_ref[r], J[r], Jdot[r])
 
+    def row_labels(self) -> list[str]:
+        return [self.name]
+
     def row_units(self) -> list[str]:
         return [self.parent.row_units()[self.row]]
 

@@ -70,6 +70,14 @@ def check_log_size(built: Any) -> None:
         )
 
 
+def _row_owners(task: Any) -> list:
+    """Per row of ``task``, the user task it belongs to (:func:`task_leaves`)."""
+    leaves = task_leaves(task)
+    if len(leaves) == 1:
+        return leaves * task.dim
+    return [leaf for leaf in leaves for _ in range(leaf.dim)]
+
+
 def simulate(
     built: Any,
     progress: bool = True,
@@ -165,6 +173,10 @@ def simulate(
     for k in list(log):
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
+    # the user task each row belongs to (a merged or row task resolves to its own tasks)
+    log["task_row_owner"] = np.array(
+        [leaf.name for e in built.stack.entries for leaf in _row_owners(e.task)], dtype=str
+    )
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     log["interrupted"] = np.array(interrupted)
     if interrupted:

@@ -6,8 +6,9 @@ reproduces the row exactly), and what the campaign adds:
 
 * ``survived`` -- neither fell nor diverged; ``t_fail_s`` the time of the fall or
   divergence (NaN when it survived);
-* ``rms:<task>``, ``max:<task>`` -- the RMS and the maximum over time of each task's error
-  norm (the log's ``task_error``; units of the task: m, rad, ...);
+* ``rms:<task>``, ``max:<task>`` -- the RMS and the maximum over time of each scenario task's
+  error norm (its rows of the log's ``task_error_rows``, at any granularity; units of the
+  task: m, rad, ...);
 * ``torque_hf_ms_Nm2`` -- the high-frequency torque power: the mean square of the commanded
   joint torques above ``hf_cutoff_hz`` (Parseval on each joint's spectrum, summed over
   joints) [Nm^2], the vibration a passive controller should not excite.
@@ -69,13 +70,12 @@ def run_trial(lc: LoadedCampaign, variant: Variant, index: int) -> dict[str, Any
     t = log["t"]
     row["survived"] = not (fell or diverged)
     row["t_fail_s"] = float(t[-1]) if (fell or diverged) and len(t) else math.nan
-    err = log["task_error"]
-    names = [task.name for task in res.scenario.tasks]
-    if len(names) != err.shape[1]:  # pdplus: all tasks merged into one
-        names = ["pdplus"] if err.shape[1] == 1 else [f"task{k}" for k in range(err.shape[1])]
-    for k, name in enumerate(names):
-        row[f"rms:{name}"] = float(np.sqrt((err[:, k] ** 2).mean())) if len(err) else math.nan
-        row[f"max:{name}"] = float(err[:, k].max()) if len(err) else math.nan
+    # per scenario task, whatever the granularity (FC-PTC merges tasks, FD-PTC splits them)
+    owners, rows = log["task_row_owner"], log["task_error_rows"]
+    for name in dict.fromkeys(owners.tolist()):
+        err = np.sqrt((rows[:, owners == name] ** 2).sum(axis=1))
+        row[f"rms:{name}"] = float(np.sqrt((err**2).mean())) if len(err) else math.nan
+        row[f"max:{name}"] = float(err.max()) if len(err) else math.nan
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     row["torque_hf_ms_Nm2"] = high_frequency_power(log["tau_cmd"], dt, lc.spec.hf_cutoff_hz)
     return row
