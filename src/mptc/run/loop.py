@@ -3,7 +3,8 @@
 Per tick k (t = k dt), from the simulator's state (q, v):
 
     instantaneous events due   VelocityJump -> sim.reset(q, v + delta, t); ReferenceChange
-    res = controller.compute(q, v, t)                 timed: ``tick_us``
+    res = controller.compute(q~, v~, t)               timed: ``tick_us``; q~, v~: the sensed
+                                                      state (q, v unless simulator.sensor_noise)
     sim.step(tau_j)                                   windowed events act inside (sim.perturb)
     qdd = sim.acceleration()                          of the step, at (q, v)
     every ``log_every`` ticks: each recorder writes one row (:mod:`mptc.run.recorders`)
@@ -13,6 +14,10 @@ the simulator raises a SolverError / StateError or qdd is not finite (``diverged
 when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
 SIGINT) stops it too: the log then holds the ticks completed before it and
 ``log["interrupted"]`` is True (a row being written when it arrived is dropped).
+
+With sensor noise (:mod:`mptc.run.sensing`) the recorders get the true (q, v) and the model's
+kinematics are recomputed at it before a row is written; the controller's own quantities
+(task errors, V, commanded Lyapunov rates) are those of the sensed state it acted on.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from mptc.run.recorders import (
     recorders_for,
     task_leaves,
 )
+from mptc.run.sensing import SensorNoise
 from mptc.sim.base import StageController
 from mptc.sim.events import ReferenceChange, VelocityJump
 
@@ -97,8 +103,14 @@ def simulate(
         by_name.setdefault(e.task.name, e.task)
     floating, fall_height = model.floating_base, sc.fall_height
     tick_us = log["tick_us"]
+    spec = sc.simulator.sensor_noise
+    noise = None if spec is None else SensorNoise(model, spec)
+    if noise is not None and not noise.active:
+        noise = None  # all-zero noise: the plain path, bit-identical to no sensor_noise key
 
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        if noise is not None:
+            q, v = noise.sensed(q, v)
         return joint_torques(ctrl.compute(q, v, t), model)
 
     sim.perturb(sched.perturbations())
@@ -133,9 +145,13 @@ def simulate(
             logged = i % every == 0
             if not logged and i == n_steps:
                 break  # the last tick is not logged: nothing left to compute
+            qs, vs = q, v
+            if noise is not None:
+                noise.sample()
+                qs, vs = noise.sensed(q, v)
             t0 = time.perf_counter()
             try:
-                res = ctrl.compute(q, v, t)
+                res = ctrl.compute(qs, vs, t)
                 tick = (time.perf_counter() - t0) * 1e6
                 sim.step(joint_torques(res, model))
             except (SolverError, StateError):
@@ -146,6 +162,8 @@ def simulate(
                 diverged_at = t
                 break
             if logged:
+                if noise is not None:
+                    model.update(q, v)  # the logs and metrics describe the true state
                 for r in recorders:
                     r.record(log, row, t, q, v, qdd, res)
                 tick_us[row] = tick  # a StateRecorder key, measured here

@@ -6,10 +6,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.common import at_key
 from mptc.sim.pinocchio_sim import PinocchioSimulator
+from mptc.sim.plant_errors import LinkError, PlantErrors, joint_vector, link_inertia
 
 if TYPE_CHECKING:
     from mptc.sim.mujoco_sim import MujocoSimulator
@@ -20,10 +23,15 @@ def build_simulator(
 ) -> PinocchioSimulator | MujocoSimulator:
     """The simulator of key ``simulator``, step ``dt`` [s]. The plant differs from ``model``
     by ``plant``: masses and rotational inertias scaled (``mass_scale``, ``inertia_scale``),
-    joint friction (``viscous_friction`` [Nms/rad], ``coulomb_friction`` [Nm]); MuJoCo's
-    floor by ``ground``. A simulator that cannot be built is a ScenarioError at
+    joint friction (``viscous_friction`` [Nms/rad], ``coulomb_friction`` [Nm], scalar or per
+    joint), ``torque_delay`` [s], ``actuator_bandwidth`` [Hz], ``torque_offset`` [Nm] and
+    per-link inertia errors (``links``) through :func:`plant_errors`; MuJoCo's floor by
+    ``ground``. A simulator that cannot be built is a ScenarioError at
     ``simulator``."""
     p = spec.plant
+    errors = plant_errors(p, model, file)
+    viscous = p.viscous_friction if isinstance(p.viscous_friction, float) else 0.0
+    coulomb = p.coulomb_friction if isinstance(p.coulomb_friction, float) else 0.0
     with at_key(file, "simulator"):
         if spec.type == "mujoco":
             from mptc.sim.mujoco_sim import MujocoSimulator
@@ -43,12 +51,53 @@ def build_simulator(
                 ground_solref=(g.timeconst, g.dampratio),
                 mass_scale=p.mass_scale,
                 inertia_scale=p.inertia_scale,
-                joint_damping=p.viscous_friction,
-                joint_frictionloss=p.coulomb_friction,
+                joint_damping=viscous,
+                joint_frictionloss=coulomb,
+                plant_errors=errors,
                 **ground,
             )
         scaled = p.mass_scale != 1.0 or p.inertia_scale not in (None, 1.0)
         plant = model.scaled(p.mass_scale, p.inertia_scale) if scaled else model.copy()
         return PinocchioSimulator(
-            plant, spec.dt, spec.integrator, p.viscous_friction, p.coulomb_friction
+            plant, spec.dt, spec.integrator, viscous, coulomb, plant_errors=errors
         )
+
+
+def plant_errors(p: S.PlantSpec, model: RobotModel, file: str) -> PlantErrors | None:
+    """The :class:`PlantErrors` of ``simulator.plant`` (None when it has none beyond the
+    global scales and scalar frictions, so that such runs take the plain path). Per-joint
+    dicts name actuated joints (ScenarioError at the key listing the valid names otherwise);
+    link names are checked by the simulator."""
+    names = model.joint_names
+    vectors: dict[str, np.ndarray | None] = {}
+    for key in ("viscous_friction", "coulomb_friction", "torque_offset"):
+        value = getattr(p, key)
+        with at_key(file, f"simulator.plant.{key}"):
+            if isinstance(value, dict):
+                vectors[key] = joint_vector(value, names, f"simulator.plant.{key}")
+            elif key == "torque_offset" and value != 0.0:
+                vectors[key] = joint_vector(value, names, key)
+            else:
+                vectors[key] = None
+    links = {
+        name: LinkError(e.mass_scale, e.com_offset, e.inertia_scale) for name, e in p.links.items()
+    }
+    for name in links:
+        with at_key(file, f"simulator.plant.links.{name}"):
+            link_inertia(model.model, name)
+    links = {k: v for k, v in links.items() if not v.is_zero}
+    if (
+        p.torque_delay == 0.0
+        and p.actuator_bandwidth is None
+        and not links
+        and all(v is None for v in vectors.values())
+    ):
+        return None
+    return PlantErrors(
+        torque_delay=p.torque_delay,
+        actuator_bandwidth=p.actuator_bandwidth,
+        torque_offset=vectors["torque_offset"],
+        viscous_friction=vectors["viscous_friction"],
+        coulomb_friction=vectors["coulomb_friction"],
+        links=links,
+    )

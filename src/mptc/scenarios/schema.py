@@ -253,13 +253,51 @@ EventSpec = Annotated[
 ]
 
 
+NonNegative = Annotated[float, Field(ge=0)]
+#: a value for every actuated joint, or {joint name: value} (0 for the joints not named)
+PerJoint = NonNegative | dict[str, NonNegative]
+
+
+class LinkErrorSpec(Strict):
+    """Error of one link's own inertia (the plant only; see :mod:`mptc.sim.plant_errors`)."""
+
+    mass_scale: float = Field(1.0, gt=0)
+    com_offset: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="[m] xyz in the link frame"
+    )
+    inertia_scale: float = Field(1.0, gt=0, description="rotational inertia about the CoM")
+
+
 class PlantSpec(Strict):
     """Plant model error: the simulated robot differs from the controller's model."""
 
     mass_scale: float = Field(1.0, gt=0)
     inertia_scale: float | None = Field(None, gt=0, description="default: mass_scale")
-    viscous_friction: float = Field(0.0, ge=0, description="[Nms/rad]")
-    coulomb_friction: float = Field(0.0, ge=0, description="[Nm]")
+    viscous_friction: PerJoint = Field(0.0, description="[Nms/rad]")
+    coulomb_friction: PerJoint = Field(0.0, description="[Nm]")
+    torque_delay: float = Field(0.0, ge=0, le=1.0, description="[s] command -> applied torque")
+    actuator_bandwidth: float | None = Field(
+        None, gt=0, description="[Hz] first-order lag of the applied torque; None: none"
+    )
+    torque_offset: float | dict[str, float] = Field(
+        0.0, description="[Nm] added to the applied torque, every joint or per joint"
+    )
+    links: dict[str, LinkErrorSpec] = Field(
+        default_factory=dict, description="link name -> error of its own inertia"
+    )
+
+
+class SensorNoiseSpec(Strict):
+    """Gaussian noise on the state the controller sees (standard deviations; the simulator
+    integrates the true state, the logs and metrics use it)."""
+
+    q: float = Field(0.0, ge=0, description="[rad] or [m] per joint coordinate")
+    v: float = Field(0.0, ge=0, description="[rad/s] or [m/s] per joint velocity")
+    base_position: float = Field(0.0, ge=0, description="[m] per axis")
+    base_orientation: float = Field(0.0, ge=0, description="[rad] per axis (rotation vector)")
+    base_velocity: float = Field(0.0, ge=0, description="[m/s] per axis, linear")
+    base_angular_velocity: float = Field(0.0, ge=0, description="[rad/s] per axis")
+    seed: int = Field(0, ge=0)
 
 
 class GroundSpec(Strict):
@@ -281,6 +319,7 @@ class SimulatorSpec(Strict):
     substeps: int = Field(1, ge=1, le=10000, description="MuJoCo steps per control period")
     plant: PlantSpec = Field(default_factory=PlantSpec)
     ground: GroundSpec = Field(default_factory=GroundSpec)
+    sensor_noise: SensorNoiseSpec | None = None
 
 
 class InitialState(Strict):

@@ -20,6 +20,14 @@ Perturbations: the windowed events of :mod:`mptc.sim.events` through :meth:`pert
 at a body-fixed point, through ``xfrc_applied``) until cleared. Torque offsets are generalized
 forces (``qfrc_applied``), not clamped by the motor limits.
 
+Plant errors (``plant_errors``, :class:`~mptc.sim.plant_errors.PlantErrors`), the same as in
+the Pinocchio simulator: per-link mass / CoM / inertia on ``body_mass`` / ``body_ipos`` /
+``body_inertia``, per-joint friction added to ``dof_damping`` / ``dof_frictionloss`` (of a copy
+of a prebuilt model), a torque delay (per control period) and actuator lag (per MuJoCo substep)
+of :mod:`mptc.sim.actuators` before MuJoCo's clamp, and a constant torque offset with the other
+offsets. The actuator memory is kept by a :meth:`reset` at the current time (a velocity jump
+during a run) and cleared by any other reset.
+
 Implements :class:`mptc.sim.base.Simulator` and :class:`mptc.sim.base.ContactSimulator`.
 (~450 lines: one class whose perturbation and contact-wrench code is written for speed in the
 closed loop, plain Python floats instead of small numpy arrays; splitting it would scatter
@@ -28,6 +36,7 @@ one simulator's state over several modules.)
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterable
 
@@ -36,6 +45,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.model import RobotModel
+from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock
 from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
@@ -48,6 +58,7 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
+from mptc.sim.plant_errors import PlantErrors, apply_link_errors_mj
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -73,6 +84,7 @@ class MujocoSimulator:
         *,
         model: mujoco.MjModel | None = None,
         info: MjBuildInfo | None = None,
+        plant_errors: PlantErrors | None = None,
         **build_options,
     ) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -103,11 +115,31 @@ class MujocoSimulator:
                     f"MujocoSimulator: model timestep {model.opt.timestep} s != "
                     f"dt / n_substeps = {timestep} s"
                 )
+        errors = PlantErrors() if plant_errors is None else plant_errors
+        self.imap = index_map(model, robot)
+        self.n_act = robot.n_act
+        if (
+            errors.links
+            or errors.viscous_friction is not None
+            or (errors.coulomb_friction is not None)
+        ):
+            model = copy.deepcopy(model)  # a prebuilt model stays as it was
+            self._apply_plant_errors(model, errors)
         self.model: mujoco.MjModel = model
         self.info: MjBuildInfo = info
         self.data = mujoco.MjData(model)
-        self.imap = index_map(model, robot)
-        self.n_act = robot.n_act
+        if errors.links:
+            mujoco.mj_setConst(model, self.data)  # subtree masses etc. of the changed bodies
+        self.actuators = Actuators(
+            self.dt, self.n_substeps, errors.torque_delay, errors.actuator_bandwidth
+        )
+        self._plant_offset: np.ndarray | None = None
+        if errors.torque_offset is not None and np.any(errors.torque_offset):
+            check_finite_vector(
+                "torque_offset", errors.torque_offset, self.n_act, "MujocoSimulator"
+            )
+            self._plant_offset = np.asarray(errors.torque_offset, float)
+        self._ctrl0: np.ndarray | None = None  # ctrl of the first substep (lagged actuators)
         self._act = np.asarray(info.actuator_ids, dtype=int)
         self._act_is_range = bool(np.array_equal(self._act, np.arange(model.nu)))
         self._floor = info.floor_geom
@@ -139,6 +171,17 @@ class MujocoSimulator:
         self._acc_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.reset(robot.q_reference, np.zeros(robot.nv))
 
+    def _apply_plant_errors(self, model: mujoco.MjModel, errors: PlantErrors) -> None:
+        """Per-joint friction (added to the built model's) and link errors, in place."""
+        dofs = self.imap.dof_adr
+        if errors.viscous_friction is not None:
+            model.dof_damping[dofs] += np.asarray(errors.viscous_friction, float)
+        if errors.coulomb_friction is not None:
+            model.dof_frictionloss[dofs] += np.asarray(errors.coulomb_friction, float)
+        if errors.links:
+            names = [mj_body_name(model, b) for b in range(1, model.nbody)]
+            apply_link_errors_mj(model, errors.links, names)
+
     # ------------------------------------------------------------------ state
     @property
     def time(self) -> float:
@@ -151,6 +194,8 @@ class MujocoSimulator:
 
         User wrenches and torque offsets persist (clear them explicitly)."""
         q, v = self.robot.check_state(q, v)
+        if t != self.time:
+            self.actuators.clear()
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:] = pin_to_mj_state(self.imap, q, v, m.qpos0)
@@ -297,12 +342,20 @@ class MujocoSimulator:
             # MuJoCo clamps them to the motor limits)
             check_finite_vector("tau_act", tau, self.n_act, "MujocoSimulator.step")
         m, d, imap = self.model, self.data, self.imap
+        acts = self.actuators
+        lagged = acts.alpha is not None
+        if not acts.ideal:
+            acts.period(tau)
+            tau = acts.substep()
         if self._act_is_range:
             d.ctrl[:] = tau
         else:
             d.ctrl[self._act] = tau
+        self._ctrl0 = d.ctrl.copy() if lagged and self.n_substeps > 1 else None
         t = self._clock.time
         offset = self._tau_offset
+        if self._plant_offset is not None:
+            offset = offset + self._plant_offset
         if self._offsets:
             windowed = [e.tau for e in self._offsets if active(e, t)]
             if windowed:
@@ -324,6 +377,8 @@ class MujocoSimulator:
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
         for j in range(1, self.n_substeps):
+            if lagged:
+                d.ctrl[self._act] = acts.substep()
             if self._xfrc_dirty:
                 self._set_wrenches(t + j * (self.dt / self.n_substeps))
             mujoco.mj_step(m, d)
@@ -355,7 +410,7 @@ class MujocoSimulator:
             s.xfrc_applied[:] = 0.0
         else:
             qpos, qvel, _ = self._acc_state
-            s.ctrl[:] = d.ctrl
+            s.ctrl[:] = d.ctrl if self._ctrl0 is None else self._ctrl0
             s.qfrc_applied[:] = d.qfrc_applied
             s.xfrc_applied[:] = 0.0 if self._xfrc0 is None else self._xfrc0
         s.qpos[:], s.qvel[:] = qpos, qvel

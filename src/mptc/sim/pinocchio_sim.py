@@ -18,6 +18,15 @@ Integrators (step ``dt`` [s]):
   hold).
 * ``"semi_implicit_euler"`` -- v += dt qdd, q = integrate(q, dt v): a sampled controller with
   zero-order hold at 1/dt, like a real control loop (``controller`` is not used).
+
+Plant errors (``plant_errors``, :class:`~mptc.sim.plant_errors.PlantErrors`): link inertia
+errors on the plant's own model copy; a torque delay and actuator lag
+(:mod:`mptc.sim.actuators`, one lag substep per step: h = dt) between the command and the
+clipped torque, which is then held over the step (``controller`` is not re-evaluated at the RK
+stages: a delayed actuator cannot act on a command not yet sent); constant torque offsets
+(n_act) added after the clip, and per-joint friction (``viscous_friction`` /
+``coulomb_friction`` as n_act vectors). The actuator memory is kept by a :meth:`reset` at the
+current time (a velocity jump during a run) and cleared by any other reset.
 """
 
 from __future__ import annotations
@@ -29,8 +38,10 @@ import pinocchio as pin
 
 from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
+from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock, TorqueFn
 from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.sim.plant_errors import PlantErrors, with_link_errors
 from mptc.solvers.limits import NO_LIMIT, effort_bounds
 
 INTEGRATORS = ("rk4", "semi_implicit_euler")
@@ -48,10 +59,11 @@ class PinocchioSimulator:
         plant: RobotModel,
         dt: float = 1e-3,
         integrator: str = "rk4",
-        viscous_friction: float = 0.0,
-        coulomb_friction: float = 0.0,
+        viscous_friction: float | np.ndarray = 0.0,
+        coulomb_friction: float | np.ndarray = 0.0,
         controller: TorqueFn | None = None,
         saturate: bool = True,
+        plant_errors: PlantErrors | None = None,
     ) -> None:
         if plant.floating_base:
             raise ConfigurationError(
@@ -62,11 +74,21 @@ class PinocchioSimulator:
             raise ConfigurationError(f"unknown integrator {integrator!r}; use one of {INTEGRATORS}")
         if not dt > 0:
             raise ConfigurationError(f"simulator dt must be > 0 s, got {dt}")
-        self.plant = plant
+        errors = PlantErrors() if plant_errors is None else plant_errors
+        self.plant = with_link_errors(plant, errors.links) if errors.links else plant
         self.dt = float(dt)
         self.integrator = integrator
-        self.viscous = float(viscous_friction)
-        self.coulomb = float(coulomb_friction)
+        self.viscous = self._friction(viscous_friction, "viscous_friction")
+        self.coulomb = self._friction(coulomb_friction, "coulomb_friction")
+        for name in ("viscous_friction", "coulomb_friction"):  # per joint, on top
+            extra = getattr(errors, name)
+            if extra is not None:
+                attr = "viscous" if name.startswith("v") else "coulomb"
+                setattr(self, attr, getattr(self, attr) + self._generalized_vector(extra, name))
+        self.actuators = Actuators(self.dt, 1, errors.torque_delay, errors.actuator_bandwidth)
+        self._offset: np.ndarray | None = None  # constant torque offset (nv) or None
+        if errors.torque_offset is not None and np.any(errors.torque_offset):
+            self._offset = self._generalized_vector(errors.torque_offset, "torque_offset")
         self.controller = controller
         self.tau_max = effort_bounds(plant) if saturate else np.full(plant.n_act, NO_LIMIT)
         # windowed perturbations: (event, generalized force of a TorqueOffset (nv) or None)
@@ -85,6 +107,8 @@ class PinocchioSimulator:
         """Set the state (q: nq, v: nv) at time ``t`` [s]; acceleration() is then the one at
         zero control."""
         q, v = self.plant.check_state(q, v)
+        if t != self.time:
+            self.actuators.clear()
         self._q, self._v = q.copy(), v.copy()
         self._clock.reset(t)
         self._tau = self.disturbance(self._q, self._v, self.time)
@@ -121,7 +145,13 @@ class PinocchioSimulator:
         start (and over the whole step without ``controller``, or with semi-implicit Euler)."""
         dt, m = self.dt, self.plant.model
         q, v, t = self._q, self._v, self.time
-        tau0 = self._generalized(tau_act)
+        if self.actuators.ideal:
+            tau0 = self._generalized(tau_act)
+            ctrl = self.controller
+        else:  # the delayed, lagged command, held over the step
+            self.actuators.period(self._generalized(tau_act, clip=False))
+            tau0 = self._generalized(self.actuators.substep())
+            ctrl = None
         self._tau = tau0 + self.disturbance(q, v, t)
         a0 = self._qdd = self._aba(q, v, self._tau)
         if self.integrator == "semi_implicit_euler":
@@ -129,7 +159,6 @@ class PinocchioSimulator:
             self._q, self._v = pin.integrate(m, q, dt * v1), v1
             self._clock.tick()
             return
-        ctrl = self.controller
 
         def f(qq: np.ndarray, vv: np.ndarray, tt: float) -> tuple[np.ndarray, np.ndarray]:
             tau = tau0 if ctrl is None else self._generalized(ctrl(qq, vv, tt))
@@ -152,6 +181,8 @@ class PinocchioSimulator:
         """tau_int + joint friction + J^T w_ext at (q, v, t) (generalized forces, nv)."""
         m, d = self.plant.model, self.plant.data
         tau = -self.viscous * v - self.coulomb * np.tanh(v / 0.01)
+        if self._offset is not None:
+            tau = tau + self._offset
         for e, offset in self._perturbations:
             if not active(e, t):
                 continue
@@ -165,15 +196,34 @@ class PinocchioSimulator:
                 tau = tau + J.T @ e.wrench
         return tau
 
-    def _generalized(self, tau_act: np.ndarray) -> np.ndarray:
-        """Actuated joint torques (n_act) as generalized forces (nv; no base rows here)."""
+    def _generalized(self, tau_act: np.ndarray, clip: bool = True) -> np.ndarray:
+        """Actuated joint torques (n_act) as generalized forces (nv; no base rows here),
+        clipped to the effort limits unless ``clip`` is False."""
         tau = np.asarray(tau_act, dtype=float)
         if tau.shape != (self.plant.n_act,):
             raise StateError(
                 f"PinocchioSimulator.step: tau_act must have n_act = {self.plant.n_act} entries, "
                 f"got shape {tau.shape}"
             )
-        return np.clip(tau, -self.tau_max, self.tau_max)
+        return np.clip(tau, -self.tau_max, self.tau_max) if clip else tau
+
+    def _generalized_vector(self, values: np.ndarray, what: str) -> np.ndarray:
+        """An n_act vector of a plant error as generalized forces (nv, zero base rows)."""
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (self.plant.n_act,) or not np.isfinite(arr).all():
+            raise ConfigurationError(
+                f"PinocchioSimulator: {what} must be {self.plant.n_act} finite numbers "
+                f"(robot.joint_names order), got shape {arr.shape}"
+            )
+        out = np.zeros(self.plant.nv)
+        out[self.plant.n_base :] = arr
+        return out
+
+    def _friction(self, value: float | np.ndarray, what: str) -> float | np.ndarray:
+        """A friction coefficient: a scalar for every joint, or per joint (n_act -> nv)."""
+        if np.ndim(value) == 0:
+            return float(value)  # type: ignore[arg-type]
+        return self._generalized_vector(np.asarray(value), what)
 
     def _aba(self, q: np.ndarray, v: np.ndarray, tau_total: np.ndarray) -> np.ndarray:
         return pin.aba(self.plant.model, self.plant.data, q, v, tau_total).copy()
