@@ -262,3 +262,64 @@ def test_sweep_perturbs_delay_and_a_per_joint_friction(tmp_path):
     j = sim.imap.dof_adr[sim.robot.joint_names.index("leg_left_4_joint")]
     assert sim.model.dof_frictionloss[j] == pytest.approx(c)
     assert sim.actuators.delay == values["simulator.plant.torque_delay"]
+
+
+def test_logged_tau_applied_is_the_delayed_command():
+    """The loop logs what acted: tau_applied(k) = cmd(k - 3) with a 3-period delay (0.5 ms
+    periods), clipped at the effort limits; qdd (the Lyapunov analysis' actual rate) is that
+    torque's acceleration."""
+    sc, f = loader.load(
+        "fixed-base-conflicting", ["duration=0.02", "simulator.plant.torque_delay=0.0015"]
+    )
+    built = loader.build(sc, f)
+    log = simulate(built, progress=False)
+    cmd, app = log["tau_cmd"], log["tau_applied"]
+    lim = built.model.effort_limit
+    shifted = np.vstack([cmd[:1], cmd[:1], cmd[:1], cmd[:-3]])
+    np.testing.assert_allclose(app, np.clip(shifted, -lim, lim), atol=1e-12)
+    plant = built.simulator.plant
+    for k in (0, 10, 30):
+        qdd = pin.aba(plant.model, plant.model.createData(), log["q"][k], log["v"][k], app[k])
+        np.testing.assert_allclose(log["qdd"][k], qdd, atol=1e-9)
+
+
+def test_random_pushes_are_seeded_poisson_horizontal_pushes():
+    from mptc.scenarios.build_events import random_pushes
+
+    spec = S.RandomPushes(frame="base_link", rate=2.0, force=(50.0, 150.0), duration=0.1, seed=5)
+    pushes = random_pushes(spec, duration=2000.0)
+    again = random_pushes(spec, duration=2000.0)
+    assert [p.start for p in pushes] == [p.start for p in again]
+    assert len(pushes) == pytest.approx(4000, rel=0.05)  # rate x time
+    w = np.array([p.wrench for p in pushes])
+    f = np.linalg.norm(w[:, :2], axis=1)
+    assert f.min() >= 50.0 and f.max() <= 150.0 and not w[:, 2:].any()
+    gaps = np.diff([p.start for p in pushes])
+    assert gaps.mean() == pytest.approx(0.5, rel=0.05) and gaps.std() == pytest.approx(0.5, rel=0.1)
+    assert all(p.end - p.start == pytest.approx(0.1) for p in pushes)
+
+
+def test_random_pushes_key_builds_external_wrenches_and_checks_the_frame():
+    edit = "random_pushes={frame: base_link, rate: 2.0, force: [10, 20], start: 1.0, seed: 1}"
+    built = loader.build(*loader.load("talos-stand", [edit, "duration=5.0"]))
+    pushes = [e for e in built.schedule.perturbations() if e.name.startswith("random_push_")]
+    assert pushes and all(1.0 <= p.start < 5.0 for p in pushes)
+    with pytest.raises(ScenarioError, match="random_pushes.frame"):
+        loader.build(*loader.load("talos-stand", [edit.replace("base_link", "nope")]))
+    with pytest.raises(ScenarioError, match="random_pushes"):
+        loader.load("talos-stand", ["random_pushes={frame: base_link, rate: 1, force: [5, 1]}"])
+
+
+def test_ground_keys_reach_the_mujoco_floor_and_need_mujoco():
+    edits = ["simulator.ground={stiffness: 20000, damping: 400, friction: 0.6}"]
+    sim = loader.build(*loader.load("talos-stand", edits)).simulator
+    floor = sim.info.floor_geom
+    np.testing.assert_allclose(sim.model.geom_solref[floor], [-20000.0, -400.0])
+    assert sim.model.geom_friction[floor][0] == pytest.approx(0.6)
+    soft = loader.build(*loader.load("talos-stand", ["simulator.ground.timeconst=0.03"]))
+    np.testing.assert_allclose(soft.simulator.model.geom_solref[floor], [0.03, 1.0])
+    for bad in ("simulator.ground.stiffness=-1", "simulator.ground.friction=0"):
+        with pytest.raises(ScenarioError, match="simulator.ground"):
+            loader.load("talos-stand", [bad])
+    with pytest.raises(ScenarioError, match="simulator.ground.*no floor"):
+        loader.load("fixed-base-conflicting", ["simulator.ground.friction=0.5"])

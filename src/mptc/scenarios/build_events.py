@@ -36,8 +36,30 @@ def build_events(
             continue
         with at_key(file, f"events[{i}] ({ev.name})"):
             events.append(build_event(ev, model, scenario, q0, file, f"events[{i}]"))
+    if scenario.random_pushes is not None:
+        with at_key(file, "random_pushes.frame"):
+            model.frame_id(scenario.random_pushes.frame)
+        assert scenario.duration is not None  # set by the loader before the events
+        events += random_pushes(scenario.random_pushes, scenario.duration)
     check_decoupling(scenario, file)
     return EventSchedule(events)
+
+
+def random_pushes(spec: S.RandomPushes, duration: float) -> list[Event]:
+    """The pushes of key ``random_pushes``: Poisson arrival times (exponential gaps of mean
+    1 / rate) in [start, end), magnitude uniform in ``force``, direction uniform in the
+    horizontal plane; numpy's generator seeded by ``seed`` (the same pushes every run)."""
+    rng = np.random.default_rng(spec.seed)
+    end = duration if spec.end is None else min(spec.end, duration)
+    out: list[Event] = []
+    t = spec.start + rng.exponential(1.0 / spec.rate)
+    while t < end:
+        f, a = rng.uniform(*spec.force), rng.uniform(0.0, 2.0 * np.pi)
+        wrench = np.array([f * np.cos(a), f * np.sin(a), 0.0, 0.0, 0.0, 0.0])
+        name = f"random_push_{len(out)}"
+        out.append(ExternalWrench(name, float(t), float(t + spec.duration), spec.frame, wrench))
+        t += rng.exponential(1.0 / spec.rate)
+    return out
 
 
 def check_decoupling(scenario: S.Scenario, file: str) -> None:

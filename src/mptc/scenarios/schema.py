@@ -321,6 +321,16 @@ class SimulatorSpec(Strict):
     ground: GroundSpec = Field(default_factory=GroundSpec)
     sensor_noise: SensorNoiseSpec | None = None
 
+    @model_validator(mode="after")
+    def _ground_needs_mujoco(self) -> SimulatorSpec:
+        if self.type == "pinocchio" and self.ground != GroundSpec():
+            raise SpecError(
+                "ground",
+                "the Pinocchio simulator has no floor, so simulator.ground would have no "
+                "effect; use simulator.type: mujoco or remove simulator.ground",
+            )
+        return self
+
 
 class InitialState(Strict):
     q: Vector | Literal["reference"] = "reference"
@@ -379,6 +389,28 @@ class PushTest(Strict):
         return value
 
 
+class RandomPushes(Strict):
+    """Seeded random pushes: a Poisson process of ``rate`` pushes per second over
+    [``start``, ``end``) [s]; each a horizontal force on ``frame`` (world axes, at its origin)
+    of a magnitude uniform in ``force`` [N] and a direction uniform in the plane, for
+    ``duration`` [s]. Built into ``external_wrench`` events ``random_push_<i>``."""
+
+    frame: str
+    rate: float = Field(gt=0, le=1000, description="[1/s] mean pushes per second")
+    force: tuple[float, float] = Field(description="[N] magnitude range [min, max]")
+    duration: float = Field(0.1, gt=0, description="[s] of each push")
+    start: float = Field(0.0, ge=0, description="[s] first possible push")
+    end: float | None = Field(None, gt=0, description="[s] default: the end of the run")
+    seed: int = Field(0, ge=0)
+
+    @field_validator("force")
+    @classmethod
+    def _force(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not 0 <= value[0] <= value[1]:
+            raise ValueError(f"force must be [min, max] [N] with 0 <= min <= max, got {value}")
+        return value
+
+
 class WalkingSpec(Strict):
     """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height.
     The keys are the keywords of :meth:`mptc.walking.walk.Walk.from_robot`."""
@@ -413,6 +445,7 @@ class Scenario(Strict):
     simulator: SimulatorSpec = Field(default_factory=SimulatorSpec)
     tasks: list[TaskSpec] = Field(min_length=1)
     events: list[EventSpec] = []
+    random_pushes: RandomPushes | None = None
     decoupling_checks: list[DecouplingCheck] = []
     contacts: list[ContactSpec] = []
     solver: SolverSpec = Field(default_factory=SolverSpec)
