@@ -39,12 +39,6 @@ def applied(sim, n_act: int) -> np.ndarray:
     return sim.applied_torque()[-n_act:]
 
 
-def joint_rows(sim, robot) -> np.ndarray:
-    """The applied torque minus what the plant adds by itself at zero command (MuJoCo's
-    applied torque is exact; Pinocchio's has no passive forces here)."""
-    return applied(sim, robot.n_act)
-
-
 SIMS = ["pinocchio", "mujoco"]
 
 
@@ -123,25 +117,25 @@ def test_per_joint_coulomb_friction_acts_on_its_joint_only(kind, leg):
     np.testing.assert_allclose(dtau, expected, atol=0.05)
 
 
+def _moving_mass(kind: str, sim) -> float:
+    if kind == "pinocchio":
+        model = sim.plant.model
+        return sum(model.inertias[i].mass for i in range(1, model.njoints))
+    return float(sim.model.body_mass[sim.model.body_weldid != 0].sum())
+
+
 @pytest.mark.parametrize("kind", SIMS)
 def test_link_mass_changes_the_plant_only(kind, leg):
+    """Plant mass + (scale - 1) m_link; the controller's model keeps the nominal mass."""
     link = "leg_left_4_link"
     _, _, own = link_inertia(leg.model, link)
-    err = LinkError(mass_scale=1.5, com_offset=(0.02, -0.01, 0.03), inertia_scale=2.0)
-    nominal = sum(leg.model.inertias[i].mass for i in range(1, leg.model.njoints))
-    sim = make_sim(kind, leg, PlantErrors(links={link: err}))
-    if kind == "pinocchio":
-        plant_mass = sum(sim.plant.model.inertias[i].mass for i in range(1, leg.model.njoints))
-    else:
-        plant_mass = float(sim.model.body_mass[sim.model.body_weldid != 0].sum())
-        nominal = float(make_sim(kind, leg, PlantErrors()).model.body_mass[
-            sim.model.body_weldid != 0].sum())  # fmt: skip
     assert own.mass > 0.5
-    assert plant_mass - nominal == pytest.approx(0.5 * own.mass, rel=1e-9)
-    after = sum(leg.model.inertias[i].mass for i in range(1, leg.model.njoints))
-    assert after == sum(
-        load("talos_left_leg").model.inertias[i].mass for i in range(1, leg.model.njoints)
-    )  # the controller's model: nominal
+    err = LinkError(mass_scale=1.5, com_offset=(0.02, -0.01, 0.03), inertia_scale=2.0)
+    controller_mass = leg.mass
+    nominal = _moving_mass(kind, make_sim(kind, leg, PlantErrors()))
+    changed = _moving_mass(kind, make_sim(kind, leg, PlantErrors(links={link: err})))
+    assert changed - nominal == pytest.approx(0.5 * own.mass, rel=1e-9)
+    assert leg.mass == controller_mass
 
 
 def test_link_errors_agree_between_the_simulators(leg):
@@ -323,3 +317,41 @@ def test_ground_keys_reach_the_mujoco_floor_and_need_mujoco():
             loader.load("talos-stand", [bad])
     with pytest.raises(ScenarioError, match="simulator.ground.*no floor"):
         loader.load("fixed-base-conflicting", ["simulator.ground.friction=0.5"])
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        "simulator.plant.coulomb_friction.leg_left_9_joint",
+        "simulator.plant.links.no_such_link.mass_scale",
+    ],
+)
+def test_campaign_naming_an_unknown_joint_or_link_fails_before_any_trial(tmp_path, key):
+    from mptc.sweep.campaign import load_campaign
+
+    camp = tmp_path / "c.yaml"
+    camp.write_text(
+        f"name: plant\nscenario: {loader.scenario_path('talos-walk-experiment')}\n"
+        f"trials: 2\nseed: 3\nperturbations:\n  {key}: {{uniform: [1.0, 2.0]}}\n"
+    )
+    with pytest.raises(ScenarioError) as exc:
+        load_campaign(str(camp))
+    assert exc.value.key == f"perturbations.{key}" and str(camp) in str(exc.value)
+
+
+def test_base_noise_on_a_fixed_base_robot_is_an_error():
+    with pytest.raises(ScenarioError, match="sensor_noise.base_velocity"):
+        loader.build(*loader.load("fixed-base-conflicting",
+                                  ["simulator.sensor_noise={base_velocity: 0.1}"]))  # fmt: skip
+
+
+def test_noisy_walk_keeps_walking_and_logs_the_true_state():
+    """Talos stands under q/v and base noise; its CoM log is the true one (smooth), not the
+    sensed one (which jumps by the noise every tick)."""
+    noise = ("simulator.sensor_noise={q: 0.0005, v: 0.005, base_position: 0.001, "
+             "base_orientation: 0.001, base_velocity: 0.005, base_angular_velocity: 0.005}")  # fmt: skip
+    log = simulate(loader.build(*loader.load("talos-stand", ["duration=0.3", noise])),
+                   progress=False)  # fmt: skip
+    com = log["com"]
+    assert np.abs(np.diff(com, axis=0)).max() < 2e-4  # 1 mm base noise would jump more
+    assert (log["base_height"] > 0.9).all()

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mptc.errors import ScenarioError
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.common import at_key
@@ -30,6 +31,7 @@ def build_simulator(
     ``simulator``."""
     p = spec.plant
     errors = plant_errors(p, model, file)
+    check_sensor_noise(spec.sensor_noise, model, file)
     viscous = p.viscous_friction if isinstance(p.viscous_friction, float) else 0.0
     coulomb = p.coulomb_friction if isinstance(p.coulomb_friction, float) else 0.0
     with at_key(file, "simulator"):
@@ -101,3 +103,17 @@ def plant_errors(p: S.PlantSpec, model: RobotModel, file: str) -> PlantErrors | 
         coulomb_friction=vectors["coulomb_friction"],
         links=links,
     )
+
+
+def check_sensor_noise(spec: S.SensorNoiseSpec | None, model: RobotModel, file: str) -> None:
+    """Base-state noise needs a floating base (ScenarioError at the key otherwise)."""
+    if spec is None or model.floating_base:
+        return
+    for key in ("base_position", "base_orientation", "base_velocity", "base_angular_velocity"):
+        if getattr(spec, key) != 0.0:
+            raise ScenarioError(
+                f"{model.name} has a fixed base: there is no base state to add noise to; "
+                "remove the key or set it to 0",
+                file,
+                f"simulator.sensor_noise.{key}",
+            )

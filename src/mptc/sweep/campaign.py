@@ -258,6 +258,9 @@ def load_campaign(name_or_path: str) -> LoadedCampaign:
                    file, f"perturbations.{key}")  # fmt: skip
     for i, v in enumerate(spec.variants):
         _check_key(lc, v.set, file, f"variants[{i}].set")
+    plant_keys = [k for k in spec.perturbations if k.startswith("simulator.plant.")]
+    if plant_keys:
+        _check_plant_names(lc, base.robot, file, plant_keys)
     if spec.push is not None:
         _check_key(lc, lc.overrides(Variant(name="check"), lc.sample(0)), file, "push")
         model_frames = _frames(base.robot)
@@ -273,6 +276,22 @@ def _check_key(lc: LoadedCampaign, edits: list[str], file: str, key: str) -> Non
         loader.load(lc.scenario_file, edits)
     except ScenarioError as exc:
         raise ScenarioError(f"does not apply to the scenario: {exc}", file, key) from None
+
+
+def _check_plant_names(lc: LoadedCampaign, robot: Any, file: str, keys: list[str]) -> None:
+    """The joints and links the plant perturbations name exist in the robot (the schema
+    cannot know them): ScenarioError at the first such perturbation otherwise."""
+    from mptc.robots import load as load_robot
+    from mptc.scenarios.build_simulator import plant_errors
+
+    edits = lc.overrides(Variant(name="check"), lc.sample(0))
+    scenario, sfile = loader.load(lc.scenario_file, edits)
+    try:
+        plant_errors(scenario.simulator.plant, load_robot(robot), sfile)
+    except ScenarioError as exc:
+        key = next((k for k in keys if exc.key is not None and k.startswith(exc.key)), keys[0])
+        raise ScenarioError(f"does not apply to the scenario: {exc}", file,
+                            f"perturbations.{key}") from None  # fmt: skip
 
 
 def _frames(robot: Any) -> set[str]:
