@@ -80,11 +80,14 @@ class PinocchioSimulator:
         self.integrator = integrator
         self.viscous = self._friction(viscous_friction, "viscous_friction")
         self.coulomb = self._friction(coulomb_friction, "coulomb_friction")
-        for name in ("viscous_friction", "coulomb_friction"):  # per joint, on top
-            extra = getattr(errors, name)
-            if extra is not None:
-                attr = "viscous" if name.startswith("v") else "coulomb"
-                setattr(self, attr, getattr(self, attr) + self._generalized_vector(extra, name))
+        if errors.viscous_friction is not None:  # per joint, on top of the scalar
+            self.viscous = self.viscous + self._generalized_vector(
+                errors.viscous_friction, "viscous_friction"
+            )
+        if errors.coulomb_friction is not None:
+            self.coulomb = self.coulomb + self._generalized_vector(
+                errors.coulomb_friction, "coulomb_friction"
+            )
         self.actuators = Actuators(self.dt, 1, errors.torque_delay, errors.actuator_bandwidth)
         self._offset: np.ndarray | None = None  # constant torque offset (nv) or None
         if errors.torque_offset is not None and np.any(errors.torque_offset):
