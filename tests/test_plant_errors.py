@@ -9,6 +9,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mptc.errors import ScenarioError, UnknownJointError
 from mptc.robots import load
@@ -355,3 +357,26 @@ def test_noisy_walk_keeps_walking_and_logs_the_true_state():
     com = log["com"]
     assert np.abs(np.diff(com, axis=0)).max() < 2e-4  # 1 mm base noise would jump more
     assert (log["base_height"] > 0.9).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    delay=st.floats(0.0, 6.0),
+    cmds=st.lists(st.floats(-100, 100), min_size=1, max_size=20),
+)
+def test_delay_is_linear_interpolation_of_the_command_sequence(delay, cmds):
+    """u_k = the command sequence (held before its start) linearly interpolated at k - d."""
+    act = Actuators(1.0, 1, delay=delay)
+    for k, c in enumerate(cmds):
+        act.period(np.array([c]))
+        u = act.substep()[0]
+        want = np.interp(k - delay, np.arange(len(cmds)), cmds)  # np.interp holds the ends
+        assert u == pytest.approx(want, abs=1e-9 * (1 + abs(want)))
+
+
+@given(st.dictionaries(st.sampled_from([f"j{i}" for i in range(6)]), st.floats(-5, 5)))
+def test_joint_vector_sets_exactly_the_named_joints(values):
+    names = [f"j{i}" for i in range(6)]
+    v = joint_vector(values, names, "x")
+    for i, n in enumerate(names):
+        assert v[i] == values.get(n, 0.0)
