@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from mptc.metrics import compute_metrics
+from mptc.run.interaction import interaction_metrics
 from mptc.run.recorders import Log
 
 
@@ -17,6 +18,8 @@ def run_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
     m = compute_metrics(built, log, twins)
     if "wrench_meas" in log:  # a run of a contact simulator (ContactRecorder)
         m.update(floating_metrics(built, log))
+    if "obstacle_normal_force" in log or "grab_force" in log:
+        m.update(interaction_metrics(built, log))
     return m
 
 

@@ -262,6 +262,11 @@ def recorders_for(built: Any) -> list[Recorder]:
             recs.append(WalkRecorder(model, built.walk))
     else:
         recs.append(JointRecorder(model, built.stack, sim))
+    from mptc.run.interaction import interaction_recorder  # it imports this module
+
+    inter = interaction_recorder(built)
+    if inter is not None:
+        recs.append(inter)
     return recs
 
 

@@ -14,6 +14,7 @@ from mptc.sim.events import (
     Event,
     EventSchedule,
     ExternalWrench,
+    Grab,
     ReferenceChange,
     TorqueOffset,
     VelocityJump,
@@ -107,9 +108,35 @@ def build_event(
         _window(ev.start, ev.end, file, key)
         tau = sized(ev.tau, model.n_act, file, f"{key}.tau")
         return TorqueOffset(ev.name, ev.start, ev.end, tau)
+    if isinstance(ev, S.GrabSpec):
+        return build_grab(ev, model, scenario, file, key)
     assert isinstance(ev, S.ExternalWrenchSpec)
     _window(ev.start, ev.end, file, key)
     model.frame_id(ev.frame)
     return ExternalWrench(
         ev.name, ev.start, ev.end, ev.frame, sized(ev.wrench, 6, file, f"{key}.wrench")
     )
+
+
+def build_grab(
+    ev: S.GrabSpec, model: RobotModel, scenario: S.Scenario, file: str, key: str
+) -> Grab:
+    """A grab event (a person's spring-damper hold on ``frame``, MuJoCo only): ``stiffness``
+    [N/m] and ``damping`` [N s/m] a number or 3, ``pull`` [m] 3 entries (world axes)."""
+    _window(ev.start, ev.end, file, key)
+    if scenario.simulator.type != "mujoco":
+        raise ScenarioError(
+            "a grab needs the MuJoCo simulator: set simulator.type: mujoco", file, f"{key}.type"
+        )
+    with at_key(file, f"{key}.frame"):
+        model.frame_id(ev.frame)
+    for name in ("stiffness", "damping"):
+        value = getattr(ev, name)
+        if isinstance(value, list):
+            sized(value, 3, file, f"{key}.{name}")
+    pull = sized(ev.pull, 3, file, f"{key}.pull")
+    with at_key(file, key):
+        return Grab(
+            ev.name, ev.start, ev.end, ev.frame, np.asarray(ev.stiffness, float),
+            np.asarray(ev.damping, float), pull, ev.pull_time,
+        )  # fmt: skip

@@ -12,6 +12,7 @@ from mptc.scenarios.common import at_key
 from mptc.sim.pinocchio_sim import PinocchioSimulator
 
 if TYPE_CHECKING:
+    from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom
     from mptc.sim.mujoco_sim import MujocoSimulator
 
 
@@ -35,6 +36,7 @@ def build_simulator(
                 if v is not None
             }
             # MuJoCo scales its own bodies; its Pinocchio robot maps names and indices only
+            obstacles, geoms = build_interaction(spec, model, file)
             return MujocoSimulator(
                 model.copy(),
                 spec.dt,
@@ -45,6 +47,8 @@ def build_simulator(
                 inertia_scale=p.inertia_scale,
                 joint_damping=p.viscous_friction,
                 joint_frictionloss=p.coulomb_friction,
+                obstacles=obstacles,
+                robot_geoms=geoms,
                 **ground,
             )
         scaled = p.mass_scale != 1.0 or p.inertia_scale not in (None, 1.0)
@@ -52,3 +56,31 @@ def build_simulator(
         return PinocchioSimulator(
             plant, spec.dt, spec.integrator, p.viscous_friction, p.coulomb_friction
         )
+
+
+def build_interaction(
+    spec: S.SimulatorSpec, model: RobotModel, file: str
+) -> tuple[list[Obstacle], list[RobotGeom]]:
+    """Keys ``simulator.obstacles`` (solref from ``stiffness``/``damping`` [N/m, N s/m] when
+    given, else ``timeconst`` [s] / ``dampratio``) and ``simulator.robot_geoms`` (each frame
+    checked: an unknown one is a ScenarioError at ``simulator.robot_geoms[i].frame``)."""
+    from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom
+
+    obstacles = []
+    for i, o in enumerate(spec.obstacles):
+        solref = (
+            (-o.stiffness, -(o.damping or 0.0))
+            if o.stiffness is not None
+            else (o.timeconst, o.dampratio)
+        )
+        with at_key(file, f"simulator.obstacles[{i}]"):
+            obstacles.append(
+                Obstacle(o.name, o.type, tuple(o.pos), tuple(o.size), tuple(o.rpy), solref, o.friction)  # type: ignore[arg-type]  # noqa: E501
+            )
+    geoms = []
+    for i, g in enumerate(spec.robot_geoms):
+        with at_key(file, f"simulator.robot_geoms[{i}].frame"):
+            model.frame_id(g.frame)
+        with at_key(file, f"simulator.robot_geoms[{i}]"):
+            geoms.append(RobotGeom(g.name, g.frame, g.type, tuple(g.size), tuple(g.pos)))  # type: ignore[arg-type]
+    return obstacles, geoms

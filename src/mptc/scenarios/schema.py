@@ -15,6 +15,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from mptc.sim.interaction import geom_size_problem
+
 Number = float
 Vector = list[float]
 # a gain: scalar, diagonal vector, or full matrix
@@ -238,17 +240,35 @@ class TorqueOffsetSpec(Strict):
     tau: Vector = Field(description="[Nm] per actuated joint (tau_int of eq. 2)")
 
 
-class ExternalWrenchSpec(Strict):
-    type: Literal["external_wrench"]
+class FrameWindowSpec(Strict):
+    """An event acting on a robot frame over [start, end) [s]."""
+
     name: str
     start: float = Field(ge=0)
     end: float
     frame: str
+
+
+class ExternalWrenchSpec(FrameWindowSpec):
+    type: Literal["external_wrench"]
     wrench: Vector = Field(description="[N, N, N, Nm, Nm, Nm] in world axes at the frame origin")
 
 
+class GrabSpec(FrameWindowSpec):
+    """A simulated person holding ``frame`` over [start, end): F = K_h (p_h(t) - p) - D_h v
+    on the frame (world axes, no torque), p_h starting where the frame is at ``start`` and
+    moving by ``pull`` [m] over ``pull_time`` [s] (minimum jerk), then held until ``end``
+    (let go). MuJoCo only (:class:`mptc.sim.interaction.Grab`)."""
+
+    type: Literal["grab"]
+    stiffness: float | Vector = Field(description="K_h [N/m], > 0: scalar or per world axis")
+    damping: float | Vector = Field(0.0, description="D_h [N s/m], >= 0: scalar or per axis")
+    pull: Vector = Field(description="[m] the hand's displacement, world axes (3 entries)")
+    pull_time: float = Field(0.5, gt=0, description="[s] duration of the hand's move")
+
+
 EventSpec = Annotated[
-    VelocityJumpSpec | ReferenceChangeSpec | TorqueOffsetSpec | ExternalWrenchSpec,
+    VelocityJumpSpec | ReferenceChangeSpec | TorqueOffsetSpec | ExternalWrenchSpec | GrabSpec,
     Field(discriminator="type"),
 ]
 
@@ -274,7 +294,83 @@ class GroundSpec(Strict):
     friction: float = Field(1.0, gt=0)
 
 
-class SimulatorSpec(Strict):
+def _three(key: str, value: list[float]) -> None:
+    if len(value) != 3:
+        raise SpecError(key, f"expected 3 numbers (x, y, z), got {len(value)}")
+
+
+class ObstacleSpec(Strict):
+    """A static obstacle of the MuJoCo world (:class:`mptc.sim.mujoco_obstacles.Obstacle`):
+    contact softness as for ``ground`` (``timeconst``/``dampratio``, or the direct
+    ``stiffness``/``damping``, which override them)."""
+
+    name: str
+    type: Literal["box", "sphere", "capsule", "cylinder"] = "box"
+    pos: Vector = Field(description="[m] centre in the world")
+    size: Vector = Field(
+        description="[m] box half-sizes (3); sphere radius (1); capsule / cylinder radius "
+        "and half-length (2)"
+    )
+    rpy: Vector = Field([0.0, 0.0, 0.0], description="[rad] roll, pitch, yaw (world axes)")
+    timeconst: float = Field(0.002, gt=0, description="[s] contact time constant (softness)")
+    dampratio: float = Field(1.0, gt=0)
+    stiffness: float | None = Field(None, gt=0, description="[N/m] direct solref form")
+    damping: float | None = Field(None, ge=0, description="[N s/m] with stiffness")
+    friction: float = Field(0.5, gt=0, description="sliding friction coefficient")
+
+    @model_validator(mode="after")
+    def _shape(self) -> ObstacleSpec:
+        problem = geom_size_problem(self.type, self.size)
+        if problem is not None:
+            raise SpecError("size", problem)
+        _three("pos", self.pos)
+        _three("rpy", self.rpy)
+        if self.damping is not None and self.stiffness is None:
+            raise SpecError("damping", "damping needs stiffness (the direct solref form)")
+        return self
+
+
+class RobotGeomSpec(Strict):
+    """A collision geom fixed to the body ``frame`` moves with, centred at ``pos`` [m] in the
+    frame's axes (for robots without collision meshes, or a tool tip)."""
+
+    name: str
+    frame: str
+    type: Literal["sphere", "capsule", "box"] = "sphere"
+    size: Vector = Field(description="[m] as for obstacles")
+    pos: Vector = Field([0.0, 0.0, 0.0], description="[m] in the frame's axes")
+
+    @model_validator(mode="after")
+    def _shape(self) -> RobotGeomSpec:
+        problem = geom_size_problem(self.type, self.size)
+        if problem is not None:
+            raise SpecError("size", problem)
+        _three("pos", self.pos)
+        return self
+
+
+class InteractionSpec(Strict):
+    """The keys of ``simulator`` for interaction with the world (MuJoCo only)."""
+
+    obstacles: list[ObstacleSpec] = []
+    robot_geoms: list[RobotGeomSpec] = []
+
+    @model_validator(mode="after")
+    def _interaction(self) -> InteractionSpec:
+        for section, items in (("obstacles", self.obstacles), ("robot_geoms", self.robot_geoms)):
+            if items and getattr(self, "type", "mujoco") != "mujoco":
+                raise SpecError(section, f"{section} need simulator.type: mujoco")
+            names = [x.name for x in items]
+            for i, n in enumerate(names):
+                if n in names[:i]:
+                    raise SpecError(
+                        f"{section}[{i}].name",
+                        f"duplicate name {n!r} (also {section}[{names.index(n)}])",
+                    )
+        return self
+
+
+class SimulatorSpec(InteractionSpec):
     type: Literal["pinocchio", "mujoco"] = "pinocchio"
     dt: float = Field(1e-3, gt=0, description="[s]; the control period for mujoco")
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"

@@ -10,6 +10,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.references import VectorReference
+from mptc.sim.interaction import Grab
 
 
 @dataclass
@@ -57,7 +58,9 @@ class ExternalWrench:
     wrench: np.ndarray
 
 
-Event = VelocityJump | ReferenceChange | TorqueOffset | ExternalWrench
+Event = VelocityJump | ReferenceChange | TorqueOffset | ExternalWrench | Grab
+#: the events a simulator applies by itself over a window (``Simulator.perturb``)
+Windowed = TorqueOffset | ExternalWrench | Grab
 
 
 @dataclass
@@ -82,9 +85,9 @@ class EventSchedule:
                 out.append(e)
         return out
 
-    def perturbations(self) -> list[TorqueOffset | ExternalWrench]:
+    def perturbations(self) -> list[Windowed]:
         """The windowed events, which a simulator applies by itself (``Simulator.perturb``)."""
-        return [e for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench))]
+        return [e for e in self.events if isinstance(e, (TorqueOffset, ExternalWrench, Grab))]
 
     def windows(self) -> list[tuple[float, float]]:
         """[start, end) windows of the persistent perturbations."""
@@ -98,19 +101,21 @@ class EventSchedule:
         return EventSchedule([e for e in self.events if e.name != name])
 
 
-def active(e: TorqueOffset | ExternalWrench, t: float) -> bool:
+def active(e: Windowed, t: float) -> bool:
     """Whether a windowed event acts at time ``t`` [s]: start <= t < end."""
     return e.start <= t < e.end
 
 
-def check_perturbations(
-    events: Iterable[object], n_act: int, context: str
-) -> list[TorqueOffset | ExternalWrench]:
+def check_perturbations(events: Iterable[object], n_act: int, context: str) -> list[Windowed]:
     """The events as a list, each checked: a TorqueOffset with a finite ``tau`` of n_act
-    entries, an ExternalWrench with a finite 6-vector ``wrench`` (frames are the simulator's to
-    check). Raises ConfigurationError naming the event, the expected and the given size."""
-    out: list[TorqueOffset | ExternalWrench] = []
+    entries, an ExternalWrench with a finite 6-vector ``wrench``, a Grab (checked when made;
+    frames are the simulator's to check). Raises ConfigurationError naming the event, the
+    expected and the given size."""
+    out: list[Windowed] = []
     for e in events:
+        if isinstance(e, Grab):
+            out.append(e)
+            continue
         if isinstance(e, TorqueOffset):
             what, value, size = "tau", e.tau, n_act
             hint = f" (one per actuated joint, robot.joint_names order), got {np.shape(value)}"
@@ -119,7 +124,7 @@ def check_perturbations(
             hint = f" [f (N); torque (Nm)], got {np.shape(value)}"
         else:
             raise ConfigurationError(
-                f"{context}: {e!r} is neither a TorqueOffset nor an ExternalWrench"
+                f"{context}: {e!r} is not a TorqueOffset, an ExternalWrench or a Grab"
             )
         arr = np.asarray(value, dtype=float)
         if arr.shape != (size,):
@@ -139,6 +144,8 @@ __all__ = [
     "ReferenceChange",
     "TorqueOffset",
     "ExternalWrench",
+    "Grab",
+    "Windowed",
     "Event",
     "EventSchedule",
     "active",

@@ -76,6 +76,13 @@ from mptc.sim.mujoco_options import (
     sole_boxes_of,
     validate_options,
 )
+from mptc.sim.mujoco_obstacles import (
+    Obstacle,
+    RobotGeom,
+    add_obstacles,
+    add_robot_geom,
+    check_unique,
+)
 from mptc.sim.mujoco_source import (
     FREE_JOINT_NAME,
     joint_type_name,
@@ -123,6 +130,7 @@ class MjBuildInfo:
     mass_mujoco: float = 0.0  # total mass of the moving bodies [kg]
     mass_pinocchio: float = 0.0
     dropped_meshes: list[str] = field(default_factory=list)  # collision meshes not found
+    obstacle_geoms: dict[str, int] = field(default_factory=dict)  # obstacle name -> geom id
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -148,6 +156,8 @@ def build_mjmodel(
     joint_armature: float = 0.0,
     collision_meshes: bool = True,
     locked_joints: dict[str, float] | None = None,
+    obstacles: list[Obstacle] | None = None,
+    robot_geoms: list[RobotGeom] | None = None,
 ) -> tuple[mujoco.MjModel, MjBuildInfo]:
     """A MuJoCo model of ``robot`` with motors, sole boxes and a floor (see the module doc).
 
@@ -173,6 +183,9 @@ def build_mjmodel(
         actuated joint (default 0 so that the dynamics equal Pinocchio's).
     collision_meshes: load the URDF collision meshes (for falls); False drops them.
     locked_joints: values of joints the Pinocchio model has locked; None infers them.
+    obstacles: static obstacles of the world (:class:`~mptc.sim.mujoco_obstacles.Obstacle`);
+        robot_geoms: collision geoms added at robot frames
+        (:class:`~mptc.sim.mujoco_obstacles.RobotGeom`); see :mod:`mptc.sim.mujoco_obstacles`.
 
     Raises ModelError (unusable robot source, unknown joint) and ConfigurationError / an
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
@@ -193,6 +206,7 @@ def build_mjmodel(
     sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in boxes}
     _set_collisions(spec, sole_bodies, opts.ground)
     _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
+    _add_interaction(spec, robot, obstacles or [], robot_geoms or [])
     if opts.floor:
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
@@ -202,7 +216,11 @@ def build_mjmodel(
         raise ModelError(
             f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
         ) from exc
-    return m, _make_info(m, robot, boxes, locked, opts, dropped)
+    info = _make_info(m, robot, boxes, locked, opts, dropped)
+    info.obstacle_geoms = {
+        o.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, o.geom_name) for o in obstacles or []
+    }
+    return m, info
 
 
 # ---------------------------------------------------------------------------- build steps
@@ -341,6 +359,20 @@ def _add_soles(
         s.name = f"site_{frame}"
         s.pos = pos
         s.quat = quat
+
+
+def _add_interaction(
+    spec: mujoco.MjSpec, robot: RobotModel, obstacles: list[Obstacle], geoms: list[RobotGeom]
+) -> None:
+    """The obstacles in the world and the declared collision geoms on the robot's bodies
+    (each on the body its frame moves with, as the sole boxes)."""
+    check_unique(obstacles, geoms)
+    add_obstacles(spec, obstacles)
+    for g in geoms:
+        robot.frame_id(g.frame)  # UnknownFrameError listing the frames
+        body = _sole_body_name(spec, robot, g.frame)
+        pos, quat = _frame_in_body(spec, robot, g.frame, body)
+        add_robot_geom(spec, g, body, pos, quat)
 
 
 def _add_floor(spec: mujoco.MjSpec, ground: Ground) -> None:

@@ -37,8 +37,17 @@ import numpy as np
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.model import RobotModel
 from mptc.sim.base import StepClock
-from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.sim.events import (
+    ExternalWrench,
+    Grab,
+    TorqueOffset,
+    Windowed,
+    active,
+    check_perturbations,
+)
+from mptc.sim.interaction import GrabSample
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
+from mptc.sim.mujoco_obstacles import ObstacleSample, obstacle_contacts
 from mptc.sim.mujoco_convert import (
     cross3,
     frame_in_body,
@@ -129,9 +138,18 @@ class MujocoSimulator:
         self._wrenches: dict[tuple[int, tuple[float, ...]], tuple[np.ndarray, np.ndarray]] = {}
         self._anchors: dict[str, tuple[int, tuple[np.ndarray, np.ndarray]]] = {}
         # windowed perturbations (mptc.sim.events): see perturb()
-        self.perturbations: list[TorqueOffset | ExternalWrench] = []
+        self.perturbations: list[Windowed] = []
         self._offsets: list[TorqueOffset] = []
-        self._windowed_wrenches: list[ExternalWrench] = []
+        self._windowed_wrenches: list[ExternalWrench | Grab] = []
+        # grabs: where the person took hold (world [m]) and the last control tick's sample
+        self._grab_anchor: dict[str, np.ndarray] = {}
+        self._grab_samples: dict[str, GrabSample] = {}
+        self._jacp = np.zeros((3, model.nv))
+        self.obstacle_names = list(info.obstacle_geoms)
+        """Names of the static obstacles of the world (:mod:`mptc.sim.mujoco_obstacles`)."""
+        self._geom_obstacle = np.full(model.ngeom, -1, dtype=int)
+        for k, g in enumerate(info.obstacle_geoms.values()):
+            self._geom_obstacle[g] = k
         self._clock = StepClock(self.dt)
         self._scratch: mujoco.MjData | None = None  # for applied_torque()
         self._xfrc0: np.ndarray | None = None  # xfrc_applied at the start of the last step
@@ -159,6 +177,10 @@ class MujocoSimulator:
         self._xfrc0 = None
         self._xfrc_dirty = False  # mj_resetData zeroed xfrc_applied
         self.diverged_at = None
+        # a grab that has not begun at t takes hold again where the frame then is
+        started = {e.name for e in self._windowed_wrenches if isinstance(e, Grab) and e.start < t}
+        self._grab_anchor = {k: a for k, a in self._grab_anchor.items() if k in started}
+        self._grab_samples = {}
         mujoco.mj_forward(m, d)
         self._qdd = mj_to_pin_acceleration(self.imap, d.qpos, d.qvel, d.qacc)
         self._acc_state = None
@@ -177,18 +199,21 @@ class MujocoSimulator:
         return self._qdd.copy()
 
     # ------------------------------------------------------------------ perturbations
-    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
+    def perturb(self, events: Iterable[Windowed]) -> None:
         """Apply these windowed events from now on, each over [start, end) of :attr:`time`:
         TorqueOffset (n_act, ``robot.joint_names`` order) as a generalized force,
-        ExternalWrench in world axes at the origin of a body or frame. Replaces the previous
-        list. Raises ConfigurationError (wrong size) or UnknownFrameError."""
+        ExternalWrench in world axes at the origin of a body or frame, Grab (a person's
+        spring-damper force, :meth:`Grab.force`, from the state of every MuJoCo step).
+        Replaces the previous list. Raises ConfigurationError (wrong size) or
+        UnknownFrameError."""
         checked = check_perturbations(events, self.n_act, "MujocoSimulator.perturb")
         for e in checked:
-            if isinstance(e, ExternalWrench):
+            if isinstance(e, ExternalWrench | Grab):
                 self._anchor(e.frame)
         self.perturbations = checked
         self._offsets = [e for e in checked if isinstance(e, TorqueOffset)]
-        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench)]
+        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench | Grab)]
+        self._grab_anchor, self._grab_samples = {}, {}
 
     def add_torque_offset(self, tau: np.ndarray) -> None:
         """Add a joint torque offset tau_int [Nm] (n_act, ``robot.joint_names`` order), applied
@@ -270,9 +295,13 @@ class MujocoSimulator:
         mujoco.mj_kinematics(self.model, d)  # current body poses
         d.xfrc_applied[:] = 0.0
         items = list(self._wrenches.items())
+        grabbing = any(isinstance(e, Grab) for e in windowed)
+        if grabbing:
+            mujoco.mj_comPos(self.model, d)  # for the grabbed points' velocities (mj_jac)
         for e in windowed:
             body, (p, _) = self._anchor(e.frame)
-            items.append(((body, ()), (p, np.asarray(e.wrench, float))))
+            w = self._grab_wrench(e, t, body, p) if isinstance(e, Grab) else e.wrench
+            items.append(((body, ()), (p, np.asarray(w, float))))
         for (body, _), (local, w) in items:
             R = d.xmat[body].reshape(3, 3)
             p_world = d.xpos[body] + R @ local
@@ -282,6 +311,20 @@ class MujocoSimulator:
         self._xfrc_dirty = True
 
     _xfrc_dirty = False
+
+    def _grab_wrench(self, e: Grab, t: float, body: int, local: np.ndarray) -> np.ndarray:
+        """The wrench [N, Nm] of grab ``e`` now: its force at the frame (``local`` in body
+        ``body``) from the frame's position and velocity; the person takes hold where the
+        frame is at their first step. Kept as the control tick's sample at its first step."""
+        m, d = self.model, self.data
+        p = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+        mujoco.mj_jac(m, d, self._jacp, None, p, body)
+        v = self._jacp @ d.qvel
+        anchor = self._grab_anchor.setdefault(e.name, p.copy())
+        f = e.force(t, anchor, p, v)
+        if t == self._clock.time:
+            self._grab_samples[e.name] = GrabSample(t, f, e.hand(t, anchor), p, v)
+        return np.concatenate([f, np.zeros(3)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, tau_act: np.ndarray) -> None:
@@ -344,6 +387,14 @@ class MujocoSimulator:
         contact, joint-limit and friction-loss constraint forces. ``tau_pin = X^T tau_mj``
         (:mod:`mptc.sim.mujoco_convert`). Computed on demand (one mj_forward on scratch data).
         """
+        s = self._at_step_start()
+        q, v = mj_to_pin_state(self.imap, s.qpos, s.qvel)
+        X, _ = velocity_transform(self.imap, q, v)
+        return X.T @ (s.qfrc_smooth + s.qfrc_bias)
+
+    def _at_step_start(self) -> mujoco.MjData:
+        """Scratch MjData after mj_forward at the start state of the last step, with its
+        controls and applied forces (after reset: the current state, zero control)."""
         m = self.model
         if self._scratch is None:
             self._scratch = mujoco.MjData(m)
@@ -360,9 +411,23 @@ class MujocoSimulator:
             s.xfrc_applied[:] = 0.0 if self._xfrc0 is None else self._xfrc0
         s.qpos[:], s.qvel[:] = qpos, qvel
         mujoco.mj_forward(m, s)
-        q, v = mj_to_pin_state(self.imap, qpos, qvel)
-        X, _ = velocity_transform(self.imap, q, v)
-        return X.T @ (s.qfrc_smooth + s.qfrc_bias)
+        return s
+
+    # ------------------------------------------------------------------ interaction
+    def obstacle_contacts(self) -> ObstacleSample:
+        """The robot's contacts with each obstacle (:attr:`obstacle_names` order) at the state
+        the last step started from (the control tick's state; MuJoCo's forces of the
+        period's first step, recomputed on scratch data): force on each obstacle [N, world],
+        sum of normal forces [N], contact points, power f . v_c into each obstacle [W]."""
+        s = self._at_step_start()
+        return obstacle_contacts(self.model, s, self._geom_obstacle, len(self.obstacle_names))
+
+    def grab_samples(self) -> dict[str, GrabSample]:
+        """The active grabs of the last control tick, by name: the person's force on the
+        robot [N], their hand p_h [m], the frame's position [m] and velocity [m/s] (world),
+        at the period's first MuJoCo step. A grab not active then is absent."""
+        t = self._clock.time - self.dt  # the last step's start
+        return {k: g for k, g in self._grab_samples.items() if abs(g.t - t) < 0.5 * self.dt}
 
     # ------------------------------------------------------------------ contacts
     def contact_wrenches(self, frames: list[str] | None = None) -> dict[str, np.ndarray]:

@@ -30,7 +30,7 @@ import pinocchio as pin
 from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
 from mptc.sim.base import StepClock, TorqueFn
-from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.sim.events import ExternalWrench, Grab, TorqueOffset, active, check_perturbations
 from mptc.solvers.limits import NO_LIMIT, effort_bounds
 
 INTEGRATORS = ("rk4", "semi_implicit_euler")
@@ -107,6 +107,11 @@ class PinocchioSimulator:
         checked = check_perturbations(events, self.plant.n_act, "PinocchioSimulator.perturb")
         out: list[tuple[TorqueOffset | ExternalWrench, np.ndarray | None]] = []
         for e in checked:
+            if isinstance(e, Grab):
+                raise ConfigurationError(
+                    f"PinocchioSimulator.perturb: Grab {e.name!r} needs the MuJoCo simulator "
+                    "(simulator.type: mujoco)"
+                )
             if isinstance(e, ExternalWrench):
                 self._frame_ids[e.frame] = self.plant.frame_id(e.frame)
                 out.append((e, None))
