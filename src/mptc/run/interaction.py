@@ -52,7 +52,12 @@ class InteractionRecorder:
                 "obstacle_power": (n_o,),
             }
         if n_g:
-            self.shapes |= {"grab_force": (n_g, 3), "grab_hand": (n_g, 3), "grab_power": (n_g,)}
+            self.shapes |= {
+                "grab_force": (n_g, 3),
+                "grab_hand": (n_g, 3),
+                "grab_pos": (n_g, 3),
+                "grab_power": (n_g,),
+            }
 
     def record(
         self, log: Log, row: int, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, res: Any
@@ -68,10 +73,11 @@ class InteractionRecorder:
             for k, name in enumerate(self.grabs):
                 g = samples.get(name)
                 if g is None:  # not holding: no force, no hand
-                    log["grab_hand"][row, k] = np.nan
+                    log["grab_hand"][row, k] = log["grab_pos"][row, k] = np.nan
                     continue
                 log["grab_force"][row, k] = g.force
                 log["grab_hand"][row, k] = g.hand
+                log["grab_pos"][row, k] = g.pos
                 log["grab_power"][row, k] = float(g.force @ g.vel)
 
     def overlay(self, log: Log, row: int) -> dict[str, float] | None:
@@ -101,7 +107,9 @@ def contact_transitions(in_contact: np.ndarray) -> int:
     return int(np.count_nonzero(flags[first + 1 :] != flags[first:-1]))
 
 
-def contact_stable(t: np.ndarray, in_contact: np.ndarray, settle_s: float = SETTLE_S) -> bool | None:
+def contact_stable(
+    t: np.ndarray, in_contact: np.ndarray, settle_s: float = SETTLE_S
+) -> bool | None:
     """Whether the contact holds at every tick from ``settle_s`` after the first contact to the
     end (None: never in contact; False also when the run ends within the settle window)."""
     flags = np.asarray(in_contact, bool)
@@ -115,6 +123,17 @@ def contact_stable(t: np.ndarray, in_contact: np.ndarray, settle_s: float = SETT
 def energy(power: np.ndarray, dt: float) -> float:
     """Rectangle sum [J] of a logged power [W] (rows ``dt`` [s] apart), every column."""
     return float(np.sum(power) * dt)
+
+
+def max_displacement(pos: np.ndarray) -> float:
+    """The largest distance [m] of a held frame from where it was grabbed (its first logged
+    position of each grab; NaN rows: not held), over the grabs."""
+    best = 0.0
+    for k in range(pos.shape[1]):
+        held = pos[:, k][np.isfinite(pos[:, k]).all(axis=1)]
+        if len(held):
+            best = max(best, float(np.linalg.norm(held - held[0], axis=1).max()))
+    return best
 
 
 def interaction_metrics(built: Any, log: Log) -> dict:
@@ -152,6 +171,7 @@ def interaction_metrics(built: Any, log: Log) -> dict:
         e_env += e_person
         out |= {
             "peak_grab_force_N": float(f.max()) if len(t) else 0.0,
+            "max_grab_displacement_m": max_displacement(log["grab_pos"]),
             "energy_into_person_J": e_person,
         }
     out["energy_into_environment_J"] = e_env
@@ -169,4 +189,5 @@ __all__ = [
     "contact_transitions",
     "contact_stable",
     "energy",
+    "max_displacement",
 ]

@@ -75,12 +75,14 @@ def build_interaction(
         )
         with at_key(file, f"simulator.obstacles[{i}]"):
             obstacles.append(
-                Obstacle(o.name, o.type, tuple(o.pos), tuple(o.size), tuple(o.rpy), solref, o.friction)  # type: ignore[arg-type]  # noqa: E501
+                Obstacle(
+                    o.name, o.type, tuple(o.pos), tuple(o.size), tuple(o.rpy), solref, o.friction
+                )
             )
     geoms = []
     for i, g in enumerate(spec.robot_geoms):
         with at_key(file, f"simulator.robot_geoms[{i}].frame"):
             model.frame_id(g.frame)
         with at_key(file, f"simulator.robot_geoms[{i}]"):
-            geoms.append(RobotGeom(g.name, g.frame, g.type, tuple(g.size), tuple(g.pos)))  # type: ignore[arg-type]
+            geoms.append(RobotGeom(g.name, g.frame, g.type, tuple(g.size), tuple(g.pos)))
     return obstacles, geoms

@@ -67,6 +67,13 @@ import numpy as np
 from mptc.errors import ModelError
 from mptc.model import RobotModel
 from mptc.sim.mujoco_convert import frame_in_body, index_map
+from mptc.sim.mujoco_obstacles import (
+    Obstacle,
+    RobotGeom,
+    add_obstacles,
+    add_robot_geom,
+    check_unique,
+)
 from mptc.sim.mujoco_options import (
     INTEGRATORS,
     TALOS_SOLE_BOX,
@@ -75,13 +82,6 @@ from mptc.sim.mujoco_options import (
     default_sole_boxes,
     sole_boxes_of,
     validate_options,
-)
-from mptc.sim.mujoco_obstacles import (
-    Obstacle,
-    RobotGeom,
-    add_obstacles,
-    add_robot_geom,
-    check_unique,
 )
 from mptc.sim.mujoco_source import (
     FREE_JOINT_NAME,

@@ -63,9 +63,9 @@ class Obstacle:
 
     name: str
     kind: str
-    pos: tuple[float, float, float]
+    pos: tuple[float, ...]  # 3 entries
     size: tuple[float, ...]
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, ...] = (0.0, 0.0, 0.0)
     solref: tuple[float, float] = (0.002, 1.0)
     friction: float = 0.5
 
@@ -98,7 +98,7 @@ class RobotGeom:
     frame: str
     kind: str = "sphere"
     size: tuple[float, ...] = (0.02,)
-    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    pos: tuple[float, ...] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         ctx = f"robot geom {self.name!r}"

@@ -47,7 +47,6 @@ from mptc.sim.events import (
 )
 from mptc.sim.interaction import GrabSample
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
-from mptc.sim.mujoco_obstacles import ObstacleSample, obstacle_contacts
 from mptc.sim.mujoco_convert import (
     cross3,
     frame_in_body,
@@ -57,6 +56,7 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
+from mptc.sim.mujoco_obstacles import ObstacleSample, obstacle_contacts
 
 
 # ---------------------------------------------------------------------------- simulator
