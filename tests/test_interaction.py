@@ -18,7 +18,7 @@ from mptc.run import run
 from mptc.run.interaction import contact_stable, contact_transitions, energy, max_displacement
 from mptc.scenarios import loader
 from mptc.sim.interaction import GEOM_SIZES, Grab, geom_size_problem
-from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom
+from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom, obstacle_contacts
 from mptc.sim.mujoco_sim import MujocoSimulator
 from mptc.sim.pinocchio_sim import PinocchioSimulator
 
@@ -213,7 +213,9 @@ def _pressed_state(panda, v_tip: np.ndarray) -> tuple[MujocoSimulator, np.ndarra
 @pytest.mark.parametrize("vz", [-0.05, 0.05])
 def test_contact_power_is_force_times_contact_velocity_positive_into_the_obstacle(panda, vz):
     sim, v_tip = _pressed_state(panda, np.array([0.0, 0.0, vz]))
-    s = sim.obstacle_contacts()
+    geom_obstacle = np.full(sim.model.ngeom, -1)
+    geom_obstacle[sim.info.obstacle_geoms["table"]] = 0
+    s = obstacle_contacts(sim.model, sim.data, geom_obstacle, sim.data.qvel)  # after reset
     assert s.points[0] >= 1 and s.normal_force[0] > 1.0
     # the robot pushes the table down: its force on the table points -z
     assert s.force[0][2] < -1.0 and abs(s.force[0][2]) == pytest.approx(s.normal_force[0], rel=1e-6)
@@ -245,16 +247,20 @@ def test_pressing_statically_the_contact_force_is_the_commanded_cartesian_force(
     assert m["final_contact_force_N"] == pytest.approx(-f_meas[2], rel=0.05)
 
 
-def test_transitions_and_stability_on_constructed_contact_flags():
+def test_transitions_and_stability_on_constructed_contact_logs():
     t = np.arange(10) * 0.1
     flags = np.array([0, 0, 1, 0, 1, 1, 1, 1, 1, 1], bool)
-    assert contact_transitions(flags) == 2  # break at 0.3, make at 0.4
-    assert contact_stable(t, flags, settle_s=0.15) is True  # from 0.35 s on: held
-    assert contact_stable(t, flags, settle_s=0.05) is False  # 0.3 s is after 0.25 s: a break
-    assert contact_stable(t, np.zeros(10, bool)) is None
-    assert contact_transitions(np.zeros(10, bool)) == 0
-    chatter = np.array([0, 1, 0, 1, 0, 1, 0, 1, 0, 1], bool)
-    assert contact_transitions(chatter) == 8 and contact_stable(t, chatter, 0.2) is False
+    changes = np.array([0, 0, 1, 1, 1, 0, 0, 0, 0, 0])  # make, break, make
+    assert contact_transitions(changes) == 2  # after the first make
+    assert contact_stable(t, flags, changes, settle_s=0.25) is True  # from 0.45 s on: held
+    assert contact_stable(t, flags, changes, settle_s=0.05) is False  # 0.3 s: a break
+    # a break and make within one period (between logged ticks) is not stable either
+    late = changes.copy()
+    late[7] = 2
+    assert contact_stable(t, flags, late, settle_s=0.25) is False
+    assert contact_transitions(late) == 4
+    assert contact_stable(t, np.zeros(10, bool), np.zeros(10)) is None
+    assert contact_transitions(np.zeros(10)) == 0
 
 
 def test_energy_and_displacement_of_constructed_logs():
@@ -365,3 +371,23 @@ def test_an_obstacle_out_of_reach_has_no_contacts(panda):
     sim.step(np.zeros(7))
     s = sim.obstacle_contacts()
     assert s.points[0] == 0 and s.power[0] == 0.0 and (s.force == 0).all()
+
+
+def test_substeps_resolve_the_impact_between_control_ticks():
+    """With 4 MuJoCo steps per control period the impact on a stiffer wall happens between
+    control ticks: the period's peak, energy and transitions still count it, and the energy
+    the wall takes in is the approach's (as with one step per period)."""
+    short = ["duration=0.8"]
+    one = run("panda-wall", "mptc", progress=False, plots=False, overrides=short)
+    four = run(
+        "panda-wall",
+        "mptc",
+        progress=False,
+        plots=False,
+        overrides=[*short, "simulator.substeps=4", "simulator.obstacles.0.timeconst=0.0005"],
+    )
+    log = four.log
+    assert (log["obstacle_peak_force"] >= log["obstacle_normal_force"].sum(axis=1) - 1e-9).all()
+    e1, e4 = one.metrics["energy_into_obstacles_J"], four.metrics["energy_into_obstacles_J"]
+    assert e1 > 0.1 and e4 == pytest.approx(e1, rel=0.3)
+    assert four.metrics["contact_transitions"] >= 1

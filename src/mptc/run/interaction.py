@@ -2,11 +2,13 @@
 (:class:`InteractionRecorder`) and the metrics of it (:func:`interaction_metrics`).
 
 Everything here is measured in the simulation, not taken from the controller: the
-robot-obstacle contacts from MuJoCo's contact forces (``mj_contactForce``) and the
-contact points' velocities (:meth:`MujocoSimulator.obstacle_contacts`), the person's force of
-a grab from the state MuJoCo integrated (:meth:`MujocoSimulator.grab_samples`). Both are
-sampled at the state of each control tick; the energies are the rectangle sums of the
-logged powers over the logged ticks (``log_every`` 1 for the exact per-tick sum).
+robot-obstacle contacts from MuJoCo's contact forces (``mj_contactForce``) and the contact
+points' velocities at every MuJoCo step (:meth:`MujocoSimulator.obstacle_contacts`: per
+control period the forces at its first step, the mean power, the peak force and the make /
+break transitions over all its steps); a grab's force from the state MuJoCo integrated, at
+each period's first step (:meth:`MujocoSimulator.grab_samples`). The energies are the sums
+of the logged mean powers times the logged period: exact with ``log_every: 1`` (the
+built-ins); with ``log_every`` n they count one period in n, as the peak and transitions do.
 
 Signs: power and energy are positive *into the environment*. For an obstacle,
 P = sum_c f_c . v_c with f_c the force the robot exerts on the obstacle at contact c and v_c
@@ -23,10 +25,8 @@ from typing import Any
 import numpy as np
 
 from mptc.run.recorders import Log
-from mptc.sim.interaction import Grab
+from mptc.sim.interaction import CONTACT_FORCE_N, Grab
 
-#: a total normal force above this [N] counts as "in contact"
-CONTACT_FORCE_N = 1.0
 #: after the first contact, breaks within this window [s] are the impact, not chatter
 SETTLE_S = 0.2
 #: cut-off [Hz] of the contact force's high-frequency content (as the sweep's torque power)
@@ -50,6 +50,8 @@ class InteractionRecorder:
                 "obstacle_normal_force": (n_o,),
                 "obstacle_points": (n_o,),
                 "obstacle_power": (n_o,),
+                "obstacle_peak_force": (),
+                "obstacle_transitions": (),
             }
         if n_g:
             self.shapes |= {
@@ -68,6 +70,8 @@ class InteractionRecorder:
             log["obstacle_normal_force"][row] = s.normal_force
             log["obstacle_points"][row] = s.points
             log["obstacle_power"][row] = s.power
+            log["obstacle_peak_force"][row] = s.peak_force
+            log["obstacle_transitions"][row] = s.transitions
         if self.grabs:
             samples = self.sim.grab_samples()
             for k, name in enumerate(self.grabs):
@@ -93,31 +97,26 @@ def interaction_recorder(built: Any) -> InteractionRecorder | None:
     return InteractionRecorder(sim, grabs)
 
 
-def contact_flags(normal: np.ndarray) -> np.ndarray:
-    """In contact per tick: the total normal force above :data:`CONTACT_FORCE_N`."""
-    return np.asarray(normal, float) > CONTACT_FORCE_N
-
-
-def contact_transitions(in_contact: np.ndarray) -> int:
-    """The number of make / break changes of ``in_contact`` after the first make."""
-    flags = np.asarray(in_contact, bool)
-    if not flags.any():
-        return 0
-    first = int(np.argmax(flags))
-    return int(np.count_nonzero(flags[first + 1 :] != flags[first:-1]))
+def contact_transitions(transitions: np.ndarray) -> int:
+    """The make / break changes after the first make, from the changes counted per period
+    (``obstacle_transitions``: the first make is one of them)."""
+    total = int(np.asarray(transitions).sum())
+    return max(total - 1, 0)
 
 
 def contact_stable(
-    t: np.ndarray, in_contact: np.ndarray, settle_s: float = SETTLE_S
+    t: np.ndarray, in_contact: np.ndarray, transitions: np.ndarray, settle_s: float = SETTLE_S
 ) -> bool | None:
-    """Whether the contact holds at every tick from ``settle_s`` after the first contact to the
-    end (None: never in contact; False also when the run ends within the settle window)."""
+    """Whether the contact holds from ``settle_s`` after the first contact to the end: in
+    contact at every logged tick then, and no make / break in any period then (None: never
+    in contact; False also when the run ends within the settle window)."""
     flags = np.asarray(in_contact, bool)
     if not flags.any():
         return None
     t0 = float(t[int(np.argmax(flags))]) + settle_s
     after = t >= t0
-    return bool(after.any() and flags[after].all())
+    changes = np.asarray(transitions)[after]
+    return bool(after.any() and flags[after].all() and not changes.any())
 
 
 def energy(power: np.ndarray, dt: float) -> float:
@@ -148,19 +147,21 @@ def interaction_metrics(built: Any, log: Log) -> dict:
     e_env = 0.0
     if "obstacle_normal_force" in log:
         normal = log["obstacle_normal_force"].sum(axis=1)
-        flags = contact_flags(normal)
+        flags = log["obstacle_peak_force"] > CONTACT_FORCE_N  # touched in the period
         first = float(t[int(np.argmax(flags))]) if flags.any() else None
         after = t >= first if first is not None else np.zeros(len(t), bool)
         final = t >= (t[-1] - FINAL_WINDOW_S) if len(t) else after
         e_obst = energy(log["obstacle_power"], dt)
         e_env += e_obst
         out |= {
-            "peak_contact_force_N": float(normal.max()) if len(t) else 0.0,
+            "peak_contact_force_N": float(log["obstacle_peak_force"].max()) if len(t) else 0.0,
             "final_contact_force_N": float(normal[final].mean()) if len(t) else 0.0,
             "energy_into_obstacles_J": e_obst,
             "first_contact_s": first,
-            "contact_transitions": contact_transitions(flags),
-            "contact_stable": contact_stable(t, flags),
+            "contact_transitions": contact_transitions(log["obstacle_transitions"]),
+            "contact_stable": contact_stable(
+                t, normal > CONTACT_FORCE_N, log["obstacle_transitions"]
+            ),
             "contact_force_hf_rms_N": float(
                 np.sqrt(high_frequency_power(normal[after][:, None], dt, HF_CUTOFF_HZ))
             ),
@@ -185,7 +186,6 @@ __all__ = [
     "InteractionRecorder",
     "interaction_recorder",
     "interaction_metrics",
-    "contact_flags",
     "contact_transitions",
     "contact_stable",
     "energy",

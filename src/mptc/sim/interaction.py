@@ -15,6 +15,9 @@ import numpy as np
 from mptc.errors import ConfigurationError
 from mptc.references import MinimumJerk
 
+#: a total normal force above this [N] counts as "in contact" (transitions, stability)
+CONTACT_FORCE_N = 1.0
+
 #: entries of ``size`` per geom type: box half-sizes (x, y, z) [m]; sphere radius [m];
 #: capsule / cylinder (radius, half-length) [m] (MuJoCo's convention)
 GEOM_SIZES = {"box": 3, "sphere": 1, "capsule": 2, "cylinder": 2}
@@ -117,6 +120,7 @@ def _axes(what: str, value: object, name: str, positive: bool | None) -> np.ndar
 
 
 __all__ = [
+    "CONTACT_FORCE_N",
     "GEOM_SIZES",
     "Grab",
     "GrabSample",

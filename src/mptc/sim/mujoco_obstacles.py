@@ -169,14 +169,50 @@ class ObstacleSample:
     power: np.ndarray  # (n,) [W] sum of f_c . v_c: power delivered to each obstacle
 
 
+@dataclass
+class ObstaclePeriod:
+    """The robot-obstacle contacts of one control period of ``k`` MuJoCo steps (n
+    obstacles): ``force``, ``normal_force``, ``points`` at its first step (the control
+    tick's state); ``power`` (n,) [W] the mean over its steps of f . v_c (the energy
+    delivered to each obstacle over the period / dt); ``peak_force`` [N] the largest total
+    normal force of its steps; ``transitions`` the make / break changes of the total contact
+    (normal force > :data:`~mptc.sim.interaction.CONTACT_FORCE_N`) at its steps, counted
+    from the step before (the previous period's last)."""
+
+    force: np.ndarray
+    normal_force: np.ndarray
+    points: np.ndarray
+    power: np.ndarray
+    peak_force: float
+    transitions: int
+
+    @classmethod
+    def zeros(cls, n: int) -> ObstaclePeriod:
+        return cls(np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n), 0.0, 0)
+
+    @classmethod
+    def start(cls, s: ObstacleSample, share: float, changed: int) -> ObstaclePeriod:
+        """A period from its first step ``s``, which lasts ``share`` of the period."""
+        total = float(s.normal_force.sum())
+        return cls(s.force, s.normal_force, s.points, share * s.power, total, changed)
+
+    def add(self, s: ObstacleSample, share: float, changed: int) -> None:
+        """Add a later step ``s`` lasting ``share`` of the period."""
+        self.power = self.power + share * s.power
+        self.peak_force = max(self.peak_force, float(s.normal_force.sum()))
+        self.transitions += changed
+
+
 def obstacle_contacts(
-    m: mujoco.MjModel, d: mujoco.MjData, geom_obstacle: np.ndarray, n: int
+    m: mujoco.MjModel, d: mujoco.MjData, geom_obstacle: np.ndarray, qvel: np.ndarray
 ) -> ObstacleSample:
     """Reduce ``d``'s contacts (after mj_forward: positions, frames and ``efc_force`` of one
-    state) to an :class:`ObstacleSample`. ``geom_obstacle[g]``: the obstacle index of geom
-    g, -1 for other geoms. The force of one contact on the obstacle is mj_contactForce's in
-    the contact frame (the force of geom1 on geom2; negated when the obstacle is geom1); its
-    point's velocity v_c = J_p(c) qvel of the robot body at the contact position."""
+    state) to an :class:`ObstacleSample`, ``qvel`` the velocity of that state.
+    ``geom_obstacle[g]``: the obstacle index of geom g, -1 for other geoms. The force of one
+    contact on the obstacle is mj_contactForce's in the contact frame (the force of geom1 on
+    geom2; negated when the obstacle is geom1); its point's velocity v_c = J_p(c) qvel of the
+    robot body at the contact position."""
+    n = int(geom_obstacle.max()) + 1 if len(geom_obstacle) else 0
     force, normal = np.zeros((n, 3)), np.zeros(n)
     points, power = np.zeros(n), np.zeros(n)
     buf = np.zeros(6)
@@ -194,7 +230,7 @@ def obstacle_contacts(
         force[k] += f
         normal[k] += abs(buf[0])
         points[k] += 1
-        power[k] += float(f @ (jacp @ d.qvel))
+        power[k] += float(f @ (jacp @ qvel))
     return ObstacleSample(force, normal, points, power)
 
 
@@ -203,6 +239,7 @@ __all__ = [
     "Obstacle",
     "RobotGeom",
     "ObstacleSample",
+    "ObstaclePeriod",
     "add_obstacles",
     "add_robot_geom",
     "check_unique",

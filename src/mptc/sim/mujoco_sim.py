@@ -45,7 +45,7 @@ from mptc.sim.events import (
     active,
     check_perturbations,
 )
-from mptc.sim.interaction import GrabSample
+from mptc.sim.interaction import CONTACT_FORCE_N, GrabSample
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
 from mptc.sim.mujoco_convert import (
     cross3,
@@ -56,7 +56,7 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
-from mptc.sim.mujoco_obstacles import ObstacleSample, obstacle_contacts
+from mptc.sim.mujoco_obstacles import ObstaclePeriod, obstacle_contacts
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -181,6 +181,8 @@ class MujocoSimulator:
         started = {e.name for e in self._windowed_wrenches if isinstance(e, Grab) and e.start < t}
         self._grab_anchor = {k: a for k, a in self._grab_anchor.items() if k in started}
         self._grab_samples = {}
+        self._obstacle_period: ObstaclePeriod | None = None
+        self._obstacle_touching = False  # a run starting in contact counts its first make
         mujoco.mj_forward(m, d)
         self._qdd = mj_to_pin_acceleration(self.imap, d.qpos, d.qvel, d.qacc)
         self._acc_state = None
@@ -360,16 +362,20 @@ class MujocoSimulator:
             # mj_step = forward + RK4, but leaves the last stage's qacc: keep the first one
             mujoco.mj_forward(m, d)
             qacc0 = d.qacc.copy()
+            if self.obstacle_names:
+                self._sample_obstacles(qvel0, first=True)
             mujoco.mj_RungeKutta(m, d, 4)
         else:
             mujoco.mj_step(m, d)  # Euler/implicit: d.qacc is the start state's acceleration
             qacc0 = d.qacc.copy()
+            if self.obstacle_names:  # d holds the start state's contacts and forces
+                self._sample_obstacles(qvel0, first=True)
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
         for j in range(1, self.n_substeps):
             if self._xfrc_dirty:
                 self._set_wrenches(t + j * (self.dt / self.n_substeps))
-            mujoco.mj_step(m, d)
+            self._substep(m, d)
         self._clock.tick()
         if self.diverged_at is None and not (
             math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel.sum()))
@@ -387,14 +393,6 @@ class MujocoSimulator:
         contact, joint-limit and friction-loss constraint forces. ``tau_pin = X^T tau_mj``
         (:mod:`mptc.sim.mujoco_convert`). Computed on demand (one mj_forward on scratch data).
         """
-        s = self._at_step_start()
-        q, v = mj_to_pin_state(self.imap, s.qpos, s.qvel)
-        X, _ = velocity_transform(self.imap, q, v)
-        return X.T @ (s.qfrc_smooth + s.qfrc_bias)
-
-    def _at_step_start(self) -> mujoco.MjData:
-        """Scratch MjData after mj_forward at the start state of the last step, with its
-        controls and applied forces (after reset: the current state, zero control)."""
         m = self.model
         if self._scratch is None:
             self._scratch = mujoco.MjData(m)
@@ -411,16 +409,49 @@ class MujocoSimulator:
             s.xfrc_applied[:] = 0.0 if self._xfrc0 is None else self._xfrc0
         s.qpos[:], s.qvel[:] = qpos, qvel
         mujoco.mj_forward(m, s)
-        return s
+        q, v = mj_to_pin_state(self.imap, qpos, qvel)
+        X, _ = velocity_transform(self.imap, q, v)
+        return X.T @ (s.qfrc_smooth + s.qfrc_bias)
 
     # ------------------------------------------------------------------ interaction
-    def obstacle_contacts(self) -> ObstacleSample:
-        """The robot's contacts with each obstacle (:attr:`obstacle_names` order) at the state
-        the last step started from (the control tick's state; MuJoCo's forces of the
-        period's first step, recomputed on scratch data): force on each obstacle [N, world],
-        sum of normal forces [N], contact points, power f . v_c into each obstacle [W]."""
-        s = self._at_step_start()
-        return obstacle_contacts(self.model, s, self._geom_obstacle, len(self.obstacle_names))
+    def obstacle_contacts(self) -> ObstaclePeriod:
+        """The robot's contacts with each obstacle (:attr:`obstacle_names` order) over the
+        last control period, from MuJoCo's contact forces of every MuJoCo step of it
+        (:class:`~mptc.sim.mujoco_obstacles.ObstaclePeriod`: the force on each obstacle at
+        the period's first step, i.e. at the control tick's state; the mean power into each
+        obstacle, the peak total normal force and the make / break transitions over its
+        steps). All zero before the first step."""
+        if self._obstacle_period is None:
+            return ObstaclePeriod.zeros(len(self.obstacle_names))
+        return self._obstacle_period
+
+    def _sample_obstacles(self, qvel: np.ndarray, first: bool) -> None:
+        """Add the robot-obstacle contacts of the MuJoCo step just computed (``data`` holds
+        its start state's contacts and forces; ``qvel`` its start velocity) to the period."""
+        s = obstacle_contacts(self.model, self.data, self._geom_obstacle, qvel)
+        touching = float(s.normal_force.sum()) > CONTACT_FORCE_N
+        changed = int(touching != self._obstacle_touching)
+        self._obstacle_touching = touching
+        h = self.dt / self.n_substeps
+        if first:
+            self._obstacle_period = ObstaclePeriod.start(s, h / self.dt, changed)
+        else:
+            assert self._obstacle_period is not None
+            self._obstacle_period.add(s, h / self.dt, changed)
+
+    def _substep(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """One MuJoCo step after the period's first, sampling the obstacle contacts."""
+        if not self.obstacle_names:
+            mujoco.mj_step(m, d)
+            return
+        qvel = d.qvel.copy()
+        if self._rk4:  # sample the contacts of the start state, not of the last RK stage
+            mujoco.mj_forward(m, d)
+            self._sample_obstacles(qvel, first=False)
+            mujoco.mj_RungeKutta(m, d, 4)
+        else:
+            mujoco.mj_step(m, d)
+            self._sample_obstacles(qvel, first=False)
 
     def grab_samples(self) -> dict[str, GrabSample]:
         """The active grabs of the last control tick, by name: the person's force on the
