@@ -215,13 +215,14 @@ def test_contact_power_is_force_times_contact_velocity_positive_into_the_obstacl
     sim, v_tip = _pressed_state(panda, np.array([0.0, 0.0, vz]))
     geom_obstacle = np.full(sim.model.ngeom, -1)
     geom_obstacle[sim.info.obstacle_geoms["table"]] = 0
-    s = obstacle_contacts(sim.model, sim.data, geom_obstacle, sim.data.qvel)  # after reset
+    s = obstacle_contacts(sim.model, sim.data, geom_obstacle)  # after reset: at (q, v)
     assert s.points[0] >= 1 and s.normal_force[0] > 1.0
     # the robot pushes the table down: its force on the table points -z
     assert s.force[0][2] < -1.0 and abs(s.force[0][2]) == pytest.approx(s.normal_force[0], rel=1e-6)
     # the contact point is straight below the tool point: same velocity (no rotation here)
-    assert s.power[0] == pytest.approx(float(s.force[0] @ v_tip), rel=1e-3)
-    assert np.sign(s.power[0]) == (1.0 if vz < 0 else -1.0)  # moving into it: energy flows in
+    power = float(s.generalized_force[0] @ sim.data.qvel)
+    assert power == pytest.approx(float(s.force[0] @ v_tip), rel=1e-3)
+    assert np.sign(power) == (1.0 if vz < 0 else -1.0)  # moving into it: energy flows in
 
 
 def test_pressing_statically_the_contact_force_is_the_commanded_cartesian_force(tmp_path, panda):
@@ -370,7 +371,7 @@ def test_an_obstacle_out_of_reach_has_no_contacts(panda):
     sim = MujocoSimulator(panda, obstacles=[Obstacle("far", "sphere", (5.0, 0, 0), (0.1,))])
     sim.step(np.zeros(7))
     s = sim.obstacle_contacts()
-    assert s.points[0] == 0 and s.power[0] == 0.0 and (s.force == 0).all()
+    assert s.points[0] == 0 and s.power[0] == 0.0 and (s.force == 0).all() and s.peak_force == 0
 
 
 def test_substeps_resolve_the_impact_between_control_ticks():
@@ -391,3 +392,29 @@ def test_substeps_resolve_the_impact_between_control_ticks():
     e1, e4 = one.metrics["energy_into_obstacles_J"], four.metrics["energy_into_obstacles_J"]
     assert e1 > 0.1 and e4 == pytest.approx(e1, rel=0.3)
     assert four.metrics["contact_transitions"] >= 1
+
+
+@pytest.mark.parametrize(("substeps", "timeconst"), [(1, 0.002), (4, 0.0005), (1, 0.01)])
+def test_energy_into_the_obstacle_is_the_kinetic_energy_the_robot_loses(panda, substeps, timeconst):
+    """The hand moving down at 0.3 m/s onto a table, gravity compensated (tau = g(q) each
+    period), nothing else acting: the energy the table takes in is the arm's loss of kinetic
+    energy (Pinocchio's), whatever the stiffness or the MuJoCo steps -- while the peak force
+    depends on both."""
+    m, d = panda.model, panda.model.createData()
+    q0 = panda.q_reference.copy()
+    pin.computeJointJacobians(m, d, q0)
+    pin.framesForwardKinematics(m, d, q0)
+    J = pin.getFrameJacobian(m, d, panda.frame_id("panda_hand"), LWA)
+    v0 = np.linalg.pinv(J) @ np.array([0.0, 0.0, -0.3, 0.0, 0.0, 0.0])
+    table = Obstacle("table", "box", (0.3, 0.0, 0.45), (0.3, 0.3, 0.02), solref=(timeconst, 1.0))
+    sim = MujocoSimulator(panda, 1e-3, substeps, obstacles=[table])
+    sim.reset(q0, v0)
+    energy_in = 0.0
+    for _ in range(300):
+        q, _ = sim.state()
+        sim.step(pin.computeGeneralizedGravity(m, d, q))
+        energy_in += float(sim.obstacle_contacts().power.sum()) * 1e-3
+    q, v = sim.state()
+    lost = pin.computeKineticEnergy(m, d, q0, v0) - pin.computeKineticEnergy(m, d, q, v)
+    assert lost > 0.15  # most of the 0.23 J went into the table
+    assert energy_in == pytest.approx(lost, rel=0.01)

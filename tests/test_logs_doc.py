@@ -11,7 +11,9 @@ from mptc.run import run
 DOC = (Path(__file__).resolve().parents[1] / "docs" / "logs.md").read_text()
 
 
-@pytest.mark.parametrize("scenario", ["fixed-base-regulation", "talos-stand"])
+@pytest.mark.parametrize(
+    "scenario", ["fixed-base-regulation", "talos-stand", "panda-wall", "panda-grab"]
+)
 def test_every_log_and_metrics_key_is_documented(scenario):
     res = run(scenario, progress=False, plots=False, overrides=["duration=0.05"])
     missing = [k for k in res.log if f"`{k}`" not in DOC]

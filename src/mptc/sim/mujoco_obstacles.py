@@ -14,8 +14,9 @@ contacts between them (used by :func:`mptc.sim.mujoco_build.build_mjmodel` and
   description has no collision meshes).
 * :func:`obstacle_contacts` reduces MuJoCo's contacts to what the interaction metrics need:
   per obstacle the total force the robot exerts on it, the sum of the normal forces, the
-  number of contact points, and the power f . v_c delivered to it (v_c the velocity of the
-  robot's contact point; positive into the obstacle).
+  number of contact points, and sum_c J_c^T f_c, from which the simulator takes the power
+  f . v_c delivered to it (v_c the velocity of the robot's contact point; positive into the
+  obstacle) over each MuJoCo step (:class:`ObstaclePeriod`).
 """
 
 from __future__ import annotations
@@ -166,7 +167,7 @@ class ObstacleSample:
     force: np.ndarray  # (n, 3) [N] total force of the robot on each obstacle
     normal_force: np.ndarray  # (n,) [N] sum of the contacts' normal forces
     points: np.ndarray  # (n,) number of contact points
-    power: np.ndarray  # (n,) [W] sum of f_c . v_c: power delivered to each obstacle
+    generalized_force: np.ndarray  # (n, nv): sum_c J_c^T f_c, so f_c . v_c = row . qvel
 
 
 @dataclass
@@ -191,30 +192,30 @@ class ObstaclePeriod:
         return cls(np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n), 0.0, 0)
 
     @classmethod
-    def start(cls, s: ObstacleSample, share: float, changed: int) -> ObstaclePeriod:
-        """A period from its first step ``s``, which lasts ``share`` of the period."""
+    def start(cls, s: ObstacleSample, power: np.ndarray, changed: int) -> ObstaclePeriod:
+        """A period from its first step ``s``; ``power`` [W] its share of the period's mean."""
         total = float(s.normal_force.sum())
-        return cls(s.force, s.normal_force, s.points, share * s.power, total, changed)
+        return cls(s.force, s.normal_force, s.points, power, total, changed)
 
-    def add(self, s: ObstacleSample, share: float, changed: int) -> None:
-        """Add a later step ``s`` lasting ``share`` of the period."""
-        self.power = self.power + share * s.power
+    def add(self, s: ObstacleSample, power: np.ndarray, changed: int) -> None:
+        """Add a later step ``s``; ``power`` [W] its share of the period's mean."""
+        self.power = self.power + power
         self.peak_force = max(self.peak_force, float(s.normal_force.sum()))
         self.transitions += changed
 
 
 def obstacle_contacts(
-    m: mujoco.MjModel, d: mujoco.MjData, geom_obstacle: np.ndarray, qvel: np.ndarray
+    m: mujoco.MjModel, d: mujoco.MjData, geom_obstacle: np.ndarray
 ) -> ObstacleSample:
     """Reduce ``d``'s contacts (after mj_forward: positions, frames and ``efc_force`` of one
-    state) to an :class:`ObstacleSample`, ``qvel`` the velocity of that state.
-    ``geom_obstacle[g]``: the obstacle index of geom g, -1 for other geoms. The force of one
-    contact on the obstacle is mj_contactForce's in the contact frame (the force of geom1 on
-    geom2; negated when the obstacle is geom1); its point's velocity v_c = J_p(c) qvel of the
-    robot body at the contact position."""
+    state) to an :class:`ObstacleSample`. ``geom_obstacle[g]``: the obstacle index of geom g,
+    -1 for other geoms. The force f_c of one contact on the obstacle is mj_contactForce's in
+    the contact frame (the force of geom1 on geom2; negated when the obstacle is geom1); J_c
+    is the translational Jacobian of the robot body at the contact position, so that the
+    power into obstacle k at a velocity qvel is ``generalized_force[k] @ qvel``."""
     n = int(geom_obstacle.max()) + 1 if len(geom_obstacle) else 0
     force, normal = np.zeros((n, 3)), np.zeros(n)
-    points, power = np.zeros(n), np.zeros(n)
+    points, gen = np.zeros(n), np.zeros((n, m.nv))
     buf = np.zeros(6)
     jacp = np.zeros((3, m.nv))
     for i in range(d.ncon):
@@ -230,8 +231,8 @@ def obstacle_contacts(
         force[k] += f
         normal[k] += abs(buf[0])
         points[k] += 1
-        power[k] += float(f @ (jacp @ qvel))
-    return ObstacleSample(force, normal, points, power)
+        gen[k] += jacp.T @ f
+    return ObstacleSample(force, normal, points, gen)
 
 
 __all__ = [

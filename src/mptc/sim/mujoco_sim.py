@@ -56,7 +56,7 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
-from mptc.sim.mujoco_obstacles import ObstaclePeriod, obstacle_contacts
+from mptc.sim.mujoco_obstacles import ObstaclePeriod, ObstacleSample, obstacle_contacts
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -362,14 +362,14 @@ class MujocoSimulator:
             # mj_step = forward + RK4, but leaves the last stage's qacc: keep the first one
             mujoco.mj_forward(m, d)
             qacc0 = d.qacc.copy()
-            if self.obstacle_names:
-                self._sample_obstacles(qvel0, first=True)
+            contacts = self._obstacle_contacts_now()
             mujoco.mj_RungeKutta(m, d, 4)
         else:
             mujoco.mj_step(m, d)  # Euler/implicit: d.qacc is the start state's acceleration
             qacc0 = d.qacc.copy()
-            if self.obstacle_names:  # d holds the start state's contacts and forces
-                self._sample_obstacles(qvel0, first=True)
+            contacts = self._obstacle_contacts_now()  # d holds the start state's contacts
+        if contacts is not None:
+            self._add_obstacle_step(contacts, qvel0, first=True)
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
         for j in range(1, self.n_substeps):
@@ -425,33 +425,45 @@ class MujocoSimulator:
             return ObstaclePeriod.zeros(len(self.obstacle_names))
         return self._obstacle_period
 
-    def _sample_obstacles(self, qvel: np.ndarray, first: bool) -> None:
-        """Add the robot-obstacle contacts of the MuJoCo step just computed (``data`` holds
-        its start state's contacts and forces; ``qvel`` its start velocity) to the period."""
-        s = obstacle_contacts(self.model, self.data, self._geom_obstacle, qvel)
+    def _obstacle_contacts_now(self) -> ObstacleSample | None:
+        """The robot-obstacle contacts ``data`` holds now (None without obstacles)."""
+        if not self.obstacle_names:
+            return None
+        return obstacle_contacts(self.model, self.data, self._geom_obstacle)
+
+    def _add_obstacle_step(self, s: ObstacleSample, qvel0: np.ndarray, first: bool) -> None:
+        """Add one MuJoCo step that started at velocity ``qvel0`` (its contacts ``s``, of its
+        start state) to the period. Its power is f . v_c at the step's mean velocity
+        (qvel0 + qvel1) / 2: for a force that changes the velocity by M^-1 J^T f h over the
+        step (an impact within one step) this is the exact change of kinetic energy it
+        causes, 1/2 (v1^T M v1 - v0^T M v0), where the start or the end velocity alone would
+        count an impulse that stops the hand twice or not at all."""
+        h = self.dt / self.n_substeps
+        vel = 0.5 * (qvel0 + self.data.qvel)
         touching = float(s.normal_force.sum()) > CONTACT_FORCE_N
         changed = int(touching != self._obstacle_touching)
         self._obstacle_touching = touching
-        h = self.dt / self.n_substeps
+        power = s.generalized_force @ vel
         if first:
-            self._obstacle_period = ObstaclePeriod.start(s, h / self.dt, changed)
+            self._obstacle_period = ObstaclePeriod.start(s, power * h / self.dt, changed)
         else:
             assert self._obstacle_period is not None
-            self._obstacle_period.add(s, h / self.dt, changed)
+            self._obstacle_period.add(s, power * h / self.dt, changed)
 
     def _substep(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        """One MuJoCo step after the period's first, sampling the obstacle contacts."""
+        """One MuJoCo step after the period's first, adding its obstacle contacts."""
         if not self.obstacle_names:
             mujoco.mj_step(m, d)
             return
-        qvel = d.qvel.copy()
-        if self._rk4:  # sample the contacts of the start state, not of the last RK stage
+        qvel0 = d.qvel.copy()
+        if self._rk4:  # the contacts of the start state, not of the last RK stage
             mujoco.mj_forward(m, d)
-            self._sample_obstacles(qvel, first=False)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
             mujoco.mj_RungeKutta(m, d, 4)
         else:
             mujoco.mj_step(m, d)
-            self._sample_obstacles(qvel, first=False)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
+        self._add_obstacle_step(s, qvel0, first=False)
 
     def grab_samples(self) -> dict[str, GrabSample]:
         """The active grabs of the last control tick, by name: the person's force on the
