@@ -50,6 +50,12 @@ def frame_motion(log: dict, frame: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(pos), np.array(vel)
 
 
+def hand_error(m: dict, digits: int = 1) -> str:
+    """The hand task's final error [mm] ("-" for PD+: one merged task)."""
+    err = m["final_task_errors"].get("hand")
+    return "-" if err is None else f"{err * 1e3:.{digits}f}"
+
+
 def wall_row(cond: str, ctl: str, m: dict, log: dict) -> str:
     first = m["first_contact_s"]
     speed = "-"
@@ -60,7 +66,7 @@ def wall_row(cond: str, ctl: str, m: dict, log: dict) -> str:
         f"| {cond} | {ctl} | {first} | {speed} | {m['peak_contact_force_N']:.0f} | "
         f"{m['final_contact_force_N']:.1f} | {m['energy_into_obstacles_J']:.3f} | "
         f"{m['contact_transitions']} | {m['contact_stable']} | "
-        f"{m['contact_force_hf_rms_N']:.1f} | {m['final_task_errors'].get('hand', float('nan')) * 1e3:.1f} |"
+        f"{m['contact_force_hf_rms_N']:.1f} | {hand_error(m)} |"
     )
 
 
@@ -73,11 +79,10 @@ def grab_row(cond: str, ctl: str, m: dict, log: dict) -> str:
     hand, _ = frame_motion(log, "panda_hand")
     after = log["t"] >= RELEASE_T
     undershoot = max(0.0, -float((hand[after, 1] - start[1]).min()))
-    err = m["final_task_errors"].get("hand", m["final_task_errors"].get("pdplus", np.nan))
     return (
         f"| {cond} | {ctl} | {m['peak_grab_force_N']:.1f} | {m['max_grab_displacement_m'] * 1e3:.1f} | "
         f"{f[1]:.1f} | {np.linalg.norm(f[[0, 2]]):.1f} | {off * 1e3:.1f} | "
-        f"{undershoot * 1e3:.1f} | {m['energy_into_person_J']:.2f} | {err * 1e3:.3f} |"
+        f"{undershoot * 1e3:.1f} | {m['energy_into_person_J']:.2f} | {hand_error(m, 3)} |"
     )
 
 
@@ -104,7 +109,7 @@ def plot_wall(runs: dict, out: Path) -> None:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle("panda-wall: unexpected wall 8 cm before the target (nominal)")
+    fig.suptitle("panda-wall: an unexpected wall stops the hand 9 cm short of its target (nominal)")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -355,7 +355,7 @@ def test_panda_wall_short_run_has_plausible_contact_metrics():
     assert 0.0 < m["energy_into_obstacles_J"] < 5.0
     assert m["energy_into_environment_J"] == m["energy_into_obstacles_J"]
     assert m["contact_stable"] is True and m["contact_transitions"] < 20
-    # pressing with K e ~ 1000 N/m x 8 cm (less the posture task's share)
+    # pressing with K e ~ 1000 N/m x 9 cm (less the posture task's share)
     assert 40.0 < m["final_contact_force_N"] < 100.0
 
 

@@ -1,11 +1,12 @@
-# Interaction (issue 13): the Panda hand moves 14 cm forward to a target that lies 8 cm behind
-# a stiff wall the controller knows nothing about (no contact in its model or its solver).
-# Contacts are those of the Panda's own collision meshes (hand and fingers) with the wall.
+# Interaction (issue 13): the Panda hand moves 14 cm forward to a target behind a stiff wall
+# the controller knows nothing about (no contact in its model or its solver): the wall stops
+# the hand frame 9 cm short of it. Contacts are those of the Panda's own collision meshes
+# (hand and fingers) with the wall.
 # Compare: mptc run panda-wall --controller mptc,id,pdplus
 name: panda-wall
 description: >
-  Panda hand moves 14 cm forward to a target 8 cm behind an unexpected stiff wall (MuJoCo);
-  peak contact force, energy into the wall, contact transitions / stability.
+  Panda hand moves 14 cm forward to a target behind an unexpected stiff wall that stops it
+  9 cm short (MuJoCo); peak contact force, energy into the wall, transitions / stability.
 robot: panda
 duration: 2.5
 weighting: pwow
@@ -15,8 +16,8 @@ simulator:
   dt: 0.001          # control period [s]
   substeps: 1
   obstacles:
-    # the wall's face at x = 0.40 m; the hand's collision mesh reaches it with the hand frame
-    # at x ~ 0.37 m (3 cm of hand in front of the frame), the target is x = 0.447 m
+    # the wall's face at x = 0.40 m; the hand's collision meshes reach it with the hand frame
+    # at x = 0.356 m, the target is x = 0.447 m
     - {name: wall, type: box, pos: [0.42, 0.0, 0.55], size: [0.02, 0.3, 0.25],
        timeconst: 0.002, dampratio: 1.0, friction: 0.5}
 tasks:
