@@ -86,6 +86,19 @@ def grab_row(cond: str, ctl: str, m: dict, log: dict) -> str:
     )
 
 
+def finish(fig, ax, title: str, out: Path) -> None:
+    """Grid and legend on every panel, the title (nominal runs), the PNG."""
+    import matplotlib.pyplot as plt
+
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle(f"{title} (nominal)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
 def plot_wall(runs: dict, out: Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -106,13 +119,7 @@ def plot_wall(runs: dict, out: Path) -> None:
     ax[2].axhline(0.447, color="k", ls=":", lw=1, label="target")
     ax[2].set(xlabel="t [s]", ylabel="hand frame x [m]")
     ax[2].set_title("hand position (wall face at x = 0.40 m)")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle("panda-wall: an unexpected wall stops the hand 9 cm short of its target (nominal)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    finish(fig, ax, "panda-wall: an unexpected wall stops the hand 9 cm short of its target", out)
 
 
 def plot_grab(runs: dict, out: Path) -> None:
@@ -143,35 +150,28 @@ def plot_grab(runs: dict, out: Path) -> None:
     ax[1].set_title("hand displacement from where it was grabbed")
     ax[2].set(xlabel="t [s]", ylabel="[J]")
     ax[2].set_title("energy into the person (-int F.v dt)")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=7)
-    fig.suptitle("panda-grab: pulled 15 cm sideways at 0.5-1.0 s, held, let go at 2.0 s (nominal)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    finish(fig, ax, "panda-grab: pulled 15 cm sideways at 0.5-1.0 s, held, let go at 2.0 s", out)
+
+
+def run_all(scenario: str, conditions: dict, row) -> tuple[list[str], dict]:
+    """Table rows of every condition x controller, and the nominal runs by controller."""
+    rows, nominal = [], {}
+    for cond, overrides in conditions.items():
+        for ctl in CONTROLLERS:
+            res = run(scenario, ctl, progress=False, plots=False, overrides=overrides)
+            rows.append(row(cond, ctl, res.metrics, res.log))
+            if cond == "nominal":
+                nominal[ctl] = (res.metrics, res.log)
+            print(f"{scenario} {cond} {ctl} done", file=sys.stderr)
+    return rows, nominal
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--img", default=None, help="folder for panda-wall.png / panda-grab.png")
     args = ap.parse_args()
-    wall, grab = [], []
-    nominal_wall, nominal_grab = {}, {}
-    for cond, overrides in WALL_CONDITIONS.items():
-        for ctl in CONTROLLERS:
-            res = run("panda-wall", ctl, progress=False, plots=False, overrides=overrides)
-            wall.append(wall_row(cond, ctl, res.metrics, res.log))
-            if cond == "nominal":
-                nominal_wall[ctl] = (res.metrics, res.log)
-            print(f"panda-wall {cond} {ctl} done", file=sys.stderr)
-    for cond, overrides in GRAB_CONDITIONS.items():
-        for ctl in CONTROLLERS:
-            res = run("panda-grab", ctl, progress=False, plots=False, overrides=overrides)
-            grab.append(grab_row(cond, ctl, res.metrics, res.log))
-            if cond == "nominal":
-                nominal_grab[ctl] = (res.metrics, res.log)
-            print(f"panda-grab {cond} {ctl} done", file=sys.stderr)
+    wall, nominal_wall = run_all("panda-wall", WALL_CONDITIONS, wall_row)
+    grab, nominal_grab = run_all("panda-grab", GRAB_CONDITIONS, grab_row)
     print(
         "| condition | controller | first contact [s] | hand speed then [m/s] | peak contact "
         "force [N] | final contact force [N] | energy into the wall [J] | transitions after "

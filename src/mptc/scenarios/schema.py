@@ -299,6 +299,14 @@ def _three(key: str, value: list[float]) -> None:
         raise SpecError(key, f"expected 3 numbers (x, y, z), got {len(value)}")
 
 
+def _geom_shape(kind: str, size: list[float], pos: list[float]) -> None:
+    """``size`` fits a geom of type ``kind`` (:func:`geom_size_problem`), ``pos`` has 3."""
+    problem = geom_size_problem(kind, size)
+    if problem is not None:
+        raise SpecError("size", problem)
+    _three("pos", pos)
+
+
 class ObstacleSpec(Strict):
     """A static obstacle of the MuJoCo world (:class:`mptc.sim.mujoco_obstacles.Obstacle`):
     contact softness as for ``ground`` (``timeconst``/``dampratio``, or the direct
@@ -320,10 +328,7 @@ class ObstacleSpec(Strict):
 
     @model_validator(mode="after")
     def _shape(self) -> ObstacleSpec:
-        problem = geom_size_problem(self.type, self.size)
-        if problem is not None:
-            raise SpecError("size", problem)
-        _three("pos", self.pos)
+        _geom_shape(self.type, self.size, self.pos)
         _three("rpy", self.rpy)
         if self.damping is not None and self.stiffness is None:
             raise SpecError("damping", "damping needs stiffness (the direct solref form)")
@@ -342,10 +347,7 @@ class RobotGeomSpec(Strict):
 
     @model_validator(mode="after")
     def _shape(self) -> RobotGeomSpec:
-        problem = geom_size_problem(self.type, self.size)
-        if problem is not None:
-            raise SpecError("size", problem)
-        _three("pos", self.pos)
+        _geom_shape(self.type, self.size, self.pos)
         return self
 
 
