@@ -333,18 +333,27 @@ def test_the_pinocchio_simulator_refuses_a_grab(panda):
 
 
 def test_a_reset_before_the_grab_begins_takes_hold_again(panda):
+    """The person takes hold where the frame is when the grab begins; a reset to a time
+    before that (another start posture) makes them take hold there instead."""
     g = Grab("p", 0.002, 1.0, "panda_hand", np.array(100.0), np.array(0.0), np.zeros(3), 0.5)
     sim = MujocoSimulator(panda)
     sim.perturb([g])
-    for _ in range(4):
-        sim.step(np.zeros(7))
-    first = sim._grab_anchor["p"].copy()
-    q = panda.q_reference.copy()
-    q[0] += 0.2
-    sim.reset(q, np.zeros(7))
-    for _ in range(4):
-        sim.step(np.zeros(7))
-    assert np.linalg.norm(sim._grab_anchor["p"] - first) > 0.01
+    hands = []
+    for dq in (0.0, 0.2):
+        q = panda.q_reference.copy()
+        q[0] += dq
+        sim.reset(q, np.zeros(7))
+        for _ in range(4):
+            sim.step(np.zeros(7))
+        hands.append(sim.grab_samples()["p"].hand)  # no pull: the hand stays at the anchor
+    data = panda.model.createData()
+    for dq, hand in zip((0.0, 0.2), hands, strict=True):
+        q = panda.q_reference.copy()
+        q[0] += dq
+        pin.framesForwardKinematics(panda.model, data, q)
+        # taken hold at t = 0.002 s, after two steps of free fall from q: within 1 mm of q's
+        assert np.linalg.norm(hand - data.oMf[panda.frame_id("panda_hand")].translation) < 1e-3
+    assert np.linalg.norm(hands[1] - hands[0]) > 0.05
 
 
 # ------------------------------------------------------------------ the built-in scenarios
