@@ -4,6 +4,8 @@ simulation (peak contact force, energy into the environment, transitions, stabil
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -427,3 +429,80 @@ def test_energy_into_the_obstacle_is_the_kinetic_energy_the_robot_loses(panda, s
     lost = pin.computeKineticEnergy(m, d, q0, v0) - pin.computeKineticEnergy(m, d, q, v)
     assert lost > 0.15  # most of the 0.23 J went into the table
     assert energy_in == pytest.approx(lost, rel=0.01)
+
+
+def test_grab_and_obstacles_on_a_floating_base_robot():
+    """Talos standing in MuJoCo, a person pulling its right gripper, an obstacle and a robot
+    geom declared: the grab force follows the law from the simulated floating-base state
+    (Pinocchio's frame position and velocity from the logged q, v)."""
+    frame = "gripper_right_base_link"
+    res = run(
+        "talos-stand",
+        "mptc",
+        progress=False,
+        plots=False,
+        overrides=[
+            "duration=0.2",
+            "simulator.obstacles=[{name: post, type: capsule, pos: [0.35, -0.3, 0.8], "
+            "size: [0.05, 0.3]}]",
+            f"simulator.robot_geoms=[{{name: palm, frame: {frame}, size: [0.04]}}]",
+            f"events=[{{type: grab, name: person, frame: {frame}, start: 0.05, end: 0.4, "
+            "stiffness: 500, damping: 20, pull: [0.1, 0, 0], pull_time: 0.1}]",
+        ],
+    )
+    log, m = res.log, res.metrics
+    talos = robots.load("talos")
+    data, fid = talos.model.createData(), talos.frame_id(frame)
+    for i in (80, 150, 199):
+        pin.forwardKinematics(talos.model, data, log["q"][i], log["v"][i])
+        pin.updateFramePlacements(talos.model, data)
+        p = data.oMf[fid].translation
+        vel = pin.getFrameVelocity(talos.model, data, fid, LWA).linear
+        np.testing.assert_allclose(log["grab_pos"][i, 0], p, atol=1e-9)
+        expected = 500 * (log["grab_hand"][i, 0] - p) - 20 * vel
+        np.testing.assert_allclose(log["grab_force"][i, 0], expected, atol=1e-6)
+    assert m["fell"] is False and m["peak_grab_force_N"] > 5.0
+    assert m["contact_stable"] is None and m["peak_contact_force_N"] == 0.0  # post not touched
+
+
+OWN_ARM = """
+name: own-arm-wall
+robot: {urdf}
+duration: 1.5
+simulator:
+  type: mujoco
+  dt: 0.001
+  obstacles:
+    - {{name: wall, type: box, pos: [0.45, 0.05, 0.3], size: [0.02, 0.2, 0.2]}}
+  robot_geoms:
+    - {{name: tip, frame: tool, type: sphere, size: [0.01]}}
+tasks:
+  - name: tip
+    type: cartesian
+    frame: tool
+    axes: [x, y, z]
+    K: 300
+    D: 30
+    position: {{type: min_jerk, start: reference, goal: [0.06, 0.0, 0.0], goal_is_offset: true,
+               t_start: 0.1, duration: 0.6}}
+  - name: posture
+    type: joint
+    joints: all
+    K: 5
+    D: 1
+    weight: 0.1
+"""
+
+
+def test_a_users_arm_without_collision_meshes_touches_the_wall_with_a_declared_geom(tmp_path):
+    """tests/data/mixed_joints.urdf (continuous, revolute and prismatic joints, no collision
+    geometry): the sphere declared at its ``tool`` frame (a fixed-joint link) meets the wall
+    (face at x = 0.43 m; the tool starts at x = 0.40 m and is sent to 0.46 m)."""
+    urdf = Path(__file__).parent / "data" / "mixed_joints.urdf"
+    m = run(
+        _write(tmp_path, OWN_ARM.format(urdf=urdf)), "mptc", progress=False, plots=False
+    ).metrics
+    assert m["diverged_at_s"] is None and m["contact_stable"] is True
+    assert 0.2 < m["first_contact_s"] < 0.7 and m["energy_into_obstacles_J"] > 0
+    # the tip stops at x = 0.42 m (sphere radius 1 cm): K e = 300 N/m x 4 cm, less the posture's
+    assert 8.0 < m["final_contact_force_N"] <= 12.5
