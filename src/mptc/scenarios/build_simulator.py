@@ -16,6 +16,7 @@ from mptc.sim.pinocchio_sim import PinocchioSimulator
 from mptc.sim.plant_errors import LinkError, PlantErrors, joint_vector, link_inertia
 
 if TYPE_CHECKING:
+    from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom
     from mptc.sim.mujoco_sim import MujocoSimulator
 
 
@@ -45,6 +46,7 @@ def build_simulator(
                 if v is not None
             }
             # MuJoCo scales its own bodies; its Pinocchio robot maps names and indices only
+            obstacles, geoms = build_interaction(spec, model, file)
             return MujocoSimulator(
                 model.copy(),
                 spec.dt,
@@ -56,6 +58,8 @@ def build_simulator(
                 joint_damping=viscous,
                 joint_frictionloss=coulomb,
                 plant_errors=errors,
+                obstacles=obstacles,
+                robot_geoms=geoms,
                 **ground,
             )
         scaled = p.mass_scale != 1.0 or p.inertia_scale not in (None, 1.0)
@@ -117,3 +121,33 @@ def check_sensor_noise(spec: S.SensorNoiseSpec | None, model: RobotModel, file: 
                 file,
                 f"simulator.sensor_noise.{key}",
             )
+
+
+def build_interaction(
+    spec: S.SimulatorSpec, model: RobotModel, file: str
+) -> tuple[list[Obstacle], list[RobotGeom]]:
+    """Keys ``simulator.obstacles`` (solref from ``stiffness``/``damping`` [N/m, N s/m] when
+    given, else ``timeconst`` [s] / ``dampratio``) and ``simulator.robot_geoms`` (each frame
+    checked: an unknown one is a ScenarioError at ``simulator.robot_geoms[i].frame``)."""
+    from mptc.sim.mujoco_obstacles import Obstacle, RobotGeom
+
+    obstacles = []
+    for i, o in enumerate(spec.obstacles):
+        solref = (
+            (-o.stiffness, -(o.damping or 0.0))
+            if o.stiffness is not None
+            else (o.timeconst, o.dampratio)
+        )
+        with at_key(file, f"simulator.obstacles[{i}]"):
+            obstacles.append(
+                Obstacle(
+                    o.name, o.type, tuple(o.pos), tuple(o.size), tuple(o.rpy), solref, o.friction
+                )
+            )
+    geoms = []
+    for i, g in enumerate(spec.robot_geoms):
+        with at_key(file, f"simulator.robot_geoms[{i}].frame"):
+            model.frame_id(g.frame)
+        with at_key(file, f"simulator.robot_geoms[{i}]"):
+            geoms.append(RobotGeom(g.name, g.frame, g.type, tuple(g.size), tuple(g.pos)))
+    return obstacles, geoms

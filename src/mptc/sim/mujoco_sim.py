@@ -47,7 +47,15 @@ from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check
 from mptc.model import RobotModel
 from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock
-from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.sim.events import (
+    ExternalWrench,
+    Grab,
+    TorqueOffset,
+    Windowed,
+    active,
+    check_perturbations,
+)
+from mptc.sim.interaction import CONTACT_FORCE_N, GrabSample
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
 from mptc.sim.mujoco_convert import (
     cross3,
@@ -58,6 +66,7 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
+from mptc.sim.mujoco_obstacles import ObstaclePeriod, ObstacleSample, obstacle_contacts
 from mptc.sim.plant_errors import PlantErrors, apply_link_errors_mj
 
 
@@ -161,9 +170,18 @@ class MujocoSimulator:
         self._wrenches: dict[tuple[int, tuple[float, ...]], tuple[np.ndarray, np.ndarray]] = {}
         self._anchors: dict[str, tuple[int, tuple[np.ndarray, np.ndarray]]] = {}
         # windowed perturbations (mptc.sim.events): see perturb()
-        self.perturbations: list[TorqueOffset | ExternalWrench] = []
+        self.perturbations: list[Windowed] = []
         self._offsets: list[TorqueOffset] = []
-        self._windowed_wrenches: list[ExternalWrench] = []
+        self._windowed_wrenches: list[ExternalWrench | Grab] = []
+        # grabs: where the person took hold (world [m]) and the last control tick's sample
+        self._grab_anchor: dict[str, np.ndarray] = {}
+        self._grab_samples: dict[str, GrabSample] = {}
+        self._jacp = np.zeros((3, model.nv))
+        self.obstacle_names = list(info.obstacle_geoms)
+        """Names of the static obstacles of the world (:mod:`mptc.sim.mujoco_obstacles`)."""
+        self._geom_obstacle = np.full(model.ngeom, -1, dtype=int)
+        for k, g in enumerate(info.obstacle_geoms.values()):
+            self._geom_obstacle[g] = k
         self._clock = StepClock(self.dt)
         self._scratch: mujoco.MjData | None = None  # for applied_torque()
         self._xfrc0: np.ndarray | None = None  # xfrc_applied at the start of the last step
@@ -204,6 +222,12 @@ class MujocoSimulator:
         self._xfrc0 = None
         self._xfrc_dirty = False  # mj_resetData zeroed xfrc_applied
         self.diverged_at = None
+        # a grab that has not begun at t takes hold again where the frame then is
+        started = {e.name for e in self._windowed_wrenches if isinstance(e, Grab) and e.start < t}
+        self._grab_anchor = {k: a for k, a in self._grab_anchor.items() if k in started}
+        self._grab_samples = {}
+        self._obstacle_period: ObstaclePeriod | None = None
+        self._obstacle_touching = False  # a run starting in contact counts its first make
         mujoco.mj_forward(m, d)
         self._qdd = mj_to_pin_acceleration(self.imap, d.qpos, d.qvel, d.qacc)
         self._acc_state = None
@@ -222,18 +246,21 @@ class MujocoSimulator:
         return self._qdd.copy()
 
     # ------------------------------------------------------------------ perturbations
-    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
+    def perturb(self, events: Iterable[Windowed]) -> None:
         """Apply these windowed events from now on, each over [start, end) of :attr:`time`:
         TorqueOffset (n_act, ``robot.joint_names`` order) as a generalized force,
-        ExternalWrench in world axes at the origin of a body or frame. Replaces the previous
-        list. Raises ConfigurationError (wrong size) or UnknownFrameError."""
+        ExternalWrench in world axes at the origin of a body or frame, Grab (a person's
+        spring-damper force, :meth:`Grab.force`, from the state of every MuJoCo step).
+        Replaces the previous list. Raises ConfigurationError (wrong size) or
+        UnknownFrameError."""
         checked = check_perturbations(events, self.n_act, "MujocoSimulator.perturb")
         for e in checked:
-            if isinstance(e, ExternalWrench):
+            if isinstance(e, ExternalWrench | Grab):
                 self._anchor(e.frame)
         self.perturbations = checked
         self._offsets = [e for e in checked if isinstance(e, TorqueOffset)]
-        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench)]
+        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench | Grab)]
+        self._grab_anchor, self._grab_samples = {}, {}
 
     def add_torque_offset(self, tau: np.ndarray) -> None:
         """Add a joint torque offset tau_int [Nm] (n_act, ``robot.joint_names`` order), applied
@@ -315,9 +342,13 @@ class MujocoSimulator:
         mujoco.mj_kinematics(self.model, d)  # current body poses
         d.xfrc_applied[:] = 0.0
         items = list(self._wrenches.items())
+        grabbing = any(isinstance(e, Grab) for e in windowed)
+        if grabbing:
+            mujoco.mj_comPos(self.model, d)  # for the grabbed points' velocities (mj_jac)
         for e in windowed:
             body, (p, _) = self._anchor(e.frame)
-            items.append(((body, ()), (p, np.asarray(e.wrench, float))))
+            w = self._grab_wrench(e, t, body, p) if isinstance(e, Grab) else e.wrench
+            items.append(((body, ()), (p, np.asarray(w, float))))
         for (body, _), (local, w) in items:
             R = d.xmat[body].reshape(3, 3)
             p_world = d.xpos[body] + R @ local
@@ -327,6 +358,20 @@ class MujocoSimulator:
         self._xfrc_dirty = True
 
     _xfrc_dirty = False
+
+    def _grab_wrench(self, e: Grab, t: float, body: int, local: np.ndarray) -> np.ndarray:
+        """The wrench [N, Nm] of grab ``e`` now: its force at the frame (``local`` in body
+        ``body``) from the frame's position and velocity; the person takes hold where the
+        frame is at their first step. Kept as the control tick's sample at its first step."""
+        m, d = self.model, self.data
+        p = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+        mujoco.mj_jac(m, d, self._jacp, None, p, body)
+        v = self._jacp @ d.qvel
+        anchor = self._grab_anchor.setdefault(e.name, p.copy())
+        f = e.force(t, anchor, p, v)
+        if t == self._clock.time:
+            self._grab_samples[e.name] = GrabSample(t, f, e.hand(t, anchor), p, v)
+        return np.concatenate([f, np.zeros(3)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, tau_act: np.ndarray) -> None:
@@ -370,10 +415,14 @@ class MujocoSimulator:
             # mj_step = forward + RK4, but leaves the last stage's qacc: keep the first one
             mujoco.mj_forward(m, d)
             qacc0 = d.qacc.copy()
+            contacts = self._obstacle_contacts_now()
             mujoco.mj_RungeKutta(m, d, 4)
         else:
             mujoco.mj_step(m, d)  # Euler/implicit: d.qacc is the start state's acceleration
             qacc0 = d.qacc.copy()
+            contacts = self._obstacle_contacts_now()  # d holds the start state's contacts
+        if contacts is not None:
+            self._add_obstacle_step(contacts, qvel0, first=True)
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
         for j in range(1, self.n_substeps):
@@ -381,7 +430,7 @@ class MujocoSimulator:
                 d.ctrl[self._act] = acts.substep()
             if self._xfrc_dirty:
                 self._set_wrenches(t + j * (self.dt / self.n_substeps))
-            mujoco.mj_step(m, d)
+            self._substep(m, d)
         self._clock.tick()
         if self.diverged_at is None and not (
             math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel.sum()))
@@ -418,6 +467,65 @@ class MujocoSimulator:
         q, v = mj_to_pin_state(self.imap, qpos, qvel)
         X, _ = velocity_transform(self.imap, q, v)
         return X.T @ (s.qfrc_smooth + s.qfrc_bias)
+
+    # ------------------------------------------------------------------ interaction
+    def obstacle_contacts(self) -> ObstaclePeriod:
+        """The robot's contacts with each obstacle (:attr:`obstacle_names` order) over the
+        last control period, from MuJoCo's contact forces of every MuJoCo step of it
+        (:class:`~mptc.sim.mujoco_obstacles.ObstaclePeriod`: the force on each obstacle at
+        the period's first step, i.e. at the control tick's state; the mean power into each
+        obstacle, the peak total normal force and the make / break transitions over its
+        steps). All zero before the first step."""
+        if self._obstacle_period is None:
+            return ObstaclePeriod.zeros(len(self.obstacle_names))
+        return self._obstacle_period
+
+    def _obstacle_contacts_now(self) -> ObstacleSample | None:
+        """The robot-obstacle contacts ``data`` holds now (None without obstacles)."""
+        if not self.obstacle_names:
+            return None
+        return obstacle_contacts(self.model, self.data, self._geom_obstacle)
+
+    def _add_obstacle_step(self, s: ObstacleSample, qvel0: np.ndarray, first: bool) -> None:
+        """Add one MuJoCo step that started at velocity ``qvel0`` (its contacts ``s``, of its
+        start state) to the period. Its power is f . v_c at the step's mean velocity
+        (qvel0 + qvel1) / 2: for a force that changes the velocity by M^-1 J^T f h over the
+        step (an impact within one step) this is the exact change of kinetic energy it
+        causes, 1/2 (v1^T M v1 - v0^T M v0), where the start or the end velocity alone would
+        count an impulse that stops the hand twice or not at all."""
+        h = self.dt / self.n_substeps
+        vel = 0.5 * (qvel0 + self.data.qvel)
+        touching = float(s.normal_force.sum()) > CONTACT_FORCE_N
+        changed = int(touching != self._obstacle_touching)
+        self._obstacle_touching = touching
+        power = s.generalized_force @ vel
+        if first:
+            self._obstacle_period = ObstaclePeriod.start(s, power * h / self.dt, changed)
+        else:
+            assert self._obstacle_period is not None
+            self._obstacle_period.add(s, power * h / self.dt, changed)
+
+    def _substep(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """One MuJoCo step after the period's first, adding its obstacle contacts."""
+        if not self.obstacle_names:
+            mujoco.mj_step(m, d)
+            return
+        qvel0 = d.qvel.copy()
+        if self._rk4:  # the contacts of the start state, not of the last RK stage
+            mujoco.mj_forward(m, d)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
+            mujoco.mj_RungeKutta(m, d, 4)
+        else:
+            mujoco.mj_step(m, d)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
+        self._add_obstacle_step(s, qvel0, first=False)
+
+    def grab_samples(self) -> dict[str, GrabSample]:
+        """The active grabs of the last control tick, by name: the person's force on the
+        robot [N], their hand p_h [m], the frame's position [m] and velocity [m/s] (world),
+        at the period's first MuJoCo step. A grab not active then is absent."""
+        t = self._clock.time - self.dt  # the last step's start
+        return {k: g for k, g in self._grab_samples.items() if abs(g.t - t) < 0.5 * self.dt}
 
     # ------------------------------------------------------------------ contacts
     def contact_wrenches(self, frames: list[str] | None = None) -> dict[str, np.ndarray]:
