@@ -19,7 +19,7 @@ from mptc.solvers import PinvSolver, QPSolver
 from mptc.stack import TaskStack
 from mptc.tasks import CartesianTask, JointTask, PostureTask, RowBuffers, Task, TaskEval
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "errors",

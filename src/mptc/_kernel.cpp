@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace py = pybind11;
@@ -315,12 +316,18 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
 #ifndef MPTC_KERNEL_SOURCE_SHA256
 #define MPTC_KERNEL_SOURCE_SHA256 ""
 #endif
+// the compiler flags this module was built with (set by setup.py; mptc doctor shows them)
+#ifndef MPTC_KERNEL_FLAGS
+#define MPTC_KERNEL_FLAGS "unknown"
+#endif
 
 PYBIND11_MODULE(_kernel, mod) {
   mod.doc() = "Compiled dense linear algebra of the mptc control tick (see mptc.kernel).";
   // the SHA-256 of the source this module was built from (set by setup.py): mptc.kernel
   // refuses a module built from another version of _kernel.cpp
   mod.attr("source_sha256") = MPTC_KERNEL_SOURCE_SHA256;
+  mod.def("build_flags", [] { return std::string(MPTC_KERNEL_FLAGS); },
+          "The compiler flags of this build, e.g. '-O3 -DNDEBUG -march=x86-64-v2 ...'.");
   mod.def("bind_blas", &bind_blas, py::arg("dgemm"), py::arg("dsyrk"), py::arg("dtrsm"),
           "Bind BLAS from scipy.linalg.cython_blas.__pyx_capi__ capsules (mptc.kernel does).");
   mod.def("stacked_terms", &stacked_terms, py::arg("Minv"), py::arg("C"), py::arg("tau_g"),

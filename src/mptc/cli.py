@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from mptc import __version__
-from mptc.errors import MptcError, RunInterrupted
+from mptc.errors import MissingExtraError, MptcError, RunInterrupted
+from mptc.extras import needs
 
 #: the most characters of an error message printed (messages may echo input)
 MAX_MESSAGE = 4000
@@ -41,6 +42,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"mptc {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    sub.add_parser(
+        "doctor",
+        help="show versions, installed extras and whether the compiled kernel runs",
+        description="Print the versions of mptc, Python and the core packages, which extras "
+        "are installed (and the pip command for the missing ones), and whether the control "
+        "tick runs the compiled kernel (and why not), with its build flags.",
+    )
 
     sub.add_parser(
         "list",
@@ -156,9 +165,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    from mptc.sweep.cli import add_parser as add_sweep
-
-    add_sweep(sub)
+    try:
+        with needs("sweep"):
+            from mptc.sweep.cli import add_parser as add_sweep
+    except MissingExtraError as exc:  # lean install: `mptc sweep` then says what to install
+        hint = f"not installed: pip install 'mptc[{exc.extra}]'"
+        s = sub.add_parser("sweep", help=f"run a robustness campaign ({hint})")
+        s.add_argument("rest", nargs=argparse.REMAINDER)
+    else:
+        add_sweep(sub)
     return p
 
 
@@ -317,6 +332,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        if args.command == "doctor":
+            from mptc.doctor import report
+
+            print(report())
+            return 0
         if args.command == "list":
             return _cmd_list()
         if args.command == "check":
@@ -326,7 +346,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "compare":
             return _cmd_compare(args)
         if args.command == "sweep":
-            from mptc.sweep.cli import command as sweep
+            with needs("sweep"):
+                from mptc.sweep.cli import command as sweep
 
             return sweep(args)
         return _cmd_run(args)

@@ -63,6 +63,17 @@ class SolverError(MptcError):
     """A solver produced no finite solution."""
 
 
+class MissingExtraError(ImportError, MptcError):
+    """An optional package that is not installed; the message names the extra that brings it,
+    e.g. "MuJoCo is not installed: pip install 'mptc[sim]'" (see :mod:`mptc.extras`)."""
+
+    def __init__(self, package: str, extra: str, hint: str = "") -> None:
+        message = f"{package} is not installed: pip install 'mptc[{extra}]'"
+        super().__init__(message + (f" ({hint})" if hint else ""))
+        self.package = package
+        self.extra = extra
+
+
 class ScenarioError(MptcError):
     """A scenario file that cannot be used; the message names file, key and fix."""
 

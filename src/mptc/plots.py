@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from mptc.extras import needs
+
+with needs("cli"):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
 
 def _mark(ax: plt.Axes, windows: list[tuple[float, float]], instants: list[float]) -> None:
@@ -158,7 +162,7 @@ def plot_walking(
     windows: list[tuple[float, float]] | None = None,
 ) -> list[Path]:
     """walk_top.png (footprints, DCM, CoM and VRP, reference and actual) and foot_errors.png."""
-    from matplotlib.patches import Polygon
+    from matplotlib.patches import Polygon  # the cli extra, imported above
 
     windows = windows or []
     files = []

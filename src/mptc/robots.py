@@ -26,13 +26,15 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from mptc.errors import ModelError, UnknownRobotError
+from mptc.errors import MissingExtraError, UnknownRobotError
+from mptc.extras import ROBOT_DATA
 from mptc.model import RobotModel
 
 
 @cache
 def robots_dir() -> Path:
-    """Folder of example-robot-data's robot files (env ``EXAMPLE_ROBOT_DATA_DIR`` overrides)."""
+    """Folder of example-robot-data's robot files (env ``EXAMPLE_ROBOT_DATA_DIR`` overrides);
+    MissingExtraError (the ``robots`` extra) when they are not installed."""
     env = os.environ.get("EXAMPLE_ROBOT_DATA_DIR")
     candidates = [Path(env)] if env else []
     for entry in sys.path:
@@ -41,9 +43,8 @@ def robots_dir() -> Path:
     for c in candidates:
         if (c / "talos_data").is_dir():
             return c
-    raise ModelError(
-        "example-robot-data files not found; install them with `pip install example-robot-data` "
-        "or set EXAMPLE_ROBOT_DATA_DIR to the folder that holds talos_data/"
+    raise MissingExtraError(
+        ROBOT_DATA, "robots", "or set EXAMPLE_ROBOT_DATA_DIR to the folder that holds talos_data/"
     )
 
 

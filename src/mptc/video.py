@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from mptc.errors import ConfigurationError
+from mptc.extras import needs
 
 
 def select_offscreen_gl() -> None:
@@ -48,12 +49,10 @@ class VideoRecorder:
         title: str = "",
         lookat: np.ndarray | None = None,
     ) -> None:
-        import mujoco
-
-        try:
+        with needs("video"):  # all three before the file is opened
             import av
-        except ImportError as exc:  # pragma: no cover - av is a dependency
-            raise ConfigurationError("videos need PyAV: pip install av") from exc
+            import mujoco
+            from PIL import Image  # noqa: F401
         self.path = Path(path)
         if self.path.suffix.lower() != ".mp4":
             raise ConfigurationError(f"the video file must end in .mp4, got {self.path}")
@@ -91,8 +90,9 @@ class VideoRecorder:
         """Render a frame if one is due at simulated time ``t`` [s]."""
         if t + 1e-9 < self._next:
             return
-        import av
-        from PIL import Image, ImageDraw
+        with needs("video"):
+            import av
+            from PIL import Image, ImageDraw
 
         self._next += 1.0 / self.fps
         self.renderer.update_scene(self.data, self.cam)
@@ -123,6 +123,7 @@ def open_viewer(model: Any, data: Any) -> Any:
             "--view needs a display (DISPLAY is not set); on a machine without one use "
             "--video out.mp4 to render the run offscreen"
         )
-    import mujoco.viewer
+    with needs("sim"):
+        import mujoco.viewer
 
     return mujoco.viewer.launch_passive(model, data)

@@ -23,9 +23,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from mptc.errors import ScenarioError, SolverError, StateError
+from mptc.extras import needs
 from mptc.run.recorders import (
     Log,
     joint_torques,
@@ -36,6 +36,9 @@ from mptc.run.recorders import (
 )
 from mptc.sim.base import StageController
 from mptc.sim.events import ReferenceChange, VelocityJump
+
+with needs("cli"):
+    from tqdm import tqdm
 
 #: ``on_tick(t, q, v, overlay)``: called after every logged tick (videos, viewers); overlay
 #: holds a few numbers of the tick to show (e.g. V, or the CoM error).

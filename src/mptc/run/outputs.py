@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from mptc.errors import ConfigurationError
+from mptc.extras import needs
 from mptc.run.recorders import Log
 from mptc.scenarios.schema import Scenario
 
@@ -207,7 +208,8 @@ class Display:
     simulators a MuJoCo model of the same robot whose state is set from the simulation."""
 
     def __init__(self, built: Any, video: str | Path | None, view: bool) -> None:
-        from mptc.sim.mujoco_sim import MujocoSimulator
+        with needs("video" if video else "sim"):
+            from mptc.sim.mujoco_sim import MujocoSimulator
         from mptc.video import VideoRecorder, open_viewer
 
         sim = built.simulator

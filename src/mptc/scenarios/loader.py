@@ -24,10 +24,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-from pydantic import ValidationError
 
 from mptc.errors import ScenarioError
+from mptc.extras import needs
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.build_contacts import build_contacts, contacts_from
@@ -47,6 +46,10 @@ from mptc.scenarios.common import at_key
 from mptc.sim.events import EventSchedule
 from mptc.stack import TaskStack
 from mptc.walking.walk import Walk
+
+with needs("cli"):
+    import yaml
+    from pydantic import ValidationError
 
 __all__ = [
     "CONTROLLERS",

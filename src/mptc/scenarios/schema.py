@@ -13,7 +13,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from mptc.extras import needs
+
+with needs("cli"):
+    from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Number = float
 Vector = list[float]

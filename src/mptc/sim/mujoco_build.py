@@ -61,10 +61,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from mptc.errors import ModelError
+from mptc.extras import needs
 from mptc.model import RobotModel
 from mptc.sim.mujoco_convert import frame_in_body, index_map
 from mptc.sim.mujoco_options import (
@@ -83,6 +83,9 @@ from mptc.sim.mujoco_source import (
     parse_source,
     quat_rotate,
 )
+
+with needs("sim"):
+    import mujoco
 
 #: Name of the floor geom.
 FLOOR_NAME = "floor"

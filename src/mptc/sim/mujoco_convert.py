@@ -27,12 +27,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
 from mptc.errors import ModelError
+from mptc.extras import needs
 from mptc.model import RobotModel
+
+with needs("sim"):
+    import mujoco
 
 
 @dataclass(frozen=True)

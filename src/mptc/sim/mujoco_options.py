@@ -7,12 +7,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
 from mptc.errors import ConfigurationError, UnknownFrameError
+from mptc.extras import needs
 from mptc.model import RobotModel
+
+with needs("sim"):
+    import mujoco
 
 #: Talos sole box: (length x [m], width y [m], thickness z [m], centre x [m], centre y [m])
 #: in the sole frame; see the module docstring for where the numbers come from.

@@ -31,10 +31,10 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-import mujoco
 import numpy as np
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
+from mptc.extras import needs
 from mptc.model import RobotModel
 from mptc.sim.base import StepClock
 from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
@@ -48,6 +48,9 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
+
+with needs("sim"):
+    import mujoco
 
 
 # ---------------------------------------------------------------------------- simulator

@@ -15,12 +15,15 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
-from mptc.errors import ModelError
+from mptc.errors import MissingExtraError, ModelError
+from mptc.extras import needs
 from mptc.model import RobotModel
+
+with needs("sim"):
+    import mujoco
 
 #: Name of the free joint added to the root body of a floating-base robot (as in Pinocchio).
 FREE_JOINT_NAME = "root_joint"
@@ -65,7 +68,7 @@ def _urdf_text(
 
         rd = robots_dir()
         search += [rd.parent.parent, rd.parent, rd]  # share/, example-robot-data/, robots/
-    except ModelError:
+    except MissingExtraError:
         pass
     # ROS 1: package folders' parents; ROS 2: install prefixes, packages under <prefix>/share
     search += [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]

@@ -27,7 +27,8 @@ solves it with one path per backend:
 
 When the backend fails, a recovery ladder runs (never NaN, never an unbounded hold):
 
-1. the same problem with the other backend (``daqp`` <-> ``proxqp``, when installed):
+1. the same problem with the other backend (``daqp`` <-> ``proxqp``, when installed: proxqp
+   comes with the ``proxqp`` extra; without it this rung is skipped):
    status "recovered (other backend)", counted in ``recoveries``;
 2. the previous QP command, held for at most ``max_hold`` consecutive ticks (default 10):
    status "failed (holding previous command)";
@@ -56,10 +57,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import qpsolvers
 
 from mptc.contacts import Contact
-from mptc.errors import ConfigurationError
+from mptc.errors import ConfigurationError, MissingExtraError
+from mptc.extras import missing
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.solvers.actuation import Actuation
 from mptc.solvers.limits import JointLimits
@@ -146,10 +147,8 @@ class QPSolver:
     ) -> None:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
-        if backend not in qpsolvers.available_solvers:
-            raise ConfigurationError(
-                f"QP backend {backend!r} is not installed (pip install {backend})"
-            )
+        if not backend_installed(backend):
+            raise MissingExtraError("ProxSuite (the proxqp QP backend)", "proxqp")
         names = [c.name for c in contacts]
         if len(set(names)) != len(names):
             raise ConfigurationError(f"contact names must be unique, got {names}")
@@ -179,9 +178,7 @@ class QPSolver:
             )
         self.max_hold, self.safe_damping = int(max_hold), float(safe_damping)
         #: the backend of recovery rung 1 (module docstring), None when not installed
-        self.fallback = next(
-            (b for b in BACKENDS if b != backend and b in qpsolvers.available_solvers), None
-        )
+        self.fallback = next((b for b in BACKENDS if b != backend and backend_installed(b)), None)
         self.failures = 0  # ticks without a QP solution
         self.recoveries = 0  # ticks solved by the fallback backend
         self.consecutive = self.max_consecutive = 0
@@ -471,6 +468,8 @@ class QPSolver:
         return x
 
     def _solve_qpsolvers(self, p: QPProblem, backend: str) -> np.ndarray | None:
+        import qpsolvers  # the proxqp extra (backend_installed)
+
         G = None if p.G is None else p.G
         h = None if p.G is None else p.h.copy()
         if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
@@ -487,6 +486,11 @@ class QPSolver:
         if u is None:
             self.last_failure = f"{backend} found no solution"
         return u
+
+
+def backend_installed(backend: str) -> bool:
+    """daqp comes with the core; proxqp (through qpsolvers) with the ``proxqp`` extra."""
+    return backend == "daqp" or not missing("proxqp")
 
 
 #: daqp's exit flags (daqp's documentation)

@@ -16,13 +16,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
+from mptc.extras import needs
 from mptc.sweep.campaign import LoadedCampaign, load_campaign
 from mptc.sweep.engines import DaskEngine, LocalEngine
 from mptc.sweep.report import write_report
 from mptc.sweep.store import TrialStore
 from mptc.sweep.trial import run_trial
+
+with needs("sweep"):
+    from tqdm import tqdm
 
 
 @functools.lru_cache(maxsize=4)

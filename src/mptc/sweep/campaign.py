@@ -33,11 +33,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mptc.errors import ScenarioError
+from mptc.extras import needs
 from mptc.scenarios import loader
+
+with needs("sweep"):
+    import yaml
+    from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 

@@ -20,6 +20,7 @@ from concurrent.futures import as_completed as _as_completed
 from typing import Any
 
 from mptc.errors import ConfigurationError
+from mptc.extras import needs
 
 
 class LocalEngine:
@@ -56,12 +57,8 @@ class DaskEngine:
     name = "dask"
 
     def __init__(self, address: str, timeout_s: float = 10.0) -> None:
-        try:
+        with needs("sweep"):  # a scheduler address needs dask distributed
             from distributed import Client
-        except ImportError:
-            raise ConfigurationError(
-                "a Dask scheduler address needs dask distributed: pip install 'mptc[sweep]'"
-            ) from None
         try:
             self.client = Client(address, timeout=timeout_s)
         except (OSError, TimeoutError) as exc:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from mptc.extras import needs
 from mptc.sweep.campaign import LoadedCampaign
 
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
@@ -140,10 +141,11 @@ def write_report(lc: LoadedCampaign, rows: list[dict[str, Any]], out: Path) -> P
 
 def _plots(lc: LoadedCampaign, rows: list[dict[str, Any]], table: list[dict[str, Any]],
            metrics: list[str], out: Path) -> None:  # fmt: skip
-    import matplotlib
+    with needs("sweep"):
+        import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
 
     keys = sorted({e["perturbation"] for e in table if e["perturbation"] != "all"})
     if keys:

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from mptc.errors import ConfigurationError
+from mptc.extras import needs
 
 
 class TrialStore:
@@ -46,13 +46,9 @@ class TrialStore:
 
     def write_parquet(self) -> Path:
         """``results.parquet`` from every finished trial (needs pyarrow: ``mptc[sweep]``)."""
-        try:
+        with needs("sweep"):
             import pyarrow as pa
             import pyarrow.parquet as pq
-        except ImportError:
-            raise ConfigurationError(
-                "writing results.parquet needs pyarrow: pip install 'mptc[sweep]'"
-            ) from None
         rows = self.rows()
         keys = sorted({k for r in rows for k in r})
         table = pa.Table.from_pylist([{k: r.get(k) for k in keys} for r in rows])
