@@ -61,14 +61,17 @@ def test_doctor_names_missing_extras_with_the_pip_command():
 @pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")
 def test_doctor_says_why_the_kernel_is_not_used():
     assert "built, but disabled by MPTC_KERNEL=0 (numpy path)" in doctor({"MPTC_KERNEL": "0"})
+    was = kernel.status()
     before = kernel.use_kernel(False)
     try:
         st = kernel.status()
         assert (st.available, st.in_use) == (True, False)
-        assert "use_kernel(False)" in st.reason
+        assert st.reason == "built, but switched off by mptc.kernel.use_kernel(False) (numpy path)"
+        kernel.use_kernel(True)
+        assert kernel.status().reason == "in use"
     finally:
         kernel.use_kernel(before)
-    assert kernel.status().reason == "in use"
+    assert kernel.status().in_use == was.in_use
 
 
 @pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")

@@ -80,6 +80,8 @@ _compiled: ModuleType | None = _load()
 stacked_terms: Callable | None = None
 qp_cost: Callable | None = None
 qp_cost_pwow: Callable | None = None
+#: True after use_kernel(False) (status() tells it from MPTC_KERNEL=0)
+_off_by_call = False
 
 
 @dataclass(frozen=True)
@@ -99,10 +101,10 @@ def status() -> KernelStatus:
     flags = _compiled.build_flags() if hasattr(_compiled, "build_flags") else "unknown"
     if in_use():
         why = "in use"
-    elif _disabled_by_env:
-        why = "built, but disabled by MPTC_KERNEL=0 (numpy path)"
-    else:
+    elif _off_by_call:
         why = "built, but switched off by mptc.kernel.use_kernel(False) (numpy path)"
+    else:
+        why = "built, but disabled by MPTC_KERNEL=0 (numpy path)"
     return KernelStatus(True, in_use(), why, flags)
 
 
@@ -122,7 +124,7 @@ def use_kernel(flag: bool = True) -> bool:
     Switching on when it is not built raises ``RuntimeError`` (reinstall with a C++
     compiler: ``pip install -e .``).
     """
-    global stacked_terms, qp_cost, qp_cost_pwow
+    global stacked_terms, qp_cost, qp_cost_pwow, _off_by_call
     before = in_use()
     if flag:
         if _compiled is None:
@@ -134,9 +136,9 @@ def use_kernel(flag: bool = True) -> bool:
         qp_cost_pwow = _compiled.qp_cost_pwow
     else:
         stacked_terms = qp_cost = qp_cost_pwow = None
+    _off_by_call = not flag
     return before
 
 
-_disabled_by_env = os.environ.get("MPTC_KERNEL", "1") == "0"
-if _compiled is not None and not _disabled_by_env:
+if _compiled is not None and os.environ.get("MPTC_KERNEL", "1") != "0":
     use_kernel(True)

@@ -148,7 +148,7 @@ class QPSolver:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
         if not backend_installed(backend):
-            raise MissingExtraError("ProxSuite (the proxqp QP backend)", "proxqp")
+            raise MissingExtraError("the proxqp QP backend (qpsolvers and ProxSuite)", "proxqp")
         names = [c.name for c in contacts]
         if len(set(names)) != len(names):
             raise ConfigurationError(f"contact names must be unique, got {names}")
