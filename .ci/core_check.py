@@ -29,8 +29,8 @@ from mptc import CartesianTask, Controller, JointTask, MPTCLaw, RobotModel, Task
 from mptc.errors import MissingExtraError
 
 #: import names of every optional package (the extras of pyproject.toml)
-OPTIONAL = ("mujoco", "av", "PIL", "matplotlib", "yaml", "pydantic", "tqdm", "qpsolvers",
-            "proxsuite", "pyarrow", "distributed")  # fmt: skip
+OPTIONAL = ("mujoco", "av", "PIL", "example_robot_data", "matplotlib", "yaml", "pydantic",
+            "tqdm", "qpsolvers", "proxsuite", "pyarrow", "distributed")  # fmt: skip
 #: AVX-512 operands: zmm registers and opmask registers k0-k7
 AVX512 = re.compile(r"%zmm\d|%k[0-7]\b")
 
@@ -71,7 +71,7 @@ def check_no_extras() -> None:
             print(f"{what}: {exc}")
         else:
             raise AssertionError(f"{what} worked without the {extra} extra")
-    print(f"none of {', '.join(OPTIONAL)}, example-robot-data is installed")
+    print(f"none of {', '.join(OPTIONAL)} is importable; example-robot-data is not installed")
 
 
 def check_kernel() -> None:
