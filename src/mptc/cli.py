@@ -52,10 +52,17 @@ def _parser() -> argparse.ArgumentParser:
         "check",
         help="validate a scenario file without running it",
         description="Validate a scenario file (keys, types, robot, frames, joints, gains) and "
-        "build its controller and simulator without simulating. Exit code 0 when it is "
-        "usable, 2 with one message naming the file, the key and the fix otherwise.",
+        "build its controller and simulator without simulating, and estimate per task the "
+        "eigenvalues of the closed-loop error dynamics at the initial state (mptc.gains): a "
+        "StabilityWarning line names each task whose loop, sampled at simulator.dt by the "
+        "scenario's integrator, is unstable or near its limit. Exit code 0 when it is "
+        "usable (1 with --strict and a warning), 2 with one message naming the file, the key "
+        "and the fix otherwise.",
     )
     c.add_argument("scenario", help="built-in scenario name or path of a YAML file")
+    c.add_argument(
+        "--strict", action="store_true", help="exit with code 1 when a StabilityWarning is given"
+    )
     c.add_argument(
         "--set",
         action="append",
@@ -193,6 +200,7 @@ def _fmt(v: object) -> str:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from mptc.gains import scenario_stability
     from mptc.run.loop import check_log_size
     from mptc.scenarios import loader
 
@@ -205,7 +213,21 @@ def _cmd_check(args: argparse.Namespace) -> int:
         f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
         f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s"
     )
-    return 0
+    report = scenario_stability(built)
+    for r in report:
+        if r.skipped is not None:
+            print(f"  task {r.task}: {r.skipped}")
+            continue
+        ok = "ok" if r.warning is None else "WARNING"
+        print(
+            f"  task {r.task}: fastest mode |lambda| {r.fastest:.4g} 1/s, |lambda| dt "
+            f"{r.fastest * r.dt:.3g}; dt is {100 * r.step_fraction:.1f}% of the {r.integrator} "
+            f"stability limit {r.limit_s:.3g} s: {ok}"
+        )
+    warned = [r for r in report if r.warning is not None]
+    for r in warned:
+        print(f"StabilityWarning: {r.warning}")
+    return 1 if warned and args.strict else 0
 
 
 def _cmd_new(args: argparse.Namespace) -> int:

@@ -95,13 +95,17 @@ def compute_metrics(
     for at in built.schedule.instants():
         step_ok &= ~((t[:-1] < at + 0.5 * dt) & (t[1:] >= at - 0.5 * dt))
     names = [e.task.name for e in built.stack.entries]
+    diverged = bool(np.isfinite(log["diverged_at_s"]))
+    # a diverged run has no passivity to report: its maxima until the divergence would pass
+    outside &= not diverged
+    step_ok &= not diverged
     m: dict[str, Any] = {
         "scenario": sc.name,
         "controller": built.controller_kind,
         "weighting": built.weighting,
         "robot": sc.robot,
         "duration_s": float(t[-1]) if t.size else 0.0,
-        "diverged": bool(np.isfinite(log["diverged_at_s"])),
+        "diverged": diverged,
         "diverged_at_s": None
         if not np.isfinite(log["diverged_at_s"])
         else float(log["diverged_at_s"]),

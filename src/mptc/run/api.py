@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from mptc.errors import ConfigurationError, RunInterrupted
+from mptc.gains import warn_unstable
 from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
 from mptc.run.outputs import Display, RunResult, check_out_dir, write
@@ -44,6 +45,7 @@ def run(
     if out_dir is not None:
         check_out_dir(Path(out_dir))
     built = loader.build(scenario, file, controller, weighting)
+    warn_unstable(built)  # StabilityWarning per task whose sampled loop would not hold
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
         if video or view:

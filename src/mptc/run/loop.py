@@ -9,8 +9,9 @@ Per tick k (t = k dt), from the simulator's state (q, v):
     every ``log_every`` ticks: each recorder writes one row (:mod:`mptc.run.recorders`)
 
 Ticks k = 0 .. round(duration / dt). The run stops early, and says when, if the controller or
-the simulator raises a SolverError / StateError or qdd is not finite (``diverged_at_s``), or
-when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
+the simulator raises a SolverError / StateError, qdd is not finite or a joint runs away
+(faster than :func:`runaway_speeds`: saturated torques keep a diverging loop finite)
+(``diverged_at_s``), or when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
 SIGINT) stops it too: the log then holds the ticks completed before it and
 ``log["interrupted"]`` is True (a row being written when it arrived is dropped).
 """
@@ -70,6 +71,20 @@ def check_log_size(built: Any) -> None:
         )
 
 
+#: a joint moving this many times faster than its velocity limit has run away
+RUNAWAY_FACTOR = 10.0
+#: [rad/s or m/s] the runaway speed of a joint without a velocity limit
+RUNAWAY_SPEED = 100.0
+
+
+def runaway_speeds(model: Any) -> np.ndarray:
+    """Per actuated joint, the speed [rad/s or m/s] no physical run reaches: RUNAWAY_FACTOR
+    times its velocity limit, or RUNAWAY_SPEED when the model has none."""
+    lim = np.asarray(model.velocity_limit, float)
+    ok = np.isfinite(lim) & (lim > 0) & (lim < 1e10)
+    return np.where(ok, RUNAWAY_FACTOR * np.where(ok, lim, 0.0), RUNAWAY_SPEED)
+
+
 def simulate(
     built: Any,
     progress: bool = True,
@@ -97,6 +112,8 @@ def simulate(
         by_name.setdefault(e.task.name, e.task)
     floating, fall_height = model.floating_base, sc.fall_height
     tick_us = log["tick_us"]
+    runaway, nb = runaway_speeds(model), model.n_base
+    why = ""
 
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         return joint_torques(ctrl.compute(q, v, t), model)
@@ -145,6 +162,14 @@ def simulate(
             if not math.isfinite(float(qdd.sum())):
                 diverged_at = t
                 break
+            if (np.abs(v[nb:]) > runaway).any():
+                j = int(np.argmax(np.abs(v[nb:]) / runaway))
+                why = (
+                    f"joint {model.joint_names[j]} at {abs(v[nb + j]):.4g} rad/s or m/s, "
+                    f"beyond {runaway[j]:.4g}; "
+                )
+                diverged_at = t
+                break
             if logged:
                 for r in recorders:
                     r.record(log, row, t, q, v, qdd, res)
@@ -173,7 +198,8 @@ def simulate(
     if diverged_at is not None:
         tqdm.write(
             f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
-            f"(stiff gains for simulator.dt = {dt} s?); metrics cover the run until then"
+            f"({why}stiff gains for simulator.dt = {dt} s? see `mptc check`); metrics cover "
+            "the run until then, its Lyapunov maxima are null"
         )
     return log
 

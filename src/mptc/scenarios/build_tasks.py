@@ -13,8 +13,9 @@ import numpy as np
 
 from mptc import references as refs
 from mptc.errors import ScenarioError, UnknownJointError
+from mptc.gains import damping_from_ratio, task_inverse_inertia
 from mptc.granularity import fully_coupled
-from mptc.laws import IDLaw, Law, MPTCLaw
+from mptc.laws import IDLaw, Law, MPTCLaw, gain_matrix
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.common import at_key, resolve, sized
@@ -55,18 +56,32 @@ def build_stack(
     for i, spec in enumerate(specs):
         key = f"tasks[{i}] ({spec.name})"
         with at_key(file, key):
-            stack.add(
-                build_task(spec, model, q0, key, file, walk), law(spec, override), spec.weight
-            )
+            task = build_task(spec, model, q0, key, file, walk)
+        with at_key(file, f"{key}.damping_ratio" if spec.D is None else key):
+            D = spec.D if spec.D is not None else ratio_damping(spec, task, model, q0)
+        with at_key(file, key):
+            stack.add(task, law(spec, override, D), spec.weight)
     return fully_coupled(stack) if kind == "pdplus" else stack
 
 
-def law(spec: S.TaskSpec, override: str | None) -> Law:
-    """The task's law: the run's override ("id"; "mptc"/"pdplus" give MPTC), else the file's."""
+def ratio_damping(spec: S.TaskSpec, task: Task, model: RobotModel, q0: np.ndarray) -> np.ndarray:
+    """D of key ``damping_ratio``: :func:`mptc.gains.damping_from_ratio` with the task
+    inertia at the initial state (q0, v = 0)."""
+    assert spec.damping_ratio is not None
+    model.update(q0, np.zeros(model.nv))
+    Li = task_inverse_inertia(task, model)
+    K = gain_matrix(spec.K, task.dim, spec.name, "K (stiffness)")
+    return damping_from_ratio(K, Li, spec.damping_ratio, spec.name)
+
+
+def law(spec: S.TaskSpec, override: str | None, D: object = None) -> Law:
+    """The task's law: the run's override ("id"; "mptc"/"pdplus" give MPTC), else the file's;
+    ``D`` the damping (default: the file's ``D``)."""
+    D = spec.D if D is None else D
     if override == "id" or (override is None and spec.law == "id"):
         g = spec.id_gains
-        return IDLaw(spec.K, spec.D, None if g is None else g.kp, None if g is None else g.kd)
-    return MPTCLaw(spec.K, spec.D)
+        return IDLaw(spec.K, D, None if g is None else g.kp, None if g is None else g.kd)
+    return MPTCLaw(spec.K, D)
 
 
 def expand_joints(joints: list[str] | str, model: RobotModel) -> list[str]:

@@ -105,10 +105,22 @@ class IdGains(Strict):
 class TaskBase(Strict):
     name: str
     K: Gain = Field(description="stiffness [N/m] or [Nm/rad]")
-    D: Gain = Field(description="damping [Ns/m] or [Nms/rad]")
+    D: Gain | None = Field(None, description="damping [Ns/m] or [Nms/rad]")
+    damping_ratio: float | None = Field(
+        None,
+        gt=0,
+        description="instead of D: D from K and the task inertia at the initial state "
+        "(mptc.gains.damping_from_ratio; 1 = critically damped)",
+    )
     weight: float = Field(1.0, gt=0, description="psi_k")
     law: Literal["mptc", "id"] = "mptc"
     id_gains: IdGains | None = None
+
+    @model_validator(mode="after")
+    def _one_damping(self) -> TaskBase:
+        if (self.D is None) == (self.damping_ratio is None):
+            raise SpecError("D", "give exactly one of 'D' (damping) or 'damping_ratio'")
+        return self
 
 
 class JointTaskSpec(TaskBase):

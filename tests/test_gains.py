@@ -1,0 +1,176 @@
+"""Gains that fit the robot (issue 11, item 4): damping from a ratio, the sampled loop's
+stability estimate against the real simulator, `mptc check` warnings, runaway detection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from mptc import gains, robots
+from mptc.cli import main
+from mptc.errors import GainError
+from mptc.run import run
+
+ROOT = robots.robots_dir()
+PENDULUM = str(ROOT / "double_pendulum_description/urdf/double_pendulum.urdf")
+SO100 = str(ROOT / "so_arm_description/urdf/so100.urdf")
+
+
+def _spd(rng: np.random.Generator, n: int, floor: float) -> np.ndarray:
+    B = rng.normal(size=(n, n))
+    return B @ B.T + floor * np.eye(n)
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("zeta", [0.3, 1.0, 2.5])
+def test_damping_from_ratio_gives_every_mode_the_ratio(seed: int, zeta: float) -> None:
+    rng = np.random.default_rng(seed)
+    n = 1 + seed % 4
+    Li, K = _spd(rng, n, 0.1), _spd(rng, n, 1.0)
+    D = gains.damping_from_ratio(K, Li, zeta)
+    assert np.allclose(D, D.T) and np.linalg.eigvalsh(D).min() > 0
+    lam = np.linalg.eigvals(gains.error_dynamics(Li @ K, Li @ D))
+    omega = np.sqrt(np.linalg.eigvals(Li @ K).real)  # natural frequencies of (E)
+    # each mode: lambda^2 + 2 zeta omega lambda + omega^2 = 0, so the product of a mode's
+    # two roots is omega^2 and their sum -2 zeta omega
+    want = np.concatenate([np.roots([1.0, 2 * zeta * w, w * w]) for w in omega])
+    assert np.allclose(np.sort_complex(lam), np.sort_complex(want), rtol=1e-5, atol=1e-6)
+    if n == 1:  # the scalar form
+        assert D[0, 0] == pytest.approx(2 * zeta * np.sqrt(K[0, 0] / Li[0, 0]))
+
+
+def test_stiffness_from_frequency_puts_every_mode_at_it() -> None:
+    Li = _spd(np.random.default_rng(3), 3, 0.2)
+    K = gains.stiffness_from_frequency(7.0, Li)
+    assert np.allclose(np.linalg.eigvals(Li @ K).real, 49.0)
+
+
+def test_damping_ratio_refuses_a_singular_task() -> None:
+    Li = np.diag([1.0, 0.0])
+    with pytest.raises(GainError, match="singular"):
+        gains.damping_from_ratio(np.eye(2), Li, 1.0, "tip")
+
+
+@pytest.mark.parametrize(
+    "integrator, Kacc, Dacc, limit",
+    [
+        ("rk4", 0.0, 1.0, 2.785293563),  # the real root of 1 + z + z^2/2 + z^3/6 + z^4/24 = 1
+        ("rk4", 1.0, 0.0, 2 * np.sqrt(2)),  # RK4 on the imaginary axis
+        ("semi_implicit_euler", 1.0, 0.0, 2.0),  # symplectic Euler: h omega < 2
+        ("semi_implicit_euler", 0.0, 1.0, 2.0),  # h d < 2
+        ("zero_order_hold", 0.0, 1.0, 2.0),
+    ],
+)
+def test_stability_limits_of_the_integrators(
+    integrator: str, Kacc: float, Dacc: float, limit: float
+) -> None:
+    A = gains.error_dynamics(np.array([[Kacc]]), np.array([[Dacc]]))
+    assert gains.stability_limit(A, integrator, 1e-3) == pytest.approx(limit, rel=1e-4)
+
+
+def _posture_only(tmp_path, D: float, dt: float = 1e-3) -> str:
+    """The pendulum holding a bent posture with one joint task of damping D."""
+    sc = {
+        "name": "hold",
+        "robot": PENDULUM,
+        "duration": 0.5,
+        "initial_state": {"q": "reference", "q_offset": [0.4, 0.6], "v": [0.1, -0.1]},
+        "simulator": {"type": "pinocchio", "dt": dt, "integrator": "rk4"},
+        "solver": {"joint_limits": False, "torque_limits": False},
+        "tasks": [
+            {
+                "name": "posture",
+                "type": "joint",
+                "joints": "all",
+                "K": 1.0,
+                "D": D,
+                "reference": {"type": "constant", "value": "initial"},
+            }
+        ],
+    }
+    path = tmp_path / f"hold_{D:g}.yaml"
+    path.write_text(yaml.safe_dump(sc))
+    return str(path)
+
+
+def test_the_estimate_predicts_what_the_simulator_does(tmp_path) -> None:
+    """The per-task limit is the real one: a posture damping just beyond it diverges in the
+    Pinocchio simulator (a typed runaway, metrics say so), just inside it does not."""
+    from mptc.scenarios import loader
+
+    probe = loader.build(*loader.load(_posture_only(tmp_path, 1.0)))
+    (rep,) = gains.scenario_stability(probe)
+    # damping dominates: fastest |lambda| ~ D / m_min, so D scales the step fraction
+    d_limit = 1.0 / rep.step_fraction
+    for factor, diverges in ((0.7, False), (1.5, True)):
+        res = run(_posture_only(tmp_path, factor * d_limit), progress=False, plots=False)
+        assert res.metrics["diverged"] is diverges, factor
+        if diverges:
+            assert res.metrics["max_lyapunov_rate_between_events"] is None
+            assert res.metrics["max_lyapunov_increase_between_events"] is None
+        else:
+            assert res.metrics["max_lyapunov_rate_between_events"] is not None
+
+
+def test_check_warns_and_strict_fails(tmp_path, capsys) -> None:
+    good, bad = _posture_only(tmp_path, 1e-3), _posture_only(tmp_path, 1e3)
+    assert main(["check", good]) == 0
+    assert "StabilityWarning" not in capsys.readouterr().out
+    assert main(["check", bad]) == 0
+    out = capsys.readouterr().out
+    assert "StabilityWarning: task 'posture': the sampled loop is unstable" in out
+    assert main(["check", bad, "--strict"]) == 1
+
+
+def test_run_warns_at_its_start(tmp_path) -> None:
+    with pytest.warns(gains.StabilityWarning, match="posture"):
+        run(_posture_only(tmp_path, 1e3), progress=False, plots=False)
+
+
+def test_a_saturated_runaway_is_reported_as_diverged(tmp_path) -> None:
+    """Fixed posture damping on a light arm with saturated torques stays finite but runs
+    away: the run stops, says so and reports no Lyapunov maximum."""
+    from mptc.starter import starter_scenario
+
+    path = tmp_path / "so.yaml"
+    path.write_text(starter_scenario("so", SO100, robots.load(SO100)))
+    over = [
+        "duration=2",
+        "solver.joint_limits=false",
+        "tasks.1.damping_ratio=null",
+        "tasks.1.D=2",
+    ]
+    with pytest.warns(gains.StabilityWarning):
+        res = run(str(path), progress=False, plots=False, overrides=over)
+    m = res.metrics
+    assert m["diverged"] and m["diverged_at_s"] < 2.0
+    assert m["max_lyapunov_rate_between_events"] is None
+
+
+def test_damping_ratio_key(tmp_path) -> None:
+    """damping_ratio gives D = 2 zeta sqrt(K Lambda) on a 1-joint task; D and damping_ratio
+    together, or a singular task, are refused at their key."""
+    from mptc.errors import ScenarioError
+    from mptc.scenarios import loader
+
+    base = yaml.safe_load(open(_posture_only(tmp_path, 1.0)))
+    task = base["tasks"][0]
+    task.update(joints=["joint2"], K=4.0, damping_ratio=0.5)
+    del task["D"]
+    path = tmp_path / "ratio.yaml"
+    path.write_text(yaml.safe_dump(base))
+    built = loader.build(*loader.load(str(path)))
+    model = built.model
+    M = model.update(built.q0, np.zeros(model.nv)).M
+    lam = 1.0 / np.linalg.inv(M)[1, 1]  # Lambda = (J M^-1 J^T)^-1 of joint2
+    D = built.stack.entries[0].law.D
+    assert D[0, 0] == pytest.approx(2 * 0.5 * np.sqrt(4.0 * lam), rel=1e-9)
+    task["D"] = 1.0
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ScenarioError, match="exactly one of 'D'.*damping_ratio"):
+        loader.load(str(path))
+    del task["D"], task["damping_ratio"]
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ScenarioError, match="exactly one"):
+        loader.load(str(path))

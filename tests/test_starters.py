@@ -1,0 +1,55 @@
+"""`mptc new` starters fit every fixed-base robot of example-robot-data (issue 11, item 4).
+
+CI runs a representative set (the four arms that used to diverge, a small and a heavy arm,
+a planar robot, a robot with continuous joints, a built-in); the whole list of
+bench/starter_robots.py runs with ``MPTC_ALL_STARTERS=1`` (about 2 min).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mptc import robots
+
+_spec = importlib.util.spec_from_file_location(
+    "starter_robots", Path(__file__).parents[1] / "bench" / "starter_robots.py"
+)
+assert _spec is not None and _spec.loader is not None
+bench = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
+
+REPRESENTATIVE = [
+    "kinova_description/robots/kinova.urdf",
+    "z1_description/urdf/z1.urdf",
+    "xarm_description/urdf/xarm7.urdf",
+    "so_arm_description/urdf/so100.urdf",
+    "ur_description/urdf/ur10_robot.urdf",
+    "asr_twodof_description/urdf/TwoDofs.urdf",
+    "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+]
+ALL = os.environ.get("MPTC_ALL_STARTERS") == "1"
+FILES = bench.FIXED_BASE_FILES if ALL else REPRESENTATIVE
+CASES = [str(robots.robots_dir() / f) for f in FILES] + (bench.BUILTIN if ALL else ["panda"])
+
+
+def test_the_representative_set_is_in_the_list() -> None:
+    assert set(REPRESENTATIVE) <= set(bench.FIXED_BASE_FILES)
+    assert all((robots.robots_dir() / f).is_file() for f in bench.FIXED_BASE_FILES)
+
+
+@pytest.mark.parametrize("robot", CASES, ids=lambda c: Path(c).stem)
+def test_starter_holds_and_tenfold_damping_warns(robot: str, tmp_path: Path) -> None:
+    r = bench.evaluate(robot, duration=2.0, folder=tmp_path)
+    if "skipped" in r:
+        pytest.skip(r["skipped"])
+    assert r["warnings"] == [], r["warnings"]
+    assert len(r["warnings_10x_damping"]) >= 1
+    assert not r["diverged"] and r["finite"] and r["duration_s"] == pytest.approx(2.0)
+    # the tip followed its 5 cm move: the error at the end is a small part of it
+    assert r["final_task_errors"]["tip"] < 0.01
+    assert np.isfinite(r["max_speed"]) and r["max_speed"] < 10.0
