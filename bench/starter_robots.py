@@ -17,13 +17,17 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import sys
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
-import numpy as np
+# one BLAS thread: on a shared machine OpenBLAS's threads make a 100x100 eig 40x slower
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 #: example-robot-data files (relative to mptc.robots.robots_dir()) loaded with a fixed base
 FIXED_BASE_FILES = [
@@ -74,7 +78,8 @@ def _warnings(path: Path, overrides: list[str]) -> list[str]:
 def evaluate(robot: str, duration: float = 2.0, folder: Path | None = None) -> dict:
     """One robot (a built-in name or a file): its starter, checks and a ``duration`` run.
 
-    Keys: ``robot``, ``nv``, ``frame``, ``axes``, ``K_tip``, ``K_posture``, ``warnings``
+    Keys: ``robot``, ``nv``, ``frame``, ``axes``, ``K_tip``, ``K_posture``, ``goal_m`` (the
+    tip's move [m]), ``warnings``
     (of the starter), ``warnings_10x_damping``, ``diverged``, ``diverged_at_s``,
     ``final_task_errors``, ``max_speed`` [rad/s], ``finite``, ``seconds``, or ``skipped``
     (the reason) when the file cannot be loaded."""
@@ -86,8 +91,9 @@ def evaluate(robot: str, duration: float = 2.0, folder: Path | None = None) -> d
 
     try:
         model = robots.load(robot)
-    except MptcError as exc:
-        return {"robot": robot, "skipped": str(exc).splitlines()[0][:120]}
+    except MptcError as exc:  # a file Pinocchio cannot load: its reason, without the folder
+        why = str(exc).splitlines()[0].replace(f"{robots.robots_dir()}/", "")
+        return {"robot": robot, "skipped": why[:160]}
     folder = Path(tempfile.mkdtemp()) if folder is None else folder
     name = Path(robot).stem
     path = folder / f"{name}.yaml"
@@ -101,6 +107,7 @@ def evaluate(robot: str, duration: float = 2.0, folder: Path | None = None) -> d
         "axes": "".join(design.axes),
         "K_tip": design.K_tip,
         "K_posture": design.K_posture,
+        "goal_m": design.goal_m,
         "warnings": _warnings(path, []),
         "warnings_10x_damping": _warnings(
             path, ["tasks.0.damping_ratio=10", "tasks.1.damping_ratio=10"]
@@ -126,7 +133,7 @@ def table(rows: list[dict]) -> str:
     """The README's Markdown table of :func:`evaluate` rows."""
     lines = [
         "| robot | nv | tip frame (axes) | K tip [N/m] | K posture [Nm/rad] | check | "
-        "check, damping x10 | 2 s run | final tip error [m] |",
+        "check, damping x10 | 2 s run | tip move, final error [mm] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -140,7 +147,7 @@ def table(rows: list[dict]) -> str:
         lines.append(
             f"| {name} | {r['nv']} | {r['frame']} ({r['axes']}) | {r['K_tip']:.3g} | "
             f"{r['K_posture']:.3g} | {check} | {x10} | {ran} | "
-            f"{r['final_task_errors']['tip']:.2g} |"
+            f"{1e3 * r['goal_m']:.3g}, {1e3 * r['final_task_errors']['tip']:.2g} |"
         )
     return "\n".join(lines)
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mptc import gains, robots
 from mptc.cli import main
@@ -128,9 +130,10 @@ def test_run_warns_at_its_start(tmp_path) -> None:
         run(_posture_only(tmp_path, 1e3), progress=False, plots=False)
 
 
-def test_a_saturated_runaway_is_reported_as_diverged(tmp_path) -> None:
-    """Fixed posture damping on a light arm with saturated torques stays finite but runs
-    away: the run stops, says so and reports no Lyapunov maximum."""
+def test_a_saturated_runaway_is_reported_as_diverged(tmp_path, capsys) -> None:
+    """Fixed posture damping on a light arm with saturated torques runs away (millions of
+    rad/s before the state is NaN): the run stops at the runaway, says so and reports no
+    Lyapunov maximum."""
     from mptc.starter import starter_scenario
 
     path = tmp_path / "so.yaml"
@@ -146,6 +149,8 @@ def test_a_saturated_runaway_is_reported_as_diverged(tmp_path) -> None:
     m = res.metrics
     assert m["diverged"] and m["diverged_at_s"] < 2.0
     assert m["max_lyapunov_rate_between_events"] is None
+    assert "beyond" in capsys.readouterr().out  # stopped by the runaway test, not by a NaN
+    assert np.isfinite(res.log["v"]).all()
 
 
 def test_damping_ratio_key(tmp_path) -> None:
@@ -174,3 +179,32 @@ def test_damping_ratio_key(tmp_path) -> None:
     path.write_text(yaml.safe_dump(base))
     with pytest.raises(ScenarioError, match="exactly one"):
         loader.load(str(path))
+
+
+def test_rk4_limit_from_eigenvalues_is_the_matrix_maps_limit() -> None:
+    """The RK4 shortcut (R(h lambda) on A's eigenvalues) agrees with the spectral radius of
+    the matrix one-step map, also for non-normal A (K and D not diagonal together)."""
+    rng = np.random.default_rng(7)
+    Li, K, D = _spd(rng, 3, 0.1), _spd(rng, 3, 1.0), _spd(rng, 3, 0.5)
+    A = gains.error_dynamics(Li @ K, Li @ D)
+    h = gains.stability_limit(A, "rk4", 1e-3)
+    assert gains.spectral_radius(A, 0.999 * h, "rk4") <= 1.0 + 1e-9
+    assert gains.spectral_radius(A, 1.01 * h, "rk4") > 1.0
+
+
+@settings(max_examples=50)
+@given(
+    lam=st.lists(st.floats(1e-4, 1e3), min_size=1, max_size=6),
+    zeta=st.floats(0.05, 20.0),
+    data=st.data(),
+)
+def test_diagonal_inertia_and_stiffness_give_the_per_direction_form(
+    lam: list[float], zeta: float, data: st.DataObject
+) -> None:
+    """With Lambda and K diagonal in the same axes the matrix form is, per axis,
+    D = 2 zeta sqrt(K Lambda), over six decades of task inertia."""
+    k = data.draw(st.lists(st.floats(1e-2, 1e5), min_size=len(lam), max_size=len(lam)))
+    L, K = np.array(lam), np.array(k)
+    D = gains.damping_from_ratio(np.diag(K), np.diag(1.0 / L), zeta)
+    want = np.diag(2 * zeta * np.sqrt(K * L))
+    assert np.allclose(D, want, rtol=1e-8, atol=1e-12 * want.max())

@@ -138,27 +138,45 @@ STEP_MAPS: dict[str, Callable[[np.ndarray, float], np.ndarray]] = {
 }
 
 
-def spectral_radius(A: np.ndarray, h: float, integrator: str) -> float:
-    """rho of the integrator's one-step map of y' = A y over a step h: the sampled loop
-    is stable when rho <= 1 (bounded), asymptotically so when rho < 1."""
+def _rk4_polynomial(z: np.ndarray) -> np.ndarray:
+    """RK4's stability function R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 (its map is R(hA))."""
+    return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+
+
+#: integrators whose one-step map is a function R(hA) of hA: its eigenvalues are R(h lambda)
+#: for the eigenvalues lambda of A, so A is decomposed once instead of once per step tried
+STABILITY_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"rk4": _rk4_polynomial}
+
+
+def _step_map(integrator: str) -> Callable[[np.ndarray, float], np.ndarray]:
     try:
-        step = STEP_MAPS[integrator]
+        return STEP_MAPS[integrator]
     except KeyError:
         raise ConfigurationError(
             f"unknown integrator {integrator!r}; use one of {', '.join(STEP_MAPS)}"
         ) from None
-    return float(np.abs(np.linalg.eigvals(step(A, h))).max())
+
+
+def spectral_radius(A: np.ndarray, h: float, integrator: str) -> float:
+    """rho of the integrator's one-step map of y' = A y over a step h: the sampled loop
+    is stable when rho <= 1 (bounded), asymptotically so when rho < 1."""
+    return float(np.abs(np.linalg.eigvals(_step_map(integrator)(A, h))).max())
 
 
 def stability_limit(A: np.ndarray, integrator: str, h0: float) -> float:
     """The largest step h [s] with a stable one-step map (rho <= 1 + 1e-9) for y' = A y,
     found by doubling from ``h0`` (or halving) and bisection; inf when every step is stable
     (A = 0). Exact for the linear dynamics and any integrator of :data:`STEP_MAPS`."""
+    step = _step_map(integrator)
     if not np.any(A):
         return float("inf")
+    R = STABILITY_FUNCTIONS.get(integrator)
+    lam = np.linalg.eigvals(A) if R is not None else np.zeros(0)
 
     def stable(h: float) -> bool:
-        return spectral_radius(A, h, integrator) <= 1.0 + 1e-9
+        if R is not None:
+            return float(np.abs(R(h * lam)).max()) <= 1.0 + 1e-9
+        return float(np.abs(np.linalg.eigvals(step(A, h))).max()) <= 1.0 + 1e-9
 
     lo, hi = 0.0, h0
     while stable(hi):
@@ -176,7 +194,7 @@ def stability_limit(A: np.ndarray, integrator: str, h0: float) -> float:
             lo = mid
         else:
             hi = mid
-        if hi - lo < 1e-6 * hi:
+        if hi - lo < 1e-5 * hi:
             break
     return lo
 

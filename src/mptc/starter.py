@@ -42,7 +42,7 @@ tasks:
     joints: all
     K: {K_posture:.4g}                     # [Nm/rad]
     damping_ratio: 1.0        # (or give D [Nms/rad])
-    weight: 0.1
+    weight: 0.01              # small: where it conflicts with the tip, the tip wins
     reference: {{type: constant, value: initial}}   # hold the initial posture
 events: []
 """

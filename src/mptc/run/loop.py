@@ -71,10 +71,11 @@ def check_log_size(built: Any) -> None:
         )
 
 
-#: a joint moving this many times faster than its velocity limit has run away
-RUNAWAY_FACTOR = 10.0
+#: a joint moving this many times faster than its velocity limit has run away (a stiff
+#: reach with the limits off whips a Panda joint to 10 times its limit and back: not this)
+RUNAWAY_FACTOR = 100.0
 #: [rad/s or m/s] the runaway speed of a joint without a velocity limit
-RUNAWAY_SPEED = 100.0
+RUNAWAY_SPEED = 1000.0
 
 
 def runaway_speeds(model: Any) -> np.ndarray:

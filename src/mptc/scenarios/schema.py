@@ -119,7 +119,11 @@ class TaskBase(Strict):
     @model_validator(mode="after")
     def _one_damping(self) -> TaskBase:
         if (self.D is None) == (self.damping_ratio is None):
-            raise SpecError("D", "give exactly one of 'D' (damping) or 'damping_ratio'")
+            raise SpecError(
+                "D",
+                "give exactly one of 'D' (damping) or 'damping_ratio' (on the command line, "
+                "null the other: --set tasks.N.damping_ratio=null --set tasks.N.D=...)",
+            )
         return self
 
 
