@@ -3,6 +3,8 @@ stability estimate against the real simulator, `mptc check` warnings, runaway de
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import yaml
@@ -97,22 +99,32 @@ def _posture_only(tmp_path, D: float, dt: float = 1e-3) -> str:
 
 
 def test_the_estimate_predicts_what_the_simulator_does(tmp_path) -> None:
-    """The per-task limit is the real one: a posture damping just beyond it diverges in the
-    Pinocchio simulator (a typed runaway, metrics say so), just inside it does not."""
+    """The per-task limit is the real one: a posture damping 10 % beyond it diverges in the
+    Pinocchio simulator (metrics say so), 10 % inside it does not; the run's StabilityWarning
+    comes above WARN_STEP_FRACTION of the limit."""
     from mptc.scenarios import loader
 
-    probe = loader.build(*loader.load(_posture_only(tmp_path, 1.0)))
-    (rep,) = gains.scenario_stability(probe)
+    def fraction(D: float) -> float:
+        (rep,) = gains.scenario_stability(loader.build(*loader.load(_posture_only(tmp_path, D))))
+        return rep.step_fraction
+
     # damping dominates: fastest |lambda| ~ D / m_min, so D scales the step fraction
-    d_limit = 1.0 / rep.step_fraction
-    for factor, diverges in ((0.7, False), (1.5, True)):
-        res = run(_posture_only(tmp_path, factor * d_limit), progress=False, plots=False)
-        assert res.metrics["diverged"] is diverges, factor
-        if diverges:
+    d_limit = 1.0 / fraction(1.0)
+    for factor in (0.6, 0.9, 1.1):
+        D = factor * d_limit
+        frac = fraction(D)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = run(_posture_only(tmp_path, D), progress=False, plots=False)
+        warned = any(issubclass(w.category, gains.StabilityWarning) for w in caught)
+        assert warned is (frac > gains.WARN_STEP_FRACTION), factor
+        assert res.metrics["diverged"] is (frac >= 1.0), (factor, frac)
+        if frac >= 1.0:
             assert res.metrics["max_lyapunov_rate_between_events"] is None
             assert res.metrics["max_lyapunov_increase_between_events"] is None
         else:
             assert res.metrics["max_lyapunov_rate_between_events"] is not None
+    assert fraction(0.6 * d_limit) < gains.WARN_STEP_FRACTION < fraction(0.9 * d_limit) < 1.0
 
 
 def test_check_warns_and_strict_fails(tmp_path, capsys) -> None:
