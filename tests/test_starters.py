@@ -55,3 +55,27 @@ def test_starter_holds_and_tenfold_damping_warns(robot: str, tmp_path: Path) -> 
     # the 2-DoF TwoDofs, with a 2-axis tip task, about 20 %)
     assert r["final_task_errors"]["tip"] < 0.3 * r["goal_m"]
     assert np.isfinite(r["max_speed"]) and r["max_speed"] < 10.0
+
+
+@pytest.mark.parametrize(
+    "rel", [f for f in bench.FIXED_BASE_FILES if "ur3.urdf" not in f], ids=lambda f: Path(f).stem
+)
+def test_starter_posture_is_inside_the_limits_and_off_singularities(rel: str) -> None:
+    """Every file's starter posture: each limited joint LIMIT_MARGIN of its range inside its
+    limits, and the tip's position Jacobian on the chosen axes far from singular."""
+    from mptc.starter_design import LIMIT_MARGIN, MIN_SIGMA_PER_REACH, _Tip, design_starter
+
+    robot = robots.load(str(robots.robots_dir() / rel))
+    d = design_starter(robot)
+    x = robot.joint_positions(d.q0)
+    lo, hi = robot.position_lower, robot.position_upper
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    m = LIMIT_MARGIN * (hi - lo)
+    assert (x[ok] >= lo[ok] + m[ok] - 1e-9).all() and (x[ok] <= hi[ok] - m[ok] + 1e-9).all()
+    tip = _Tip(robot, d.frame)
+    rows = ["xyz".index(a) for a in d.axes]
+    sigma = np.linalg.svd(tip.jacobian(d.q0)[rows], compute_uv=False)[-1]
+    assert sigma >= MIN_SIGMA_PER_REACH * tip.reach(d.q0)
+    # the offsets written to the file lead from the reference posture to q0
+    dx = np.array([d.q_offset[j] for j in robot.joint_names])
+    assert np.allclose(robot.integrate_joints(robot.q_reference, dx), d.q0)
