@@ -328,11 +328,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _short_stability_warnings() -> None:
+    """Print a StabilityWarning as one ``StabilityWarning: ...`` line (as `mptc check`
+    does), not with the source line Python shows by default."""
+    import warnings
+
+    from mptc.gains import StabilityWarning
+
+    default = warnings.formatwarning
+
+    def fmt(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        line: str | None = None,
+    ) -> str:
+        if issubclass(category, StabilityWarning):
+            return f"StabilityWarning: {message}\n"
+        return default(message, category, filename, lineno, line)
+
+    warnings.formatwarning = fmt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mptc`` command; returns the exit code (2 on bad input)."""
     from mptc.video import select_offscreen_gl
 
     select_offscreen_gl()  # before MuJoCo is imported: --video works without a display
+    _short_stability_warnings()
     parser = _parser()
     args = parser.parse_args(argv)
     if args.command is None:
