@@ -69,10 +69,17 @@ def _parser() -> argparse.ArgumentParser:
         "check",
         help="validate a scenario file without running it",
         description="Validate a scenario file (keys, types, robot, frames, joints, gains) and "
-        "build its controller and simulator without simulating. Exit code 0 when it is "
-        "usable, 2 with one message naming the file, the key and the fix otherwise.",
+        "build its controller and simulator without simulating, and estimate per task the "
+        "eigenvalues of the closed-loop error dynamics at the initial state (mptc.gains): a "
+        "StabilityWarning line names each task whose loop, sampled at simulator.dt by the "
+        "scenario's integrator, is unstable or near its limit. Exit code 0 when it is "
+        "usable (1 with --strict and a warning), 2 with one message naming the file, the key "
+        "and the fix otherwise.",
     )
     c.add_argument("scenario", help="built-in scenario name or path of a YAML file")
+    c.add_argument(
+        "--strict", action="store_true", help="exit with code 1 when a StabilityWarning is given"
+    )
     c.add_argument(
         "--set",
         action="append",
@@ -216,6 +223,7 @@ def _fmt(v: object) -> str:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from mptc.gains import scenario_stability
     from mptc.run.loop import check_log_size
     from mptc.scenarios import loader
 
@@ -228,7 +236,21 @@ def _cmd_check(args: argparse.Namespace) -> int:
         f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
         f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s"
     )
-    return 0
+    report = scenario_stability(built)
+    for r in report:
+        if r.skipped is not None:
+            print(f"  task {r.task}: {r.skipped}")
+            continue
+        ok = "ok" if r.warning is None else "WARNING"
+        print(
+            f"  task {r.task}: fastest mode |lambda| {r.fastest:.4g} 1/s, |lambda| dt "
+            f"{r.fastest * r.dt:.3g}; dt is {100 * r.step_fraction:.1f}% of the {r.integrator} "
+            f"stability limit {r.limit_s:.3g} s: {ok}"
+        )
+    warned = [r for r in report if r.warning is not None]
+    for r in warned:
+        print(f"StabilityWarning: {r.warning}")
+    return 1 if warned and args.strict else 0
 
 
 def _cmd_new(args: argparse.Namespace) -> int:
@@ -329,11 +351,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _short_stability_warnings() -> None:
+    """Print a StabilityWarning as one ``StabilityWarning: ...`` line (as `mptc check`
+    does), not with the source line Python shows by default."""
+    import warnings
+
+    from mptc.gains import StabilityWarning
+
+    default = warnings.formatwarning
+
+    def fmt(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        line: str | None = None,
+    ) -> str:
+        if issubclass(category, StabilityWarning):
+            return f"StabilityWarning: {message}\n"
+        return default(message, category, filename, lineno, line)
+
+    warnings.formatwarning = fmt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mptc`` command; returns the exit code (2 on bad input)."""
     from mptc.video import select_offscreen_gl
 
     select_offscreen_gl()  # before MuJoCo is imported: --video works without a display
+    _short_stability_warnings()
     parser = _parser()
     args = parser.parse_args(argv)
     if args.command is None:
