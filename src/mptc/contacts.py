@@ -29,6 +29,7 @@ from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
 
 _LOCAL = pin.ReferenceFrame.LOCAL
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def snap_activation(s: float) -> float:
@@ -92,6 +93,10 @@ class Contact:
     name: str
     frame: str
     default_f_min: float = 0.0
+    #: the wrench is expressed in world axes (a point on a floor: z up), not the frame's
+    world_axes: bool = False
+    #: height [m] of the contact point above the floor when it touches (a ball foot's radius)
+    floor_height: float = 0.0
 
     def __init__(
         self,
@@ -265,9 +270,45 @@ class SurfaceContact(Contact):
 
 
 class PointContact(Contact):
-    """A point contact: force only, friction pyramid |f_x|, |f_y| <= mu f_z, s f_min <= f_z <= s f_max."""
+    """A point contact: force only, friction pyramid |f_x|, |f_y| <= mu f_z, s f_min <= f_z <= s f_max.
+
+    The force is in the frame's axes, or with ``world_axes=True`` in world axes (z up, the
+    floor's normal, whatever the link's orientation: a quadruped's foot frame turns with its
+    shank): L is then the world-aligned Jacobian's linear rows. ``radius`` [m]: a ball foot
+    centred at the point (the floor is ``radius`` below it when touching; the simulator's
+    geometry and the contact metrics use it); 0 for a point on the floor itself.
+    """
 
     dim = 3
+
+    def __init__(
+        self,
+        model: RobotModel,
+        frame: str,
+        mu: float = 0.7,
+        f_min: float | None = None,
+        f_max: float = 5000.0,
+        name: str | None = None,
+        f_ramp: float | None = None,
+        *,
+        world_axes: bool = False,
+        radius: float = 0.0,
+    ) -> None:
+        _check_real("PointContact", name or frame, "radius", radius)
+        if not (np.isfinite(radius) and radius >= 0):
+            raise ConfigurationError(
+                f"contact {name or frame!r}: radius must be >= 0 m, got {radius}"
+            )
+        self.world_axes = bool(world_axes)
+        self.floor_height = float(radius)
+        super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
+
+    def generator(self, model: RobotModel) -> np.ndarray:
+        """L (3 x nv): the frame's LOCAL linear Jacobian rows, or with ``world_axes`` the
+        world-aligned ones (tau_ext = L^T f, f in world axes)."""
+        if not self.world_axes:
+            return super().generator(model)
+        return pin.getFrameJacobian(model.model, model.data, self.frame_id, _LWA)[:3]
 
     def constraint_matrix(self) -> np.ndarray:
         m = self.mu

@@ -59,6 +59,15 @@ class ConfigurationError(MptcError):
     """A controller stack or solver that cannot work as set up (e.g. pinv on a floating base)."""
 
 
+class ContactGeometryError(ConfigurationError):
+    """A declared contact whose simulator geometry cannot work (a sole inside the foot, a
+    point contact with no geometry); ``frame`` is the contact's frame."""
+
+    def __init__(self, frame: str, message: str) -> None:
+        super().__init__(message)
+        self.frame = frame
+
+
 class SolverError(MptcError):
     """A solver produced no finite solution."""
 

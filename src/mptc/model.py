@@ -181,8 +181,14 @@ class RobotModel:
     def from_mjcf(
         cls, path: str, *, floating_base: bool = False, name: str | None = None
     ) -> RobotModel:
-        """Load an MJCF file (no ``<include>``); ``floating_base`` adds a free-flyer root."""
+        """Load an MJCF file (no ``<include>``). A ``<freejoint>`` (or ``<joint type="free">``)
+        of the root body is the floating base; without one, ``floating_base`` adds a
+        free-flyer root ``root_joint``."""
         try:
+            built = pin.buildModelFromMJCF(str(path))
+            model = built[0] if isinstance(built, tuple) else built
+            if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
+                return cls(model, name=name or str(path), floating_base=True, source=str(path))
             if floating_base:
                 # Pinocchio 4: a root joint needs its name, and the call also returns the
                 # MJCF's constraint models
@@ -252,6 +258,29 @@ class RobotModel:
         )
         out.package_dirs = list(self.package_dirs)
         return out
+
+    def add_frame(self, name: str, parent: str, placement: pin.SE3) -> int:
+        """Add the operational frame ``name`` at ``placement`` (in frame ``parent``'s axes [m])
+        rigidly attached to ``parent``; returns its id. Call it before the first
+        :meth:`update` (the per-tick data are made anew). ModelError when ``name`` exists."""
+        if not isinstance(name, str) or not name:
+            raise ModelError(f"{self.name}: a new frame needs a non-empty name, got {name!r}")
+        pid = self.frame_id(parent)
+        if self.model.existFrame(name):
+            raise ModelError(
+                f"{self.name}: a frame {name!r} exists already; give the new frame another name"
+            )
+        pf = self.model.frames[pid]
+        frame = pin.Frame(
+            name, pf.parentJoint, pid, pf.placement * placement, pin.FrameType.OP_FRAME
+        )
+        fid = int(self.model.addFrame(frame, False))
+        self.data = self.model.createData()
+        self.frame_names.append(name)
+        self.terms, self._lazy_data = None, None
+        for key in ("_centroidal", "_centroidal_data"):
+            self.__dict__.pop(key, None)
+        return fid
 
     def com_at(self, q: np.ndarray) -> np.ndarray:
         """Centre of mass [m] (world) at configuration ``q``; leaves :attr:`data` untouched."""

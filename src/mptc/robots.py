@@ -13,6 +13,23 @@ Built-in names (:func:`names`):
 * ``panda`` -- Franka Panda arm, ``panda.urdf``, fixed base, fingers locked (7 DoF),
   reference posture ``default`` from ``panda.srdf``; hand frame ``panda_hand``.
 * ``ur5`` -- Universal Robots UR5, ``ur5_robot.urdf``, fixed base (6 DoF); tool frame ``tool0``.
+
+Floating-base robots of example-robot-data (reference posture standing, the base raised or
+lowered so that the feet touch z = 0: soles at z = 0, ball feet's lowest point at z = 0):
+
+* ``g1`` -- Unitree G1, ``g1_29dof_rev_1_0.urdf``, nv 35, 33.3 kg; the SRDF has no posture:
+  :data:`G1_STANDING` (knees bent 0.6 rad, feet flat). No sole frame: the sole is 0.035 m
+  below and 0.035 m in front of ``left_ankle_roll_link`` / ``right_ankle_roll_link``
+  (:data:`G1_SOLE_OFFSET`, the four collision spheres of each foot).
+* ``romeo`` -- Aldebaran Romeo, ``romeo_small.urdf``, nv 37, 40.5 kg, ``half_sitting`` of
+  ``romeo_small.srdf``; soles ``l_sole`` / ``r_sole``.
+* ``solo12`` -- ODRI Solo-12, ``solo12.urdf``, nv 18, 2.5 kg, ``standing`` of ``solo.srdf``;
+  ball feet of radius :data:`BALL_FEET` ["solo12"] centred at ``FL_FOOT`` ... ``HR_FOOT``.
+* ``go2`` -- Unitree Go2, ``go2.urdf``, nv 18, 16.1 kg, ``standing`` of ``go2.srdf``; ball
+  feet centred at ``FL_foot`` ... ``RR_foot``.
+
+User files: :func:`load_file` (URDF or MJCF, fixed or floating base, SRDF reference posture);
+:func:`file_base` says which base a file itself declares.
 """
 
 from __future__ import annotations
@@ -118,6 +135,90 @@ def _ur5() -> RobotModel:
     return RobotModel(model, name="ur5", q_reference=q0, source=str(robots_dir() / rel))
 
 
+#: G1 standing posture: hip pitch, knee, ankle pitch [rad] of both legs (feet flat)
+G1_STANDING = {"hip_pitch": -0.3, "knee": 0.6, "ankle_pitch": -0.3}
+#: G1 sole centre in ``*_ankle_roll_link`` [m] (below the four collision spheres of the foot,
+#: x in [-0.05, 0.12] m, y in +-0.03 m, centres 0.03 m below the link, radius 0.005 m)
+G1_SOLE_OFFSET = (0.035, 0.0, -0.035)
+#: ball-foot radii [m] of the quadrupeds (their foot collision meshes: solo_foot.stl is a
+#: ball of 0.016 m at the foot frame; go2's foot_convex.stl reaches 0.0229 m below it)
+BALL_FEET = {"solo12": 0.016, "go2": 0.022}
+QUADRUPED_FEET = {
+    "solo12": ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"],
+    "go2": ["FL_foot", "FR_foot", "RL_foot", "RR_foot"],
+}
+
+
+def on_ground(model: pin.Model, q: np.ndarray, points: list[tuple[str, np.ndarray]]) -> np.ndarray:
+    """``q`` with the base height q[2] moved so that the lowest of ``points`` -- (frame, xyz
+    [m] in the frame) -- is at z = 0 (a floating base only)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    z = min(
+        float((data.oMf[model.getFrameId(f)] * pin.SE3(np.eye(3), np.asarray(p))).translation[2])
+        for f, p in points
+    )
+    out = np.array(q, dtype=float)
+    out[2] -= z
+    return out
+
+
+def _floating(
+    rel: str, name: str, q: np.ndarray | None, srdf: str | None = None, key: str | None = None
+) -> tuple[pin.Model, np.ndarray]:
+    model = _load_urdf(rel, True, name)
+    if srdf is not None and key is not None:
+        q = _reference(model, srdf, key)
+    return model, pin.neutral(model) if q is None else q
+
+
+def _g1() -> RobotModel:
+    rel = "g1_description/urdf/g1_29dof_rev_1_0.urdf"
+    model, q = _floating(rel, "g1", None)
+    for side in ("left", "right"):
+        for joint, angle in G1_STANDING.items():
+            q[model.idx_qs[model.getJointId(f"{side}_{joint}_joint")]] = angle
+    # elbows bent a little so that the hands hang clear of the hips
+    for side in ("left", "right"):
+        q[model.idx_qs[model.getJointId(f"{side}_elbow_joint")]] = 0.3
+    feet = [(f"{s}_ankle_roll_link", np.array(G1_SOLE_OFFSET)) for s in ("left", "right")]
+    q = on_ground(model, q, feet)
+    return RobotModel(
+        model, name="g1", floating_base=True, q_reference=q, source=str(robots_dir() / rel)
+    )
+
+
+def _romeo() -> RobotModel:
+    rel = "romeo_description/urdf/romeo_small.urdf"
+    model, q = _floating(
+        rel, "romeo", None, "romeo_description/srdf/romeo_small.srdf", "half_sitting"
+    )
+    q = on_ground(model, q, [("l_sole", np.zeros(3)), ("r_sole", np.zeros(3))])
+    return RobotModel(
+        model, name="romeo", floating_base=True, q_reference=q, source=str(robots_dir() / rel)
+    )
+
+
+def _quadruped(name: str, rel: str, srdf: str) -> RobotModel:
+    model, q = _floating(rel, name, None, srdf, "standing")
+    r = BALL_FEET[name]
+    q = on_ground(model, q, [(f, np.array([0.0, 0.0, 0.0])) for f in QUADRUPED_FEET[name]])
+    q[2] += r  # the foot frames are the balls' centres
+    return RobotModel(
+        model, name=name, floating_base=True, q_reference=q, source=str(robots_dir() / rel)
+    )
+
+
+def _solo12() -> RobotModel:
+    return _quadruped(
+        "solo12", "solo_description/robots/solo12.urdf", "solo_description/srdf/solo.srdf"
+    )
+
+
+def _go2() -> RobotModel:
+    return _quadruped("go2", "go2_description/urdf/go2.urdf", "go2_description/srdf/go2.srdf")
+
+
 _BUILTIN: dict[str, tuple[Callable[[], RobotModel], str]] = {
     "talos": (_talos, "PAL Talos humanoid, floating base, nv 38"),
     "talos_legs": (_talos_legs, "Talos with upper body locked, floating base, nv 18"),
@@ -127,12 +228,108 @@ _BUILTIN: dict[str, tuple[Callable[[], RobotModel], str]] = {
     ),
     "panda": (_panda, "Franka Panda arm, fingers locked, 7 DoF"),
     "ur5": (_ur5, "Universal Robots UR5, 6 DoF"),
+    "g1": (_g1, "Unitree G1 humanoid, floating base, nv 35"),
+    "romeo": (_romeo, "Aldebaran Romeo humanoid (romeo_small), floating base, nv 37"),
+    "solo12": (_solo12, "ODRI Solo-12 quadruped, floating base, nv 18"),
+    "go2": (_go2, "Unitree Go2 quadruped, floating base, nv 18"),
 }
 
 
 def names() -> dict[str, str]:
     """Built-in robot names and one-line descriptions."""
     return {k: d for k, (_, d) in _BUILTIN.items()}
+
+
+#: a path starting with this folder name is read under :func:`robots_dir`
+ERD_PREFIX = "example-robot-data/"
+
+
+def resolve_path(path: str, relative_to: Path | None = None) -> Path:
+    """The file ``path`` names: ``example-robot-data/<rel>`` under :func:`robots_dir`, an
+    absolute path, or a path relative to the folder ``relative_to`` (else the working one)."""
+    if path.startswith(ERD_PREFIX):
+        return robots_dir() / path[len(ERD_PREFIX) :]
+    p = Path(path).expanduser()
+    if not p.is_absolute() and relative_to is not None:
+        p = relative_to / p
+    return p
+
+
+def file_base(path: Path) -> str | None:
+    """The base a robot file declares itself: MJCF "floating" with a free joint
+    (``<freejoint>`` or ``<joint type="free">``), else "fixed" (MJCF bodies without a joint
+    are welded to the world); URDF "fixed" when its root link is ``world`` joined by a
+    non-floating joint, "floating" with a ``floating`` joint, else None (a URDF does not say)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ModelError(f"could not read robot file {path}: {exc}") from exc
+    if path.suffix.lower() != ".urdf":
+        free = root.iter("freejoint")
+        typed = (j for j in root.iter("joint") if j.get("type") == "free")
+        return "floating" if next(free, None) is not None or next(typed, None) else "fixed"
+    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
+    roots = [lk.get("name") for lk in root.iter("link") if lk.get("name") not in children]
+    if roots != ["world"]:
+        return None
+    from_world = [
+        j
+        for j in root.iter("joint")
+        if j.find("parent") is not None and j.find("parent").get("link") == "world"
+    ]  # type: ignore[union-attr]
+    kinds = {j.get("type") for j in from_world}
+    return "floating" if kinds == {"floating"} else "fixed"
+
+
+def load_file(
+    path: Path,
+    *,
+    floating_base: bool,
+    srdf: Path | None = None,
+    reference: str | None = None,
+    name: str | None = None,
+) -> RobotModel:
+    """A user robot from a URDF or MJCF (``.xml`` / ``.mjcf``) file, with a fixed base or a
+    free-flyer base (an MJCF ``<freejoint>`` is the base itself); ``reference`` names a
+    reference posture of the ``srdf`` file (Pinocchio's ``loadReferenceConfigurations``).
+    ModelError for a file that is missing or cannot be read."""
+    if not path.is_file():
+        raise ModelError(f"robot file {path} does not exist")
+    suffix = path.suffix.lower()
+    stem = name or path.stem
+    if suffix == ".urdf":
+        robot = RobotModel.from_urdf(str(path), floating_base=floating_base, name=stem)
+    elif suffix in (".xml", ".mjcf"):
+        robot = RobotModel.from_mjcf(str(path), floating_base=floating_base, name=stem)
+    else:
+        raise ModelError(f"robot file {path}: expected a .urdf or MJCF .xml file")
+    if srdf is None and reference is None:
+        return robot
+    if srdf is None or reference is None:
+        raise ModelError("a reference posture needs both an SRDF file and the posture's name")
+    if not srdf.is_file():
+        raise ModelError(f"SRDF file {srdf} does not exist")
+    try:
+        pin.loadReferenceConfigurations(robot.model, str(srdf), False)
+    except Exception as exc:  # Pinocchio raises RuntimeError / ValueError
+        raise ModelError(f"could not read SRDF {srdf}: {exc}") from exc
+    confs = robot.model.referenceConfigurations
+    known = [e.key() for e in confs]
+    if reference not in known:
+        raise ModelError(
+            f"SRDF {srdf} has no reference posture {reference!r}; it has: {', '.join(known) or 'none'}"
+        )
+    out = RobotModel(
+        robot.model,
+        name=robot.name,
+        floating_base=robot.floating_base,
+        q_reference=np.array(confs[reference], dtype=float),
+        source=robot.source,
+    )
+    out.package_dirs = list(robot.package_dirs)
+    return out
 
 
 def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
@@ -147,6 +344,7 @@ def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
     if path.suffix.lower() == ".urdf" and path.is_file():
         return RobotModel.from_urdf(str(path), floating_base=floating_base, name=path.stem)
     if path.suffix.lower() in (".xml", ".mjcf") and path.is_file():
+        # a <freejoint> is the floating base (from_mjcf), whatever floating_base says
         return RobotModel.from_mjcf(str(path), floating_base=floating_base, name=path.stem)
     raise UnknownRobotError(
         f"unknown robot {name_or_path!r}: use one of {', '.join(_BUILTIN)}, "

@@ -10,7 +10,7 @@ Per tick k (t = k dt), from the simulator's state (q, v):
 
 Ticks k = 0 .. round(duration / dt). The run stops early, and says when, if the controller or
 the simulator raises a SolverError / StateError or qdd is not finite (``diverged_at_s``), or
-when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
+when a floating base falls below ``built.fall_height``. A KeyboardInterrupt (Ctrl-C,
 SIGINT) stops it too: the log then holds the ticks completed before it and
 ``log["interrupted"]`` is True (a row being written when it arrived is dropped).
 """
@@ -95,7 +95,7 @@ def simulate(
     by_name = {leaf.name: leaf for e in built.stack.entries for leaf in task_leaves(e.task)}
     for e in built.stack.entries:
         by_name.setdefault(e.task.name, e.task)
-    floating, fall_height = model.floating_base, sc.fall_height
+    floating, fall_height = model.floating_base, built.fall_height
     tick_us = log["tick_us"]
 
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:

@@ -39,7 +39,7 @@ def floating_metrics(built: Any, log: Log) -> dict:
     falling = falling_at_end(t, log["base_height"])
     fell = bool(
         len(t) == 0
-        or (log["base_height"] < sc.fall_height).any()
+        or (log["base_height"] < built.fall_height).any()
         or log["other_contact"].any()
         or np.isfinite(log["diverged_at_s"])
         or falling
@@ -72,19 +72,32 @@ def floating_metrics(built: Any, log: Log) -> dict:
     return out | {
         "fell": fell,
         "falling_at_end": falling,
-        "fall_height_m": sc.fall_height,
+        "fall_height_m": built.fall_height,
         "max_com_error_m": float(com_err.max()) if len(t) else None,
         "max_foot_slip_m": slip,
         "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
         "qp_failures": int((log["qp_ok"] == 0).sum()),
         "contact_mismatch_s": contact_mismatch_s(
-            t, log["activation"], log["contact_pos"], log["wrench_cmd"], log["wrench_meas"]
+            t,
+            log["activation"],
+            log["contact_pos"] - _floor_heights(built),
+            log["wrench_cmd"],
+            log["wrench_meas"],
         ),
         "qp_recoveries": int(log["qp_recovered"].sum()) if "qp_recovered" in log else 0,
         "max_consecutive_qp_failures": _longest_run(log["qp_ok"] == 0),
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()) if len(t) else None,
         "simulated_s": float(t[-1]) if len(t) else 0.0,
     }
+
+
+def _floor_heights(built: Any) -> np.ndarray:
+    """(n_contacts, 3) with each contact point's height above the floor when touching in z
+    (a ball foot's radius), so that contact positions less it are on z = 0."""
+    cs = list(getattr(built.controller, "contacts", []))
+    out = np.zeros((len(cs), 3))
+    out[:, 2] = [c.floor_height for c in cs]
+    return out
 
 
 #: an active contact whose frame is this far [m] from the floor (z = 0) is not in contact

@@ -183,7 +183,8 @@ class ContactRecorder:
             meas = self.sim.contact_wrenches(self.frames)
             for k, c in enumerate(self.contacts):
                 pl = model.frame(c.frame_id).placement
-                Rt, w_world = pl.rotation.T, meas[c.frame]
+                # into the contact's axes (world-axes contacts: as measured)
+                Rt, w_world = (np.eye(3) if c.world_axes else pl.rotation.T), meas[c.frame]
                 w_local = log["wrench_meas"][row, k]  # written in place: contact-frame axes
                 w_local[:3] = Rt.dot(w_world[:3])
                 w_local[3:] = Rt.dot(w_world[3:])

@@ -3,28 +3,87 @@ scenario's robot description is parsed; simulators copy it) and the initial stat
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from mptc import robots
+from mptc.errors import ScenarioError
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
+from mptc.scenarios.build_contacts import lowest_contact_height
 from mptc.scenarios.common import at_key, sized
 
 
-def build_robot(robot: str, file: str) -> RobotModel:
-    """The robot of key ``robot``: a built-in name or a URDF / MJCF path (:func:`robots.load`);
-    a robot that cannot be loaded is a ScenarioError at key ``robot``."""
+def build_robot(robot: str | S.RobotFileSpec, file: str) -> RobotModel:
+    """The robot of key ``robot``: a built-in name or a URDF / MJCF path (:func:`robots.load`;
+    a relative path is read relative to the scenario file when it is there), or a mapping
+    ``{file, base, srdf, reference}`` (:func:`build_robot_file`). A robot that cannot be
+    loaded is a ScenarioError at key ``robot``."""
+    if isinstance(robot, S.RobotFileSpec):
+        return build_robot_file(robot, file)
     with at_key(file, "robot"):
+        if robot not in robots.names():
+            near = robots.resolve_path(robot, Path(file).parent)
+            if near.is_file():
+                return robots.load(str(near))
         return robots.load(robot)
 
 
+def build_robot_file(spec: S.RobotFileSpec, file: str) -> RobotModel:
+    """A user robot file with the base ``spec.base`` (default: what the file declares, see
+    :func:`robots.file_base`, else fixed). A base that contradicts the file (floating on an
+    MJCF without a free joint or on a URDF anchored to ``world``; fixed on an MJCF with a
+    free joint or a URDF with a ``floating`` joint) is refused at ``robot.base``."""
+    folder = Path(file).parent
+    path = robots.resolve_path(spec.file, folder)
+    if not path.is_file():
+        raise ScenarioError(
+            f"robot file {path} does not exist (a relative path is read from the scenario's "
+            f"folder {folder}; 'example-robot-data/...' from {_erd_hint()})",
+            file,
+            "robot.file",
+        )
+    with at_key(file, "robot.file"):
+        declared = robots.file_base(path)
+    if spec.base is not None and declared is not None and spec.base != declared:
+        why = {
+            ("floating", "fixed"): "it has no free joint (MJCF: add <freejoint/> to the root "
+            "body) or its root link is 'world'",
+            ("fixed", "floating"): "it has a free joint (MJCF <freejoint>, URDF 'floating')",
+        }[(spec.base, declared)]
+        raise ScenarioError(
+            f"base: {spec.base}, but the robot file {path} has a {declared} base: {why}; "
+            f"set base: {declared} or use another file",
+            file,
+            "robot.base",
+        )
+    base = spec.base or declared or "fixed"
+    srdf = None if spec.srdf is None else robots.resolve_path(spec.srdf, folder)
+    with at_key(file, "robot.srdf" if spec.srdf is not None else "robot.file"):
+        return robots.load_file(
+            path, floating_base=base == "floating", srdf=srdf, reference=spec.reference
+        )
+
+
+def _erd_hint() -> str:
+    try:
+        return str(robots.robots_dir())
+    except Exception:  # noqa: BLE001 - only a hint in a message
+        return "example-robot-data's robots folder (not installed)"
+
+
 def build_initial_state(
-    spec: S.InitialState, model: RobotModel, file: str
+    spec: S.InitialState,
+    model: RobotModel,
+    file: str,
+    contacts: list[S.ContactSpec] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q0, v0) of key ``initial_state``: ``q`` the reference posture or nq numbers, plus
     ``q_offset`` [rad or m] (per joint name, or n_act numbers in joint order) applied through
     ``pin.integrate`` (a continuous joint turns by the offset on its circle), ``v`` nv numbers
-    (default zero) [rad/s, m/s]."""
+    (default zero) [rad/s, m/s]; ``on_ground``: the base height then moved so that the lowest
+    of ``contacts`` touches z = 0 (:func:`lowest_contact_height`)."""
     if spec.q == "reference":
         q = model.q_reference.copy()
     else:
@@ -40,4 +99,14 @@ def build_initial_state(
             q, sized(spec.q_offset, model.n_act, file, "initial_state.q_offset")
         )
     v = np.zeros(model.nv) if spec.v is None else sized(spec.v, model.nv, file, "initial_state.v")
+    if spec.on_ground:
+        if not model.floating_base or not contacts:
+            raise ScenarioError(
+                "on_ground needs a floating-base robot with contacts (it moves the base "
+                "height so that the lowest contact touches the floor)",
+                file,
+                "initial_state.on_ground",
+            )
+        q = q.copy()
+        q[2] -= lowest_contact_height(contacts, model, q)
     return q, v

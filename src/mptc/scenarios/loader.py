@@ -30,7 +30,7 @@ from pydantic import ValidationError
 from mptc.errors import ScenarioError
 from mptc.model import RobotModel
 from mptc.scenarios import schema as S
-from mptc.scenarios.build_contacts import build_contacts, contacts_from
+from mptc.scenarios.build_contacts import add_contact_frames, build_contacts, contacts_from
 from mptc.scenarios.build_events import build_events
 from mptc.scenarios.build_robot import build_initial_state, build_robot
 from mptc.scenarios.build_simulator import build_simulator
@@ -219,6 +219,8 @@ def _key_path(loc: tuple, raw: object) -> str:
     node = raw
     for p in loc:
         if isinstance(p, str) and not (isinstance(node, dict) and p in node):
+            if p[:1].isupper() and isinstance(getattr(S, p, None), type):
+                continue  # the label of a union member that is a section (RobotFileSpec)
             if "[" in p or p in _TYPE_LABELS or not isinstance(node, dict):
                 continue  # the label of a union member (``list[float]``), not a key
             if node.get("type", "constant") == p or p in ("constant", "min_jerk", "sine"):
@@ -340,6 +342,25 @@ class Built:
     controller_kind: str
     weighting: str
     walk: Walk | None = None
+    #: [m] the base below this height is a fall (:func:`fall_height`)
+    fall_height: float = 0.6
+
+
+def fall_height(scenario: S.Scenario, q0: np.ndarray, floating_base: bool) -> float:
+    """The base height [m] below which a floating-base run has fallen: ``fall_height``
+    (absolute), else the initial base height less ``fall_drop``, else
+    (1 - :data:`FALL_DROP_FRACTION`) x the initial base height (fixed base: 0, unused)."""
+    if scenario.fall_height is not None:
+        return scenario.fall_height
+    if not floating_base:
+        return 0.0
+    h0 = float(q0[2])
+    drop = scenario.fall_drop if scenario.fall_drop is not None else FALL_DROP_FRACTION * h0
+    return h0 - drop
+
+
+#: default fall: the base lower than 60 % of its initial height (Talos: 0.61 m of 1.02 m)
+FALL_DROP_FRACTION = 0.4
 
 
 def build(
@@ -355,7 +376,8 @@ def build(
     kind, override = controller_kind(scenario, controller)
     wname = weighting or scenario.weighting
     model = build_robot(scenario.robot, file)
-    q0, v0 = build_initial_state(scenario.initial_state, model, file)
+    add_contact_frames(scenario.contacts, model, file)
+    q0, v0 = build_initial_state(scenario.initial_state, model, file, scenario.contacts)
     walk = build_walk(scenario.walking, model, q0, file)
     if walk is not None and scenario.duration is None:
         scenario = scenario.model_copy(update={"duration": walk.schedule.duration + 0.5})
@@ -372,8 +394,9 @@ def build(
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
     ctrl = build_controller(scenario.solver, stack, contacts, model, file, scenario.simulator.dt)
-    sim = build_simulator(scenario.simulator, model, file)
-    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk)
+    sim = build_simulator(scenario.simulator, model, file, scenario.contacts)
+    fall = fall_height(scenario, q0, model.floating_base)
+    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk, fall)
 
 
 # kept for callers of the old loader: loader._com(model, q) (tests)

@@ -163,17 +163,83 @@ TaskSpec = Annotated[
 ]
 
 
+class Placement(Strict):
+    """A placement in a frame: translation ``xyz`` [m] and roll-pitch-yaw ``rpy`` [rad], both
+    in the frame's axes (R = Rz(yaw) Ry(pitch) Rx(roll), as Pinocchio's ``rpyToMatrix``)."""
+
+    xyz: Annotated[Vector, Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    rpy: Annotated[Vector, Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+
+
+class ContactBox(Strict):
+    """The simulator's collision box of a surface contact, in the contact frame: ``size``
+    (length x, width y, thickness z) [m], bottom face in the contact plane, its centre at
+    (``center``[0], ``center``[1]) [m] of the plane."""
+
+    size: Annotated[Vector, Field(min_length=3, max_length=3)]
+    center: Annotated[Vector, Field(min_length=2, max_length=2)] = [0.0, 0.0]
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, value: list[float]) -> list[float]:
+        if min(value) <= 0:
+            raise ValueError(f"box size entries must be > 0 m, got {value}")
+        return value
+
+
 class ContactSpec(Strict):
-    """A contact of the QP: a rectangular sole (surface) or a point, in the frame's axes."""
+    """A contact of the QP: a rectangular sole (surface, in the contact frame's axes, z the
+    normal) or a point (force in world axes), at ``frame`` * ``offset``; with an offset the
+    contact is a new frame of the model named ``name`` (default ``<frame>_contact``)."""
 
     name: str | None = None
     frame: str
+    offset: Placement | None = Field(None, description="contact placement in the frame")
     type: Literal["surface", "point"] = "surface"
-    length: float | None = Field(None, description="sole length along the frame's x [m]")
-    width: float | None = Field(None, description="sole width along the frame's y [m]")
+    length: float | None = Field(None, gt=0, description="sole length along the frame's x [m]")
+    width: float | None = Field(None, gt=0, description="sole width along the frame's y [m]")
+    half_lengths: Annotated[Vector, Field(min_length=2, max_length=2)] | None = Field(
+        None, description="[m] half the sole's length and width (instead of length, width)"
+    )
+    box: ContactBox | None = Field(
+        None, description="simulator collision box; default length x width x 0.02 m"
+    )
+    radius: float | None = Field(
+        None, gt=0, description="[m] point contact: a ball foot of this radius centred there"
+    )
     mu: float = Field(0.7, description="friction coefficient of the linearised cone")
     f_min: float = Field(5.0, ge=0, description="minimum normal force when active [N]")
     f_max: float = Field(5000.0, description="maximum normal force [N]")
+
+    @model_validator(mode="after")
+    def _shape(self) -> ContactSpec:
+        if self.half_lengths is not None and min(self.half_lengths) <= 0:
+            raise SpecError("half_lengths", f"must be > 0 m, got {self.half_lengths}")
+        if self.type == "point":
+            for key in ("length", "width", "half_lengths", "box"):
+                if getattr(self, key) is not None:
+                    raise SpecError(
+                        key, f"a point contact has no {key!r} (a surface's key); give 'radius'"
+                    )
+            return self
+        if self.radius is not None:
+            raise SpecError("radius", "a surface contact has no 'radius' (a point's key)")
+        sized = self.length is not None or self.width is not None
+        if self.half_lengths is not None and sized:
+            raise SpecError("half_lengths", "give either 'half_lengths' or 'length' and 'width'")
+        if self.half_lengths is None and (self.length is None or self.width is None):
+            raise SpecError(
+                "length" if self.length is None else "width",
+                "a surface contact needs 'length' and 'width' [m] (or 'half_lengths')",
+            )
+        return self
+
+    def sole(self) -> tuple[float, float]:
+        """(length, width) [m] of a surface contact's sole."""
+        if self.half_lengths is not None:
+            return 2.0 * self.half_lengths[0], 2.0 * self.half_lengths[1]
+        assert self.length is not None and self.width is not None
+        return self.length, self.width
 
 
 class SolverSpec(Strict):
@@ -285,6 +351,11 @@ class SimulatorSpec(Strict):
 
 class InitialState(Strict):
     q: Vector | Literal["reference"] = "reference"
+    on_ground: bool = Field(
+        False,
+        description="floating base: move the base height so that the lowest contact (sole "
+        "plane, ball bottom) touches z = 0",
+    )
     q_offset: Vector | dict[str, float] | None = Field(None, description="[rad], per joint")
     v: Vector | None = None
 
@@ -361,10 +432,29 @@ class WalkingSpec(Strict):
     right_foot: str = "right_sole_link"
 
 
+class RobotFileSpec(Strict):
+    """A robot file of the user: URDF or MJCF, ``file`` relative to the scenario file (or
+    absolute, or ``example-robot-data/<path>`` under example-robot-data's robots folder)."""
+
+    file: str
+    base: Literal["fixed", "floating"] | None = Field(
+        None, description="default: what the file says (an MJCF <freejoint>), else fixed"
+    )
+    srdf: str | None = Field(None, description="SRDF file with reference postures")
+    reference: str | None = Field(None, description="name of the SRDF reference posture")
+
+    @model_validator(mode="after")
+    def _posture(self) -> RobotFileSpec:
+        if (self.srdf is None) != (self.reference is None):
+            missing = "srdf" if self.srdf is None else "reference"
+            raise SpecError(missing, "give both 'srdf' and 'reference' (the posture's name)")
+        return self
+
+
 class Scenario(Strict):
     name: str
     description: str = ""
-    robot: str
+    robot: str | RobotFileSpec
     duration: float | None = Field(None, gt=0, description="[s]; default: the walk + 0.5 s")
     controller: Literal["mptc", "id", "pdplus"] | None = Field(
         None, description="override every task's law; None keeps each task's 'law'"
@@ -378,7 +468,15 @@ class Scenario(Strict):
     contacts: list[ContactSpec] = []
     solver: SolverSpec = Field(default_factory=SolverSpec)
     push_test: PushTest | None = None
-    fall_height: float = Field(0.6, gt=0, description="[m] base below this height = fallen")
+    fall_height: float | None = Field(
+        None, gt=0, description="[m] base below this height = fallen (absolute)"
+    )
+    fall_drop: float | None = Field(
+        None,
+        gt=0,
+        description="[m] base this far below its initial height = fallen; default (neither "
+        "key): 0.4 x the initial base height",
+    )
     walking: WalkingSpec | None = None
 
     @model_validator(mode="after")
@@ -386,6 +484,12 @@ class Scenario(Strict):
         if self.duration is None and self.walking is None:
             raise ValueError("'duration' is required (it defaults to the walk only with 'walking')")
         check_timing(self)
+        return self
+
+    @model_validator(mode="after")
+    def _one_fall_key(self) -> Scenario:
+        if self.fall_height is not None and self.fall_drop is not None:
+            raise SpecError("fall_drop", "give either 'fall_height' or 'fall_drop', not both")
         return self
 
     @model_validator(mode="after")

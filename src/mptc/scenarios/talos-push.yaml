@@ -18,11 +18,16 @@ simulator:
 # rest at their stops (max_joint_limit_violation_rad 2.6e-4 without the bounds, reported in
 # every run), and the bounds' rows cost ~120 us per tick (talos-stand 404 vs 285 us)
 solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true, joint_limits: false}
+# the base of a fallen Talos: below 0.6 m (of 1.02 m standing)
+fall_height: 0.6
 contacts:
   # Talos soles are about 0.21 m x 0.13 m (foot plate of talos_reduced.urdf); the QP uses a
-  # slightly smaller sole so the centre of pressure keeps a margin from the edges
-  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
-  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+  # slightly smaller sole so the centre of pressure keeps a margin from the edges; MuJoCo's
+  # collision box (box) is the foot plate itself
+  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
+     box: &talos_foot {size: [0.214, 0.134, 0.02], center: [-0.0066, 0.0]}}
+  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
+     box: *talos_foot}
 tasks:
   - name: com
     type: com

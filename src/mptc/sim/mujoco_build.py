@@ -64,14 +64,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mptc.errors import ModelError
+from mptc.errors import ContactGeometryError, ModelError
 from mptc.model import RobotModel
+from mptc.sim.mujoco_contacts import add_balls, check_contact_geometry, foot_bodies
 from mptc.sim.mujoco_convert import frame_in_body, index_map
 from mptc.sim.mujoco_options import (
     INTEGRATORS,
     TALOS_SOLE_BOX,
     BuildOptions,
     Ground,
+    contact_points_of,
     default_sole_boxes,
     sole_boxes_of,
     validate_options,
@@ -115,6 +117,10 @@ class MjBuildInfo:
     sole_boxes: dict[str, tuple[float, ...]] = field(
         default_factory=dict
     )  # frame -> (lx,ly,lz,ox,oy)
+    #: point contacts: frame -> ball radius [m], None where the link's own geoms are the contact
+    contact_points: dict[str, float | None] = field(default_factory=dict)
+    #: every contact frame (boxes, then points) -> the geoms whose floor contacts are its own
+    contact_geoms: dict[str, list[int]] = field(default_factory=dict)
     locked_joints: dict[str, float] = field(default_factory=dict)  # removed joint -> value
     timestep: float = 1e-3
     integrator: str = "implicitfast"
@@ -148,6 +154,7 @@ def build_mjmodel(
     joint_armature: float = 0.0,
     collision_meshes: bool = True,
     locked_joints: dict[str, float] | None = None,
+    contact_points: dict[str, float | None] | None = None,
 ) -> tuple[mujoco.MjModel, MjBuildInfo]:
     """A MuJoCo model of ``robot`` with motors, sole boxes and a floor (see the module doc).
 
@@ -173,6 +180,11 @@ def build_mjmodel(
         actuated joint (default 0 so that the dynamics equal Pinocchio's).
     collision_meshes: load the URDF collision meshes (for falls); False drops them.
     locked_joints: values of joints the Pinocchio model has locked; None infers them.
+    contact_points: ``{frame: radius [m] | None}``: a ball of that radius centred at the
+        frame origin (a point contact), or None: the frame's link's own collision geoms are
+        the contact (refused when it has none). Surfaces are ``sole_boxes``. Declarations
+        that put a sole or a ball inside the foot are refused
+        (:func:`~mptc.sim.mujoco_contacts.check_contact_geometry`).
 
     Raises ModelError (unusable robot source, unknown joint) and ConfigurationError / an
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
@@ -184,15 +196,24 @@ def build_mjmodel(
         joint_damping, joint_frictionloss, joint_armature,
     )  # fmt: skip
     boxes = sole_boxes_of(robot, sole_boxes)
+    points = contact_points_of(robot, contact_points, boxes)
     spec, src, dropped = parse_source(robot, collision_meshes)
     had_free = _add_free_joint(spec, robot, src)
     locked = lock_joints(spec, robot, src, had_free, locked_joints)
     _set_joint_dynamics(spec, robot, opts, joint_limits)
     _scale_masses(spec, opts.mass_scale, opts.inertia_scale)
     _add_motors(spec, robot)
-    sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in boxes}
-    _set_collisions(spec, sole_bodies, opts.ground)
+    sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
+    feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
+    own = [f for f, r in points.items() if r is None]  # the link's own geoms are the contact
+    _set_collisions(spec, {f: b for f, b in feet.items() if f not in own}, opts.ground)
     _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
+    where = {f: _frame_in_body(spec, robot, f, sole_bodies[f]) for f in points}
+    balls = {f: r for f, r in points.items() if r is not None}
+    add_balls(spec, {f: where[f][0] for f in where}, balls, sole_bodies, opts.ground)
+    for f in own:  # a site at the point, where its wrench is measured
+        site = spec.body(sole_bodies[f]).add_site()
+        site.name, site.pos = f"site_{f}", where[f][0]
     if opts.floor:
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
@@ -202,7 +223,42 @@ def build_mjmodel(
         raise ModelError(
             f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
         ) from exc
-    return m, _make_info(m, robot, boxes, locked, opts, dropped)
+    foot_geoms = {f: _geoms_of(m, feet[f]) for f in feet}
+    for f in own:
+        if not foot_geoms[f]:
+            raise ContactGeometryError(
+                f,
+                f"point contact on frame {f!r} has no geometry: its link "
+                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
+                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
+                "put it on a link with collision geometry",
+            )
+    check_contact_geometry(m, robot, foot_geoms, list(boxes), points)
+    info = _make_info(m, robot, boxes, locked, opts, dropped)
+    info.contact_points = dict(points)
+    info.sole_frames = [*boxes, *points]
+    for f in balls:
+        info.sole_geoms[f] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"ball_{f}")
+    for f in own:
+        info.sole_geoms[f] = foot_geoms[f][0]
+    for f in points:
+        info.sole_sites[f] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"site_{f}")
+        info.sole_bodies[f] = int(m.geom_bodyid[info.sole_geoms[f]])
+    info.contact_geoms = {f: [g] for f, g in info.sole_geoms.items()}
+    for f in own:
+        info.contact_geoms[f] = list(foot_geoms[f])
+    return m, info
+
+
+def _geoms_of(m: mujoco.MjModel, bodies: set[str]) -> list[int]:
+    """The geoms of the named bodies, the contact geoms built here excepted."""
+    ids = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies}
+    out = []
+    for g in range(m.ngeom):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if int(m.geom_bodyid[g]) in ids and not name.startswith(("sole_", "ball_")):
+            out.append(g)
+    return out
 
 
 # ---------------------------------------------------------------------------- build steps
@@ -286,27 +342,16 @@ def _add_motors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
-def _set_collisions(spec: mujoco.MjSpec, sole_bodies: dict[str, str], ground: Ground) -> None:
+def _set_collisions(spec: mujoco.MjSpec, feet: dict[str, set[str]], ground: Ground) -> None:
     """Robot geoms collide with the floor only (never with each other), with the ground's
-    contact parameters; the feet's own geoms are disabled (the sole boxes stand for them)."""
-    foot_bodies: set[str] = set()
-    for bname in sole_bodies.values():
-        b = spec.body(bname)
-        # the foot: the sole body up to (and including) its nearest jointed ancestor, and
-        # every joint-free body hanging from that ancestor
-        while (
-            b is not None
-            and not list(b.joints)
-            and b.parent is not None
-            and b.parent.name != "world"
-        ):
-            b = b.parent
-        if b is not None:
-            foot_bodies |= _rigid_subtree(b)
+    contact parameters; the feet's own geoms (``feet``: contact frame -> the bodies of its
+    foot, :func:`~mptc.sim.mujoco_contacts.foot_bodies`) are disabled (the sole boxes and
+    balls stand for them)."""
+    disabled: set[str] = set().union(*feet.values()) if feet else set()
     for g in spec.geoms:
         if g.parent is spec.worldbody:
             continue
-        if g.parent.name in foot_bodies:
+        if g.parent.name in disabled:
             g.contype, g.conaffinity = 0, 0
         else:
             g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
@@ -377,15 +422,6 @@ def _poly(old, first: float):
         return float(first)
     out = np.zeros(arr.shape)
     out[0] = first
-    return out
-
-
-def _rigid_subtree(body) -> set[str]:
-    """Names of ``body`` and of the descendants welded to it (no joint in between)."""
-    out = {body.name}
-    for child in body.bodies:
-        if not list(child.joints):
-            out |= _rigid_subtree(child)
     return out
 
 

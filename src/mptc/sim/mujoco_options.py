@@ -206,7 +206,26 @@ def sole_boxes_of(
     return boxes
 
 
+def contact_points_of(
+    robot: RobotModel,
+    points: dict[str, float | None] | None,
+    boxes: dict[str, tuple[float, ...]],
+) -> dict[str, float | None]:
+    """Validated point contacts, frame -> ball radius [m] > 0 or None (the link's own geoms)."""
+    out: dict[str, float | None] = {}
+    for frame, r in (points or {}).items():
+        if frame not in robot.frame_names:
+            raise UnknownFrameError(frame, _link_frames(robot), what="contact frame")
+        if frame in boxes:
+            raise ConfigurationError(f"frame {frame!r} has both a sole box and a point contact")
+        if r is not None:
+            r = _positive(f"radius of the point contact on {frame!r} [m]", r)
+        out[frame] = r
+    return out
+
+
 __all__ = [
+    "contact_points_of",
     "TALOS_SOLE_BOX",
     "INTEGRATORS",
     "Ground",

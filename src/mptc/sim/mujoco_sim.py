@@ -115,6 +115,8 @@ class MujocoSimulator:
         self._geom_sole = np.full(model.ngeom, -1, dtype=int)
         for f, g in info.sole_geoms.items():
             self._geom_sole[g] = self._sole_index[f]
+        for f, gs in info.contact_geoms.items():  # a point contact may own several geoms
+            self._geom_sole[gs] = self._sole_index[f]
         self._sole_site_ids = np.array([info.sole_sites[f] for f in info.sole_frames], dtype=int)
         self._geom_sole_list = self._geom_sole.tolist()
         self._buf6 = np.zeros(6)
@@ -122,8 +124,10 @@ class MujocoSimulator:
         self._geom_body_name = [
             mj_body_name(model, model.geom_bodyid[g]) for g in range(model.ngeom)
         ]
-        self.sole_body_names = frozenset(mj_body_name(model, b) for b in info.sole_bodies.values())
-        """Names of the MuJoCo bodies carrying the sole boxes."""
+        self.sole_body_names = frozenset(
+            mj_body_name(model, model.geom_bodyid[g]) for g in np.flatnonzero(self._geom_sole >= 0)
+        )
+        """Names of the MuJoCo bodies carrying the contacts' geoms (sole boxes, balls)."""
         # persistent perturbations set by the user
         self._tau_offset = np.zeros(self.n_act)
         self._wrenches: dict[tuple[int, tuple[float, ...]], tuple[np.ndarray, np.ndarray]] = {}
@@ -366,13 +370,14 @@ class MujocoSimulator:
 
     # ------------------------------------------------------------------ contacts
     def contact_wrenches(self, frames: list[str] | None = None) -> dict[str, np.ndarray]:
-        """Ground wrench on each sole: {frame: [f (N); torque (Nm)]} in world axes at the sole
-        frame origin, summed over the contacts of the frame's sole box (zero when in the air)."""
+        """Ground wrench on each contact: {frame: [f (N); torque (Nm)]} in world axes at the
+        contact frame's origin, summed over the floor contacts of its geoms (sole box, ball,
+        or the link's own geoms; zero when in the air)."""
         info = self.info
         frames = info.sole_frames if frames is None else list(frames)
         for f in frames:
-            if f not in info.sole_geoms:
-                raise UnknownFrameError(f, info.sole_frames, what="sole frame with a contact box")
+            if f not in self._sole_index:
+                raise UnknownFrameError(f, info.sole_frames, what="contact frame with geometry")
         total = self._sole_wrench_array()
         return {f: total[self._sole_index[f]].copy() for f in frames}
 

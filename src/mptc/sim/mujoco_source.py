@@ -3,7 +3,7 @@
 
 * URDF: visuals dropped, collision mesh paths resolved (``package://`` through the
   example-robot-data folder, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH`` and the file's folder;
-  meshes not found are dropped and reported), and a ``<mujoco><compiler .../></mujoco>``
+  meshes not found or in a format MuJoCo cannot read, e.g. COLLADA, are dropped and reported), and a ``<mujoco><compiler .../></mujoco>``
   element keeping the inertials exactly as written.
 * Locked joints (:meth:`RobotModel.reduced`): the body is welded to its parent at the locked
   value, recovered from the reduced Pinocchio model (:func:`locked_values`) unless given.
@@ -21,6 +21,9 @@ import pinocchio as pin
 
 from mptc.errors import ModelError
 from mptc.model import RobotModel
+
+#: mesh file formats MuJoCo reads; collision meshes in others are dropped (and reported)
+MESH_FORMATS = (".stl", ".obj", ".msh")
 
 #: Name of the free joint added to the root body of a floating-base robot (as in Pinocchio).
 FREE_JOINT_NAME = "root_joint"
@@ -86,6 +89,8 @@ def _urdf_text(
                 if collision_meshes
                 else None
             )
+            if found is not None and found.suffix.lower() not in MESH_FORMATS:
+                found = None  # e.g. COLLADA .dae: MuJoCo has no decoder for it
             if found is None:
                 if collision_meshes:
                     dropped.append(mesh.get("filename", ""))
