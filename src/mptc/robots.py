@@ -22,7 +22,9 @@ lowered so that the feet touch z = 0: soles at z = 0, ball feet's lowest point a
   below and 0.035 m in front of ``left_ankle_roll_link`` / ``right_ankle_roll_link``
   (:data:`G1_SOLE_OFFSET`, the four collision spheres of each foot).
 * ``romeo`` -- Aldebaran Romeo, ``romeo_small.urdf``, nv 37, 40.5 kg, ``half_sitting`` of
-  ``romeo_small.srdf``; soles ``l_sole`` / ``r_sole``.
+  ``romeo_small.srdf``; soles ``l_sole`` / ``r_sole``. Its ``RShoulderYawLink`` inertia is not
+  physical (MuJoCo refuses it): the model is read from a copy with physical inertias
+  (:func:`physical_inertias`, in ``~/.cache/mptc``), controller and plant alike.
 * ``solo12`` -- ODRI Solo-12, ``solo12.urdf``, nv 18, 2.5 kg, ``standing`` of ``solo.srdf``;
   ball feet of radius :data:`BALL_FEET` ["solo12"] centred at ``FL_FOOT`` ... ``HR_FOOT``.
 * ``go2`` -- Unitree Go2, ``go2.urdf``, nv 18, 16.1 kg, ``standing`` of ``go2.srdf``; ball
@@ -188,15 +190,60 @@ def _g1() -> RobotModel:
     )
 
 
+def physical_inertias(src: Path, dst: Path) -> list[str]:
+    """Write ``src`` (a URDF) to ``dst`` with every link inertia made physical: principal
+    moments A <= B <= C with C > A + B (the triangle inequality, which MuJoCo enforces and
+    Pinocchio does not) get A and B raised by half the excess (and 1e-9 kg m^2), the
+    principal axes kept. Returns the links changed."""
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(src)
+    changed = []
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    where = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    for link in tree.getroot().iter("link"):
+        el = link.find("inertial/inertia")
+        if el is None:
+            continue
+        xx, xy, xz, yy, yz, zz = (float(el.get(n, "0")) for n in keys)
+        w, R = np.linalg.eigh(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+        excess = w[2] - w[0] - w[1]
+        if excess <= 0:
+            continue
+        w[:2] += 0.5 * excess + 1e-9
+        fixed = R @ np.diag(w) @ R.T
+        for n, (i, j) in zip(keys, where, strict=True):
+            el.set(n, repr(float(fixed[i, j])))
+        changed.append(str(link.get("name")))
+    tree.write(dst)
+    return changed
+
+
+def _physical_copy(rel: str) -> Path:
+    """A copy of example-robot-data's ``rel`` with physical inertias (:func:`physical_inertias`)
+    in the user's cache folder (``MPTC_CACHE_DIR``, default ``~/.cache/mptc``)."""
+    cache = Path(os.environ.get("MPTC_CACHE_DIR", Path.home() / ".cache" / "mptc"))
+    cache.mkdir(parents=True, exist_ok=True)
+    dst = cache / Path(rel).name.replace(".urdf", "_physical.urdf")
+    src = robots_dir() / rel
+    if not dst.is_file() or dst.stat().st_mtime < src.stat().st_mtime:
+        tmp = dst.with_suffix(f".{os.getpid()}.tmp")
+        physical_inertias(src, tmp)
+        tmp.replace(dst)
+    return dst
+
+
 def _romeo() -> RobotModel:
-    rel = "romeo_description/urdf/romeo_small.urdf"
-    model, q = _floating(
-        rel, "romeo", None, "romeo_description/srdf/romeo_small.srdf", "half_sitting"
-    )
+    # romeo_small.urdf's RShoulderYawLink inertia violates the triangle inequality (MuJoCo
+    # refuses it): the controller and the MuJoCo plant both read the physical copy
+    path = _physical_copy("romeo_description/urdf/romeo_small.urdf")
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    model.name = "romeo"
+    q = _reference(model, "romeo_description/srdf/romeo_small.srdf", "half_sitting")
     q = on_ground(model, q, [("l_sole", np.zeros(3)), ("r_sole", np.zeros(3))])
-    return RobotModel(
-        model, name="romeo", floating_base=True, q_reference=q, source=str(robots_dir() / rel)
-    )
+    out = RobotModel(model, name="romeo", floating_base=True, q_reference=q, source=str(path))
+    out.package_dirs = [str(robots_dir().parent.parent)]
+    return out
 
 
 def _quadruped(name: str, rel: str, srdf: str) -> RobotModel:
@@ -274,12 +321,12 @@ def file_base(path: Path) -> str | None:
     roots = [lk.get("name") for lk in root.iter("link") if lk.get("name") not in children]
     if roots != ["world"]:
         return None
-    from_world = [
-        j
+    kinds = {
+        j.get("type")
         for j in root.iter("joint")
-        if j.find("parent") is not None and j.find("parent").get("link") == "world"
-    ]  # type: ignore[union-attr]
-    kinds = {j.get("type") for j in from_world}
+        for p in j.findall("parent")
+        if p.get("link") == "world"
+    }
     return "floating" if kinds == {"floating"} else "fixed"
 
 

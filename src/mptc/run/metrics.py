@@ -26,7 +26,7 @@ def floating_metrics(built: Any, log: Log) -> dict:
     contacts, xy), ``contact_force_sum_over_weight``, ``qp_failures``, ``max_abs_torque_nm``,
     ``simulated_s``; walking runs add ``steps_planned``, ``steps_completed`` (touch-down + 0.1
     s, unfallen), ``distance_m``, ``max_foot_position_error_m``, ``max_dcm_error_m``."""
-    model, sc = built.model, built.scenario
+    model = built.model
     t = log["t"]
     weight = model.mass * 9.81
     fz = log["wrench_meas"][:, :, 2].sum(axis=1)

@@ -13,7 +13,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    field_validator,
+    model_validator,
+)
 
 Number = float
 Vector = list[float]
@@ -451,10 +459,21 @@ class RobotFileSpec(Strict):
         return self
 
 
+def _robot_form(value: object) -> str:
+    return "str" if isinstance(value, str) else "RobotFileSpec"
+
+
+#: key ``robot``: a built-in name or a path, or the mapping form (errors of the form given)
+RobotKey = Annotated[
+    Annotated[str, Tag("str")] | Annotated[RobotFileSpec, Tag("RobotFileSpec")],
+    Discriminator(_robot_form),
+]
+
+
 class Scenario(Strict):
     name: str
     description: str = ""
-    robot: str | RobotFileSpec
+    robot: RobotKey
     duration: float | None = Field(None, gt=0, description="[s]; default: the walk + 0.5 s")
     controller: Literal["mptc", "id", "pdplus"] | None = Field(
         None, description="override every task's law; None keeps each task's 'law'"

@@ -206,6 +206,20 @@ def build_mjmodel(
     sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
     feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
     own = [f for f, r in points.items() if r is None]  # the link's own geoms are the contact
+    # the feet's own geoms, before they are disabled (compiling drops disabled geoms)
+    bare = _compile(spec, robot, src) if feet else None
+    foot_geoms = {f: _geoms_of(bare, feet[f]) for f in feet} if bare is not None else {}
+    for f in own:
+        if not foot_geoms[f]:
+            raise ContactGeometryError(
+                f,
+                f"point contact on frame {f!r} has no geometry: its link "
+                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
+                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
+                "put it on a link with collision geometry",
+            )
+    if bare is not None:
+        check_contact_geometry(bare, robot, foot_geoms, list(boxes), points)
     _set_collisions(spec, {f: b for f, b in feet.items() if f not in own}, opts.ground)
     _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
     where = {f: _frame_in_body(spec, robot, f, sole_bodies[f]) for f in points}
@@ -217,23 +231,8 @@ def build_mjmodel(
     if opts.floor:
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
-    try:
-        m = spec.compile()
-    except ValueError as exc:
-        raise ModelError(
-            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
-        ) from exc
-    foot_geoms = {f: _geoms_of(m, feet[f]) for f in feet}
-    for f in own:
-        if not foot_geoms[f]:
-            raise ContactGeometryError(
-                f,
-                f"point contact on frame {f!r} has no geometry: its link "
-                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
-                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
-                "put it on a link with collision geometry",
-            )
-    check_contact_geometry(m, robot, foot_geoms, list(boxes), points)
+    m = _compile(spec, robot, src)
+    foot_geoms = {f: _geoms_of(m, feet[f]) for f in own}
     info = _make_info(m, robot, boxes, locked, opts, dropped)
     info.contact_points = dict(points)
     info.sole_frames = [*boxes, *points]
@@ -248,6 +247,15 @@ def build_mjmodel(
     for f in own:
         info.contact_geoms[f] = list(foot_geoms[f])
     return m, info
+
+
+def _compile(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(
+            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
+        ) from exc
 
 
 def _geoms_of(m: mujoco.MjModel, bodies: set[str]) -> list[int]:
