@@ -10,6 +10,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mptc import robots
 from mptc.errors import ScenarioError
@@ -330,3 +332,39 @@ def test_the_documented_quadruped_scenario_stands(tmp_path):
         b.model.placement_at(b.model.frame_id(n), b.q0).translation[2]
         for n in ("lf", "rf", "lh", "rh")
     ) == pytest.approx(0.022, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("z", "error"), [(-0.03, None), (0.0, "inside the foot"), (-0.05, "below its link")]
+)
+def test_a_point_without_radius_uses_the_links_own_geometry(tmp_path, z, error):
+    (tmp_path / "hop.xml").write_text(HOPPER)
+    body = f"contacts:\n  - {{name: toe, frame: foot, offset: {{xyz: [0, 0, {z}]}}, type: point}}\n"
+    f = _scenario(tmp_path, "hop.xml", body)
+    if error is not None:
+        err = _error(f)
+        assert err.key == "contacts[0].offset" and error in str(err)
+        return
+    b = _build(f)
+    m, info = b.simulator.model, b.simulator.info
+    assert info.contact_points == {"toe": None}
+    # the foot's sphere (radius 0.03 m) and the shank welded to it are the contact's geoms
+    kinds = sorted(int(m.geom_type[g]) for g in info.contact_geoms["toe"])
+    assert kinds == sorted([int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)])
+    assert all(m.geom_conaffinity[g] == 1 for g in info.contact_geoms["toe"])
+
+
+_GO2 = robots.load("go2")
+_num = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=30, deadline=None)
+@given(xyz=st.tuples(_num, _num, _num), rpy=st.tuples(_num, _num, _num), seed=st.integers(0, 99))
+def test_add_frame_places_the_frame_at_parent_times_offset(xyz, rpy, seed):
+    model = _GO2.copy()
+    offset = pin.SE3(pin.rpy.rpyToMatrix(np.array(rpy)), np.array(xyz))
+    fid = model.add_frame("probe", "FL_calf", offset)
+    q = pin.integrate(model.model, model.q_reference, np.random.default_rng(seed).normal(size=18))
+    parent = model.placement_at(model.frame_id("FL_calf"), q)
+    assert np.allclose(model.placement_at(fid, q).homogeneous, (parent * offset).homogeneous)
+    assert "probe" in model.frame_names and model.frame_id("probe") == fid

@@ -24,10 +24,11 @@ contacts:
   # Talos soles are about 0.21 m x 0.13 m (foot plate of talos_reduced.urdf); the QP uses a
   # slightly smaller sole so the centre of pressure keeps a margin from the edges; MuJoCo's
   # collision box (box) is the foot plate itself
-  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
-     box: &talos_foot {size: [0.214, 0.134, 0.02], center: [-0.0066, 0.0]}}
-  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
-     box: *talos_foot}
+  - {name: left_sole, frame: left_sole_link, type: surface,
+     box: &talos_foot {size: [0.214, 0.134, 0.02], center: [-0.0066, 0.0]},
+     length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+  - {name: right_sole, frame: right_sole_link, type: surface, box: *talos_foot,
+     length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
 tasks:
   - name: com
     type: com

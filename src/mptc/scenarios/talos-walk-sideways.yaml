@@ -28,10 +28,11 @@ walking:
 # the base of a fallen Talos: below 0.6 m (of 1.02 m standing)
 fall_height: 0.6
 contacts:
-  - {name: left_sole, frame: left_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
-     box: &talos_foot {size: [0.214, 0.134, 0.02], center: [-0.0066, 0.0]}}
-  - {name: right_sole, frame: right_sole_link, type: surface, length: 0.18, width: 0.11, mu: 0.7, f_min: 10,
-     box: *talos_foot}
+  - {name: left_sole, frame: left_sole_link, type: surface,
+     box: &talos_foot {size: [0.214, 0.134, 0.02], center: [-0.0066, 0.0]},
+     length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
+  - {name: right_sole, frame: right_sole_link, type: surface, box: *talos_foot,
+     length: 0.18, width: 0.11, mu: 0.7, f_min: 10}
 tasks:
   - {name: dcm, type: dcm, law: id, k_xi: 3.0, K: 1, D: 1, weight: 10.0}
   - {name: angular_momentum, type: angular_momentum, law: id, K: 1, D: 5, id_gains: {kp: 1, kd: 5},

@@ -16,8 +16,11 @@ plant for contact simulation:
   (actuator ``i`` drives ``robot.joint_names[i]``), gear 1, ``ctrlrange = +-effort limit``
   (``ctrllimited``; a zero or infinite limit leaves the motor unlimited).
 * **Feet.** A box contact geom under each named sole frame (``sole_boxes``), its bottom face
-  in the sole frame's xy plane (z = 0), plus a site at the sole frame origin.
-  Talos default: 0.214 m x 0.134 m x 0.02 m, centre 6.6 mm behind the sole frame origin; this
+  in the sole frame's xy plane (z = 0), plus a site at the sole frame origin; a ball (or the
+  link's own geoms) for each point contact (``contact_points``,
+  :mod:`mptc.sim.mujoco_contacts`). Scenarios declare both from their ``contacts``, for any
+  robot. Talos default of the Python API (``sole_boxes=None``; the Talos scenario files state
+  the same box): 0.214 m x 0.134 m x 0.02 m, centre 6.6 mm behind the sole frame origin; this
   is the footprint of the bottom centimetre of Talos's own foot collision mesh
   (``ankle_X_collision.stl``: x in [-0.1134, 0.1003] m, y in [-0.0672, 0.0672] m in the sole
   frame), i.e. the real foot plate (~0.20 m x 0.13 m).
@@ -66,7 +69,15 @@ import numpy as np
 
 from mptc.errors import ContactGeometryError, ModelError
 from mptc.model import RobotModel
-from mptc.sim.mujoco_contacts import add_balls, check_contact_geometry, foot_bodies
+from mptc.sim.mujoco_contacts import (
+    ROBOT_CONAFFINITY,
+    ROBOT_CONTYPE,
+    add_balls,
+    add_contact_geom,
+    add_site,
+    check_contact_geometry,
+    foot_bodies,
+)
 from mptc.sim.mujoco_convert import frame_in_body, index_map
 from mptc.sim.mujoco_options import (
     INTEGRATORS,
@@ -90,7 +101,6 @@ from mptc.sim.mujoco_source import (
 FLOOR_NAME = "floor"
 
 _FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 0
-_ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 0, 1
 
 
 @dataclass
@@ -226,8 +236,7 @@ def build_mjmodel(
     balls = {f: r for f, r in points.items() if r is not None}
     add_balls(spec, {f: where[f][0] for f in where}, balls, sole_bodies, opts.ground)
     for f in own:  # a site at the point, where its wrench is measured
-        site = spec.body(sole_bodies[f]).add_site()
-        site.name, site.pos = f"site_{f}", where[f][0]
+        add_site(spec.body(sole_bodies[f]), f"site_{f}", where[f][0])
     if opts.floor:
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
@@ -362,7 +371,7 @@ def _set_collisions(spec: mujoco.MjSpec, feet: dict[str, set[str]], ground: Grou
         if g.parent.name in disabled:
             g.contype, g.conaffinity = 0, 0
         else:
-            g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+            g.contype, g.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
         ground.apply(g)
 
 
@@ -378,22 +387,11 @@ def _add_soles(
     for frame, (lx, ly, lz, ox, oy) in boxes.items():
         body = spec.body(sole_bodies[frame])
         pos, quat = _frame_in_body(spec, robot, frame, sole_bodies[frame])
-        g = body.add_geom()
-        g.name = f"sole_{frame}"
-        g.type = mujoco.mjtGeom.mjGEOM_BOX
-        g.size = np.array([lx / 2, ly / 2, lz / 2])
-        g.pos = pos + quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        centre = pos + quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        size = np.array([lx / 2, ly / 2, lz / 2])
+        g = add_contact_geom(body, f"sole_{frame}", mujoco.mjtGeom.mjGEOM_BOX, size, centre, ground)
         g.quat = quat
-        g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
-        g.condim = 3
-        ground.apply(g)
-        g.mass = 0.0
-        g.group = 3
-        g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
-        s = body.add_site()
-        s.name = f"site_{frame}"
-        s.pos = pos
-        s.quat = quat
+        add_site(body, f"site_{frame}", pos, quat)
 
 
 def _add_floor(spec: mujoco.MjSpec, ground: Ground) -> None:

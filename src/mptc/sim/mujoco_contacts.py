@@ -54,6 +54,35 @@ def foot_bodies(spec: mujoco.MjSpec, body_name: str) -> set[str]:
     return rigid_subtree(b) if b is not None else set()
 
 
+#: collision bits of robot geoms that touch the floor (contype 0, conaffinity 1): the floor's
+#: contype matches their conaffinity, robot geoms never collide with each other
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 0, 1
+
+
+def add_contact_geom(
+    body, name: str, kind: mujoco.mjtGeom, size: np.ndarray, pos: np.ndarray, ground: Ground
+):
+    """A massless geom of a declared contact on ``body`` that touches the floor (condim 3,
+    the ground's parameters), shown in group 3."""
+    g = body.add_geom()
+    g.name, g.type, g.size, g.pos = name, kind, size, pos
+    g.contype, g.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+    g.condim = 3
+    ground.apply(g)
+    g.mass = 0.0
+    g.group = 3
+    g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
+    return g
+
+
+def add_site(body, name: str, pos: np.ndarray, quat: np.ndarray | None = None) -> None:
+    """A site (where a contact's wrench is measured) on ``body``."""
+    s = body.add_site()
+    s.name, s.pos = name, pos
+    if quat is not None:
+        s.quat = quat
+
+
 def add_balls(
     spec: mujoco.MjSpec,
     positions: dict[str, np.ndarray],
@@ -65,21 +94,9 @@ def add_balls(
     ``positions[frame]`` (in the body's frame) on body ``bodies[frame]``, colliding with the
     floor (condim 3), and a site ``site_<frame>`` there."""
     for frame, r in radii.items():
-        body = spec.body(bodies[frame])
-        g = body.add_geom()
-        g.name = f"ball_{frame}"
-        g.type = _G.mjGEOM_SPHERE
-        g.size = np.array([r, 0.0, 0.0])
-        g.pos = positions[frame]
-        g.contype, g.conaffinity = 0, 1
-        g.condim = 3
-        ground.apply(g)
-        g.mass = 0.0
-        g.group = 3
-        g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
-        s = body.add_site()
-        s.name = f"site_{frame}"
-        s.pos = positions[frame]
+        body, pos = spec.body(bodies[frame]), positions[frame]
+        add_contact_geom(body, f"ball_{frame}", _G.mjGEOM_SPHERE, np.array([r, 0, 0]), pos, ground)
+        add_site(body, f"site_{frame}", pos)
 
 
 def lowest_along(m: mujoco.MjModel, d: mujoco.MjData, g: int, n: np.ndarray) -> float | None:
@@ -165,7 +182,11 @@ def check_contact_geometry(
 
 __all__ = [
     "INSIDE_TOLERANCE_M",
+    "ROBOT_CONAFFINITY",
+    "ROBOT_CONTYPE",
     "add_balls",
+    "add_contact_geom",
+    "add_site",
     "check_contact_geometry",
     "foot_bodies",
     "lowest_along",
