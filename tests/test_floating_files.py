@@ -71,6 +71,7 @@ def test_mjcf_freejoint_is_the_base_in_every_form(tmp_path):
         b = _build(_scenario(tmp_path, robot))  # paths relative to the scenario file
         assert b.model.floating_base and (b.model.nq, b.model.nv) == (8, 7), robot
         assert b.model.joint_names == ["knee"]
+        assert np.array_equal(b.model.q_reference[:7], [0, 0, 1, 0, 0, 0, 1])  # the file's pose
 
 
 def test_urdf_floating_base_and_srdf_posture(tmp_path):
@@ -218,13 +219,25 @@ def test_point_contacts_carry_the_weight_in_mujoco():
     assert np.allclose(log["wrench_cmd"][late][:, :, 2].sum(axis=1), weight, rtol=0.02)
 
 
-def test_go2_stand_short_holds_the_sway():
-    res = run("go2-stand", progress=False, plots=False, overrides=["duration=1.5"])
+@pytest.mark.parametrize(
+    ("name", "com_bound"),
+    [("g1-stand", 0.002), ("romeo-stand", 0.002), ("solo12-stand", 0.01), ("go2-stand", 0.01)],
+)
+def test_new_builtin_scenarios_stand(name, com_bound):
+    res = run(name, progress=False, plots=False, overrides=["duration=1.5"])
     m = res.metrics
     assert m["fell"] is False and m["qp_failures"] == 0
-    assert m["max_com_error_m"] < 0.01  # of a +-2 cm sway
-    assert m["max_torque_over_limit_Nm"] == 0
-    assert m["contact_mismatch_s"] == 0  # the ball centres are their radius above the floor
+    assert m["max_com_error_m"] < com_bound  # of a +-1 to +-3 cm sway
+    assert m["max_torque_over_limit_Nm"] == 0 and m["max_joint_limit_violation_rad"] == 0
+    assert m["contact_mismatch_s"] == 0  # ball centres are their radius above the floor
+    assert abs(m["contact_force_sum_over_weight"] - 1.0) < 0.02
+
+
+def test_go2_survives_a_push_and_falls_under_a_larger_one():
+    one = ["push_test.directions=[[1.0, 0.0, 0.0]]", "push_test.impulses=[10, 40]"]
+    m = run("go2-push", progress=False, plots=False, overrides=one).metrics
+    assert [t["fell"] for t in m["push_trials"]] == [False, True]
+    assert m["largest_survived_push_Ns"] == 10 and m["qp_failures"] == 0
 
 
 # ---------------------------------------------------------------------------- falls

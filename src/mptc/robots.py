@@ -349,7 +349,7 @@ def load_file(
     if suffix == ".urdf":
         robot = RobotModel.from_urdf(str(path), floating_base=floating_base, name=stem)
     elif suffix in (".xml", ".mjcf"):
-        robot = RobotModel.from_mjcf(str(path), floating_base=floating_base, name=stem)
+        robot = _mjcf(path, floating_base, stem)
     else:
         raise ModelError(f"robot file {path}: expected a .urdf or MJCF .xml file")
     if srdf is None and reference is None:
@@ -379,6 +379,24 @@ def load_file(
     return out
 
 
+def _mjcf(path: Path, floating_base: bool, name: str) -> RobotModel:
+    """An MJCF robot (:meth:`RobotModel.from_mjcf`); with a ``<freejoint>``, the reference
+    base pose is the file's (the root body's pos and orientation, MuJoCo's qpos0)."""
+    robot = RobotModel.from_mjcf(str(path), floating_base=floating_base, name=name)
+    if robot.floating_base and file_base(path) == "floating":
+        try:
+            import mujoco
+
+            m = mujoco.MjModel.from_xml_path(str(path))
+        except Exception:  # noqa: BLE001 - MuJoCo cannot read it: the plant says why later
+            return robot
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        a = int(m.jnt_qposadr[free[0]])
+        x, w = m.qpos0[a : a + 7], m.qpos0[a + 3]
+        robot.q_reference[:7] = [*x[:3], *x[4:7], w]  # Pinocchio: x, y, z, qx, qy, qz, qw
+    return robot
+
+
 def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
     """A built-in robot by name, or a user robot from a ``.urdf`` / ``.xml`` (MJCF) path.
 
@@ -392,7 +410,7 @@ def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
         return RobotModel.from_urdf(str(path), floating_base=floating_base, name=path.stem)
     if path.suffix.lower() in (".xml", ".mjcf") and path.is_file():
         # a <freejoint> is the floating base (from_mjcf), whatever floating_base says
-        return RobotModel.from_mjcf(str(path), floating_base=floating_base, name=path.stem)
+        return _mjcf(path, floating_base, path.stem)
     raise UnknownRobotError(
         f"unknown robot {name_or_path!r}: use one of {', '.join(_BUILTIN)}, "
         "or the path of an existing .urdf or MJCF .xml file"
