@@ -216,20 +216,7 @@ def build_mjmodel(
     sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
     feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
     own = [f for f, r in points.items() if r is None]  # the link's own geoms are the contact
-    # the feet's own geoms, before they are disabled (compiling drops disabled geoms)
-    bare = _compile(spec, robot, src) if feet else None
-    foot_geoms = {f: _geoms_of(bare, feet[f]) for f in feet} if bare is not None else {}
-    for f in own:
-        if not foot_geoms[f]:
-            raise ContactGeometryError(
-                f,
-                f"point contact on frame {f!r} has no geometry: its link "
-                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
-                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
-                "put it on a link with collision geometry",
-            )
-    if bare is not None:
-        check_contact_geometry(bare, robot, foot_geoms, list(boxes), points)
+    _check_feet(spec, robot, src, feet, boxes, points)
     _set_collisions(spec, {f: b for f, b in feet.items() if f not in own}, opts.ground)
     _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
     where = {f: _frame_in_body(spec, robot, f, sole_bodies[f]) for f in points}
@@ -241,21 +228,59 @@ def build_mjmodel(
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
     m = _compile(spec, robot, src)
-    foot_geoms = {f: _geoms_of(m, feet[f]) for f in own}
     info = _make_info(m, robot, boxes, locked, opts, dropped)
+    _add_point_info(m, info, points, {f: _geoms_of(m, feet[f]) for f in own})
+    return m, info
+
+
+# ---------------------------------------------------------------------------- build steps
+def _check_feet(
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    src: Path,
+    feet: dict[str, set[str]],
+    boxes: dict[str, tuple[float, ...]],
+    points: dict[str, float | None],
+) -> None:
+    """Refuse a point contact without radius on a link without geometry, and declarations
+    inside the foot (:func:`~mptc.sim.mujoco_contacts.check_contact_geometry`), on a model
+    compiled before the feet's own geoms are disabled (compiling drops disabled geoms)."""
+    if not feet:
+        return
+    bare = _compile(spec, robot, src)
+    foot_geoms = {f: _geoms_of(bare, feet[f]) for f in feet}
+    for f, r in points.items():
+        if r is None and not foot_geoms[f]:
+            raise ContactGeometryError(
+                f,
+                f"point contact on frame {f!r} has no geometry: its link "
+                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
+                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
+                "put it on a link with collision geometry",
+            )
+    check_contact_geometry(bare, robot, foot_geoms, list(boxes), points)
+
+
+def _add_point_info(
+    m: mujoco.MjModel,
+    info: MjBuildInfo,
+    points: dict[str, float | None],
+    own_geoms: dict[str, list[int]],
+) -> None:
+    """The point contacts' entries of ``info``: frames after the boxes, their geoms (the
+    ball, or the link's own ``own_geoms``), sites and bodies; ``contact_geoms`` of all."""
     info.contact_points = dict(points)
-    info.sole_frames = [*boxes, *points]
-    for f in balls:
-        info.sole_geoms[f] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"ball_{f}")
-    for f in own:
-        info.sole_geoms[f] = foot_geoms[f][0]
+    info.sole_frames = [*info.sole_boxes, *points]
     for f in points:
+        own = own_geoms.get(f)
+        info.sole_geoms[f] = (
+            own[0] if own else mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"ball_{f}")
+        )
         info.sole_sites[f] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"site_{f}")
         info.sole_bodies[f] = int(m.geom_bodyid[info.sole_geoms[f]])
-    info.contact_geoms = {f: [g] for f, g in info.sole_geoms.items()}
-    for f in own:
-        info.contact_geoms[f] = list(foot_geoms[f])
-    return m, info
+    info.contact_geoms = {f: [g] for f, g in info.sole_geoms.items()} | {
+        f: list(gs) for f, gs in own_geoms.items()
+    }
 
 
 def _compile(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> mujoco.MjModel:
@@ -278,7 +303,6 @@ def _geoms_of(m: mujoco.MjModel, bodies: set[str]) -> list[int]:
     return out
 
 
-# ---------------------------------------------------------------------------- build steps
 def _add_free_joint(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> bool:
     """Give a floating-base robot's root body the free joint ``root_joint`` unless the source
     has one; returns whether it had one. Raises ModelError for a fixed base with a free joint."""
