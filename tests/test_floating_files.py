@@ -381,3 +381,23 @@ def test_add_frame_places_the_frame_at_parent_times_offset(xyz, rpy, seed):
     parent = model.placement_at(model.frame_id("FL_calf"), q)
     assert np.allclose(model.placement_at(fid, q).homogeneous, (parent * offset).homogeneous)
     assert "probe" in model.frame_names and model.frame_id("probe") == fid
+
+
+def test_physical_inertias_fixes_only_the_links_that_break_the_triangle_inequality(tmp_path):
+    src = robots.robots_dir() / "romeo_description/urdf/romeo_small.urdf"
+    dst = tmp_path / "romeo.urdf"
+    changed = robots.physical_inertias(src, dst)
+    assert changed == ["RShoulderYawLink", "RElbowYawLink"]
+    before = pin.buildModelFromUrdf(str(src))
+    after = pin.buildModelFromUrdf(str(dst))
+    for frame_b, frame_a in zip(before.frames, after.frames, strict=True):
+        if frame_b.type != pin.FrameType.BODY:
+            continue
+        I_b, I_a = frame_b.inertia, frame_a.inertia
+        assert I_a.mass == I_b.mass and np.allclose(I_a.lever, I_b.lever)
+        w = np.linalg.eigvalsh(I_a.inertia)
+        assert w[2] <= w[0] + w[1] + 1e-12  # physical: MuJoCo accepts it
+        if frame_b.name not in changed:
+            assert np.array_equal(I_a.inertia, I_b.inertia)
+        else:  # the same principal axes, the largest moment kept
+            assert abs(np.linalg.eigvalsh(I_b.inertia)[2] - w[2]) < 1e-12

@@ -22,9 +22,10 @@ lowered so that the feet touch z = 0: soles at z = 0, ball feet's lowest point a
   below and 0.035 m in front of ``left_ankle_roll_link`` / ``right_ankle_roll_link``
   (:data:`G1_SOLE_OFFSET`, the four collision spheres of each foot).
 * ``romeo`` -- Aldebaran Romeo, ``romeo_small.urdf``, nv 37, 40.5 kg, ``half_sitting`` of
-  ``romeo_small.srdf``; soles ``l_sole`` / ``r_sole``. Its ``RShoulderYawLink`` inertia is not
-  physical (MuJoCo refuses it): the model is read from a copy with physical inertias
-  (:func:`physical_inertias`, in ``~/.cache/mptc``), controller and plant alike.
+  ``romeo_small.srdf``; soles ``l_sole`` / ``r_sole``. Its ``RShoulderYawLink`` and
+  ``RElbowYawLink`` inertias are not physical (MuJoCo refuses them): the model is read
+  from a copy with physical inertias (:func:`physical_inertias`, in ``~/.cache/mptc``),
+  controller and plant alike.
 * ``solo12`` -- ODRI Solo-12, ``solo12.urdf``, nv 18, 2.5 kg, ``standing`` of ``solo.srdf``;
   ball feet of radius :data:`BALL_FEET` ["solo12"] centred at ``FL_FOOT`` ... ``HR_FOOT``.
 * ``go2`` -- Unitree Go2, ``go2.urdf``, nv 18, 16.1 kg, ``standing`` of ``go2.srdf``; ball
@@ -221,9 +222,16 @@ def physical_inertias(src: Path, dst: Path) -> list[str]:
 
 def _physical_copy(rel: str) -> Path:
     """A copy of example-robot-data's ``rel`` with physical inertias (:func:`physical_inertias`)
-    in the user's cache folder (``MPTC_CACHE_DIR``, default ``~/.cache/mptc``)."""
+    in the user's cache folder (``MPTC_CACHE_DIR``, default ``~/.cache/mptc``; the
+    temporary folder when that cannot be written)."""
     cache = Path(os.environ.get("MPTC_CACHE_DIR", Path.home() / ".cache" / "mptc"))
-    cache.mkdir(parents=True, exist_ok=True)
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only home: the temporary folder
+        import tempfile
+
+        cache = Path(tempfile.gettempdir()) / "mptc-cache"
+        cache.mkdir(parents=True, exist_ok=True)
     dst = cache / Path(rel).name.replace(".urdf", "_physical.urdf")
     src = robots_dir() / rel
     if not dst.is_file() or dst.stat().st_mtime < src.stat().st_mtime:
@@ -234,8 +242,8 @@ def _physical_copy(rel: str) -> Path:
 
 
 def _romeo() -> RobotModel:
-    # romeo_small.urdf's RShoulderYawLink inertia violates the triangle inequality (MuJoCo
-    # refuses it): the controller and the MuJoCo plant both read the physical copy
+    # romeo_small.urdf's RShoulderYawLink and RElbowYawLink inertias violate the triangle
+    # inequality (MuJoCo refuses them): the controller and the plant both read the copy
     path = _physical_copy("romeo_description/urdf/romeo_small.urdf")
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
     model.name = "romeo"
