@@ -16,8 +16,11 @@ plant for contact simulation:
   (actuator ``i`` drives ``robot.joint_names[i]``), gear 1, ``ctrlrange = +-effort limit``
   (``ctrllimited``; a zero or infinite limit leaves the motor unlimited).
 * **Feet.** A box contact geom under each named sole frame (``sole_boxes``), its bottom face
-  in the sole frame's xy plane (z = 0), plus a site at the sole frame origin.
-  Talos default: 0.214 m x 0.134 m x 0.02 m, centre 6.6 mm behind the sole frame origin; this
+  in the sole frame's xy plane (z = 0), plus a site at the sole frame origin; a ball (or the
+  link's own geoms) for each point contact (``contact_points``,
+  :mod:`mptc.sim.mujoco_contacts`). Scenarios declare both from their ``contacts``, for any
+  robot. Talos default of the Python API (``sole_boxes=None``; the Talos scenario files state
+  the same box): 0.214 m x 0.134 m x 0.02 m, centre 6.6 mm behind the sole frame origin; this
   is the footprint of the bottom centimetre of Talos's own foot collision mesh
   (``ankle_X_collision.stl``: x in [-0.1134, 0.1003] m, y in [-0.0672, 0.0672] m in the sole
   frame), i.e. the real foot plate (~0.20 m x 0.13 m).
@@ -63,9 +66,18 @@ from pathlib import Path
 
 import numpy as np
 
-from mptc.errors import ModelError
+from mptc.errors import ContactGeometryError, ModelError
 from mptc.extras import needs
 from mptc.model import RobotModel
+from mptc.sim.mujoco_contacts import (
+    ROBOT_CONAFFINITY,
+    ROBOT_CONTYPE,
+    add_balls,
+    add_contact_geom,
+    add_site,
+    check_contact_geometry,
+    foot_bodies,
+)
 from mptc.sim.mujoco_convert import frame_in_body, index_map
 from mptc.sim.mujoco_obstacles import (
     Obstacle,
@@ -79,6 +91,7 @@ from mptc.sim.mujoco_options import (
     TALOS_SOLE_BOX,
     BuildOptions,
     Ground,
+    contact_points_of,
     default_sole_boxes,
     sole_boxes_of,
     validate_options,
@@ -98,7 +111,6 @@ with needs("sim"):
 FLOOR_NAME = "floor"
 
 _FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 0
-_ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 0, 1
 
 
 @dataclass
@@ -125,6 +137,10 @@ class MjBuildInfo:
     sole_boxes: dict[str, tuple[float, ...]] = field(
         default_factory=dict
     )  # frame -> (lx,ly,lz,ox,oy)
+    #: point contacts: frame -> ball radius [m], None where the link's own geoms are the contact
+    contact_points: dict[str, float | None] = field(default_factory=dict)
+    #: every contact frame (boxes, then points) -> the geoms whose floor contacts are its own
+    contact_geoms: dict[str, list[int]] = field(default_factory=dict)
     locked_joints: dict[str, float] = field(default_factory=dict)  # removed joint -> value
     timestep: float = 1e-3
     integrator: str = "implicitfast"
@@ -161,6 +177,7 @@ def build_mjmodel(
     locked_joints: dict[str, float] | None = None,
     obstacles: list[Obstacle] | None = None,
     robot_geoms: list[RobotGeom] | None = None,
+    contact_points: dict[str, float | None] | None = None,
 ) -> tuple[mujoco.MjModel, MjBuildInfo]:
     """A MuJoCo model of ``robot`` with motors, sole boxes and a floor (see the module doc).
 
@@ -187,8 +204,13 @@ def build_mjmodel(
     collision_meshes: load the URDF collision meshes (for falls); False drops them.
     locked_joints: values of joints the Pinocchio model has locked; None infers them.
     obstacles: static obstacles of the world (:class:`~mptc.sim.mujoco_obstacles.Obstacle`);
-        robot_geoms: collision geoms added at robot frames
+    robot_geoms: collision geoms added at robot frames
         (:class:`~mptc.sim.mujoco_obstacles.RobotGeom`); see :mod:`mptc.sim.mujoco_obstacles`.
+    contact_points: ``{frame: radius [m] | None}``: a ball of that radius centred at the
+        frame origin (a point contact), or None: the frame's link's own collision geoms are
+        the contact (refused when it has none). Surfaces are ``sole_boxes``. Declarations
+        that put a sole or a ball inside the foot are refused
+        (:func:`~mptc.sim.mujoco_contacts.check_contact_geometry`).
 
     Raises ModelError (unusable robot source, unknown joint) and ConfigurationError / an
     UnknownFrameError (a ModelError) listing the valid frames for bad options.
@@ -200,26 +222,31 @@ def build_mjmodel(
         joint_damping, joint_frictionloss, joint_armature,
     )  # fmt: skip
     boxes = sole_boxes_of(robot, sole_boxes)
+    points = contact_points_of(robot, contact_points, boxes)
     spec, src, dropped = parse_source(robot, collision_meshes)
     had_free = _add_free_joint(spec, robot, src)
     locked = lock_joints(spec, robot, src, had_free, locked_joints)
     _set_joint_dynamics(spec, robot, opts, joint_limits)
     _scale_masses(spec, opts.mass_scale, opts.inertia_scale)
     _add_motors(spec, robot)
-    sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in boxes}
-    _set_collisions(spec, sole_bodies, opts.ground)
+    sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
+    feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
+    own = [f for f, r in points.items() if r is None]  # the link's own geoms are the contact
+    _check_feet(spec, robot, src, feet, boxes, points)
+    _set_collisions(spec, {f: b for f, b in feet.items() if f not in own}, opts.ground)
     _add_soles(spec, robot, boxes, sole_bodies, opts.ground)
     _add_interaction(spec, robot, obstacles or [], robot_geoms or [])
+    where = {f: _frame_in_body(spec, robot, f, sole_bodies[f]) for f in points}
+    balls = {f: r for f, r in points.items() if r is not None}
+    add_balls(spec, {f: where[f][0] for f in where}, balls, sole_bodies, opts.ground)
+    for f in own:  # a site at the point, where its wrench is measured
+        add_site(spec.body(sole_bodies[f]), f"site_{f}", where[f][0])
     if opts.floor:
         _add_floor(spec, opts.ground)
     _set_options(spec, robot, opts)
-    try:
-        m = spec.compile()
-    except ValueError as exc:
-        raise ModelError(
-            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
-        ) from exc
+    m = _compile(spec, robot, src)
     info = _make_info(m, robot, boxes, locked, opts, dropped)
+    _add_point_info(m, info, points, {f: _geoms_of(m, feet[f]) for f in own})
     info.obstacle_geoms = {
         o.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, o.geom_name) for o in obstacles or []
     }
@@ -227,6 +254,75 @@ def build_mjmodel(
 
 
 # ---------------------------------------------------------------------------- build steps
+def _check_feet(
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    src: Path,
+    feet: dict[str, set[str]],
+    boxes: dict[str, tuple[float, ...]],
+    points: dict[str, float | None],
+) -> None:
+    """Refuse a point contact without radius on a link without geometry, and declarations
+    inside the foot (:func:`~mptc.sim.mujoco_contacts.check_contact_geometry`), on a model
+    compiled before the feet's own geoms are disabled (compiling drops disabled geoms)."""
+    if not feet:
+        return
+    bare = _compile(spec, robot, src)
+    foot_geoms = {f: _geoms_of(bare, feet[f]) for f in feet}
+    for f, r in points.items():
+        if r is None and not foot_geoms[f]:
+            raise ContactGeometryError(
+                f,
+                f"point contact on frame {f!r} has no geometry: its link "
+                f"({', '.join(sorted(feet[f]))}) has no collision geom in {src.name} and no "
+                "radius is given; give the contact a 'radius' [m] (a ball foot is built) or "
+                "put it on a link with collision geometry",
+            )
+    check_contact_geometry(bare, robot, foot_geoms, list(boxes), points)
+
+
+def _add_point_info(
+    m: mujoco.MjModel,
+    info: MjBuildInfo,
+    points: dict[str, float | None],
+    own_geoms: dict[str, list[int]],
+) -> None:
+    """The point contacts' entries of ``info``: frames after the boxes, their geoms (the
+    ball, or the link's own ``own_geoms``), sites and bodies; ``contact_geoms`` of all."""
+    info.contact_points = dict(points)
+    info.sole_frames = [*info.sole_boxes, *points]
+    for f in points:
+        own = own_geoms.get(f)
+        info.sole_geoms[f] = (
+            own[0] if own else mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"ball_{f}")
+        )
+        info.sole_sites[f] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"site_{f}")
+        info.sole_bodies[f] = int(m.geom_bodyid[info.sole_geoms[f]])
+    info.contact_geoms = {f: [g] for f, g in info.sole_geoms.items()} | {
+        f: list(gs) for f, gs in own_geoms.items()
+    }
+
+
+def _compile(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(
+            f"MuJoCo could not compile the model of {robot.name} ({src}): {exc}"
+        ) from exc
+
+
+def _geoms_of(m: mujoco.MjModel, bodies: set[str]) -> list[int]:
+    """The geoms of the named bodies, the contact geoms built here excepted."""
+    ids = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies}
+    out = []
+    for g in range(m.ngeom):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if int(m.geom_bodyid[g]) in ids and not name.startswith(("sole_", "ball_")):
+            out.append(g)
+    return out
+
+
 def _add_free_joint(spec: mujoco.MjSpec, robot: RobotModel, src: Path) -> bool:
     """Give a floating-base robot's root body the free joint ``root_joint`` unless the source
     has one; returns whether it had one. Raises ModelError for a fixed base with a free joint."""
@@ -307,30 +403,19 @@ def _add_motors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
-def _set_collisions(spec: mujoco.MjSpec, sole_bodies: dict[str, str], ground: Ground) -> None:
+def _set_collisions(spec: mujoco.MjSpec, feet: dict[str, set[str]], ground: Ground) -> None:
     """Robot geoms collide with the floor only (never with each other), with the ground's
-    contact parameters; the feet's own geoms are disabled (the sole boxes stand for them)."""
-    foot_bodies: set[str] = set()
-    for bname in sole_bodies.values():
-        b = spec.body(bname)
-        # the foot: the sole body up to (and including) its nearest jointed ancestor, and
-        # every joint-free body hanging from that ancestor
-        while (
-            b is not None
-            and not list(b.joints)
-            and b.parent is not None
-            and b.parent.name != "world"
-        ):
-            b = b.parent
-        if b is not None:
-            foot_bodies |= _rigid_subtree(b)
+    contact parameters; the feet's own geoms (``feet``: contact frame -> the bodies of its
+    foot, :func:`~mptc.sim.mujoco_contacts.foot_bodies`) are disabled (the sole boxes and
+    balls stand for them)."""
+    disabled: set[str] = set().union(*feet.values()) if feet else set()
     for g in spec.geoms:
         if g.parent is spec.worldbody:
             continue
-        if g.parent.name in foot_bodies:
+        if g.parent.name in disabled:
             g.contype, g.conaffinity = 0, 0
         else:
-            g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+            g.contype, g.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
         ground.apply(g)
 
 
@@ -346,22 +431,11 @@ def _add_soles(
     for frame, (lx, ly, lz, ox, oy) in boxes.items():
         body = spec.body(sole_bodies[frame])
         pos, quat = _frame_in_body(spec, robot, frame, sole_bodies[frame])
-        g = body.add_geom()
-        g.name = f"sole_{frame}"
-        g.type = mujoco.mjtGeom.mjGEOM_BOX
-        g.size = np.array([lx / 2, ly / 2, lz / 2])
-        g.pos = pos + quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        centre = pos + quat_rotate(quat, np.array([ox, oy, lz / 2]))
+        size = np.array([lx / 2, ly / 2, lz / 2])
+        g = add_contact_geom(body, f"sole_{frame}", mujoco.mjtGeom.mjGEOM_BOX, size, centre, ground)
         g.quat = quat
-        g.contype, g.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
-        g.condim = 3
-        ground.apply(g)
-        g.mass = 0.0
-        g.group = 3
-        g.rgba = np.array([0.9, 0.5, 0.1, 0.6])
-        s = body.add_site()
-        s.name = f"site_{frame}"
-        s.pos = pos
-        s.quat = quat
+        add_site(body, f"site_{frame}", pos, quat)
 
 
 def _add_interaction(
@@ -412,15 +486,6 @@ def _poly(old, first: float):
         return float(first)
     out = np.zeros(arr.shape)
     out[0] = first
-    return out
-
-
-def _rigid_subtree(body) -> set[str]:
-    """Names of ``body`` and of the descendants welded to it (no joint in between)."""
-    out = {body.name}
-    for child in body.bodies:
-        if not list(child.joints):
-            out |= _rigid_subtree(child)
     return out
 
 
