@@ -48,13 +48,47 @@ def test_list_names_scenarios_and_robots(capsys):
         assert name in out
 
 
+def test_comparison_folders_are_named_after_the_scenario(tmp_path):
+    # a built-in name: its name; both axes compared: both values, in order
+    short = ["--set", "duration=0.02", "--no-plots", "--quiet"]
+    out = tmp_path / "builtin"
+    argv = ["run", "fixed-base-regulation", "--weighting", "pwow,identity", "--out", str(out)]
+    assert main([*argv, *short]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "fixed-base-regulation-identity",
+        "fixed-base-regulation-pwow",
+    ]
+    # a user file: the ``name`` key (not the file's stem), made safe for a folder name
+    f = tmp_path / "copy.yaml"
+    f.write_text(BASE.replace("name: fixed-base-regulation", "name: my arm/v2"))
+    out = tmp_path / "user"
+    argv = ["run", str(f), "--controller", "mptc,id", "--weighting", "identity", "--out", str(out)]
+    assert main([*argv, *short]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "my_arm_v2-id-identity",
+        "my_arm_v2-mptc-identity",
+    ]
+    assert json.loads((out / "my_arm_v2-id-identity" / "metrics.json").read_text())[
+        "controller"
+    ] == "id"
+
+
+def test_comparison_label_is_one_safe_folder_name():
+    from mptc.cli import comparison_label
+
+    assert comparison_label("talos-stand", None, "pwow") == "talos-stand-pwow"
+    assert comparison_label("../up", "id", None) == "_up-id"
+    assert "/" not in comparison_label("a/b\\c", "mptc", "identity")
+
+
 def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
     short = BASE.replace("duration: 5.0", "duration: 0.3")
     f = tmp_path / "short.yaml"
     f.write_text(short)
     out = tmp_path / "out"
     assert main(["run", str(f), "--controller", "mptc,id", "--out", str(out), "--quiet"]) == 0
-    for sub in ("mptc-file", "id-file"):
+    # a user file's runs are named after its scenario (its ``name`` key), not "file"
+    for sub in ("fixed-base-regulation-mptc", "fixed-base-regulation-id"):
         m = json.loads((out / sub / "metrics.json").read_text())
         for key in (
             "max_lyapunov_rate_between_events",
@@ -72,12 +106,18 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
     # the finished runs compare side by side
     assert (
         main(
-            ["compare", str(out / "mptc-file"), str(out / "id-file"), "--out", str(tmp_path / "c")]
+            [
+                "compare",
+                str(out / "fixed-base-regulation-mptc"),
+                str(out / "fixed-base-regulation-id"),
+                "--out",
+                str(tmp_path / "c"),
+            ]
         )
         == 0
     )
     table = capsys.readouterr().out
-    assert "mptc-file: mptc/pwow" in table and "max_abs_commanded_lyapunov_rate_error" in table
+    assert "fixed-base-regulation-mptc: mptc/pwow" in table and "max_abs_commanded_lyapunov_rate_error" in table
     assert (tmp_path / "c" / "comparison.png").is_file()
     assert main(["compare", str(tmp_path)]) == 2  # not a run folder
 

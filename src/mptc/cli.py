@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -256,6 +257,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def comparison_label(scenario_name: str, controller: str | None, weighting: str | None) -> str:
+    """The sub-folder (and video suffix) of one run of a comparison: the scenario's name and
+    the values given on the command line, e.g. ``fixed-base-conflicting-pwow`` or
+    ``my_arm-mptc-identity``. The name is the scenario's ``name`` key (a user file's too, not
+    its file name) with every character but letters, digits, ``.``, ``_`` and ``-`` made ``_``
+    (a name is never a path)."""
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", scenario_name).strip(".") or "scenario"
+    return "-".join([safe, *(x for x in (controller, weighting) if x is not None)])
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mptc.run import run
     from mptc.scenarios import loader
@@ -265,12 +276,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     base = Path(args.out) if args.out else Path("runs") / scenario.name
     results = []
     for c, w in combos:
-        out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
+        label = comparison_label(scenario.name, c, w)
+        out = base if len(combos) == 1 else base / label
         video = args.video
         if video and len(combos) > 1:
-            video = str(
-                Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4")
-            )
+            video = str(Path(video).with_name(f"{Path(video).stem}-{label}.mp4"))
         res = run(
             args.scenario,
             c,
