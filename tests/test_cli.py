@@ -68,9 +68,10 @@ def test_comparison_folders_are_named_after_the_scenario(tmp_path):
         "my_arm_v2-id-identity",
         "my_arm_v2-mptc-identity",
     ]
-    assert json.loads((out / "my_arm_v2-id-identity" / "metrics.json").read_text())[
-        "controller"
-    ] == "id"
+    assert (
+        json.loads((out / "my_arm_v2-id-identity" / "metrics.json").read_text())["controller"]
+        == "id"
+    )
 
 
 def test_comparison_label_is_one_safe_folder_name():
@@ -117,7 +118,10 @@ def test_run_writes_metrics_log_and_plots(tmp_path, capsys):
         == 0
     )
     table = capsys.readouterr().out
-    assert "fixed-base-regulation-mptc: mptc/pwow" in table and "max_abs_commanded_lyapunov_rate_error" in table
+    assert (
+        "fixed-base-regulation-mptc: mptc/pwow" in table
+        and "max_abs_commanded_lyapunov_rate_error" in table
+    )
     assert (tmp_path / "c" / "comparison.png").is_file()
     assert main(["compare", str(tmp_path)]) == 2  # not a run folder
 

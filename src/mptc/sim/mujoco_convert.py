@@ -106,21 +106,16 @@ def index_map(m: mujoco.MjModel, robot: RobotModel) -> MjIndexMap:
 
 def quat_xyzw_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Rotation matrix of a unit quaternion given as (x, y, z, w) (Pinocchio order)."""
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    return np.array(
-        [
-            [1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
-            [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
-            [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)],
-        ]
-    )
+    return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    """a x b of two 3-vectors (MuJoCo's ``mju_cross``: np.cross costs ~10x more here)."""
+    out = np.empty(3)
+    mujoco.mju_cross(
+        out, np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
     )
+    return out
 
 
 def pin_to_mj_state(
@@ -154,9 +149,10 @@ def pin_to_mj_state(
 
 def _conj_unit(quat_wxyz: np.ndarray) -> np.ndarray:
     """Conjugate of the normalized quaternion (w, x, y, z): the inverse rotation."""
-    w, x, y, z = quat_wxyz.tolist()
-    s = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    return np.array((w * s, -x * s, -y * s, -z * s))
+    out = np.empty(4)
+    mujoco.mju_negQuat(out, np.ascontiguousarray(quat_wxyz, dtype=float))
+    mujoco.mju_normalize4(out)
+    return out
 
 
 def mj_to_pin_state(
@@ -197,11 +193,7 @@ def mj_to_pin_acceleration(
         mujoco.mju_rotVecQuat(vl, qvel[b : b + 3].copy(), conj)
         al = np.empty(3)
         mujoco.mju_rotVecQuat(al, qacc[b : b + 3].copy(), conj)
-        w0, w1, w2 = qvel[b + 3 : b + 6].tolist()
-        v0, v1, v2 = vl.tolist()
-        a[0] = al[0] - (w1 * v2 - w2 * v1)
-        a[1] = al[1] - (w2 * v0 - w0 * v2)
-        a[2] = al[2] - (w0 * v1 - w1 * v0)
+        a[0:3] = al - cross3(qvel[b + 3 : b + 6], vl)
         a[3:6] = qacc[b + 3 : b + 6]
     a[imap.pin_v_idx] = qacc[imap.dof_adr]
     return a

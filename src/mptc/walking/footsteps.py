@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+import pinocchio as pin
 
 from mptc.errors import ConfigurationError
 
@@ -83,8 +84,7 @@ def wrap_angle(angle: float) -> float:
 
 def rot_z(yaw: float) -> np.ndarray:
     """Rotation matrix (3x3) about the world z axis by ``yaw`` [rad]."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return pin.rpy.rpyToMatrix(0.0, 0.0, float(yaw))
 
 
 # ---------------------------------------------------------------------------- Footstep
