@@ -151,6 +151,14 @@ def _parser() -> argparse.ArgumentParser:
         "needed: EGL through Mesa, see the README)",
     )
     r.add_argument(
+        "--record",
+        default=None,
+        metavar="OUT.rrd",
+        help="write a rerun recording: the robot in 3-D, targets, CoM, DCM, contact forces and "
+        "the Lyapunov curves on one timeline; open it with `rerun OUT.rrd` (or "
+        '`rerun --web-viewer OUT.rrd` in a browser); needs pip install "mptc[view]"',
+    )
+    r.add_argument(
         "--view",
         action="store_true",
         help="show the run in MuJoCo's interactive viewer (needs a display)",
@@ -281,6 +289,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         video = args.video
         if video and len(combos) > 1:
             video = str(Path(video).with_name(f"{Path(video).stem}-{label}.mp4"))
+        record = args.record
+        if record and len(combos) > 1:
+            record = str(Path(record).with_name(f"{Path(record).stem}-{label}.rrd"))
         res = run(
             args.scenario,
             c,
@@ -291,9 +302,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
             overrides=args.overrides,
             video=video,
             view=args.view,
+            record=record,
         )
-        if video:
-            print(f"wrote {video}")
+        for path in (video, record):
+            if path:
+                print(f"wrote {path}")
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
     print(f"\n{scenario.name}: {results[0].scenario.duration:g} s on {scenario.robot}")

@@ -26,13 +26,15 @@ def run(
     overrides: list[str] | None = None,
     video: str | Path | None = None,
     view: bool = False,
+    record: str | Path | None = None,
 ) -> RunResult:
     """Run a scenario (built-in name or file), with its twin runs; write files if ``out_dir``.
 
     ``controller`` ("mptc" | "id" | "pdplus") and ``weighting`` override the file;
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
     ``video``: an .mp4 path to render the run offscreen (:mod:`mptc.video`); ``view``: show
-    it in MuJoCo's interactive viewer (needs a display). A twin run (the scenario without one
+    it in MuJoCo's interactive viewer (needs a display); ``record``: an .rrd path to write a
+    rerun recording of the run (:mod:`mptc.view.recording`, the ``view`` extra). A twin run (the scenario without one
     event) is simulated for every event a decoupling check names.
 
     Ctrl-C (KeyboardInterrupt) during a simulation keeps what was simulated: the metrics of
@@ -46,18 +48,25 @@ def run(
     built = loader.build(scenario, file, controller, weighting)
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
-        if video or view:
+        if video or view or record:
             raise ConfigurationError(
-                "--video/--view show one run; a push_test sweep makes many: remove push_test "
+                "--video/--view/--record show one run; a push_test sweep makes many: remove push_test "
                 "(--set push_test=null) and add an external_wrench event instead"
             )
         return push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
+    recorder = None
+    if record:
+        from mptc.view.recording import RunRecorder
+
+        recorder = RunRecorder(built, record)  # before the run: a bad path fails at once
     show = Display(built, video, view) if (video or view) else None
     try:
-        log = simulate(built, progress, label, show.tick if show else None)
+        log = simulate(built, progress, label, _ticks(show, recorder))
     finally:
         if show is not None:
             show.close()
+    if recorder is not None:
+        recorder.close(log)  # also of an interrupted run: what was simulated
     interrupted = bool(log["interrupted"])
     twins: dict[str, Log] = {}
     for chk in scenario.decoupling_checks:
@@ -70,6 +79,21 @@ def run(
         twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
         interrupted = bool(twins[chk.event]["interrupted"])
     return finish(built, log, twins, interrupted, out_dir, plots)
+
+
+def _ticks(*shows: Any) -> Any:
+    """One frame callback calling the ``tick`` of each of ``shows`` that is not None."""
+    ticks = [s.tick for s in shows if s is not None]
+    if not ticks:
+        return None
+    if len(ticks) == 1:
+        return ticks[0]
+
+    def tick(t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
+        for f in ticks:
+            f(t, q, v, info)
+
+    return tick
 
 
 def _no_rows(log: Log) -> Log:
