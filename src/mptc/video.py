@@ -87,16 +87,20 @@ class VideoRecorder:
         self.frames = 0
         self.last_frame: np.ndarray | None = None
 
-    def capture(self, t: float, caption: str = "") -> None:
-        """Render a frame if one is due at simulated time ``t`` [s]."""
-        if t + 1e-9 < self._next:
+    def due(self, t: float) -> bool:
+        """A frame is due at simulated time ``t`` [s]."""
+        return t + 1e-9 >= self._next
+
+    def capture(self, t: float, caption: str = "", markers: list | None = None) -> None:
+        """Render a frame if one is due at simulated time ``t`` [s], with ``markers``
+        (:class:`mptc.view.overlay.Marker`: targets, CoM, forces ...) drawn into the scene."""
+        if not self.due(t):
             return
         import av
         from PIL import Image, ImageDraw
 
         self._next += 1.0 / self.fps
-        self.renderer.update_scene(self.data, self.cam)
-        img = Image.fromarray(self.renderer.render())
+        img = Image.fromarray(self._render(markers or []))
         draw = ImageDraw.Draw(img)
         draw.text((8, 6), f"{self.title}  t = {t:5.2f} s", fill=(255, 255, 255))
         if caption:
@@ -106,6 +110,26 @@ class VideoRecorder:
         for packet in self._stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")):
             self._container.mux(packet)
         self.frames += 1
+
+    def _render(self, markers: list) -> np.ndarray:
+        """The frame (h, w, 3) with ``markers`` drawn over the robot: a CoM or a force arrow
+        inside a leg shows. Three renders: the scene, the empty scene (background) and the
+        markers alone; where the markers alone differ from the background they replace the
+        scene's pixels."""
+        r = self.renderer
+        r.update_scene(self.data, self.cam)
+        frame = r.render().copy()
+        if not markers:
+            return frame
+        from mptc.view.overlay import draw
+
+        r.scene.ngeom = 0  # the robot, the floor: gone; lights and camera kept
+        background = r.render().copy()
+        draw(r.scene, markers)
+        alone = r.render()
+        mask = np.any(alone != background, axis=2)
+        frame[mask] = alone[mask]
+        return frame
 
     def close(self) -> Path:
         """Flush and close the file; returns its path."""

@@ -206,9 +206,12 @@ class Display:
     """Video and/or viewer of one run. MuJoCo runs show the simulator's own model; other
     simulators a MuJoCo model of the same robot whose state is set from the simulation."""
 
-    def __init__(self, built: Any, video: str | Path | None, view: bool) -> None:
+    def __init__(
+        self, built: Any, video: str | Path | None, view: bool, markers: bool = True
+    ) -> None:
         from mptc.sim.mujoco_sim import MujocoSimulator
         from mptc.video import VideoRecorder, open_viewer
+        from mptc.view.overlay import Overlay
 
         sim = built.simulator
         self.mirror = not isinstance(sim, MujocoSimulator)
@@ -217,6 +220,8 @@ class Display:
         self.sim = sim
         self.viewer = open_viewer(sim.model, sim.data) if view else None
         self.video = None
+        #: targets, CoM, DCM and contact forces drawn in the video frames (mptc.view.overlay)
+        self.overlay = Overlay(built) if (video and markers) else None
         if video:
             lookat = None
             if not built.model.floating_base:  # look at the middle of the moving chain
@@ -243,8 +248,9 @@ class Display:
 
             self.sim.reset(q, v, t)
             mujoco.mj_forward(self.sim.model, self.sim.data)
-        if self.video is not None:
-            self.video.capture(t, "  ".join(f"{k} = {x:.3g}" for k, x in info.items()))
+        if self.video is not None and self.video.due(t):
+            shown = self.overlay.markers(t, q, v) if self.overlay is not None else None
+            self.video.capture(t, "  ".join(f"{k} = {x:.3g}" for k, x in info.items()), shown)
         if self.viewer is not None:
             self.viewer.sync()
 
