@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +10,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from mptc.walking.footsteps import rot_z  # noqa: E402
+
+#: most curves in one panel of torques.png (more joints: panels per kinematic chain)
+MAX_LINES_PER_PANEL = 8
+#: share of the first rows left out of torques.png's axis range (the first ticks' transient)
+SKIP_FIRST = 0.02
 
 
 def _mark(ax: plt.Axes, windows: list[tuple[float, float]], instants: list[float]) -> None:
@@ -71,13 +79,8 @@ def plot_run(
     a2.grid(alpha=0.3)
     files.append(_save(fig, out / "lyapunov.png"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for j, name in enumerate(joints):
-        ax.plot(t, log["tau_cmd"][:, j], lw=1.0, label=name)
-    _mark(ax, windows, instants)
-    ax.set(xlabel="t [s]", ylabel="commanded torque [Nm]", title=f"{title}\ntorques")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(alpha=0.3)
+    limits = names.get("effort_limit")
+    fig = torque_figure(t, log["tau_cmd"], joints, limits, title, windows, instants)
     files.append(_save(fig, out / "torques.png"))
     return files
 
@@ -129,11 +132,8 @@ def plot_floating(
         a.legend(fontsize=7)
     files.append(_save(fig, out / "contacts.png"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.plot(t, log["tau_cmd"], lw=0.7)
-    _mark(ax, windows, [])
-    ax.set(xlabel="t [s]", ylabel="joint torque [Nm]", title=f"{title}\ncommanded joint torques")
-    ax.grid(alpha=0.3)
+    joints = [str(j) for j in names["joint_names"]]
+    fig = torque_figure(t, log["tau_cmd"], joints, names.get("effort_limit"), title, windows)
     files.append(_save(fig, out / "torques.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3.8))
@@ -166,8 +166,7 @@ def plot_walking(
     L, W = sole
     corners = np.array([[L / 2, W / 2], [-L / 2, W / 2], [-L / 2, -W / 2], [L / 2, -W / 2]])
     for fs in footsteps:
-        c, s_ = np.cos(fs.yaw), np.sin(fs.yaw)
-        pts = corners @ np.array([[c, s_], [-s_, c]]) + fs.position[:2]
+        pts = corners @ rot_z(fs.yaw)[:2, :2].T + fs.position[:2]
         ax.add_patch(
             Polygon(
                 pts,
@@ -237,6 +236,138 @@ def plot_comparison(runs: list[tuple[str, dict, dict]], out: Path, title: str = 
         a.legend(fontsize=8)
     fig.suptitle(title)
     return _save(fig, out / "comparison.png")
+
+
+def joint_groups(joints: list[str], max_lines: int = MAX_LINES_PER_PANEL) -> list[list[int]]:
+    """Panels of torques.png: joint indices grouped by kinematic chain, read from the names'
+    prefix (``leg_left_3_joint`` -> ``leg_left``: the name without digits and the word
+    "joint"); chains of fewer than 3 joints share one panel; a panel holds at most
+    ``max_lines`` joints (a longer chain is split). All joints in one panel when they fit."""
+    if len(joints) <= max_lines:
+        return [list(range(len(joints)))]
+    chains: dict[str, list[int]] = {}
+    for j, name in enumerate(joints):
+        words = [w for w in re.split(r"[^A-Za-z]+", name.lower()) if w and w != "joint"]
+        chains.setdefault("_".join(words) or name, []).append(j)
+    small = [j for js in chains.values() if len(js) < 3 for j in js]
+    groups = [js for js in chains.values() if len(js) >= 3] + ([sorted(small)] if small else [])
+    return [g[i : i + max_lines] for g in groups for i in range(0, len(g), max_lines)]
+
+
+def robust_range(values: np.ndarray, skip: float = SKIP_FIRST) -> tuple[float, float]:
+    """The y range of a torque panel: the 1st-99th percentile of ``values`` (rows: ticks)
+    without the first ``skip`` share of rows (at least the first one), 10 % margin: the first
+    tick's transient does not set the scale."""
+    n = len(values)
+    start = min(max(1, int(np.ceil(skip * n))), n - 1) if n > 1 else 0
+    rest = values[start:]
+    rest = rest[np.isfinite(rest)]
+    if rest.size == 0:
+        return -1.0, 1.0
+    lo, hi = np.percentile(rest, [1, 99])
+    pad = 0.1 * max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), 1e-6)
+    return float(lo - pad), float(hi + pad)
+
+
+def torque_figure(
+    t: np.ndarray,
+    tau: np.ndarray,
+    joints: list[str],
+    limits: np.ndarray | None = None,
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+    instants: list[float] | None = None,
+) -> plt.Figure:
+    """Commanded joint torques [Nm] against their effort limits (dashed, same colour), one
+    panel per group of :func:`joint_groups`, y range :func:`robust_range` widened to the
+    limits that lie within one range's width of it; what is cut off is said in the panel (the peak and
+    when, the limits outside the axes)."""
+    groups = joint_groups(joints)
+    fig, axes = plt.subplots(
+        len(groups), 1, figsize=(7, 1.2 + 2.3 * len(groups)), sharex=True, squeeze=False
+    )
+    lim = None if limits is None else np.asarray(limits, float)
+    for ax, group in zip(axes[:, 0], groups, strict=True):
+        lo, hi = robust_range(tau[:, group])
+        span = hi - lo
+        notes = []
+        for j in group:
+            (line,) = ax.plot(t, tau[:, j], lw=1.0, label=joints[j])
+            if lim is not None and np.isfinite(lim[j]) and lim[j] > 0:
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * lim[j], ls="--", lw=0.8, color=line.get_color())
+        if lim is not None:
+            gl = lim[group][np.isfinite(lim[group]) & (lim[group] > 0)]
+            ends = np.concatenate([gl, -gl])
+            near = ends[(ends >= lo - span) & (ends <= hi + span)]
+            if near.size:  # limits near the torques: in the axes
+                lo, hi = min(lo, near.min() - 0.05 * span), max(hi, near.max() + 0.05 * span)
+            off = np.abs(ends[(ends < lo) | (ends > hi)])
+            if off.size:
+                notes.append(f"limits ±{off.min():.3g}..{off.max():.3g} Nm off the axes")
+        peak = np.abs(tau[:, group])
+        k = np.unravel_index(np.argmax(peak), peak.shape) if peak.size else None
+        if k is not None and not (lo <= tau[k[0], group[k[1]]] <= hi):
+            notes.append(
+                f"peak {tau[k[0], group[k[1]]]:.3g} Nm at t = {t[k[0]]:.3g} s off the axes"
+            )
+        ax.set_ylim(lo, hi)
+        _mark(ax, windows or [], instants or [])
+        ax.set_ylabel("torque [Nm]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=2, loc="upper right")
+        if notes:
+            ax.text(0.01, 0.03, "; ".join(notes), transform=ax.transAxes, fontsize=6, color="0.3")
+    axes[0, 0].set_title(f"{title}\ncommanded joint torques (dashed: effort limits)")
+    axes[-1, 0].set_xlabel("t [s]")
+    return fig
+
+
+def cartesian_error_figure(
+    t: np.ndarray,
+    errors: dict[str, tuple[np.ndarray, np.ndarray, list[str]]],
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+) -> plt.Figure:
+    """One row per Cartesian task: its position error [mm] and orientation error [deg] (the
+    rotation vector log3(R_ref R^T), world axes), x/y/z components of the rows the task
+    tracks (``errors``: task -> (position error (N, 3) [m], orientation error (N, 3) [rad],
+    tracked axes))."""
+    fig, axes = plt.subplots(
+        len(errors), 2, figsize=(10, 1.2 + 2.2 * len(errors)), sharex=True, squeeze=False
+    )
+    for row, (name, (dp, dr, tracked)) in zip(axes, errors.items(), strict=True):
+        for ax, err, unit, scale, prefix in (
+            (row[0], dp, "mm", 1e3, ""),
+            (row[1], dr, "deg", 180.0 / np.pi, "r"),
+        ):
+            shown = [k for k, a in enumerate("xyz") if prefix + a in tracked]
+            for k in shown:
+                ax.plot(t, scale * err[:, k], lw=1.0, label=f"{'xyz'[k]}")
+            if not shown:
+                ax.text(0.5, 0.5, "not tracked", ha="center", va="center", transform=ax.transAxes)
+            else:
+                ax.legend(fontsize=6, loc="upper right")
+            kind = "position" if unit == "mm" else "orientation"
+            ax.set_ylabel(f"{name}\n{kind} [{unit}]", fontsize=8)
+            _mark(ax, windows or [], [])
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title(f"{title}\nCartesian position errors (target - frame)", fontsize=9)
+    axes[0, 1].set_title("orientation errors log3(R_ref R^T)", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    return fig
+
+
+def plot_cartesian_errors(
+    t: np.ndarray,
+    errors: dict[str, tuple[np.ndarray, np.ndarray, list[str]]],
+    out: Path,
+    title: str = "",
+    windows: list[tuple[float, float]] | None = None,
+) -> Path:
+    """cartesian_errors.png (:func:`cartesian_error_figure`)."""
+    return _save(cartesian_error_figure(t, errors, title, windows), out / "cartesian_errors.png")
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:

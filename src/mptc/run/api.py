@@ -54,14 +54,17 @@ def run(
                 "(--set push_test=null) and add an external_wrench event instead"
             )
         return push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
+    from mptc.view.scene import TargetTrace
+
+    trace = TargetTrace(built.stack)  # the Cartesian targets of every logged tick
     recorder = None
     if record:
         from mptc.view.recording import RunRecorder
 
-        recorder = RunRecorder(built, record)  # before the run: a bad path fails at once
+        recorder = RunRecorder(built, record, trace)  # before the run: a bad path fails now
     show = Display(built, video, view) if (video or view) else None
     try:
-        log = simulate(built, progress, label, _ticks(show, recorder))
+        log = simulate(built, progress, label, _ticks(trace if trace.tasks else None, show))
     finally:
         if show is not None:
             show.close()
@@ -78,7 +81,9 @@ def run(
         twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
         twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
         interrupted = bool(twins[chk.event]["interrupted"])
-    return finish(built, log, twins, interrupted, out_dir, plots)
+    return finish(
+        built, log, twins, interrupted, out_dir, plots, targets=trace.arrays(len(log["t"]))
+    )
 
 
 def _ticks(*shows: Any) -> Any:
@@ -124,9 +129,12 @@ def finish(
     out_dir: str | Path | None,
     plots: bool,
     extra: dict | None = None,
+    targets: list | None = None,
 ) -> RunResult:
     """Metrics (``"interrupted"`` set), the result, its files; raises RunInterrupted after
-    writing when ``interrupted`` (a twin run cut short marks the run's log too)."""
+    writing when ``interrupted`` (a twin run cut short marks the run's log too). ``targets``:
+    the Cartesian targets of every logged tick (:meth:`mptc.view.scene.TargetTrace.arrays`),
+    for the Cartesian error plot."""
     log["interrupted"] = np.array(interrupted)
     if interrupted:
         metrics = interrupted_metrics(built, log, twins)
@@ -137,6 +145,7 @@ def finish(
     if interrupted:
         metrics["interrupted_at_s"] = float(log["t"][-1]) if len(log["t"]) else 0.0
     result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
+    result.targets = targets or []
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
     if interrupted:

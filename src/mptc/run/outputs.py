@@ -22,7 +22,7 @@ import threading
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,8 @@ class RunResult:
     metrics: dict
     log: Log
     out_dir: Path | None = None
+    #: the Cartesian tasks' targets of every logged tick (:meth:`TargetTrace.arrays`)
+    targets: list = field(default_factory=list)
 
 
 #: the plots :func:`write` may produce (a previous run's that the new run does not are removed)
@@ -54,6 +56,7 @@ PLOT_FILES = (
     "contacts.png",
     "walk_top.png",
     "foot_errors.png",
+    "cartesian_errors.png",
 )
 
 
@@ -142,9 +145,14 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
 
 def _write_plots(result: RunResult, built: Any, out: Path, names: dict) -> None:
     from mptc import plots as P
+    from mptc.view.scene import cartesian_errors
 
     title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
     windows = built.schedule.windows()
+    names = {**names, "effort_limit": built.model.effort_limit}
+    if result.targets:
+        errors = cartesian_errors(built.model, result.log["q"], result.targets)
+        P.plot_cartesian_errors(result.log["t"], errors, out, title=title, windows=windows)
     if "wrench_meas" in result.log:  # a run with contacts
         contacts = [c.name for c in getattr(built.controller, "contacts", [])]
         P.plot_floating(result.log, names, out, contacts, title=title, windows=windows)

@@ -312,18 +312,22 @@ def _contacts(
 
 
 class RunRecorder:
-    """Records a run for rerun: a frame callback during the run (:meth:`tick` keeps the
-    targets), then :meth:`close` writes the file from the log. Made by ``mptc.run.run(...,
+    """Records a run for rerun: the targets kept during the run (:class:`TargetTrace`),
+    then :meth:`close` writes the file from the log. Made by ``mptc.run.run(...,
     record=FILE)`` and ``mptc run SCENARIO --record FILE.rrd``."""
 
-    def __init__(self, built: Any, path: str | Path) -> None:
+    def __init__(self, built: Any, path: str | Path, trace: TargetTrace | None = None) -> None:
         self.path = check_path(path)
         self.built = built
-        self.trace = TargetTrace(built.stack)
+        #: the targets of every logged tick: this recorder's own (call :meth:`tick` every
+        #: logged tick) or one the run keeps anyway (``trace``, whose ``tick`` the run calls)
+        self.trace = trace if trace is not None else TargetTrace(built.stack)
+        self._own_trace = trace is None
         self.geometry = robot_geometry(built.model)  # read (and warned about) before the run
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
-        self.trace.tick(t, q, v, info)
+        if self._own_trace:
+            self.trace.tick(t, q, v, info)
 
     def close(self, log: dict[str, np.ndarray]) -> Path:
         b = self.built

@@ -36,6 +36,7 @@ class Target:
     rotation: np.ndarray
     has_position: bool
     has_orientation: bool
+    axes: tuple[str, ...] = ()
 
 
 def cartesian_tasks(stack: Any) -> list[CartesianTask]:
@@ -59,6 +60,7 @@ def targets_at(tasks: list[CartesianTask], t: float) -> list[Target]:
                 np.array(task.orientation(t)[0], dtype=float),
                 bool(rows & {"x", "y", "z"}),
                 bool(rows & {"rx", "ry", "rz"}),
+                tuple(task.axes),
             )
         )
     return out
@@ -89,6 +91,26 @@ class TargetTrace:
             )
             for k in range(len(self.tasks))
         ]
+
+
+def cartesian_errors(
+    model: RobotModel, q: np.ndarray, targets: list[tuple[Target, np.ndarray, np.ndarray]]
+) -> dict[str, tuple[np.ndarray, np.ndarray, list[str]]]:
+    """Per Cartesian task (``targets``: :meth:`TargetTrace.arrays`), the errors the controller
+    tracks at each logged q (:mod:`mptc.tasks.cartesian`): position p_ref - p [m] and
+    orientation log3(R_ref R^T) [rad], both (N, 3) in world axes, and the task's axes."""
+    data = model.model.createData()
+    out = {}
+    for first, pos, rot in targets:
+        fid = model.frame_id(first.frame)
+        dp, dr = np.empty((len(q), 3)), np.empty((len(q), 3))
+        for i, qi in enumerate(q):
+            pin.framesForwardKinematics(model.model, data, qi)
+            pl = data.oMf[fid]
+            dp[i] = pos[i] - pl.translation
+            dr[i] = pin.log3(rot[i] @ pl.rotation.T)
+        out[first.task] = (dp, dr, list(first.axes))
+    return out
 
 
 def dcm(com: np.ndarray, com_velocity: np.ndarray, b: float | None = None) -> np.ndarray:
@@ -130,6 +152,7 @@ __all__ = [
     "LiveScene",
     "cartesian_tasks",
     "targets_at",
+    "cartesian_errors",
     "dcm",
     "FORCE_SCALE",
 ]
