@@ -8,7 +8,13 @@ package (``mujoco.mju_negQuat`` + ``mju_normalize4``, ``mju_cross``, ``pin.Quate
 .toRotationMatrix``, ``pin.rpy.rpyToMatrix``) are timed alternately call by call on the same
 random inputs, after checking that they agree (to 1e-12), then the per-tick conversions of
 talos (``mj_to_pin_state``, ``mj_to_pin_acceleration``, ``velocity_transform``) with the old
-and the new helpers swapped in. Prints medians [us] and the ratio new/old.
+and the new helpers swapped in (the old acceleration conversion wrote its cross product
+inline; here the old ``cross3`` stands for it). Prints medians [us] and the ratio new/old.
+
+Measured on this 2-core machine (N=20000 x 3 rounds): quaternion -> matrix 2.87 -> 1.90 us
+(0.66), cross product 1.45 -> 1.19 (0.82), unit conjugate 0.76 -> 1.07 (1.41: two MuJoCo
+calls, kept: the library call), yaw rotation 1.11 -> 0.42 (0.37); talos's per-tick state,
+acceleration and velocity-transform conversions 21.1 -> 20.2 us (0.95).
 
     python bench/bench_rotation_helpers.py            # N=20000 calls x 3 rounds
     python bench/bench_rotation_helpers.py --n 50000 --rounds 5

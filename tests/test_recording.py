@@ -139,3 +139,35 @@ def test_cli_record_writes_one_file_per_compared_run(tmp_path, capsys):
         _, log = read_run(tmp_path / "o" / f"fixed-base-regulation-{c}")
         times = read_recording(f)["lyapunov/V"]["time"]
         assert len(times) == len(log["t"]) and np.abs(times - log["t"]).max() < 1e-9
+
+
+ARM_MJCF = """<mujoco model="arm"><worldbody><body name="base">
+  <geom type="box" size="0.1 0.1 0.05"/>
+  <body name="l1" pos="0 0 0.1"><joint name="j1" type="hinge" axis="0 0 1"/>
+    <inertial pos="0 0 0.2" mass="1" diaginertia="0.01 0.01 0.01"/>
+    <geom type="capsule" fromto="0 0 0 0 0 0.4" size="0.04"/>
+    <body name="l2" pos="0 0 0.4"><joint name="j2" type="hinge" axis="0 1 0"/>
+      <inertial pos="0 0 0.15" mass="0.5" diaginertia="0.01 0.01 0.01"/>
+      <geom type="cylinder" size="0.03 0.15" pos="0 0 0.15"/>
+      <geom type="sphere" size="0.05" pos="0 0 0.3"/>
+</body></body></body></worldbody></mujoco>"""
+
+
+def test_a_user_mjcf_robot_is_recorded_with_its_primitive_shapes(tmp_path):
+    f = tmp_path / "arm.xml"
+    f.write_text(ARM_MJCF)
+    model = RobotModel.from_mjcf(str(f))
+    a, b = 0.3, 0.5
+    log = {"t": np.array([0.0, 0.1]), "q": np.array([[0.0, 0.0], [a, b]])}
+    write_recording(tmp_path / "arm.rrd", model, log)
+    rec = read_recording(tmp_path / "arm.rrd")
+    kinds = {k: next(iter(e["static"])).split(":")[0] for k, e in rec.items() if "robot/" in k}
+    assert sorted(kinds.values()) == ["Boxes3D", "Capsules3D", "Cylinders3D", "Ellipsoids3D"]
+    sphere = next(k for k, v in kinds.items() if v == "Ellipsoids3D")
+    # the sphere: 0.3 m up link 2 (hinge y, b) on link 1 (hinge z, a) 0.5 m above the base
+    expected = np.array(
+        [0.3 * np.sin(b) * np.cos(a), 0.3 * np.sin(b) * np.sin(a), 0.5 + 0.3 * np.cos(b)]
+    )
+    got = _rows(rec[sphere], "Transform3D:translation")
+    np.testing.assert_allclose(got[1], expected, atol=F32)
+    np.testing.assert_allclose(got[0], [0.0, 0.0, 0.8], atol=F32)
