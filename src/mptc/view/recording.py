@@ -44,6 +44,8 @@ from mptc.view.geometry import RobotGeometry, Shape, robot_geometry
 from mptc.view.scene import FORCE_SCALE, Target, TargetTrace, dcm
 
 TIMELINE = "time"
+#: opacity (0-255) of the robot's shapes: the CoM, targets and force arrows inside it show
+ROBOT_ALPHA = 110
 LYAPUNOV_KEYS = ("V", "Vdot", "Vdot_cmd", "Vdot_des")
 COLOURS = {
     "target": (230, 40, 200),
@@ -88,7 +90,7 @@ def _rgba(c: tuple[int, ...]) -> list[int]:
 
 
 def _static_shape(rr: Any, s: Shape) -> Any:
-    rgba = _rgba(s.rgba)
+    rgba = [*_rgba(s.rgba)[:3], ROBOT_ALPHA]  # see-through: markers inside the robot show
     if s.kind == "mesh":
         return rr.Mesh3D(
             vertex_positions=s.vertices, triangle_indices=s.triangles, albedo_factor=rgba
@@ -157,7 +159,7 @@ def write_recording(
                 "world/floor",
                 rr.Boxes3D(
                     centers=[[0, 0, -0.005]],
-                    half_sizes=[[3, 3, 0.005]],
+                    half_sizes=[[1.5, 1.5, 0.005]],
                     colors=[[90, 90, 100, 255]],
                     fill_mode="solid",
                 ),
@@ -174,11 +176,35 @@ def write_recording(
             for k, tname in enumerate(task_names):
                 col = rr.Scalars.columns(scalars=np.asarray(errors)[:, k])
                 _send(rec, rr, f"task_error/{entity_name(tname)}", times, col)
+        rec.send_blueprint(_layout(model, geometry, q[0], bool(task_names)), make_active=False)
         rec.flush()
     finally:
         rec.disconnect()
     os.replace(tmp, out)
     return out
+
+
+def _layout(model: RobotModel, geometry: RobotGeometry, q0: np.ndarray, errors: bool) -> Any:
+    """The viewer's layout: the 3-D scene (looking at the robot from the front left, as the
+    videos do) beside the Lyapunov curves and the task errors."""
+    import rerun.blueprint as rrb
+
+    placed = geometry.placements(q0) if geometry.shapes else []
+    points = np.array([p for p, _ in placed]) if placed else geometry.skeleton(q0).reshape(-1, 3)
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    size = float(np.ptp(points, axis=0).max()) if len(points) > 1 else 1.0
+    eye = centre + max(size, 0.5) * np.array([1.25, -1.25, 0.4])
+    curves = [rrb.TimeSeriesView(origin="lyapunov", name="Lyapunov V [J], rates [W]")]
+    if errors:
+        curves.append(rrb.TimeSeriesView(origin="task_error", name="task errors"))
+    scene = rrb.Spatial3DView(
+        origin="world",
+        name=model.name,
+        eye_controls=rrb.EyeControls3D(position=eye, look_target=centre, eye_up=[0, 0, 1]),
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(scene, rrb.Vertical(*curves), column_shares=[3, 2]), collapse_panels=True
+    )
 
 
 def _robot(
@@ -239,7 +265,7 @@ def _points(
             continue
         rec.log(
             f"world/{key}",
-            rr.Points3D.from_fields(radii=0.025, colors=[_rgba(COLOURS[key])]),
+            rr.Points3D.from_fields(radii=0.035, colors=[_rgba(COLOURS[key])]),
             static=True,
         )
         _send(rec, rr, f"world/{key}", times, rr.Points3D.columns(positions=np.asarray(pts)))
@@ -273,7 +299,7 @@ def _targets(
         ):
             path = f"world/{kind}/{ent}"
             colour = _rgba(COLOURS["target" if kind == "targets" else "frame"])
-            rec.log(path, rr.Points3D([[0, 0, 0]], radii=0.02, colors=[colour]), static=True)
+            rec.log(path, rr.Points3D([[0, 0, 0]], radii=0.03, colors=[colour]), static=True)
             if first.has_orientation:
                 rec.log(path, rr.TransformAxes3D(0.1), static=True)
             _send(rec, rr, path, times, _transforms(rr, p, R))
@@ -305,7 +331,7 @@ def _contacts(
             ent = path + sub
             rec.log(
                 ent,
-                rr.Arrows3D.from_fields(radii=0.008, colors=[_rgba(COLOURS[colour])]),
+                rr.Arrows3D.from_fields(radii=0.015, colors=[_rgba(COLOURS[colour])]),
                 static=True,
             )
             _send(rec, rr, ent, times, rr.Arrows3D.columns(origins=zero, vectors=vec))
