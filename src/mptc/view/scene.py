@@ -47,23 +47,29 @@ def cartesian_tasks(stack: Any) -> list[CartesianTask]:
     return [t for t in leaves if isinstance(t, CartesianTask)]
 
 
+def _target(task: CartesianTask, position: np.ndarray, rotation: np.ndarray) -> Target:
+    rows = set(task.axes)
+    return Target(
+        task.name,
+        task.frame,
+        position,
+        rotation,
+        bool(rows & {"x", "y", "z"}),
+        bool(rows & {"rx", "ry", "rz"}),
+        tuple(task.axes),
+    )
+
+
 def targets_at(tasks: list[CartesianTask], t: float) -> list[Target]:
     """The targets of ``tasks`` at time t [s] (their references' values)."""
-    out = []
-    for task in tasks:
-        rows = set(task.axes)
-        out.append(
-            Target(
-                task.name,
-                task.frame,
-                np.array(task.position(t)[0], dtype=float),
-                np.array(task.orientation(t)[0], dtype=float),
-                bool(rows & {"x", "y", "z"}),
-                bool(rows & {"rx", "ry", "rz"}),
-                tuple(task.axes),
-            )
+    return [
+        _target(
+            task,
+            np.array(task.position(t)[0], dtype=float),
+            np.array(task.orientation(t)[0], dtype=float),
         )
-    return out
+        for task in tasks
+    ]
 
 
 class TargetTrace:
@@ -72,10 +78,13 @@ class TargetTrace:
 
     def __init__(self, stack: Any) -> None:
         self.tasks = cartesian_tasks(stack)
-        self.rows: list[list[Target]] = []
+        self.rows: list[list[tuple[np.ndarray, np.ndarray]]] = []
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
-        self.rows.append(targets_at(self.tasks, t))
+        # in the loop: the references' values only (copies: a live target may change)
+        self.rows.append(
+            [(k.position(t)[0].copy(), k.orientation(t)[0].copy()) for k in self.tasks]
+        )
 
     def arrays(self, n_rows: int) -> list[tuple[Target, np.ndarray, np.ndarray]]:
         """Per task: (its target at the first row, positions (n, 3), rotations (n, 3, 3))
@@ -83,14 +92,12 @@ class TargetTrace:
         rows = self.rows[:n_rows]
         if not rows:
             return []
-        return [
-            (
-                rows[0][k],
-                np.array([r[k].position for r in rows]),
-                np.array([r[k].rotation for r in rows]),
-            )
-            for k in range(len(self.tasks))
-        ]
+        out = []
+        for k, task in enumerate(self.tasks):
+            pos = np.array([r[k][0] for r in rows], dtype=float)
+            rot = np.array([r[k][1] for r in rows], dtype=float)
+            out.append((_target(task, pos[0], rot[0]), pos, rot))
+        return out
 
 
 def cartesian_errors(
