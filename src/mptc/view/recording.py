@@ -106,7 +106,7 @@ def _static_shape(rr: Any, s: Shape) -> Any:
     return rr.Capsules3D(lengths=[2 * h], radii=[r], translations=[[0, 0, -h]], colors=[rgba])
 
 
-def _send(rec: Any, rr: Any, path: str, times: Any, columns: Any) -> None:
+def _send(rec: Any, path: str, times: Any, columns: Any) -> None:
     rec.send_columns(path, indexes=[times], columns=columns)
 
 
@@ -170,16 +170,19 @@ def write_recording(
         _contacts(rec, rr, model, log, contacts or [], q, times)
         for key in LYAPUNOV_KEYS:
             if key in log:
-                _send(rec, rr, f"lyapunov/{key}", times, rr.Scalars.columns(scalars=log[key]))
+                _send(rec, f"lyapunov/{key}", times, rr.Scalars.columns(scalars=log[key]))
         errors = log.get("task_error")
         if errors is not None and task_names:
             for k, tname in enumerate(task_names):
                 col = rr.Scalars.columns(scalars=np.asarray(errors)[:, k])
-                _send(rec, rr, f"task_error/{entity_name(tname)}", times, col)
+                _send(rec, f"task_error/{entity_name(tname)}", times, col)
         rec.send_blueprint(_layout(model, geometry, q[0], bool(task_names)), make_active=False)
         rec.flush()
-    finally:
+    except BaseException:
         rec.disconnect()
+        tmp.unlink(missing_ok=True)  # no half-written file left behind
+        raise
+    rec.disconnect()
     os.replace(tmp, out)
     return out
 
@@ -229,7 +232,7 @@ def _robot(
         rec.log(path, _static_shape(rr, s), static=True)
         pos = np.array([p[k][0] for p in place])
         rot = np.array([p[k][1] for p in place])
-        _send(rec, rr, path, times, _transforms(rr, pos, rot))
+        _send(rec, path, times, _transforms(rr, pos, rot))
 
 
 def _points(
@@ -268,7 +271,7 @@ def _points(
             rr.Points3D.from_fields(radii=0.035, colors=[_rgba(COLOURS[key])]),
             static=True,
         )
-        _send(rec, rr, f"world/{key}", times, rr.Points3D.columns(positions=np.asarray(pts)))
+        _send(rec, f"world/{key}", times, rr.Points3D.columns(positions=np.asarray(pts)))
 
 
 def _frame_poses(model: RobotModel, q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
@@ -302,7 +305,7 @@ def _targets(
             rec.log(path, rr.Points3D([[0, 0, 0]], radii=0.03, colors=[colour]), static=True)
             if first.has_orientation:
                 rec.log(path, rr.TransformAxes3D(0.1), static=True)
-            _send(rec, rr, path, times, _transforms(rr, p, R))
+            _send(rec, path, times, _transforms(rr, p, R))
 
 
 def _contacts(
@@ -319,7 +322,7 @@ def _contacts(
     for k, (cname, frame) in enumerate(contacts):
         path = f"world/contacts/{entity_name(cname)}"
         _, rot = _frame_poses(model, q, frame)
-        _send(rec, rr, path, times, _transforms(rr, np.asarray(log["contact_pos"])[:, k], rot))
+        _send(rec, path, times, _transforms(rr, np.asarray(log["contact_pos"])[:, k], rot))
         zero = np.zeros((len(q), 3))
         for sub, key, colour in (
             ("", "wrench_meas", "force"),
@@ -334,7 +337,7 @@ def _contacts(
                 rr.Arrows3D.from_fields(radii=0.015, colors=[_rgba(COLOURS[colour])]),
                 static=True,
             )
-            _send(rec, rr, ent, times, rr.Arrows3D.columns(origins=zero, vectors=vec))
+            _send(rec, ent, times, rr.Arrows3D.columns(origins=zero, vectors=vec))
 
 
 class RunRecorder:
