@@ -3,7 +3,8 @@
 Per tick k (t = k dt), from the simulator's state (q, v):
 
     instantaneous events due   VelocityJump -> sim.reset(q, v + delta, t); ReferenceChange
-    res = controller.compute(q, v, t)                 timed: ``tick_us``
+    res = controller.compute(q~, v~, t)               timed: ``tick_us``; q~, v~: the sensed
+                                                      state (q, v unless simulator.sensor_noise)
     sim.step(tau_j)                                   windowed events act inside (sim.perturb)
     qdd = sim.acceleration()                          of the step, at (q, v)
     every ``log_every`` ticks: each recorder writes one row (:mod:`mptc.run.recorders`)
@@ -13,6 +14,10 @@ the simulator raises a SolverError / StateError or qdd is not finite (``diverged
 when a floating base falls below ``scenario.fall_height``. A KeyboardInterrupt (Ctrl-C,
 SIGINT) stops it too: the log then holds the ticks completed before it and
 ``log["interrupted"]`` is True (a row being written when it arrived is dropped).
+
+With sensor noise (:mod:`mptc.run.sensing`) the recorders get the true (q, v) and the model's
+kinematics are recomputed at it before a row is written; the controller's own quantities
+(task errors, V, commanded Lyapunov rates) are those of the sensed state it acted on.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from mptc.run.recorders import (
     recorders_for,
     task_leaves,
 )
+from mptc.run.sensing import SensorNoise
 from mptc.sim.base import StageController
 from mptc.sim.events import ReferenceChange, VelocityJump
 
@@ -70,6 +76,14 @@ def check_log_size(built: Any) -> None:
         )
 
 
+def _row_owners(task: Any) -> list:
+    """Per row of ``task``, the user task it belongs to (:func:`task_leaves`)."""
+    leaves = task_leaves(task)
+    if len(leaves) == 1:
+        return leaves * task.dim
+    return [leaf for leaf in leaves for _ in range(leaf.dim)]
+
+
 def simulate(
     built: Any,
     progress: bool = True,
@@ -97,8 +111,14 @@ def simulate(
         by_name.setdefault(e.task.name, e.task)
     floating, fall_height = model.floating_base, sc.fall_height
     tick_us = log["tick_us"]
+    spec = sc.simulator.sensor_noise
+    noise = None if spec is None else SensorNoise(model, spec)
+    if noise is not None and not noise.active:
+        noise = None  # all-zero noise: the plain path, bit-identical to no sensor_noise key
 
     def controller(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        if noise is not None:
+            q, v = noise.sensed(q, v)
         return joint_torques(ctrl.compute(q, v, t), model)
 
     sim.perturb(sched.perturbations())
@@ -133,9 +153,13 @@ def simulate(
             logged = i % every == 0
             if not logged and i == n_steps:
                 break  # the last tick is not logged: nothing left to compute
+            qs, vs = q, v
+            if noise is not None:
+                noise.sample()
+                qs, vs = noise.sensed(q, v)
             t0 = time.perf_counter()
             try:
-                res = ctrl.compute(q, v, t)
+                res = ctrl.compute(qs, vs, t)
                 tick = (time.perf_counter() - t0) * 1e6
                 sim.step(joint_torques(res, model))
             except (SolverError, StateError):
@@ -146,6 +170,8 @@ def simulate(
                 diverged_at = t
                 break
             if logged:
+                if noise is not None:
+                    model.update(q, v)  # the logs and metrics describe the true state
                 for r in recorders:
                     r.record(log, row, t, q, v, qdd, res)
                 tick_us[row] = tick  # a StateRecorder key, measured here
@@ -165,6 +191,10 @@ def simulate(
     for k in list(log):
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
+    # the user task each row belongs to (a merged or row task resolves to its own tasks)
+    log["task_row_owner"] = np.array(
+        [leaf.name for e in built.stack.entries for leaf in _row_owners(e.task)], dtype=str
+    )
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     log["interrupted"] = np.array(interrupted)
     if interrupted:

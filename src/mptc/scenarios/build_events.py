@@ -14,6 +14,7 @@ from mptc.sim.events import (
     Event,
     EventSchedule,
     ExternalWrench,
+    Grab,
     ReferenceChange,
     TorqueOffset,
     VelocityJump,
@@ -36,8 +37,30 @@ def build_events(
             continue
         with at_key(file, f"events[{i}] ({ev.name})"):
             events.append(build_event(ev, model, scenario, q0, file, f"events[{i}]"))
+    if scenario.random_pushes is not None:
+        with at_key(file, "random_pushes.frame"):
+            model.frame_id(scenario.random_pushes.frame)
+        assert scenario.duration is not None  # set by the loader before the events
+        events += random_pushes(scenario.random_pushes, scenario.duration)
     check_decoupling(scenario, file)
     return EventSchedule(events)
+
+
+def random_pushes(spec: S.RandomPushes, duration: float) -> list[Event]:
+    """The pushes of key ``random_pushes``: Poisson arrival times (exponential gaps of mean
+    1 / rate) in [start, end), magnitude uniform in ``force``, direction uniform in the
+    horizontal plane; numpy's generator seeded by ``seed`` (the same pushes every run)."""
+    rng = np.random.default_rng(spec.seed)
+    end = duration if spec.end is None else min(spec.end, duration)
+    out: list[Event] = []
+    t = spec.start + rng.exponential(1.0 / spec.rate)
+    while t < end:
+        f, a = rng.uniform(*spec.force), rng.uniform(0.0, 2.0 * np.pi)
+        wrench = np.array([f * np.cos(a), f * np.sin(a), 0.0, 0.0, 0.0, 0.0])
+        name = f"random_push_{len(out)}"
+        out.append(ExternalWrench(name, float(t), float(t + spec.duration), spec.frame, wrench))
+        t += rng.exponential(1.0 / spec.rate)
+    return out
 
 
 def check_decoupling(scenario: S.Scenario, file: str) -> None:
@@ -107,9 +130,35 @@ def build_event(
         _window(ev.start, ev.end, file, key)
         tau = sized(ev.tau, model.n_act, file, f"{key}.tau")
         return TorqueOffset(ev.name, ev.start, ev.end, tau)
+    if isinstance(ev, S.GrabSpec):
+        return build_grab(ev, model, scenario, file, key)
     assert isinstance(ev, S.ExternalWrenchSpec)
     _window(ev.start, ev.end, file, key)
     model.frame_id(ev.frame)
     return ExternalWrench(
         ev.name, ev.start, ev.end, ev.frame, sized(ev.wrench, 6, file, f"{key}.wrench")
     )
+
+
+def build_grab(
+    ev: S.GrabSpec, model: RobotModel, scenario: S.Scenario, file: str, key: str
+) -> Grab:
+    """A grab event (a person's spring-damper hold on ``frame``, MuJoCo only): ``stiffness``
+    [N/m] and ``damping`` [N s/m] a number or 3, ``pull`` [m] 3 entries (world axes)."""
+    _window(ev.start, ev.end, file, key)
+    if scenario.simulator.type != "mujoco":
+        raise ScenarioError(
+            "a grab needs the MuJoCo simulator: set simulator.type: mujoco", file, f"{key}.type"
+        )
+    with at_key(file, f"{key}.frame"):
+        model.frame_id(ev.frame)
+    for name in ("stiffness", "damping"):
+        value = getattr(ev, name)
+        if isinstance(value, list):
+            sized(value, 3, file, f"{key}.{name}")
+    pull = sized(ev.pull, 3, file, f"{key}.pull")
+    with at_key(file, key):
+        return Grab(
+            ev.name, ev.start, ev.end, ev.frame, np.asarray(ev.stiffness, float),
+            np.asarray(ev.damping, float), pull, ev.pull_time,
+        )  # fmt: skip

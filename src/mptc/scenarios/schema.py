@@ -15,6 +15,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from mptc.sim.interaction import geom_size_problem
+
 Number = float
 Vector = list[float]
 # a gain: scalar, diagonal vector, or full matrix
@@ -238,19 +240,52 @@ class TorqueOffsetSpec(Strict):
     tau: Vector = Field(description="[Nm] per actuated joint (tau_int of eq. 2)")
 
 
-class ExternalWrenchSpec(Strict):
-    type: Literal["external_wrench"]
+class FrameWindowSpec(Strict):
+    """An event acting on a robot frame over [start, end) [s]."""
+
     name: str
     start: float = Field(ge=0)
     end: float
     frame: str
+
+
+class ExternalWrenchSpec(FrameWindowSpec):
+    type: Literal["external_wrench"]
     wrench: Vector = Field(description="[N, N, N, Nm, Nm, Nm] in world axes at the frame origin")
 
 
+class GrabSpec(FrameWindowSpec):
+    """A simulated person holding ``frame`` over [start, end): F = K_h (p_h(t) - p) - D_h v
+    on the frame (world axes, no torque), p_h starting where the frame is at ``start`` and
+    moving by ``pull`` [m] over ``pull_time`` [s] (minimum jerk), then held until ``end``
+    (let go). MuJoCo only (:class:`mptc.sim.interaction.Grab`)."""
+
+    type: Literal["grab"]
+    stiffness: float | Vector = Field(description="K_h [N/m], > 0: scalar or per world axis")
+    damping: float | Vector = Field(0.0, description="D_h [N s/m], >= 0: scalar or per axis")
+    pull: Vector = Field(description="[m] the hand's displacement, world axes (3 entries)")
+    pull_time: float = Field(0.5, gt=0, description="[s] duration of the hand's move")
+
+
 EventSpec = Annotated[
-    VelocityJumpSpec | ReferenceChangeSpec | TorqueOffsetSpec | ExternalWrenchSpec,
+    VelocityJumpSpec | ReferenceChangeSpec | TorqueOffsetSpec | ExternalWrenchSpec | GrabSpec,
     Field(discriminator="type"),
 ]
+
+
+NonNegative = Annotated[float, Field(ge=0)]
+#: a value for every actuated joint, or {joint name: value} (0 for the joints not named)
+PerJoint = NonNegative | dict[str, NonNegative]
+
+
+class LinkErrorSpec(Strict):
+    """Error of one link's own inertia (the plant only; see :mod:`mptc.sim.plant_errors`)."""
+
+    mass_scale: float = Field(1.0, gt=0)
+    com_offset: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="[m] xyz in the link frame"
+    )
+    inertia_scale: float = Field(1.0, gt=0, description="rotational inertia about the CoM")
 
 
 class PlantSpec(Strict):
@@ -258,8 +293,31 @@ class PlantSpec(Strict):
 
     mass_scale: float = Field(1.0, gt=0)
     inertia_scale: float | None = Field(None, gt=0, description="default: mass_scale")
-    viscous_friction: float = Field(0.0, ge=0, description="[Nms/rad]")
-    coulomb_friction: float = Field(0.0, ge=0, description="[Nm]")
+    viscous_friction: PerJoint = Field(0.0, description="[Nms/rad]")
+    coulomb_friction: PerJoint = Field(0.0, description="[Nm]")
+    torque_delay: float = Field(0.0, ge=0, le=1.0, description="[s] command -> applied torque")
+    actuator_bandwidth: float | None = Field(
+        None, gt=0, description="[Hz] first-order lag of the applied torque; None: none"
+    )
+    torque_offset: float | dict[str, float] = Field(
+        0.0, description="[Nm] added to the applied torque, every joint or per joint"
+    )
+    links: dict[str, LinkErrorSpec] = Field(
+        default_factory=dict, description="link name -> error of its own inertia"
+    )
+
+
+class SensorNoiseSpec(Strict):
+    """Gaussian noise on the state the controller sees (standard deviations; the simulator
+    integrates the true state, the logs and metrics use it)."""
+
+    q: float = Field(0.0, ge=0, description="[rad] or [m] per joint coordinate")
+    v: float = Field(0.0, ge=0, description="[rad/s] or [m/s] per joint velocity")
+    base_position: float = Field(0.0, ge=0, description="[m] per axis")
+    base_orientation: float = Field(0.0, ge=0, description="[rad] per axis (rotation vector)")
+    base_velocity: float = Field(0.0, ge=0, description="[m/s] per axis, linear")
+    base_angular_velocity: float = Field(0.0, ge=0, description="[rad/s] per axis")
+    seed: int = Field(0, ge=0)
 
 
 class GroundSpec(Strict):
@@ -274,13 +332,102 @@ class GroundSpec(Strict):
     friction: float = Field(1.0, gt=0)
 
 
-class SimulatorSpec(Strict):
+def _three(key: str, value: list[float]) -> None:
+    if len(value) != 3:
+        raise SpecError(key, f"expected 3 numbers (x, y, z), got {len(value)}")
+
+
+def _geom_shape(kind: str, size: list[float], pos: list[float]) -> None:
+    """``size`` fits a geom of type ``kind`` (:func:`geom_size_problem`), ``pos`` has 3."""
+    problem = geom_size_problem(kind, size)
+    if problem is not None:
+        raise SpecError("size", problem)
+    _three("pos", pos)
+
+
+class ObstacleSpec(Strict):
+    """A static obstacle of the MuJoCo world (:class:`mptc.sim.mujoco_obstacles.Obstacle`):
+    contact softness as for ``ground`` (``timeconst``/``dampratio``, or the direct
+    ``stiffness``/``damping``, which override them)."""
+
+    name: str
+    type: Literal["box", "sphere", "capsule", "cylinder"] = "box"
+    pos: Vector = Field(description="[m] centre in the world")
+    size: Vector = Field(
+        description="[m] box half-sizes (3); sphere radius (1); capsule / cylinder radius "
+        "and half-length (2)"
+    )
+    rpy: Vector = Field([0.0, 0.0, 0.0], description="[rad] roll, pitch, yaw (world axes)")
+    timeconst: float = Field(0.002, gt=0, description="[s] contact time constant (softness)")
+    dampratio: float = Field(1.0, gt=0)
+    stiffness: float | None = Field(None, gt=0, description="[N/m] direct solref form")
+    damping: float | None = Field(None, ge=0, description="[N s/m] with stiffness")
+    friction: float = Field(0.5, gt=0, description="sliding friction coefficient")
+
+    @model_validator(mode="after")
+    def _shape(self) -> ObstacleSpec:
+        _geom_shape(self.type, self.size, self.pos)
+        _three("rpy", self.rpy)
+        if self.damping is not None and self.stiffness is None:
+            raise SpecError("damping", "damping needs stiffness (the direct solref form)")
+        return self
+
+
+class RobotGeomSpec(Strict):
+    """A collision geom fixed to the body ``frame`` moves with, centred at ``pos`` [m] in the
+    frame's axes (for robots without collision meshes, or a tool tip)."""
+
+    name: str
+    frame: str
+    type: Literal["sphere", "capsule", "box"] = "sphere"
+    size: Vector = Field(description="[m] as for obstacles")
+    pos: Vector = Field([0.0, 0.0, 0.0], description="[m] in the frame's axes")
+
+    @model_validator(mode="after")
+    def _shape(self) -> RobotGeomSpec:
+        _geom_shape(self.type, self.size, self.pos)
+        return self
+
+
+class InteractionSpec(Strict):
+    """The keys of ``simulator`` for interaction with the world (MuJoCo only)."""
+
+    obstacles: list[ObstacleSpec] = []
+    robot_geoms: list[RobotGeomSpec] = []
+
+    @model_validator(mode="after")
+    def _interaction(self) -> InteractionSpec:
+        for section, items in (("obstacles", self.obstacles), ("robot_geoms", self.robot_geoms)):
+            if items and getattr(self, "type", "mujoco") != "mujoco":
+                raise SpecError(section, f"{section} need simulator.type: mujoco")
+            names = [x.name for x in items]
+            for i, n in enumerate(names):
+                if n in names[:i]:
+                    raise SpecError(
+                        f"{section}[{i}].name",
+                        f"duplicate name {n!r} (also {section}[{names.index(n)}])",
+                    )
+        return self
+
+
+class SimulatorSpec(InteractionSpec):
     type: Literal["pinocchio", "mujoco"] = "pinocchio"
     dt: float = Field(1e-3, gt=0, description="[s]; the control period for mujoco")
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
     substeps: int = Field(1, ge=1, le=10000, description="MuJoCo steps per control period")
     plant: PlantSpec = Field(default_factory=PlantSpec)
     ground: GroundSpec = Field(default_factory=GroundSpec)
+    sensor_noise: SensorNoiseSpec | None = None
+
+    @model_validator(mode="after")
+    def _ground_needs_mujoco(self) -> SimulatorSpec:
+        if self.type == "pinocchio" and self.ground != GroundSpec():
+            raise SpecError(
+                "ground",
+                "the Pinocchio simulator has no floor, so simulator.ground would have no "
+                "effect; use simulator.type: mujoco or remove simulator.ground",
+            )
+        return self
 
 
 class InitialState(Strict):
@@ -340,6 +487,28 @@ class PushTest(Strict):
         return value
 
 
+class RandomPushes(Strict):
+    """Seeded random pushes: a Poisson process of ``rate`` pushes per second over
+    [``start``, ``end``) [s]; each a horizontal force on ``frame`` (world axes, at its origin)
+    of a magnitude uniform in ``force`` [N] and a direction uniform in the plane, for
+    ``duration`` [s]. Built into ``external_wrench`` events ``random_push_<i>``."""
+
+    frame: str
+    rate: float = Field(gt=0, le=1000, description="[1/s] mean pushes per second")
+    force: tuple[float, float] = Field(description="[N] magnitude range [min, max]")
+    duration: float = Field(0.1, gt=0, description="[s] of each push")
+    start: float = Field(0.0, ge=0, description="[s] first possible push")
+    end: float | None = Field(None, gt=0, description="[s] default: the end of the run")
+    seed: int = Field(0, ge=0)
+
+    @field_validator("force")
+    @classmethod
+    def _force(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not 0 <= value[0] <= value[1]:
+            raise ValueError(f"force must be [min, max] [N] with 0 <= min <= max, got {value}")
+        return value
+
+
 class WalkingSpec(Strict):
     """A walk: footsteps (Sec. V-B), contact schedule and DCM plan at constant CoM height.
     The keys are the keywords of :meth:`mptc.walking.walk.Walk.from_robot`."""
@@ -370,10 +539,16 @@ class Scenario(Strict):
         None, description="override every task's law; None keeps each task's 'law'"
     )
     weighting: Literal["pwow", "identity", "acceleration"] = "pwow"
+    granularity: Literal["tasks", "fully_coupled", "fully_decoupled"] = Field(
+        "tasks",
+        description="tasks: as written; fully_coupled: one task (FC-PTC); fully_decoupled: "
+        "every row its own task (FD-PTC, Sec. IV-C)",
+    )
     initial_state: InitialState = Field(default_factory=InitialState)
     simulator: SimulatorSpec = Field(default_factory=SimulatorSpec)
     tasks: list[TaskSpec] = Field(min_length=1)
     events: list[EventSpec] = []
+    random_pushes: RandomPushes | None = None
     decoupling_checks: list[DecouplingCheck] = []
     contacts: list[ContactSpec] = []
     solver: SolverSpec = Field(default_factory=SolverSpec)

@@ -20,6 +20,14 @@ Perturbations: the windowed events of :mod:`mptc.sim.events` through :meth:`pert
 at a body-fixed point, through ``xfrc_applied``) until cleared. Torque offsets are generalized
 forces (``qfrc_applied``), not clamped by the motor limits.
 
+Plant errors (``plant_errors``, :class:`~mptc.sim.plant_errors.PlantErrors`), the same as in
+the Pinocchio simulator: per-link mass / CoM / inertia on ``body_mass`` / ``body_ipos`` /
+``body_inertia``, per-joint friction added to ``dof_damping`` / ``dof_frictionloss`` (of a copy
+of a prebuilt model), a torque delay (per control period) and actuator lag (per MuJoCo substep)
+of :mod:`mptc.sim.actuators` before MuJoCo's clamp, and a constant torque offset with the other
+offsets. The actuator memory is kept by a :meth:`reset` at the current time (a velocity jump
+during a run) and cleared by any other reset.
+
 Implements :class:`mptc.sim.base.Simulator` and :class:`mptc.sim.base.ContactSimulator`.
 (~450 lines: one class whose perturbation and contact-wrench code is written for speed in the
 closed loop, plain Python floats instead of small numpy arrays; splitting it would scatter
@@ -28,6 +36,7 @@ one simulator's state over several modules.)
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterable
 
@@ -36,8 +45,17 @@ import numpy as np
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.model import RobotModel
+from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock
-from mptc.sim.events import ExternalWrench, TorqueOffset, active, check_perturbations
+from mptc.sim.events import (
+    ExternalWrench,
+    Grab,
+    TorqueOffset,
+    Windowed,
+    active,
+    check_perturbations,
+)
+from mptc.sim.interaction import CONTACT_FORCE_N, GrabSample
 from mptc.sim.mujoco_build import FREE_JOINT_NAME, MjBuildInfo, build_mjmodel, mj_body_name
 from mptc.sim.mujoco_convert import (
     cross3,
@@ -48,6 +66,8 @@ from mptc.sim.mujoco_convert import (
     pin_to_mj_state,
     velocity_transform,
 )
+from mptc.sim.mujoco_obstacles import ObstaclePeriod, ObstacleSample, obstacle_contacts
+from mptc.sim.plant_errors import PlantErrors, apply_link_errors_mj
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -73,6 +93,7 @@ class MujocoSimulator:
         *,
         model: mujoco.MjModel | None = None,
         info: MjBuildInfo | None = None,
+        plant_errors: PlantErrors | None = None,
         **build_options,
     ) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -103,11 +124,31 @@ class MujocoSimulator:
                     f"MujocoSimulator: model timestep {model.opt.timestep} s != "
                     f"dt / n_substeps = {timestep} s"
                 )
+        errors = PlantErrors() if plant_errors is None else plant_errors
+        self.imap = index_map(model, robot)
+        self.n_act = robot.n_act
+        if (
+            errors.links
+            or errors.viscous_friction is not None
+            or (errors.coulomb_friction is not None)
+        ):
+            model = copy.deepcopy(model)  # a prebuilt model stays as it was
+            self._apply_plant_errors(model, errors)
         self.model: mujoco.MjModel = model
         self.info: MjBuildInfo = info
         self.data = mujoco.MjData(model)
-        self.imap = index_map(model, robot)
-        self.n_act = robot.n_act
+        if errors.links:
+            mujoco.mj_setConst(model, self.data)  # subtree masses etc. of the changed bodies
+        self.actuators = Actuators(
+            self.dt, self.n_substeps, errors.torque_delay, errors.actuator_bandwidth
+        )
+        self._plant_offset: np.ndarray | None = None
+        if errors.torque_offset is not None and np.any(errors.torque_offset):
+            check_finite_vector(
+                "torque_offset", errors.torque_offset, self.n_act, "MujocoSimulator"
+            )
+            self._plant_offset = np.asarray(errors.torque_offset, float)
+        self._ctrl0: np.ndarray | None = None  # ctrl of the first substep (lagged actuators)
         self._act = np.asarray(info.actuator_ids, dtype=int)
         self._act_is_range = bool(np.array_equal(self._act, np.arange(model.nu)))
         self._floor = info.floor_geom
@@ -129,15 +170,35 @@ class MujocoSimulator:
         self._wrenches: dict[tuple[int, tuple[float, ...]], tuple[np.ndarray, np.ndarray]] = {}
         self._anchors: dict[str, tuple[int, tuple[np.ndarray, np.ndarray]]] = {}
         # windowed perturbations (mptc.sim.events): see perturb()
-        self.perturbations: list[TorqueOffset | ExternalWrench] = []
+        self.perturbations: list[Windowed] = []
         self._offsets: list[TorqueOffset] = []
-        self._windowed_wrenches: list[ExternalWrench] = []
+        self._windowed_wrenches: list[ExternalWrench | Grab] = []
+        # grabs: where the person took hold (world [m]) and the last control tick's sample
+        self._grab_anchor: dict[str, np.ndarray] = {}
+        self._grab_samples: dict[str, GrabSample] = {}
+        self._jacp = np.zeros((3, model.nv))
+        self.obstacle_names = list(info.obstacle_geoms)
+        """Names of the static obstacles of the world (:mod:`mptc.sim.mujoco_obstacles`)."""
+        self._geom_obstacle = np.full(model.ngeom, -1, dtype=int)
+        for k, g in enumerate(info.obstacle_geoms.values()):
+            self._geom_obstacle[g] = k
         self._clock = StepClock(self.dt)
         self._scratch: mujoco.MjData | None = None  # for applied_torque()
         self._xfrc0: np.ndarray | None = None  # xfrc_applied at the start of the last step
         self._qdd: np.ndarray | None = np.zeros(robot.nv)
         self._acc_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.reset(robot.q_reference, np.zeros(robot.nv))
+
+    def _apply_plant_errors(self, model: mujoco.MjModel, errors: PlantErrors) -> None:
+        """Per-joint friction (added to the built model's) and link errors, in place."""
+        dofs = self.imap.dof_adr
+        if errors.viscous_friction is not None:
+            model.dof_damping[dofs] += np.asarray(errors.viscous_friction, float)
+        if errors.coulomb_friction is not None:
+            model.dof_frictionloss[dofs] += np.asarray(errors.coulomb_friction, float)
+        if errors.links:
+            names = [mj_body_name(model, b) for b in range(1, model.nbody)]
+            apply_link_errors_mj(model, errors.links, names)
 
     # ------------------------------------------------------------------ state
     @property
@@ -151,6 +212,8 @@ class MujocoSimulator:
 
         User wrenches and torque offsets persist (clear them explicitly)."""
         q, v = self.robot.check_state(q, v)
+        if t != self.time:
+            self.actuators.clear()
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:] = pin_to_mj_state(self.imap, q, v, m.qpos0)
@@ -159,6 +222,12 @@ class MujocoSimulator:
         self._xfrc0 = None
         self._xfrc_dirty = False  # mj_resetData zeroed xfrc_applied
         self.diverged_at = None
+        # a grab that has not begun at t takes hold again where the frame then is
+        started = {e.name for e in self._windowed_wrenches if isinstance(e, Grab) and e.start < t}
+        self._grab_anchor = {k: a for k, a in self._grab_anchor.items() if k in started}
+        self._grab_samples = {}
+        self._obstacle_period: ObstaclePeriod | None = None
+        self._obstacle_touching = False  # a run starting in contact counts its first make
         mujoco.mj_forward(m, d)
         self._qdd = mj_to_pin_acceleration(self.imap, d.qpos, d.qvel, d.qacc)
         self._acc_state = None
@@ -177,18 +246,21 @@ class MujocoSimulator:
         return self._qdd.copy()
 
     # ------------------------------------------------------------------ perturbations
-    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
+    def perturb(self, events: Iterable[Windowed]) -> None:
         """Apply these windowed events from now on, each over [start, end) of :attr:`time`:
         TorqueOffset (n_act, ``robot.joint_names`` order) as a generalized force,
-        ExternalWrench in world axes at the origin of a body or frame. Replaces the previous
-        list. Raises ConfigurationError (wrong size) or UnknownFrameError."""
+        ExternalWrench in world axes at the origin of a body or frame, Grab (a person's
+        spring-damper force, :meth:`Grab.force`, from the state of every MuJoCo step).
+        Replaces the previous list. Raises ConfigurationError (wrong size) or
+        UnknownFrameError."""
         checked = check_perturbations(events, self.n_act, "MujocoSimulator.perturb")
         for e in checked:
-            if isinstance(e, ExternalWrench):
+            if isinstance(e, ExternalWrench | Grab):
                 self._anchor(e.frame)
         self.perturbations = checked
         self._offsets = [e for e in checked if isinstance(e, TorqueOffset)]
-        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench)]
+        self._windowed_wrenches = [e for e in checked if isinstance(e, ExternalWrench | Grab)]
+        self._grab_anchor, self._grab_samples = {}, {}
 
     def add_torque_offset(self, tau: np.ndarray) -> None:
         """Add a joint torque offset tau_int [Nm] (n_act, ``robot.joint_names`` order), applied
@@ -270,9 +342,13 @@ class MujocoSimulator:
         mujoco.mj_kinematics(self.model, d)  # current body poses
         d.xfrc_applied[:] = 0.0
         items = list(self._wrenches.items())
+        grabbing = any(isinstance(e, Grab) for e in windowed)
+        if grabbing:
+            mujoco.mj_comPos(self.model, d)  # for the grabbed points' velocities (mj_jac)
         for e in windowed:
             body, (p, _) = self._anchor(e.frame)
-            items.append(((body, ()), (p, np.asarray(e.wrench, float))))
+            w = self._grab_wrench(e, t, body, p) if isinstance(e, Grab) else e.wrench
+            items.append(((body, ()), (p, np.asarray(w, float))))
         for (body, _), (local, w) in items:
             R = d.xmat[body].reshape(3, 3)
             p_world = d.xpos[body] + R @ local
@@ -282,6 +358,20 @@ class MujocoSimulator:
         self._xfrc_dirty = True
 
     _xfrc_dirty = False
+
+    def _grab_wrench(self, e: Grab, t: float, body: int, local: np.ndarray) -> np.ndarray:
+        """The wrench [N, Nm] of grab ``e`` now: its force at the frame (``local`` in body
+        ``body``) from the frame's position and velocity; the person takes hold where the
+        frame is at their first step. Kept as the control tick's sample at its first step."""
+        m, d = self.model, self.data
+        p = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+        mujoco.mj_jac(m, d, self._jacp, None, p, body)
+        v = self._jacp @ d.qvel
+        anchor = self._grab_anchor.setdefault(e.name, p.copy())
+        f = e.force(t, anchor, p, v)
+        if t == self._clock.time:
+            self._grab_samples[e.name] = GrabSample(t, f, e.hand(t, anchor), p, v)
+        return np.concatenate([f, np.zeros(3)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, tau_act: np.ndarray) -> None:
@@ -297,12 +387,20 @@ class MujocoSimulator:
             # MuJoCo clamps them to the motor limits)
             check_finite_vector("tau_act", tau, self.n_act, "MujocoSimulator.step")
         m, d, imap = self.model, self.data, self.imap
+        acts = self.actuators
+        lagged = acts.alpha is not None
+        if not acts.ideal:
+            acts.period(tau)
+            tau = acts.substep()
         if self._act_is_range:
             d.ctrl[:] = tau
         else:
             d.ctrl[self._act] = tau
+        self._ctrl0 = d.ctrl.copy() if lagged and self.n_substeps > 1 else None
         t = self._clock.time
         offset = self._tau_offset
+        if self._plant_offset is not None:
+            offset = offset + self._plant_offset
         if self._offsets:
             windowed = [e.tau for e in self._offsets if active(e, t)]
             if windowed:
@@ -317,16 +415,22 @@ class MujocoSimulator:
             # mj_step = forward + RK4, but leaves the last stage's qacc: keep the first one
             mujoco.mj_forward(m, d)
             qacc0 = d.qacc.copy()
+            contacts = self._obstacle_contacts_now()
             mujoco.mj_RungeKutta(m, d, 4)
         else:
             mujoco.mj_step(m, d)  # Euler/implicit: d.qacc is the start state's acceleration
             qacc0 = d.qacc.copy()
+            contacts = self._obstacle_contacts_now()  # d holds the start state's contacts
+        if contacts is not None:
+            self._add_obstacle_step(contacts, qvel0, first=True)
         self._acc_state = (qpos0, qvel0, qacc0)
         self._qdd = None
         for j in range(1, self.n_substeps):
+            if lagged:
+                d.ctrl[self._act] = acts.substep()
             if self._xfrc_dirty:
                 self._set_wrenches(t + j * (self.dt / self.n_substeps))
-            mujoco.mj_step(m, d)
+            self._substep(m, d)
         self._clock.tick()
         if self.diverged_at is None and not (
             math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel.sum()))
@@ -355,7 +459,7 @@ class MujocoSimulator:
             s.xfrc_applied[:] = 0.0
         else:
             qpos, qvel, _ = self._acc_state
-            s.ctrl[:] = d.ctrl
+            s.ctrl[:] = d.ctrl if self._ctrl0 is None else self._ctrl0
             s.qfrc_applied[:] = d.qfrc_applied
             s.xfrc_applied[:] = 0.0 if self._xfrc0 is None else self._xfrc0
         s.qpos[:], s.qvel[:] = qpos, qvel
@@ -363,6 +467,65 @@ class MujocoSimulator:
         q, v = mj_to_pin_state(self.imap, qpos, qvel)
         X, _ = velocity_transform(self.imap, q, v)
         return X.T @ (s.qfrc_smooth + s.qfrc_bias)
+
+    # ------------------------------------------------------------------ interaction
+    def obstacle_contacts(self) -> ObstaclePeriod:
+        """The robot's contacts with each obstacle (:attr:`obstacle_names` order) over the
+        last control period, from MuJoCo's contact forces of every MuJoCo step of it
+        (:class:`~mptc.sim.mujoco_obstacles.ObstaclePeriod`: the force on each obstacle at
+        the period's first step, i.e. at the control tick's state; the mean power into each
+        obstacle, the peak total normal force and the make / break transitions over its
+        steps). All zero before the first step."""
+        if self._obstacle_period is None:
+            return ObstaclePeriod.zeros(len(self.obstacle_names))
+        return self._obstacle_period
+
+    def _obstacle_contacts_now(self) -> ObstacleSample | None:
+        """The robot-obstacle contacts ``data`` holds now (None without obstacles)."""
+        if not self.obstacle_names:
+            return None
+        return obstacle_contacts(self.model, self.data, self._geom_obstacle)
+
+    def _add_obstacle_step(self, s: ObstacleSample, qvel0: np.ndarray, first: bool) -> None:
+        """Add one MuJoCo step that started at velocity ``qvel0`` (its contacts ``s``, of its
+        start state) to the period. Its power is f . v_c at the step's mean velocity
+        (qvel0 + qvel1) / 2: for a force that changes the velocity by M^-1 J^T f h over the
+        step (an impact within one step) this is the exact change of kinetic energy it
+        causes, 1/2 (v1^T M v1 - v0^T M v0), where the start or the end velocity alone would
+        count an impulse that stops the hand twice or not at all."""
+        h = self.dt / self.n_substeps
+        vel = 0.5 * (qvel0 + self.data.qvel)
+        touching = float(s.normal_force.sum()) > CONTACT_FORCE_N
+        changed = int(touching != self._obstacle_touching)
+        self._obstacle_touching = touching
+        power = s.generalized_force @ vel
+        if first:
+            self._obstacle_period = ObstaclePeriod.start(s, power * h / self.dt, changed)
+        else:
+            assert self._obstacle_period is not None
+            self._obstacle_period.add(s, power * h / self.dt, changed)
+
+    def _substep(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """One MuJoCo step after the period's first, adding its obstacle contacts."""
+        if not self.obstacle_names:
+            mujoco.mj_step(m, d)
+            return
+        qvel0 = d.qvel.copy()
+        if self._rk4:  # the contacts of the start state, not of the last RK stage
+            mujoco.mj_forward(m, d)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
+            mujoco.mj_RungeKutta(m, d, 4)
+        else:
+            mujoco.mj_step(m, d)
+            s = obstacle_contacts(m, d, self._geom_obstacle)
+        self._add_obstacle_step(s, qvel0, first=False)
+
+    def grab_samples(self) -> dict[str, GrabSample]:
+        """The active grabs of the last control tick, by name: the person's force on the
+        robot [N], their hand p_h [m], the frame's position [m] and velocity [m/s] (world),
+        at the period's first MuJoCo step. A grab not active then is absent."""
+        t = self._clock.time - self.dt  # the last step's start
+        return {k: g for k, g in self._grab_samples.items() if abs(g.t - t) < 0.5 * self.dt}
 
     # ------------------------------------------------------------------ contacts
     def contact_wrenches(self, frames: list[str] | None = None) -> dict[str, np.ndarray]:
