@@ -85,15 +85,17 @@ def test_talos_torques_are_grouped_per_chain_with_labelled_legends(talos):
 
 
 def test_cartesian_errors_are_the_controllers_own_in_mm_and_degrees(talos):
-    log, model = talos.log, robots.load("talos")
-    errors = cartesian_errors(model, log["q"], talos.targets)
-    assert set(errors) == {"torso", "left_foot", "right_foot"}
-    # the errors the controller tracks (CartesianTask.write_rows) at the last logged tick
     from mptc.scenarios import loader
+    from mptc.view.scene import cartesian_tasks
 
+    log = talos.log
     sc, file = loader.load("talos-stand", ["duration=0.3"])
     built = loader.build(sc, file)
-    tasks = {e.task.name: e.task for e in built.stack.entries}
+    cart = cartesian_tasks(built.stack)
+    errors = cartesian_errors(log, [t.name for t in cart], [t.axes for t in cart])
+    assert set(errors) == {"torso", "left_foot", "right_foot"}
+    # the errors the controller tracks (CartesianTask.write_rows) at the last logged tick
+    tasks = {t.name: t for t in cart}
     q, v, t = log["q"][-1], log["v"][-1], float(log["t"][-1])
     built.model.update(q, v)
     for name, (dp, dr, axes) in errors.items():
@@ -117,10 +119,8 @@ def test_cartesian_errors_are_the_controllers_own_in_mm_and_degrees(talos):
 
 
 def test_a_run_folder_has_the_cartesian_error_plot(tmp_path):
-    res = run(
-        "fixed-base-conflicting", progress=False, overrides=["duration=0.05"], out_dir=tmp_path
-    )
-    assert res.targets and (tmp_path / "cartesian_errors.png").is_file()
+    run("fixed-base-conflicting", progress=False, overrides=["duration=0.05"], out_dir=tmp_path)
+    assert (tmp_path / "cartesian_errors.png").is_file()
     assert (tmp_path / "torques.png").is_file()
 
 

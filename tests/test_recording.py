@@ -171,3 +171,17 @@ def test_a_user_mjcf_robot_is_recorded_with_its_primitive_shapes(tmp_path):
     got = _rows(rec[sphere], "Transform3D:translation")
     np.testing.assert_allclose(got[1], expected, atol=F32)
     np.testing.assert_allclose(got[0], [0.0, 0.0, 0.8], atol=F32)
+
+
+def test_a_run_folder_is_recorded_afterwards_with_its_targets(tmp_path):
+    out = tmp_path / "run"
+    run("fixed-base-tracking", progress=False, plots=False, overrides=["duration=0.1"], out_dir=out)
+    _, log = read_run(out)
+    write_recording(tmp_path / "after.rrd", robots.load("talos_left_leg"), log)
+    rec = read_recording(tmp_path / "after.rrd")
+    target = _rows(rec["world/targets/foot"], "Transform3D:translation")
+    np.testing.assert_allclose(target, log["cartesian_target"][:, 0, :3], atol=F32)
+    frame = _rows(rec["world/frames/foot"], "Transform3D:translation")
+    np.testing.assert_allclose(frame, log["cartesian_pose"][:, 0, :3], atol=F32)
+    names = sorted(k.split("/")[-1] for k in rec if k.startswith("task_error/"))
+    assert names == sorted(str(n) for n in log["task_names"])

@@ -38,8 +38,8 @@ def run(
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
     ``video``: an .mp4 path to render the run offscreen (:mod:`mptc.video`); ``view``: show
     it in MuJoCo's interactive viewer (needs a display); ``record``: an .rrd path to write a
-    rerun recording of the run (:mod:`mptc.view.recording`, the ``view`` extra). A twin run (the scenario without one
-    event) is simulated for every event a decoupling check names.
+    rerun recording of the run (:mod:`mptc.view.recording`, the ``view`` extra). A twin run
+    (the scenario without one event) is simulated for every event a decoupling check names.
 
     Ctrl-C (KeyboardInterrupt) during a simulation keeps what was simulated: the metrics of
     it, marked ``"interrupted": true``, are written to ``out_dir`` and
@@ -54,21 +54,18 @@ def run(
     if scenario.push_test is not None:
         if video or view or record:
             raise ConfigurationError(
-                "--video/--view/--record show one run; a push_test sweep makes many: remove push_test "
-                "(--set push_test=null) and add an external_wrench event instead"
+                "--video/--view/--record show one run; a push_test sweep makes many: remove "
+                "push_test (--set push_test=null) and add an external_wrench event instead"
             )
         return push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
-    from mptc.view.scene import TargetTrace
-
-    trace = TargetTrace(built.stack)  # the Cartesian targets of every logged tick
     recorder = None
     if record:
         from mptc.view.recording import RunRecorder
 
-        recorder = RunRecorder(built, record, trace)  # before the run: a bad path fails now
+        recorder = RunRecorder(built, record)  # before the run: a bad path fails now
     show = Display(built, video, view) if (video or view) else None
     try:
-        log = simulate(built, progress, label, _ticks(trace if trace.tasks else None, show))
+        log = simulate(built, progress, label, show.tick if show else None)
     finally:
         if show is not None:
             show.close()
@@ -85,24 +82,7 @@ def run(
         twin = loader.build(scenario, file, controller, weighting, without_event=chk.event)
         twins[chk.event] = simulate(twin, progress, f"{label} twin without {chk.event}")
         interrupted = bool(twins[chk.event]["interrupted"])
-    return finish(
-        built, log, twins, interrupted, out_dir, plots, targets=trace.arrays(len(log["t"]))
-    )
-
-
-def _ticks(*shows: Any) -> Any:
-    """One frame callback calling the ``tick`` of each of ``shows`` that is not None."""
-    ticks = [s.tick for s in shows if s is not None]
-    if not ticks:
-        return None
-    if len(ticks) == 1:
-        return ticks[0]
-
-    def tick(t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
-        for f in ticks:
-            f(t, q, v, info)
-
-    return tick
+    return finish(built, log, twins, interrupted, out_dir, plots)
 
 
 def _no_rows(log: Log) -> Log:
@@ -133,12 +113,9 @@ def finish(
     out_dir: str | Path | None,
     plots: bool,
     extra: dict | None = None,
-    targets: list | None = None,
 ) -> RunResult:
     """Metrics (``"interrupted"`` set), the result, its files; raises RunInterrupted after
-    writing when ``interrupted`` (a twin run cut short marks the run's log too). ``targets``:
-    the Cartesian targets of every logged tick (:meth:`mptc.view.scene.TargetTrace.arrays`),
-    for the Cartesian error plot."""
+    writing when ``interrupted`` (a twin run cut short marks the run's log too)."""
     log["interrupted"] = np.array(interrupted)
     if interrupted:
         metrics = interrupted_metrics(built, log, twins)
@@ -149,7 +126,6 @@ def finish(
     if interrupted:
         metrics["interrupted_at_s"] = float(log["t"][-1]) if len(log["t"]) else 0.0
     result = RunResult(built.scenario, built.controller_kind, built.weighting, metrics, log)
-    result.targets = targets or []
     if out_dir is not None:
         result.out_dir = write(result, built, Path(out_dir), plots)
     if interrupted:
@@ -166,6 +142,7 @@ def run_scenario(
     progress: bool = False,
     plots: bool = True,
     video: str | Path | None = None,
+    record: str | Path | None = None,
 ) -> RunResult:
     """Run a scenario from Python and return its :class:`RunResult` (``metrics``, ``log``).
 
@@ -174,7 +151,8 @@ def run_scenario(
     ``{"duration": 2.0, "simulator.plant.mass_scale": 1.1}``) or ``--set`` strings
     ``["duration=2"]``. ``out``: a folder for metrics.json, log.npz and plots (``plots``),
     None for nothing on disk. ``controller`` ("mptc" | "id" | "pdplus") and ``weighting``
-    override the scenario's; ``video``: an .mp4 path (MuJoCo renderer). Errors in the
+    override the scenario's; ``video``: an .mp4 path (MuJoCo renderer); ``record``: an .rrd
+    path (a rerun recording, :mod:`mptc.view.recording`). Errors in the
     scenario are :class:`~mptc.errors.ScenarioError` naming the key."""
     if isinstance(overrides, Mapping):
         edits = [
@@ -183,7 +161,7 @@ def run_scenario(
         ]
     else:
         edits = list(overrides or [])
-    return run(scenario, controller, weighting, out, progress, plots, edits, video)
+    return run(scenario, controller, weighting, out, progress, plots, edits, video, record=record)
 
 
 class RunRecord(NamedTuple):

@@ -22,7 +22,7 @@ import threading
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,8 +44,6 @@ class RunResult:
     metrics: dict
     log: Log
     out_dir: Path | None = None
-    #: the Cartesian tasks' targets of every logged tick (:meth:`TargetTrace.arrays`)
-    targets: list = field(default_factory=list)
 
 
 #: the plots :func:`write` may produce (a previous run's that the new run does not are removed)
@@ -153,13 +151,14 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
 
 def _write_plots(result: RunResult, built: Any, out: Path, names: dict) -> None:
     from mptc import plots as P
-    from mptc.view.scene import cartesian_errors
+    from mptc.view.scene import cartesian_errors, cartesian_tasks
 
     title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
     windows = built.schedule.windows()
     names = {**names, "effort_limit": built.model.effort_limit}
-    if result.targets:
-        errors = cartesian_errors(built.model, result.log["q"], result.targets)
+    if len(names["cartesian_task_names"]):
+        axes = [t.axes for t in cartesian_tasks(built.stack)]
+        errors = cartesian_errors(result.log, list(names["cartesian_task_names"]), axes)
         P.plot_cartesian_errors(result.log["t"], errors, out, title=title, windows=windows)
     if "wrench_meas" in result.log:  # a run with contacts
         contacts = [c.name for c in getattr(built.controller, "contacts", [])]

@@ -15,9 +15,9 @@ Entities (positions in the world, metres; the scene's z axis up):
                                mesh or primitive and its placement per tick (Transform3D);
                                ``world/robot/skeleton`` (lines between joint origins)
                                when no shape could be read
-``world/targets/<task>``       each Cartesian task's target pose (Transform3D; a point,
-                               and axes when the task has orientation rows)
-``world/frames/<task>``        the task frame's pose at the tick
+``world/targets/<task>``       each Cartesian task's target pose (log ``cartesian_target``;
+                               Transform3D, a point, and axes for orientation rows)
+``world/frames/<task>``        the task frame's pose at the tick (``cartesian_pose``)
 ``world/com``, ``world/com_ref``  centre of mass (log ``com``, else from q), its reference
 ``world/dcm``, ``world/dcm_ref``  DCM (log ``dcm``; floating base otherwise c + sqrt(c_z/g) cdot)
 ``world/contacts/<contact>``   the contact frame (Transform3D at ``contact_pos``) with the
@@ -41,7 +41,7 @@ import numpy as np
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
 from mptc.view.geometry import RobotGeometry, Shape, robot_geometry
-from mptc.view.scene import FORCE_SCALE, Target, TargetTrace, dcm
+from mptc.view.scene import FORCE_SCALE, cartesian_tasks, dcm, pose_rotations
 
 TIMELINE = "time"
 #: opacity (0-255) of the robot's shapes: the CoM, targets and force arrows inside it show
@@ -119,7 +119,7 @@ def write_recording(
     model: RobotModel,
     log: dict[str, np.ndarray],
     *,
-    targets: list[tuple[Target, np.ndarray, np.ndarray]] | None = None,
+    cartesian: list[tuple[str, bool]] | None = None,
     task_names: list[str] | None = None,
     contacts: list[tuple[str, str]] | None = None,
     dcm_b: float | None = None,
@@ -130,9 +130,10 @@ def write_recording(
     """Write the rerun recording of a logged run (one time point per row of ``log["t"]``).
 
     ``log``: a run's log (``mptc.run.run(...).log`` or ``read_run(DIR)[1]``; ``t`` and ``q``
-    needed, every other key drawn when present, see the module table); ``targets``: the
-    Cartesian targets per row (:meth:`TargetTrace.arrays`); ``task_names``: the names of the
-    ``task_error`` columns; ``contacts``: (name, frame) of the ``wrench_*`` / ``contact_pos``
+    needed, every other key drawn when present, see the module table); ``cartesian``: (name,
+    has orientation rows) of the ``cartesian_target`` / ``cartesian_pose`` columns, in their
+    order (default: ``log["cartesian_task_names"]`` of a run folder, axes drawn for all);
+    ``task_names``: the names of the ``task_error`` columns (default: ``log["task_names"]``); ``contacts``: (name, frame) of the ``wrench_*`` / ``contact_pos``
     columns, in their order; ``dcm_b``: the walking plan's DCM time constant [s]; ``floor``:
     draw the floor z = 0 (default: for a floating base). Written atomically (a ``.partial``
     file renamed into place). Returns the path."""
@@ -144,6 +145,8 @@ def write_recording(
             "a recording needs a log with at least one row of 't' and 'q' (the run logged none)"
         )
     q = np.asarray(log["q"], dtype=float)
+    if task_names is None and "task_names" in log:
+        task_names = [str(n) for n in log["task_names"]]
     geometry = geometry if geometry is not None else robot_geometry(model)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.partial")
@@ -166,7 +169,9 @@ def write_recording(
                 static=True,
             )
         _points(rec, rr, model, log, q, times, dcm_b)
-        _targets(rec, rr, model, targets or [], q, times)
+        if cartesian is None and "cartesian_task_names" in log:
+            cartesian = [(str(n), True) for n in log["cartesian_task_names"]]
+        _targets(rec, rr, log, cartesian or [], times)
         _contacts(rec, rr, model, log, contacts or [], q, times)
         for key in LYAPUNOV_KEYS:
             if key in log:
@@ -274,38 +279,31 @@ def _points(
         _send(rec, f"world/{key}", times, rr.Points3D.columns(positions=np.asarray(pts)))
 
 
-def _frame_poses(model: RobotModel, q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
+def _frame_rotations(model: RobotModel, q: np.ndarray, frame: str) -> np.ndarray:
+    """(N, 3, 3) world rotations of ``frame`` at each configuration of ``q``."""
     import pinocchio as pin
 
     data, fid = model.model.createData(), model.frame_id(frame)
-    pos, rot = [], []
+    rot = []
     for qi in q:
         pin.framesForwardKinematics(model.model, data, qi)
-        pos.append(data.oMf[fid].translation.copy())
         rot.append(data.oMf[fid].rotation.copy())
-    return np.array(pos), np.array(rot)
+    return np.array(rot)
 
 
-def _targets(
-    rec: Any,
-    rr: Any,
-    model: RobotModel,
-    targets: list[tuple[Target, np.ndarray, np.ndarray]],
-    q: np.ndarray,
-    times: Any,
-) -> None:
-    for first, pos, rot in targets:
-        ent = entity_name(first.task)
-        for kind, (p, R) in (
-            ("targets", (pos, rot)),
-            ("frames", _frame_poses(model, q, first.frame)),
-        ):
+def _targets(rec: Any, rr: Any, log: dict, cartesian: list[tuple[str, bool]], times: Any) -> None:
+    if not cartesian or "cartesian_target" not in log:
+        return
+    for k, (task, has_orientation) in enumerate(cartesian):
+        ent = entity_name(task)
+        for kind, key in (("targets", "cartesian_target"), ("frames", "cartesian_pose")):
+            poses = np.asarray(log[key])[:, k]
             path = f"world/{kind}/{ent}"
             colour = _rgba(COLOURS["target" if kind == "targets" else "frame"])
             rec.log(path, rr.Points3D([[0, 0, 0]], radii=0.03, colors=[colour]), static=True)
-            if first.has_orientation:
+            if has_orientation:
                 rec.log(path, rr.TransformAxes3D(0.1), static=True)
-            _send(rec, path, times, _transforms(rr, p, R))
+            _send(rec, path, times, _transforms(rr, poses[:, :3], pose_rotations(poses)))
 
 
 def _contacts(
@@ -321,7 +319,7 @@ def _contacts(
         return
     for k, (cname, frame) in enumerate(contacts):
         path = f"world/contacts/{entity_name(cname)}"
-        _, rot = _frame_poses(model, q, frame)
+        rot = _frame_rotations(model, q, frame)
         _send(rec, path, times, _transforms(rr, np.asarray(log["contact_pos"])[:, k], rot))
         zero = np.zeros((len(q), 3))
         for sub, key, colour in (
@@ -341,32 +339,28 @@ def _contacts(
 
 
 class RunRecorder:
-    """Records a run for rerun: the targets kept during the run (:class:`TargetTrace`),
-    then :meth:`close` writes the file from the log. Made by ``mptc.run.run(...,
-    record=FILE)`` and ``mptc run SCENARIO --record FILE.rrd``."""
+    """Records a run for rerun: made before the run (a bad path or a missing rerun fail
+    before anything is simulated, the robot's shapes are read once), :meth:`close` writes
+    the file from the run's log. Made by ``mptc.run.run(..., record=FILE)`` and
+    ``mptc run SCENARIO --record FILE.rrd``."""
 
-    def __init__(self, built: Any, path: str | Path, trace: TargetTrace | None = None) -> None:
+    def __init__(self, built: Any, path: str | Path) -> None:
         self.path = check_path(path)
         self.built = built
-        #: the targets of every logged tick: this recorder's own (call :meth:`tick` every
-        #: logged tick) or one the run keeps anyway (``trace``, whose ``tick`` the run calls)
-        self.trace = trace if trace is not None else TargetTrace(built.stack)
-        self._own_trace = trace is None
         self.geometry = robot_geometry(built.model)  # read (and warned about) before the run
-
-    def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
-        if self._own_trace:
-            self.trace.tick(t, q, v, info)
 
     def close(self, log: dict[str, np.ndarray]) -> Path:
         b = self.built
         contacts = [(c.name, c.frame) for c in getattr(b.controller, "contacts", [])]
         walk = getattr(b, "walk", None)
+        cartesian = [
+            (t.name, bool({"rx", "ry", "rz"} & set(t.axes))) for t in cartesian_tasks(b.stack)
+        ]
         return write_recording(
             self.path,
             b.model,
             log,
-            targets=self.trace.arrays(len(log["t"])),
+            cartesian=cartesian,
             task_names=[e.task.name for e in b.stack.entries],
             contacts=contacts,
             dcm_b=walk.plan.b if walk is not None else None,

@@ -2,9 +2,9 @@
 the centre of mass, the divergent component of motion (DCM) and the contact forces.
 
 Shared by the 3-D recording (:mod:`mptc.view.recording`) and the video overlay
-(:mod:`mptc.view.overlay`). Targets are read from the tasks while the run goes
-(:class:`TargetTrace`): references changed by events or set live are what the controller
-tracked at that tick, not what the scenario file says.
+(:mod:`mptc.view.overlay`). Targets come from the log's ``cartesian_target`` (what the
+controller tracked at that tick: references changed by events or set live included) or,
+live in a video, from the tasks themselves.
 """
 
 from __future__ import annotations
@@ -40,11 +40,11 @@ class Target:
 
 
 def cartesian_tasks(stack: Any) -> list[CartesianTask]:
-    """The Cartesian tasks of a task stack (those inside merged FC-PTC tasks too)."""
-    from mptc.run.recorders import task_leaves
+    """The Cartesian tasks of a task stack (those inside merged FC-PTC tasks too), in the
+    order of the log's ``cartesian_*`` columns (:class:`mptc.run.recorders.CartesianRecorder`)."""
+    from mptc.run.recorders import stack_leaves
 
-    leaves = [leaf for e in stack.entries for leaf in task_leaves(e.task)]
-    return [t for t in leaves if isinstance(t, CartesianTask)]
+    return [t for t in stack_leaves(stack) if isinstance(t, CartesianTask)]
 
 
 def _target(task: CartesianTask, position: np.ndarray, rotation: np.ndarray) -> Target:
@@ -72,51 +72,25 @@ def targets_at(tasks: list[CartesianTask], t: float) -> list[Target]:
     ]
 
 
-class TargetTrace:
-    """A frame callback (:data:`mptc.run.loop.FrameCallback`) that keeps the targets of every
-    logged tick: row i of :meth:`arrays` belongs to row i of the run's log."""
-
-    def __init__(self, stack: Any) -> None:
-        self.tasks = cartesian_tasks(stack)
-        self.rows: list[list[tuple[np.ndarray, np.ndarray]]] = []
-
-    def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:
-        # in the loop: the references' values only (copies: a live target may change)
-        self.rows.append(
-            [(k.position(t)[0].copy(), k.orientation(t)[0].copy()) for k in self.tasks]
-        )
-
-    def arrays(self, n_rows: int) -> list[tuple[Target, np.ndarray, np.ndarray]]:
-        """Per task: (its target at the first row, positions (n, 3), rotations (n, 3, 3))
-        over the first ``n_rows`` rows."""
-        rows = self.rows[:n_rows]
-        if not rows:
-            return []
-        out = []
-        for k, task in enumerate(self.tasks):
-            pos = np.array([r[k][0] for r in rows], dtype=float)
-            rot = np.array([r[k][1] for r in rows], dtype=float)
-            out.append((_target(task, pos[0], rot[0]), pos, rot))
-        return out
+def pose_rotations(poses: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 7) logged poses [x, y, z, qx, qy, qz, qw]."""
+    return np.array([pin.Quaternion(p[6], p[3], p[4], p[5]).toRotationMatrix() for p in poses])
 
 
 def cartesian_errors(
-    model: RobotModel, q: np.ndarray, targets: list[tuple[Target, np.ndarray, np.ndarray]]
+    log: dict[str, np.ndarray], names: list[str], axes: list[list[str]] | None = None
 ) -> dict[str, tuple[np.ndarray, np.ndarray, list[str]]]:
-    """Per Cartesian task (``targets``: :meth:`TargetTrace.arrays`), the errors the controller
-    tracks at each logged q (:mod:`mptc.tasks.cartesian`): position p_ref - p [m] and
-    orientation log3(R_ref R^T) [rad], both (N, 3) in world axes, and the task's axes."""
-    data = model.model.createData()
+    """Per Cartesian task (``names``: the order of the log's ``cartesian_target`` /
+    ``cartesian_pose`` columns), the errors the controller tracks (:mod:`mptc.tasks.cartesian`):
+    position p_ref - p [m] and orientation log3(R_ref R^T) [rad], both (N, 3) in world axes,
+    and the task's axes (``axes``; all six when not given)."""
+    target, pose = np.asarray(log["cartesian_target"]), np.asarray(log["cartesian_pose"])
     out = {}
-    for first, pos, rot in targets:
-        fid = model.frame_id(first.frame)
-        dp, dr = np.empty((len(q), 3)), np.empty((len(q), 3))
-        for i, qi in enumerate(q):
-            pin.framesForwardKinematics(model.model, data, qi)
-            pl = data.oMf[fid]
-            dp[i] = pos[i] - pl.translation
-            dr[i] = pin.log3(rot[i] @ pl.rotation.T)
-        out[first.task] = (dp, dr, list(first.axes))
+    for k, name in enumerate(names):
+        R_ref, R = pose_rotations(target[:, k]), pose_rotations(pose[:, k])
+        dr = np.array([pin.log3(a @ b.T) for a, b in zip(R_ref, R, strict=True)]).reshape(-1, 3)
+        tracked = list(axes[k]) if axes is not None else ["x", "y", "z", "rx", "ry", "rz"]
+        out[name] = (target[:, k, :3] - pose[:, k, :3], dr, tracked)
     return out
 
 
@@ -155,7 +129,7 @@ class LiveScene:
 
 __all__ = [
     "Target",
-    "TargetTrace",
+    "pose_rotations",
     "LiveScene",
     "cartesian_tasks",
     "targets_at",
