@@ -5,11 +5,15 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from mptc.extras import needs
+
+with needs("cli"):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
 from mptc.walking.footsteps import rot_z  # noqa: E402
 
@@ -158,7 +162,7 @@ def plot_walking(
     windows: list[tuple[float, float]] | None = None,
 ) -> list[Path]:
     """walk_top.png (footprints, DCM, CoM and VRP, reference and actual) and foot_errors.png."""
-    from matplotlib.patches import Polygon
+    from matplotlib.patches import Polygon  # the cli extra, imported above
 
     windows = windows or []
     files = []

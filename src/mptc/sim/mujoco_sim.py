@@ -40,10 +40,10 @@ import copy
 import math
 from collections.abc import Iterable
 
-import mujoco
 import numpy as np
 
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
+from mptc.extras import needs
 from mptc.model import RobotModel
 from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock
@@ -68,6 +68,9 @@ from mptc.sim.mujoco_convert import (
 )
 from mptc.sim.mujoco_obstacles import ObstaclePeriod, ObstacleSample, obstacle_contacts
 from mptc.sim.plant_errors import PlantErrors, apply_link_errors_mj
+
+with needs("sim"):
+    import mujoco
 
 
 # ---------------------------------------------------------------------------- simulator

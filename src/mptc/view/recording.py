@@ -60,12 +60,10 @@ COLOURS = {
 
 
 def _rerun() -> Any:
-    try:
+    from mptc.extras import needs
+
+    with needs("view"):  # MissingExtraError naming the extra
         import rerun as rr
-    except ImportError:
-        raise ConfigurationError(
-            'recordings need rerun: pip install "mptc[view]" (or pip install rerun-sdk)'
-        ) from None
     return rr
 
 
