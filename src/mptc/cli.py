@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -174,6 +175,14 @@ def _parser() -> argparse.ArgumentParser:
         "needed: EGL through Mesa, see the README)",
     )
     r.add_argument(
+        "--record",
+        default=None,
+        metavar="OUT.rrd",
+        help="write a rerun recording: the robot in 3-D, targets, CoM, DCM, contact forces and "
+        "the Lyapunov curves on one timeline; open it with `rerun OUT.rrd` (or "
+        '`rerun --web-viewer OUT.rrd` in a browser); needs pip install "mptc[view]"',
+    )
+    r.add_argument(
         "--view",
         action="store_true",
         help="show the run in MuJoCo's interactive viewer (needs a display)",
@@ -301,6 +310,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def comparison_label(scenario_name: str, controller: str | None, weighting: str | None) -> str:
+    """The sub-folder (and video suffix) of one run of a comparison: the scenario's name and
+    the values given on the command line, e.g. ``fixed-base-conflicting-pwow`` or
+    ``my_arm-mptc-identity``. The name is the scenario's ``name`` key (a user file's too, not
+    its file name) with every character but letters, digits, ``.``, ``_`` and ``-`` made ``_``
+    (a name is never a path)."""
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", scenario_name).strip(".") or "scenario"
+    return "-".join([safe, *(x for x in (controller, weighting) if x is not None)])
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mptc.run import run
     from mptc.scenarios import loader
@@ -310,12 +329,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     base = Path(args.out) if args.out else Path("runs") / scenario.name
     results = []
     for c, w in combos:
-        out = base if len(combos) == 1 else base / f"{c or 'file'}-{w or 'file'}"
+        label = comparison_label(scenario.name, c, w)
+        out = base if len(combos) == 1 else base / label
         video = args.video
         if video and len(combos) > 1:
-            video = str(
-                Path(video).with_name(f"{Path(video).stem}-{c or 'file'}-{w or 'file'}.mp4")
-            )
+            video = str(Path(video).with_name(f"{Path(video).stem}-{label}.mp4"))
+        record = args.record
+        if record and len(combos) > 1:
+            record = str(Path(record).with_name(f"{Path(record).stem}-{label}.rrd"))
         res = run(
             args.scenario,
             c,
@@ -326,9 +347,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
             overrides=args.overrides,
             video=video,
             view=args.view,
+            record=record,
         )
-        if video:
-            print(f"wrote {video}")
+        for path in (video, record):
+            if path:
+                print(f"wrote {path}")
         results.append(res)
     labels = [f"{r.controller}/{r.weighting}" for r in results]
     print(f"\n{scenario.name}: {results[0].scenario.duration:g} s on {scenario.robot}")

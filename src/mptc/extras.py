@@ -41,6 +41,7 @@ EXTRAS: dict[str, tuple[Package, ...]] = {
         Package("tqdm", "tqdm"),
     ),
     "sweep": (Package("pyarrow", "pyarrow"), Package("distributed", "dask distributed")),
+    "view": (Package("rerun", "rerun-sdk"),),
 }
 #: extras that pull in others (as in pyproject.toml)
 INCLUDES: dict[str, tuple[str, ...]] = {"video": ("sim",), "sweep": ("cli",)}
@@ -52,6 +53,7 @@ PURPOSE = {
     "proxqp": "the second QP backend (rung 1 of the QP recovery ladder)",
     "cli": "scenario files, plots and progress bars of the mptc command",
     "sweep": "robustness campaigns (mptc sweep)",
+    "view": "3-D recordings of runs for rerun (--record FILE.rrd)",
 }
 #: what the robots extra installs: example-robot-data's robot files
 ROBOT_DATA = "example-robot-data"

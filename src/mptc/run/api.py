@@ -29,6 +29,7 @@ def run(
     overrides: list[str] | None = None,
     video: str | Path | None = None,
     view: bool = False,
+    record: str | Path | None = None,
 ) -> RunResult:
     """Run a scenario (built-in name, file, or a mapping with a scenario file's keys), with its
     twin runs; write files if ``out_dir``. (:func:`run_scenario` is the same with
@@ -37,8 +38,9 @@ def run(
     ``controller`` ("mptc" | "id" | "pdplus") and ``weighting`` override the file;
     ``overrides``: ``"dotted.key=value"`` edits of the file (see :func:`loader.load`);
     ``video``: an .mp4 path to render the run offscreen (:mod:`mptc.video`); ``view``: show
-    it in MuJoCo's interactive viewer (needs a display). A twin run (the scenario without one
-    event) is simulated for every event a decoupling check names.
+    it in MuJoCo's interactive viewer (needs a display); ``record``: an .rrd path to write a
+    rerun recording of the run (:mod:`mptc.view.recording`, the ``view`` extra). A twin run
+    (the scenario without one event) is simulated for every event a decoupling check names.
 
     Ctrl-C (KeyboardInterrupt) during a simulation keeps what was simulated: the metrics of
     it, marked ``"interrupted": true``, are written to ``out_dir`` and
@@ -52,18 +54,25 @@ def run(
     warn_unstable(built)  # StabilityWarning per task whose sampled loop would not hold
     label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
-        if video or view:
+        if video or view or record:
             raise ConfigurationError(
-                "--video/--view show one run; a push_test sweep makes many: remove push_test "
-                "(--set push_test=null) and add an external_wrench event instead"
+                "--video/--view/--record show one run; a push_test sweep makes many: remove "
+                "push_test (--set push_test=null) and add an external_wrench event instead"
             )
         return push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
+    recorder = None
+    if record:
+        from mptc.view.recording import RunRecorder
+
+        recorder = RunRecorder(built, record)  # before the run: a bad path fails now
     show = Display(built, video, view) if (video or view) else None
     try:
         log = simulate(built, progress, label, show.tick if show else None)
     finally:
         if show is not None:
             show.close()
+    if recorder is not None:
+        recorder.close(log)  # also of an interrupted run: what was simulated
     interrupted = bool(log["interrupted"])
     twins: dict[str, Log] = {}
     for chk in scenario.decoupling_checks:
@@ -135,6 +144,7 @@ def run_scenario(
     progress: bool = False,
     plots: bool = True,
     video: str | Path | None = None,
+    record: str | Path | None = None,
 ) -> RunResult:
     """Run a scenario from Python and return its :class:`RunResult` (``metrics``, ``log``).
 
@@ -143,7 +153,8 @@ def run_scenario(
     ``{"duration": 2.0, "simulator.plant.mass_scale": 1.1}``) or ``--set`` strings
     ``["duration=2"]``. ``out``: a folder for metrics.json, log.npz and plots (``plots``),
     None for nothing on disk. ``controller`` ("mptc" | "id" | "pdplus") and ``weighting``
-    override the scenario's; ``video``: an .mp4 path (MuJoCo renderer). Errors in the
+    override the scenario's; ``video``: an .mp4 path (MuJoCo renderer); ``record``: an .rrd
+    path (a rerun recording, :mod:`mptc.view.recording`). Errors in the
     scenario are :class:`~mptc.errors.ScenarioError` naming the key."""
     if isinstance(overrides, Mapping):
         edits = [
@@ -152,7 +163,7 @@ def run_scenario(
         ]
     else:
         edits = list(overrides or [])
-    return run(scenario, controller, weighting, out, progress, plots, edits, video)
+    return run(scenario, controller, weighting, out, progress, plots, edits, video, record=record)
 
 
 class RunRecord(NamedTuple):

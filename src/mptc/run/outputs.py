@@ -56,6 +56,7 @@ PLOT_FILES = (
     "contacts.png",
     "walk_top.png",
     "foot_errors.png",
+    "cartesian_errors.png",
 )
 
 
@@ -151,9 +152,15 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
 
 def _write_plots(result: RunResult, built: Any, out: Path, names: dict) -> None:
     from mptc import plots as P
+    from mptc.view.scene import cartesian_errors, cartesian_tasks
 
     title = f"{result.scenario.name} ({result.controller}, {result.weighting})"
     windows = built.schedule.windows()
+    names = {**names, "effort_limit": built.model.effort_limit}
+    if len(names["cartesian_task_names"]):
+        axes = [t.axes for t in cartesian_tasks(built.stack)]
+        errors = cartesian_errors(result.log, list(names["cartesian_task_names"]), axes)
+        P.plot_cartesian_errors(result.log["t"], errors, out, title=title, windows=windows)
     if "wrench_meas" in result.log:  # a run with contacts
         contacts = [c.name for c in getattr(built.controller, "contacts", [])]
         P.plot_floating(result.log, names, out, contacts, title=title, windows=windows)
@@ -215,10 +222,13 @@ class Display:
     """Video and/or viewer of one run. MuJoCo runs show the simulator's own model; other
     simulators a MuJoCo model of the same robot whose state is set from the simulation."""
 
-    def __init__(self, built: Any, video: str | Path | None, view: bool) -> None:
+    def __init__(
+        self, built: Any, video: str | Path | None, view: bool, markers: bool = True
+    ) -> None:
         with needs("video" if video else "sim"):
             from mptc.sim.mujoco_sim import MujocoSimulator
         from mptc.video import VideoRecorder, open_viewer
+        from mptc.view.overlay import Overlay
 
         sim = built.simulator
         self.mirror = not isinstance(sim, MujocoSimulator)
@@ -227,6 +237,8 @@ class Display:
         self.sim = sim
         self.viewer = open_viewer(sim.model, sim.data) if view else None
         self.video = None
+        #: targets, CoM, DCM and contact forces drawn in the video frames (mptc.view.overlay)
+        self.overlay = Overlay(built) if (video and markers) else None
         if video:
             lookat = None
             if not built.model.floating_base:  # look at the middle of the moving chain
@@ -253,8 +265,9 @@ class Display:
 
             self.sim.reset(q, v, t)
             mujoco.mj_forward(self.sim.model, self.sim.data)
-        if self.video is not None:
-            self.video.capture(t, "  ".join(f"{k} = {x:.3g}" for k, x in info.items()))
+        if self.video is not None and self.video.due(t):
+            shown = self.overlay.markers(t, q, v) if self.overlay is not None else None
+            self.video.capture(t, "  ".join(f"{k} = {x:.3g}" for k, x in info.items()), shown)
         if self.viewer is not None:
             self.viewer.sync()
 
