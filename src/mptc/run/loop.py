@@ -86,6 +86,8 @@ def _row_owners(task: Any) -> list:
     if len(leaves) == 1:
         return leaves * task.dim
     return [leaf for leaf in leaves for _ in range(leaf.dim)]
+
+
 #: a joint moving this many times faster than its velocity limit has run away (a stiff
 #: reach with the limits off whips a Panda joint to 10 times its limit and back: not this)
 RUNAWAY_FACTOR = 100.0

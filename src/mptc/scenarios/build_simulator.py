@@ -185,6 +185,8 @@ def build_interaction(
         with at_key(file, f"simulator.robot_geoms[{i}]"):
             geoms.append(RobotGeom(g.name, g.frame, g.type, tuple(g.size), tuple(g.pos)))
     return obstacles, geoms
+
+
 @contextmanager
 def contact_key(file: str, contacts: list[S.ContactSpec]) -> Iterator[None]:
     """A ContactGeometryError of the block as a ScenarioError at its contact's key
