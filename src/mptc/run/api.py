@@ -7,9 +7,9 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-import yaml
 
 from mptc.errors import ConfigurationError, RunInterrupted
+from mptc.extras import needs
 from mptc.gains import warn_unstable
 from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
@@ -17,6 +17,9 @@ from mptc.run.outputs import Display, RunResult, check_out_dir, read_run, write
 from mptc.run.push import push_sweep
 from mptc.run.recorders import Log
 from mptc.scenarios import loader
+
+with needs("cli"):
+    import yaml
 
 
 def run(

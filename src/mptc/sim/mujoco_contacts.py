@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 
 from mptc.errors import ContactGeometryError
+from mptc.extras import needs
 from mptc.model import RobotModel
 from mptc.sim.mujoco_convert import index_map, pin_to_mj_state
 from mptc.sim.mujoco_options import Ground
+
+with needs("sim"):
+    import mujoco
 
 #: [m] how far the foot's own geometry may reach below a declared sole plane or ball bottom
 INSIDE_TOLERANCE_M = 0.005

@@ -24,11 +24,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from mptc.errors import ConfigurationError
+from mptc.extras import needs
 from mptc.sim.interaction import check_geom_size
+
+with needs("sim"):
+    import mujoco
 
 #: prefix of the obstacle geoms' names
 OBSTACLE_PREFIX = "obstacle_"
