@@ -43,6 +43,15 @@ def test_wilson_interval_known_values():
     assert wilson(0, 0) == (0.0, 1.0)
 
 
+def test_wilson_interval_holds_the_rate_for_every_count():
+    """0/n and n/n used to fall outside their interval by round-off (e.g. 13/200's plot
+    crashed matplotlib with a negative error bar)."""
+    for n in range(1, 401):
+        for k in range(n + 1):
+            lo, hi = wilson(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0, (k, n, lo, hi)
+
+
 def test_high_frequency_power_is_the_mean_square_above_the_cutoff():
     dt = 1e-3
     t = np.arange(4000) * dt
