@@ -95,6 +95,27 @@ def test_bad_campaigns_fail_before_any_trial(tmp_path, edit, key):
     assert not (tmp_path / "out").exists()
 
 
+def test_campaign_set_edits_apply_to_every_variant_before_the_variants_own(tmp_path):
+    text = TINY.replace(
+        "trials: 3\n", 'trials: 3\nset: ["granularity=fully_decoupled", "tasks.0.K=5"]\n'
+    )
+    text = text.replace(
+        "{name: id, controller: id}", '{name: id, controller: id, set: ["tasks.0.K=7"]}'
+    )
+    p = tmp_path / "set.yaml"
+    p.write_text(text)
+    lc = load_campaign(str(p))
+    mptc_edits = lc.overrides(lc.spec.variants[0], lc.sample(0))
+    id_edits = lc.overrides(lc.spec.variants[1], lc.sample(0))
+    assert mptc_edits[:2] == id_edits[:2] == ["granularity=fully_decoupled", "tasks.0.K=5"]
+    assert id_edits[2] == "tasks.0.K=7"  # after the campaign's: it wins
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("granularity=fully_decoupled", "granularity=fd"))
+    with pytest.raises(ScenarioError) as err:
+        load_campaign(str(bad))
+    assert str(bad) in str(err.value) and "set" in str(err.value)
+
+
 def test_an_unreachable_scheduler_is_named(tiny, tmp_path):
     with pytest.raises(ConfigurationError, match="127.0.0.1:9"):
         run_campaign(str(tiny), tmp_path / "o", scheduler="tcp://127.0.0.1:9", progress=False)
