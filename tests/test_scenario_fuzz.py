@@ -50,7 +50,10 @@ MUST_FAIL = (
 MAY_PASS = ("negative", "zero", "huge")
 CI_CASES = 700
 FULL = os.environ.get("MPTC_FUZZ", "") == "all"
-MAX_SECONDS = 1.0
+#: a mutated file that keeps `mptc check` this long has hung it (an expanded alias bomb, a
+#: huge allocation): a guard against hangs, not a speed target (checks take ~0.1-1 s, more on
+#: a loaded machine; the slowest is printed at the end)
+MAX_SECONDS = 30.0
 # string values that are free text, not a reference to something
 FREE_TEXT = {"name", "description"}
 
@@ -222,7 +225,7 @@ def test_mutated_scenario_exits_2_naming_file_and_key(tmp_path, scenario, cls):
         SLOWEST[0] = max(SLOWEST[0], seconds)
         TALLY[f"exit{rc}:{cls}"] += 1
         if seconds > MAX_SECONDS:
-            problems.append(f"{what}: took {seconds:.2f} s")
+            problems.append(f"{what}: took {seconds:.2f} s (hung?)")
         if "Traceback" in err:
             problems.append(f"{what}: traceback in stderr")
         if rc == 0 and cls in MAY_PASS:

@@ -13,7 +13,13 @@ from mptc import robots
 from mptc.errors import ConfigurationError, StateError, UnknownFrameError
 from mptc.model import LWA
 from mptc.run import simulate
-from mptc.run.recorders import ContactRecorder, JointRecorder, StateRecorder, recorders_for
+from mptc.run.recorders import (
+    CartesianRecorder,
+    ContactRecorder,
+    JointRecorder,
+    StateRecorder,
+    recorders_for,
+)
 from mptc.scenarios import loader
 from mptc.sim.base import ContactSimulator, Simulator, StageController, StepClock
 from mptc.sim.events import ExternalWrench, TorqueOffset
@@ -137,7 +143,11 @@ def test_one_loop_runs_both_simulators():
     assert isinstance(pin_run.simulator, PinocchioSimulator)
     assert isinstance(mj_run.simulator, MujocoSimulator)
     kinds = [[type(r) for r in recorders_for(b)] for b in (pin_run, mj_run)]
-    assert kinds == [[StateRecorder, JointRecorder], [StateRecorder, ContactRecorder]]
+    # talos-stand has Cartesian tasks (torso, feet): their targets and poses are logged
+    assert kinds == [
+        [StateRecorder, JointRecorder],
+        [StateRecorder, CartesianRecorder, ContactRecorder],
+    ]
     logs = [simulate(b, progress=False) for b in (pin_run, mj_run)]
     for b, log in zip((pin_run, mj_run), logs, strict=True):
         assert len(log["t"]) == 21 and not np.isfinite(log["diverged_at_s"])
