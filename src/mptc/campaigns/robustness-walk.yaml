@@ -1,7 +1,8 @@
 # Talos walking under compound plant errors: MPTC against ID and FD-PTC (paired trials).
 name: robustness-walk
 description: >
-  talos-walk shortened to six steps (about 8.3 s), every task MPTC, ID or FD-PTC, with the
+  talos-walk shortened to six steps (about 8.3 s), every task MPTC, ID or FD-PTC, or the
+  paper's hybrid (MPTC feet, the rest ID), with the
   plant heavier than the model, joint friction and a softer ground together, and one random
   horizontal pelvis push per trial during the stepping.
 scenario: talos-walk
@@ -12,6 +13,8 @@ variants:
   - {name: mptc, controller: mptc}
   - {name: id, controller: id}
   - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
+  # the paper's simulation setup (Sec. V-B): MPTC feet, ID for DCM, momentum, torso, posture
+  - {name: mptc-feet, controller: null}
 perturbations:
   simulator.plant.mass_scale: {uniform: [1.0, 1.25]}
   simulator.plant.coulomb_friction: {uniform: [0.0, 3.0]}      # [Nm]
