@@ -49,7 +49,7 @@ INCLUDES: dict[str, tuple[str, ...]] = {"video": ("sim",), "sweep": ("cli",)}
 PURPOSE = {
     "sim": "the MuJoCo simulator (floating-base scenarios)",
     "video": "offscreen MP4 videos (--video)",
-    "robots": "the built-in robots (Talos, Panda, UR5) from example-robot-data",
+    "robots": "the built-in robots (Talos, G1, Romeo, Solo-12, Go2, Panda, UR5) from example-robot-data",
     "proxqp": "the second QP backend (rung 1 of the QP recovery ladder)",
     "cli": "scenario files, plots and progress bars of the mptc command",
     "sweep": "robustness campaigns (mptc sweep)",
