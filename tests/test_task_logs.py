@@ -93,3 +93,17 @@ def test_row_owners_name_the_scenario_tasks_at_every_granularity():
             "fixed-base-conflicting", {"duration": 0.02, "granularity": g}, plots=False
         )
         assert list(res.log["task_row_owner"]) == want
+
+
+def test_com_reference_is_found_at_every_granularity_and_absent_without_a_com_task():
+    """FD-PTC / FC-PTC stacks split or merge the CoM task: its reference is still logged (it
+    used to be 0, so max_com_error_m read |CoM| ~ 0.9 m); without a CoM task there is no CoM
+    error to report (None), rather than |CoM|."""
+    ov = {"duration": 0.01}
+    ref = mptc.run_scenario("talos-stand", ov, plots=False)
+    for g in ("fully_decoupled", "fully_coupled"):
+        res = mptc.run_scenario("talos-stand", {**ov, "granularity": g}, plots=False)
+        np.testing.assert_allclose(res.log["com_ref"], ref.log["com_ref"], atol=1e-15)
+        assert res.metrics["max_com_error_m"] < 0.01
+    wall = mptc.run_scenario("panda-wall", ov, plots=False)
+    assert np.isnan(wall.log["com_ref"]).all() and wall.metrics["max_com_error_m"] is None

@@ -76,7 +76,10 @@ def floating_metrics(built: Any, log: Log) -> dict:
         "fell": fell,
         "falling_at_end": falling,
         "fall_height_m": built.fall_height,
-        "max_com_error_m": float(com_err.max()) if len(t) else None,
+        # None without a CoM reference (no CoM task, not a walk): there is no error to report
+        "max_com_error_m": float(com_err[np.isfinite(com_err)].max())
+        if np.isfinite(com_err).any()
+        else None,
         "max_foot_slip_m": slip,
         "contact_force_sum_over_weight": float(fz.mean() / weight) if len(t) else None,
         "qp_failures": int((log["qp_ok"] == 0).sum()),

@@ -203,7 +203,8 @@ class ContactRecorder:
     def __init__(self, model: RobotModel, stack: Any, contacts: list, sim: ContactSimulator):
         self.model, self.contacts, self.sim = model, contacts, sim
         self.frames = [c.frame for c in contacts]
-        self.com_task = next((e.task for e in stack.entries if isinstance(e.task, CoMTask)), None)
+        # FC-PTC / FD-PTC stacks hold the CoM task merged or split: look among their tasks
+        self.com_task = next((t for t in stack_leaves(stack) if isinstance(t, CoMTask)), None)
         self.sole_bodies = sim.sole_body_names
         self.floating = model.floating_base
         nc = len(contacts)
@@ -228,6 +229,8 @@ class ContactRecorder:
         log["com"][row] = centroidal(model).com
         if self.com_task is not None:
             log["com_ref"][row] = self.com_task.reference(t)[0]
+        else:  # no CoM reference: no CoM error either
+            log["com_ref"][row] = np.nan
         if self.contacts:
             meas = self.sim.contact_wrenches(self.frames)
             for k, c in enumerate(self.contacts):
