@@ -220,3 +220,26 @@ def test_diagonal_inertia_and_stiffness_give_the_per_direction_form(
     D = gains.damping_from_ratio(np.diag(K), np.diag(1.0 / L), zeta)
     want = np.diag(2 * zeta * np.sqrt(K * L))
     assert np.allclose(D, want, rtol=1e-8, atol=1e-12 * want.max())
+
+
+def test_damping_ratio_under_fd_ptc_designs_each_row_from_its_own_inertia() -> None:
+    """granularity fully_decoupled + damping_ratio: each row is a 1-D task, so its D is
+    2 zeta sqrt(K_ii / (J_i M^-1 J_i^T)) (not the rows of the coupled task's matrix D, which
+    is not diagonal and FD-PTC would refuse)."""
+    from mptc.gains import task_inverse_inertia
+    from mptc.scenarios import loader
+
+    edits = ["tasks.2.D=null", "tasks.2.damping_ratio=0.8"]
+    fd = loader.build(
+        *loader.load("fixed-base-conflicting", [*edits, "granularity=fully_decoupled"])
+    )
+    coupled = loader.build(*loader.load("fixed-base-conflicting", edits))
+    foot = coupled.stack.entries[2]
+    coupled.model.update(coupled.q0, np.zeros(coupled.model.nv))
+    Li = task_inverse_inertia(foot.task, coupled.model)
+    K = np.diag(foot.law.K)
+    want = 2 * 0.8 * np.sqrt(K / np.diag(Li))
+    rows = [e for e in fd.stack.entries if e.task.name.startswith("foot.")]
+    got = np.array([e.law.D[0, 0] for e in rows])
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert np.count_nonzero(foot.law.D - np.diag(np.diag(foot.law.D))) > 0  # coupled: full

@@ -12,6 +12,11 @@ variants:
   - {name: mptc, controller: mptc}
   - {name: id, controller: id}
   - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
+  # FD-PTC with each row's damping designed from its own inertia (critically damped rows;
+  # the stiffnesses and weights of talos-stand; the angular momentum task keeps its D)
+  - name: fd-ptc-ratio
+    controller: mptc
+    set: ["granularity=fully_decoupled", "tasks.0.D=null", "tasks.0.damping_ratio=1", "tasks.2.D=null", "tasks.2.damping_ratio=1", "tasks.3.D=null", "tasks.3.damping_ratio=1", "tasks.4.D=null", "tasks.4.damping_ratio=1", "tasks.5.D=null", "tasks.5.damping_ratio=1", "tasks.6.D=null", "tasks.6.damping_ratio=1"]
 perturbations:
   simulator.plant.mass_scale: {uniform: [1.0, 1.25]}
   simulator.plant.coulomb_friction: {uniform: [0.0, 3.0]}      # [Nm]

@@ -60,7 +60,11 @@ def build_stack(
         with at_key(file, key):
             task = build_task(spec, model, q0, key, file, walk)
         with at_key(file, f"{key}.damping_ratio" if spec.D is None else key):
-            D = spec.D if spec.D is not None else ratio_damping(spec, task, model, q0)
+            D = (
+                spec.D
+                if spec.D is not None
+                else ratio_damping(spec, task, model, q0, granularity == "fully_decoupled")
+            )
         with at_key(file, key):
             stack.add(task, law(spec, override, D), spec.weight)
     if kind == "pdplus" or granularity == "fully_coupled":
@@ -71,14 +75,29 @@ def build_stack(
     return stack
 
 
-def ratio_damping(spec: S.TaskSpec, task: Task, model: RobotModel, q0: np.ndarray) -> np.ndarray:
+def ratio_damping(
+    spec: S.TaskSpec, task: Task, model: RobotModel, q0: np.ndarray, per_row: bool = False
+) -> np.ndarray:
     """D of key ``damping_ratio``: :func:`mptc.gains.damping_from_ratio` with the task
-    inertia at the initial state (q0, v = 0)."""
+    inertia at the initial state (q0, v = 0). ``per_row`` (FD-PTC: every row its own task):
+    each row's damping from its own scalar inertia 1 / (J_i M^-1 J_i^T), a diagonal D (K
+    must then be diagonal)."""
     assert spec.damping_ratio is not None
     model.update(q0, np.zeros(model.nv))
     Li = task_inverse_inertia(task, model)
     K = gain_matrix(spec.K, task.dim, spec.name, "K (stiffness)")
-    return damping_from_ratio(K, Li, spec.damping_ratio, spec.name)
+    if not per_row:
+        return damping_from_ratio(K, Li, spec.damping_ratio, spec.name)
+    if np.count_nonzero(K - np.diag(np.diag(K))):
+        raise ScenarioError(
+            f"task {spec.name!r}: FD-PTC (granularity fully_decoupled) needs a diagonal K "
+            "to design each row's damping from damping_ratio"
+        )
+    rows = [
+        damping_from_ratio(K[i : i + 1, i : i + 1], Li[i : i + 1, i : i + 1], spec.damping_ratio)
+        for i in range(task.dim)
+    ]
+    return np.diag([d[0, 0] for d in rows])
 
 
 def law(spec: S.TaskSpec, override: str | None, D: object = None) -> Law:
