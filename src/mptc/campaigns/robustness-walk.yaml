@@ -13,11 +13,11 @@ variants:
   - {name: mptc, controller: mptc}
   - {name: id, controller: id}
   - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
-  # FD-PTC with each row's damping designed from its own inertia (critically damped rows;
-  # the stiffnesses and weights of talos-walk; DCM and angular momentum keep their D)
-  - name: fd-ptc-ratio
-    controller: mptc
-    set: ["granularity=fully_decoupled", "tasks.2.D=null", "tasks.2.damping_ratio=1", "tasks.3.D=null", "tasks.3.damping_ratio=1", "tasks.4.D=null", "tasks.4.damping_ratio=1", "tasks.5.D=null", "tasks.5.damping_ratio=1", "tasks.6.D=null", "tasks.6.damping_ratio=1"]
+  # ID with the impedance of the MPTC tasks on every task: talos-walk's own id_gains for
+  # torso and postures dropped, so ID's gains are matched to K, D at the first state
+  - name: id-matched
+    controller: id
+    set: ["tasks.2.id_gains=null", "tasks.3.id_gains=null", "tasks.4.id_gains=null"]
   # the paper's simulation setup (Sec. V-B): MPTC feet, ID for DCM, momentum, torso, posture
   - {name: mptc-feet, controller: null}
 perturbations:
