@@ -243,3 +243,19 @@ def test_damping_ratio_under_fd_ptc_designs_each_row_from_its_own_inertia() -> N
     got = np.array([e.law.D[0, 0] for e in rows])
     np.testing.assert_allclose(got, want, rtol=1e-12)
     assert np.count_nonzero(foot.law.D - np.diag(np.diag(foot.law.D))) > 0  # coupled: full
+
+
+def test_fd_ptc_damping_ratio_with_a_coupled_stiffness_names_file_and_key() -> None:
+    from mptc.errors import ScenarioError
+    from mptc.scenarios import loader
+
+    edits = [
+        "granularity=fully_decoupled",
+        "tasks.0.K=[[60, 1, 0], [1, 60, 0], [0, 0, 60]]",
+        "tasks.0.D=null",
+        "tasks.0.damping_ratio=1",
+    ]
+    with pytest.raises(ScenarioError, match="diagonal K") as exc:
+        loader.build(*loader.load("fixed-base-conflicting", edits))
+    assert "fixed-base-conflicting.yaml" in str(exc.value)
+    assert "tasks[0] (A).damping_ratio" in str(exc.value)

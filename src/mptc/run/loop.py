@@ -38,6 +38,7 @@ from mptc.run.recorders import (
     new_log,
     overlay,
     recorders_for,
+    row_metadata,
     task_leaves,
 )
 from mptc.run.sensing import SensorNoise
@@ -78,14 +79,6 @@ def check_log_size(built: Any) -> None:
             built.file,
             "duration",
         )
-
-
-def _row_owners(task: Any) -> list:
-    """Per row of ``task``, the user task it belongs to (:func:`task_leaves`)."""
-    leaves = task_leaves(task)
-    if len(leaves) == 1:
-        return leaves * task.dim
-    return [leaf for leaf in leaves for _ in range(leaf.dim)]
 
 
 #: a joint moving this many times faster than its velocity limit has run away (a stiff
@@ -220,10 +213,7 @@ def simulate(
     for k in list(log):
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
-    # the user task each row belongs to (a merged or row task resolves to its own tasks)
-    log["task_row_owner"] = np.array(
-        [leaf.name for e in built.stack.entries for leaf in _row_owners(e.task)], dtype=str
-    )
+    log.update(row_metadata(built.stack))
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     log["interrupted"] = np.array(interrupted)
     if interrupted:

@@ -129,10 +129,6 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
         "task_names": np.array([e.task.name for e in built.stack.entries]),
         "joint_names": np.array(built.model.joint_names),
         "psi": np.array([e.weight for e in built.stack.entries]),
-        "task_row_labels": np.array(
-            [lab for e in built.stack.entries for lab in e.task.row_labels()]
-        ),
-        "task_row_units": np.array([u for e in built.stack.entries for u in e.task.row_units()]),
         "cartesian_task_names": np.array(
             [t.name for t in stack_leaves(built.stack) if isinstance(t, CartesianTask)], dtype=str
         ),

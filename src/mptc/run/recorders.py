@@ -128,6 +128,28 @@ def task_leaves(task: object) -> list:
     return [task] if sub is None else [leaf for t in sub for leaf in task_leaves(t)]
 
 
+def row_metadata(stack: Any) -> Log:
+    """Per stack row: its label, the unit of its x_err and the user task it belongs to (a
+    merged (FC-PTC) or single-row (FD-PTC) task resolves to its own tasks)."""
+    labels: list[str] = []
+    units: list[str] = []
+    owners: list[Any] = []
+    for e in stack.entries:
+        leaves = task_leaves(e.task)
+        labels += e.task.row_labels()
+        units += e.task.row_units()
+        owners += (
+            leaves * e.task.dim
+            if len(leaves) == 1
+            else [leaf for leaf in leaves for _ in range(leaf.dim)]
+        )
+    return {
+        "task_row_labels": np.array(labels, dtype=str),
+        "task_row_units": np.array(units, dtype=str),
+        "task_row_owner": np.array([o.name for o in owners], dtype=str),
+    }
+
+
 def stack_leaves(stack: Any) -> list:
     """The distinct user tasks of a stack (:func:`task_leaves` of every entry, once each)."""
     out: list = []
@@ -340,4 +362,5 @@ __all__ = [
     "joint_torques",
     "task_leaves",
     "stack_leaves",
+    "row_metadata",
 ]

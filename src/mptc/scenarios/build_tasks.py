@@ -12,7 +12,7 @@ import fnmatch
 import numpy as np
 
 from mptc import references as refs
-from mptc.errors import ScenarioError, UnknownJointError
+from mptc.errors import GainError, ScenarioError, UnknownJointError
 from mptc.gains import damping_from_ratio, task_inverse_inertia
 from mptc.granularity import fully_coupled, fully_decoupled
 from mptc.laws import IDLaw, Law, MPTCLaw, gain_matrix
@@ -89,7 +89,7 @@ def ratio_damping(
     if not per_row:
         return damping_from_ratio(K, Li, spec.damping_ratio, spec.name)
     if np.count_nonzero(K - np.diag(np.diag(K))):
-        raise ScenarioError(
+        raise GainError(  # at_key names the file and tasks[i].damping_ratio
             f"task {spec.name!r}: FD-PTC (granularity fully_decoupled) needs a diagonal K "
             "to design each row's damping from damping_ratio"
         )
