@@ -15,9 +15,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mptc import CartesianTask, IDLaw, MPTCLaw, PostureTask, TaskStack, kernel, robots
+from mptc import CartesianTask, IDLaw, MPTCLaw, PostureTask, TaskStack, backends, kernel, robots
 from mptc.contacts import SurfaceContact
-from mptc.controller import QPController
+from mptc.controller import Controller, QPController
+from mptc.errors import ConfigurationError
 from mptc.granularity import MergedTask
 from mptc.solvers.qp import QPSolver
 from mptc.tasks import AngularMomentumTask, CoMTask, JointTask
@@ -204,15 +205,26 @@ def test_a_block_that_needs_damping_takes_the_numpy_path(talos, rng):
     assert _rel(st_k.f_des, st_n.f_des) == 0.0
 
 
-def test_use_kernel_switches_and_refuses_when_not_built(monkeypatch):
+def test_use_kernel_switches_the_default_and_refuses_when_not_built(monkeypatch, talos):
+    """use_kernel sets the backend of controllers made afterwards; a controller keeps its own."""
+    stack = _mptc_stack(talos)
+    solver = QPSolver(talos, [])
     with kernel_on(False):
-        assert not kernel.in_use() and kernel.stacked_terms is None
+        assert not kernel.in_use() and backends.default_name() == "numpy"
+        numpy_ctrl = Controller(stack, solver)
         with kernel_on(True):
-            assert kernel.in_use() and kernel.qp_cost_pwow is not None
+            assert kernel.in_use() and Controller(stack, solver).backend.name == "compiled"
+            assert numpy_ctrl.backend.name == "numpy"  # chosen once, when it was made
+    assert Controller(stack, solver, backend="numpy").backend is backends.NUMPY
+    with pytest.raises(ConfigurationError, match="unknown backend"):
+        Controller(stack, solver, backend="gpu")
     monkeypatch.setattr(kernel, "_compiled", None)
-    assert not kernel.available()
+    monkeypatch.setattr(backends, "_compiled", None)
+    assert not kernel.available() and not backends.compiled_available()
     with pytest.raises(RuntimeError, match="not built"):
         kernel.use_kernel(True)
+    with pytest.raises(ConfigurationError, match="compiled backend is not available"):
+        Controller(stack, solver, backend="compiled")
 
 
 def test_a_kernel_built_from_another_source_is_refused(monkeypatch, tmp_path):

@@ -7,7 +7,13 @@
 
 One :class:`Controller` takes any solver: :class:`~mptc.solvers.PinvSolver` (fully actuated,
 the default for a fixed base) or :class:`~mptc.solvers.QPSolver` (torques and contact
-wrenches within limits; :class:`QPController` is the shorthand).
+wrenches within limits; :class:`QPController` is the shorthand), and one backend for its
+dense stages, chosen when it is made (:mod:`mptc.backends`: "compiled" or "numpy").
+
+Threads. Every tick runs with each BLAS pool of the process at one thread
+(:data:`mptc.threads.one_blas_thread`), restored when the tick returns: the tick's matrices are
+too small for threads to help, and beside another busy process a threaded pool made it 20x
+slower. The user's own thread setting is left as it was outside the tick.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mptc import lyapunov
+from mptc import backends, lyapunov
 from mptc.contacts import Contact
 from mptc.errors import SolverError, StateError
 from mptc.lyapunov import LyapunovSample
@@ -26,6 +32,7 @@ from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
 from mptc.solvers.qp import QPSolver
 from mptc.solvers.solution import Solution
 from mptc.stack import StackedTerms, TaskStack, TaskTerms
+from mptc.threads import one_blas_thread
 
 
 class Solver(Protocol):
@@ -117,12 +124,25 @@ QPControlResult = ControlResult
 
 
 class Controller:
-    """A stack solved by a solver (default: the weighted pseudo-inverse, eq. 36)."""
+    """A stack solved by a solver (default: the weighted pseudo-inverse, eq. 36).
 
-    def __init__(self, stack: TaskStack, solver: Solver | None = None) -> None:
+    ``backend``: "compiled", "numpy", a :class:`mptc.backends.Backend`, or None (the compiled
+    one when built, unless ``MPTC_KERNEL=0``); fixed for the controller's life
+    (:attr:`backend`). Both give the same torques to round-off.
+    """
+
+    def __init__(
+        self,
+        stack: TaskStack,
+        solver: Solver | None = None,
+        *,
+        backend: str | backends.Backend | None = None,
+    ) -> None:
         self.stack = stack
         self.model = stack.model
         self.solver: Solver = solver if solver is not None else PinvSolver(stack.model)
+        #: the :class:`mptc.backends.Backend` every tick of this controller runs on
+        self.backend: backends.Backend = backends.get(backend)
 
     @property
     def contacts(self) -> list[Contact]:
@@ -132,9 +152,10 @@ class Controller:
         """Torques for state (q, v) at time t [s]. Raises before returning non-finite torque."""
         if type(t) is not float or not math.isfinite(t):
             t = _check_time(t)
-        terms = self.model.update(q, v)
-        st = self.stack.evaluate_stacked(t)
-        sol = self.solver.solve(st, terms, t)
+        with one_blas_thread:
+            terms = self.model.update(q, v)
+            st = self.stack.evaluate_stacked(t, self.backend)
+            sol = self.solver.solve(st, terms, t)
         tau = sol.tau
         # the sum is NaN/inf if any entry is (or on overflow: then check exactly)
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
@@ -158,11 +179,19 @@ class QPController(Controller):
     """Shorthand for ``Controller(stack, QPSolver(stack.model, contacts, ...))``: the QP of
     eq. (50) over joint torques and contact wrenches (see :mod:`mptc.solvers.qp`)."""
 
-    def __init__(self, stack: TaskStack, contacts: list[Contact], **options: Any) -> None:
-        """``options``: those of :class:`~mptc.solvers.QPSolver` (backend, torque_limits,
-        rigid_contacts, eps, warm_start)."""
+    def __init__(
+        self,
+        stack: TaskStack,
+        contacts: list[Contact],
+        *,
+        tick_backend: str | backends.Backend | None = None,
+        **options: Any,
+    ) -> None:
+        """``options``: those of :class:`~mptc.solvers.QPSolver` (backend -- the QP solver,
+        daqp or proxqp --, torque_limits, rigid_contacts, eps, warm_start); ``tick_backend``
+        the controller's ``backend`` ("compiled" | "numpy", see :class:`Controller`)."""
         self.qp = QPSolver(stack.model, contacts, **options)
-        super().__init__(stack, self.qp)
+        super().__init__(stack, self.qp, backend=tick_backend)
 
 
 __all__ = ["Controller", "ControlResult", "QPController", "QPControlResult", "Solver"]

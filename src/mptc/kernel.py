@@ -1,18 +1,13 @@
-"""The optional compiled kernel of the control tick, and the switch between it and numpy.
+"""Loading the optional compiled kernel ``mptc._kernel``, and its status.
 
 ``mptc._kernel`` (C++, Eigen; built by ``pip install`` from ``src/mptc/_kernel.cpp``) does the
 dense linear algebra of one tick -- the stacked task-space terms and forces of
-:class:`mptc.stack.StackedTerms` and the QP cost of :meth:`mptc.weighting.Weighting.qp_cost` -- in
-two calls instead of ~30 numpy calls. Results agree with the numpy path to round-off; the
-numpy path stays the reference, is what runs when a task block needs damping, and is what
-runs everywhere when the kernel is not built or is switched off:
-
-* ``MPTC_KERNEL=0`` in the environment (read at import), or
-* :func:`use_kernel` ``(False)`` at run time.
-
-:data:`stacked_terms` and :data:`qp_cost` are the kernel's functions while it is in use,
-``None`` otherwise (the callers test for ``None``); so is :data:`qp_cost_pwow`, the QP cost
-for the default PWOW weighting from a Cholesky factor (no T^T W T).
+:class:`mptc.stack.StackedTerms` and the QP cost of :meth:`mptc.weighting.Weighting.qp_cost` --
+in two calls instead of ~30 numpy calls. It is the compiled backend of :mod:`mptc.backends`,
+chosen per controller (``Controller(..., backend="compiled" | "numpy")``); results agree with
+the numpy backend to round-off. This module only loads it (a stale build is refused) and says
+which backend new controllers get: the compiled one when built, numpy when not built or when
+``MPTC_KERNEL=0`` is set (:func:`mptc.backends.default_name`).
 
 :func:`status` says which path runs and why (``mptc doctor`` prints it), with the compiler
 flags the kernel was built with (portable by default, see ``setup.py``).
@@ -22,9 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -76,12 +69,10 @@ def _load() -> ModuleType | None:
 
 _compiled: ModuleType | None = _load()
 
-#: the kernel's functions while it is in use, else None
-stacked_terms: Callable | None = None
-qp_cost: Callable | None = None
-qp_cost_pwow: Callable | None = None
-#: True after use_kernel(False) (status() tells it from MPTC_KERNEL=0)
-_off_by_call = False
+
+def compiled_module() -> ModuleType | None:
+    """The loaded ``mptc._kernel`` module, or None (not built, stale, or not loadable)."""
+    return _compiled
 
 
 @dataclass(frozen=True)
@@ -89,20 +80,22 @@ class KernelStatus:
     """Which path the control tick runs and why (:func:`status`)."""
 
     available: bool  # built, current and loaded
-    in_use: bool
+    in_use: bool  # the default backend of new controllers is the compiled one
     reason: str  # why it is or is not in use
     build_flags: str  # the compiler flags of the build ("" when not available)
 
 
 def status() -> KernelStatus:
-    """The compiled kernel's state now: built or not (and why), in use or not (and why)."""
+    """The compiled kernel's state now: built or not (and why), the default or not (and why)."""
+    from mptc import backends
+
     if _compiled is None:
         return KernelStatus(False, False, _not_loaded, "")
     flags = _compiled.build_flags() if hasattr(_compiled, "build_flags") else "unknown"
     if in_use():
         why = "in use"
-    elif _off_by_call:
-        why = "built, but switched off by mptc.kernel.use_kernel(False) (numpy path)"
+    elif backends._default == "numpy":
+        why = "built, but the default backend is numpy (mptc.backends.set_default) (numpy path)"
     else:
         why = "built, but disabled by MPTC_KERNEL=0 (numpy path)"
     return KernelStatus(True, in_use(), why, flags)
@@ -114,31 +107,24 @@ def available() -> bool:
 
 
 def in_use() -> bool:
-    """True when the control tick uses the compiled kernel."""
-    return stacked_terms is not None
+    """True when controllers made now run the compiled backend (``backend=None``)."""
+    from mptc import backends
+
+    return backends.default_name() == "compiled"
 
 
 def use_kernel(flag: bool = True) -> bool:
-    """Switch the compiled kernel on or off for every controller; returns the previous state.
+    """Make the compiled (True) or the numpy (False) backend the default of controllers made
+    from now on (:func:`mptc.backends.set_default`); returns the previous state. A controller
+    keeps the backend it was made with. Switching on when it is not built raises
+    ``RuntimeError`` (reinstall with a C++ compiler: ``pip install -e .``)."""
+    from mptc import backends
 
-    Switching on when it is not built raises ``RuntimeError`` (reinstall with a C++
-    compiler: ``pip install -e .``).
-    """
-    global stacked_terms, qp_cost, qp_cost_pwow, _off_by_call
+    if flag and _compiled is None:
+        raise RuntimeError(
+            "mptc's compiled kernel is not built; reinstall mptc where a C++17 compiler "
+            "is available (pip install -e .), or run on the numpy path"
+        )
     before = in_use()
-    if flag:
-        if _compiled is None:
-            raise RuntimeError(
-                "mptc's compiled kernel is not built; reinstall mptc where a C++17 compiler "
-                "is available (pip install -e .), or run on the numpy path"
-            )
-        stacked_terms, qp_cost = _compiled.stacked_terms, _compiled.qp_cost
-        qp_cost_pwow = _compiled.qp_cost_pwow
-    else:
-        stacked_terms = qp_cost = qp_cost_pwow = None
-    _off_by_call = not flag
+    backends.set_default("compiled" if flag else "numpy")
     return before
-
-
-if _compiled is not None and os.environ.get("MPTC_KERNEL", "1") != "0":
-    use_kernel(True)

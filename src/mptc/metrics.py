@@ -11,7 +11,12 @@ Keys (a contract read by other tools):
   [N or Nm] (eq. 25): 0 when every task gets its desired force, i.e. the error dynamics (20)
   of the tasks are exactly decoupled (non-conflicting stacks).
 * ``final_task_errors`` -- per task, |x_err| at the end [rad or m/rad mixed for 6-D tasks].
-* ``controller_tick_median_us`` -- median wall time of one controller tick.
+* ``controller_tick_median_us`` -- median wall time of one controller tick (logged ticks).
+* ``controller_tick_p99_us``, ``controller_tick_max_us`` -- the 99th percentile and the
+  largest wall time of a controller tick over every tick of the run (``log["tick_us_all"]``;
+  the logged ticks' when a log has no such key, e.g. the RK4 simulator's, which calls the
+  controller inside its step).
+* ``controller_backend`` -- the tick's backend, "compiled" or "numpy" (:mod:`mptc.backends`).
 * ``max_torque_over_limit_Nm`` -- max over ticks and joints of |tau_cmd| - effort limit,
   0 when the solver kept every commanded torque within the model's effort limits.
 * ``torque_saturation_fraction`` -- fraction of logged ticks at which some commanded torque
@@ -25,8 +30,8 @@ Keys (a contract read by other tools):
   joint-limit bounds could not be met within the torque limits and were dropped;
   ``limit_qp_failures`` -- limited QPs that failed altogether (eq. 36's torque clipped).
   Counted per solve (four per control period with the RK4 simulator).
-* ``compiled_kernel`` -- whether the tick ran on the compiled kernel (:mod:`mptc.kernel`)
-  or on the numpy path: the tick time depends on it.
+* ``compiled_kernel`` -- whether the tick ran on the compiled backend (``controller_backend``
+  is "compiled") or on the numpy one: the tick time depends on it.
 """
 
 from __future__ import annotations
@@ -35,7 +40,26 @@ from typing import Any
 
 import numpy as np
 
-from mptc import kernel
+
+
+def _backend_name(controller: Any) -> str:
+    """The name of a controller's backend ("compiled" / "numpy"; "numpy" for an object
+    without one, e.g. a user's PD+ callable)."""
+    b = getattr(controller, "backend", None)
+    return str(getattr(b, "name", "numpy"))
+
+
+def tick_percentiles(log: dict[str, np.ndarray]) -> dict[str, float | None]:
+    """controller_tick_p99_us and controller_tick_max_us (module docstring) [us]."""
+    ticks = log.get("tick_us_all")
+    if ticks is None or ticks.size == 0:
+        ticks = log["tick_us"]
+    if ticks.size == 0:
+        return {"controller_tick_p99_us": None, "controller_tick_max_us": None}
+    return {
+        "controller_tick_p99_us": float(np.percentile(ticks, 99)),
+        "controller_tick_max_us": float(ticks.max()),
+    }
 
 
 def _outside(t: np.ndarray, windows: list[tuple[float, float]], dt: float) -> np.ndarray:
@@ -120,7 +144,9 @@ def compute_metrics(
             n: float(e) for n, e in zip(names, log["task_error"][-1], strict=True)
         },
         "controller_tick_median_us": float(np.median(log["tick_us"])),
-        "compiled_kernel": kernel.in_use(),
+        **tick_percentiles(log),
+        "controller_backend": _backend_name(built.controller),
+        "compiled_kernel": _backend_name(built.controller) == "compiled",
         "max_abs_torque_nm": float(np.abs(log["tau_cmd"]).max()),
         **limit_metrics(model, log),
         **solver_limit_counts(getattr(built.controller, "solver", None)),

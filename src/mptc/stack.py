@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mptc import kernel
+from mptc import backends
 from mptc.errors import ConfigurationError, GainError
 from mptc.laws import Law, passive_force
 from mptc.layout import StackLayout
@@ -120,10 +120,14 @@ class TaskStack:
         """Every task's terms at the model's state (views of :meth:`evaluate_stacked`)."""
         return self.evaluate_stacked(t).task_terms()
 
-    def evaluate_stacked(self, t: float) -> StackedTerms:
+    def evaluate_stacked(
+        self, t: float, backend: str | backends.Backend | None = None
+    ) -> StackedTerms:
         """The stacked rows, task-space terms and desired forces at the model's state (the
-        stages of the module docstring). Laws that need the first state (ID gain matching)
-        are completed on the way (:meth:`prepare_laws`)."""
+        stages of the module docstring), stages 2 and 3 on ``backend`` (a name or a
+        :class:`mptc.backends.Backend`; None: :func:`mptc.backends.default_name`). Laws that
+        need the first state (ID gain matching) are completed on the way
+        (:meth:`prepare_laws`)."""
         if not self.entries:
             raise ConfigurationError("the stack has no tasks; add one with TaskStack.add(...)")
         terms = self.model.terms
@@ -133,7 +137,7 @@ class TaskStack:
         if not lay.prepared:
             self.prepare_laws(t)
             lay.prepared = True
-        return StackedTerms(lay, self.model, terms, t)
+        return StackedTerms(lay, self.model, terms, t, backend=backends.get(backend))
 
     def prepare_laws(self, t: float = 0.0) -> list[str]:
         """Complete the laws that need a state (IDLaw without kp, kd: gain matching, see
@@ -142,7 +146,9 @@ class TaskStack:
         todo = [e for e in self.entries if e.law.needs_state]
         if todo:
             lay = self.layout()
-            st = StackedTerms(lay, self.model, self.model.terms, t, laws=False)
+            st = StackedTerms(
+                lay, self.model, self.model.terms, t, laws=False, backend=backends.NUMPY
+            )
             for (a, b), e in zip(lay.bounds, self.entries, strict=True):
                 if e.law.needs_state:
                     e.law.prepare(st.ts.Li[a:b, a:b])
@@ -164,8 +170,9 @@ class StackedTerms:
     law's desired force); ``f_passive`` (eq. 17 with each task's impedance, for the
     Lyapunov monitor); ``layout`` (:class:`mptc.layout.StackLayout`: row blocks ``bounds``,
     ``sizes``, block-diagonal impedances ``K, D``, weights ``psi``, ``psi_rows``, ``psi_mask``,
-    the row-to-task indicator ``S``, the ``weighting``); :meth:`task_terms` gives per-task
-    views. Every array is
+    the row-to-task indicator ``S``, the ``weighting``); ``backend`` (the
+    :class:`mptc.backends.Backend` the tick ran on: later stages, the QP cost, use it too);
+    :meth:`task_terms` gives per-task views. Every array is
     allocated for this tick and never written again, so a kept result stays valid.
     """
 
@@ -177,8 +184,10 @@ class StackedTerms:
         t: float,
         *,
         laws: bool = True,
+        backend: backends.Backend = backends.NUMPY,
     ) -> None:
         assert terms is not None
+        self.backend = backend
         self.layout = lay
         self.entries = lay.entries
         self.terms = terms
@@ -227,13 +236,12 @@ class StackedTerms:
     def _compiled(
         self, lay: StackLayout, terms: DynamicsTerms, v: np.ndarray, JJ: np.ndarray, buf: np.ndarray
     ) -> np.ndarray | None:
-        """Stages 2 and 3 in the compiled kernel; None when it is off or a task block needs
-        damping (the numpy path runs then)."""
-        kern = kernel.stacked_terms
-        if kern is None:
+        """Stages 2 and 3 on the tick's backend; None when it has no compiled form (numpy) or
+        a task block needs damping (the numpy stages run then)."""
+        if self.backend is backends.NUMPY:
             return None
         gains = lay.kernel_gains()
-        out = kern(
+        out = self.backend.stacked_terms(
             terms.Minv, terms.C, terms.tau_g, v, JJ, buf, lay.sizes, gains[0], gains[1],
             TASK_INERTIA_EPS,
         )  # fmt: skip

@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mptc import kernel
 from mptc.errors import ConfigurationError, GainError
 from mptc.linalg import eye
 
@@ -54,9 +53,9 @@ class Weighting:
         """(H, g) of eq. (50), regularised (module docstring)."""
         W, T, f = self.matrix(st), st.T, st.f_des
         U = act.U
-        cost = kernel.qp_cost
-        if cost is not None:  # the same products, compiled (mptc.kernel)
-            return cost(T, U, W, f, eps)
+        out = st.backend.qp_cost(T, U, W, f, eps)  # the same products, compiled
+        if out is not None:
+            return out
         Tu = T.dot(U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         H = TuW.dot(Tu)
@@ -81,16 +80,17 @@ class PWOW(Weighting):
     def qp_cost(
         self, st: StackedTerms, act: Actuation, eps: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """With the compiled kernel, from the Cholesky factors Lc_k of Li_k: H = 2 B^T B,
+        """On the compiled backend, from the Cholesky factors Lc_k of Li_k: H = 2 B^T B,
         B_k = sqrt(psi_k) Lc_k^-1 J_k M^-1 U (T^T W T = sum psi_k J_k^T M_k J_k M^-1 ...),
         without forming T^T W T; else the generic products."""
-        cost = kernel.qp_cost_pwow
         Lc = st.ts.Lc
-        if cost is None or Lc is None:
-            return super().qp_cost(st, act, eps)
-        return cost(
-            st.ts.JMinv, Lc, st.layout.sizes, st.layout.psi_rows, act.L, act.n_base, st.f_des, eps
-        )
+        out = None
+        if Lc is not None:
+            out = st.backend.qp_cost_pwow(
+                st.ts.JMinv, Lc, st.layout.sizes, st.layout.psi_rows, act.L, act.n_base,
+                st.f_des, eps,
+            )  # fmt: skip
+        return out if out is not None else super().qp_cost(st, act, eps)
 
 
 class IdentityWeighting(Weighting):

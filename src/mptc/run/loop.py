@@ -149,6 +149,8 @@ def simulate(
         leave=False,
     )
     row = 0
+    n_ticks = 0  # ticks computed (logged or not): every one is timed into ticks_all
+    ticks_all = np.empty(n_steps + 1)
     diverged_at: float | None = None
     interrupted = False
     wall0 = time.perf_counter()
@@ -175,6 +177,8 @@ def simulate(
             try:
                 res = ctrl.compute(qs, vs, t)
                 tick = (time.perf_counter() - t0) * 1e6
+                ticks_all[n_ticks] = tick
+                n_ticks += 1
                 sim.step(joint_torques(res, model))
             except (SolverError, StateError):
                 diverged_at = t  # an honest outcome of the run: reported, not hidden
@@ -213,6 +217,8 @@ def simulate(
     for k in list(log):
         log[k] = log[k][:row]
     log["wall_time_s"] = np.array(wall)
+    # every tick's time, also of the ticks between logged rows (controller_tick_p99_us)
+    log["tick_us_all"] = ticks_all[:n_ticks].copy()
     log.update(row_metadata(built.stack))
     log["diverged_at_s"] = np.array(np.nan if diverged_at is None else diverged_at)
     log["interrupted"] = np.array(interrupted)
