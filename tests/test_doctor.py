@@ -66,7 +66,10 @@ def test_doctor_says_why_the_kernel_is_not_used():
     try:
         st = kernel.status()
         assert (st.available, st.in_use) == (True, False)
-        assert st.reason == "built, but the default backend is numpy (mptc.backends.set_default) (numpy path)"
+        assert (
+            st.reason
+            == "built, but the default backend is numpy (mptc.backends.set_default) (numpy path)"
+        )
         kernel.use_kernel(True)
         assert kernel.status().reason == "in use"
     finally:

@@ -41,7 +41,6 @@ from typing import Any
 import numpy as np
 
 
-
 def _backend_name(controller: Any) -> str:
     """The name of a controller's backend ("compiled" / "numpy"; "numpy" for an object
     without one, e.g. a user's PD+ callable)."""
