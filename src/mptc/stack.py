@@ -22,6 +22,7 @@ import numpy as np
 
 from mptc import backends
 from mptc.errors import ConfigurationError, GainError
+from mptc.formulation import TickState
 from mptc.laws import Law, passive_force
 from mptc.layout import StackLayout
 from mptc.linalg import TASK_INERTIA_EPS
@@ -192,8 +193,10 @@ class StackedTerms:
         self.entries = lay.entries
         self.terms = terms
         self.t = t
+        #: the tick's state (q, v, t, terms), copied once: the solvers read it, not the model
+        self.state = TickState.of(model.q, model.v, t, terms)
         n = lay.n
-        v = model.v
+        v = self.state.v
         # stage 1: rows, into [x_err | xd_err | xd_ref | xdd_ref] and [J; Jdot]
         rb = RowBuffers()
         for e in lay.entries:

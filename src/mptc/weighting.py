@@ -52,11 +52,12 @@ class Weighting:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) of eq. (50), regularised (module docstring)."""
         W, T, f = self.matrix(st), st.T, st.f_des
-        U = act.U
-        out = st.backend.qp_cost(T, U, W, f, eps)  # the same products, compiled
-        if out is not None:
-            return out
-        Tu = T.dot(U)  # T_u = T U (eq. 24)
+        plain = act.n_base == 0 and act.L.shape[0] == 0  # U = I: T_u = T
+        if not plain:
+            out = st.backend.qp_cost(T, act.U, W, f, eps)  # the same products, compiled
+            if out is not None:
+                return out
+        Tu = T if plain else T.dot(act.U)  # T_u = T U (eq. 24)
         TuW = Tu.T.dot(W)
         H = TuW.dot(Tu)
         H += H.T  # 2 H, exactly symmetric

@@ -1,0 +1,350 @@
+"""Solving the tick's :class:`~mptc.formulation.Problem`: the one place that decides between
+the closed form and a QP, and the one recovery ladder, for every solver.
+
+:meth:`ProblemSolver.solve_problem`, in order:
+
+0. **closed form** (:func:`mptc.formulation.closed_form`): the unconstrained minimiser, when
+   it meets every bound, contact row and joint-limit bound: status "ok", no QP. For a fixed
+   base this is eq. (36). It is tried on every tick whose problem carries H^-1 already (the
+   fixed-base stack: one product), and otherwise (a Cholesky factorisation first) only while
+   it can succeed: after a tick whose solution had no bound or row active (within
+   ``FEASIBILITY_TOL``) -- a robot resting on active constraints (a torque at its limit, a
+   contact at its friction cone) skips it until one tick's QP solution is interior again.
+   Either way the command is the problem's optimum; the hint only saves time.
+1. **the QP** with the primary backend (``daqp``, default: the dual active-set solver called
+   directly; or ``proxqp`` through ``qpsolvers``): status "ok", counted in ``limited_ticks``.
+   Joint-limit rows enter lazily: only those binding on the last tick at first; when the
+   solution leaves the bounds of other joints their rows are added and it is solved again
+   (twice at most, then with all rows). An optimum of a problem with fewer rows that meets
+   every bound is the full problem's, so this is exact.
+2. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
+   ``proxqp`` extra): "recovered (other backend)", counted in ``recoveries``;
+3. **without the joint-limit rows** (position / velocity bounds the torque limits cannot
+   meet): "recovered (joint limits relaxed)", counted in ``recoveries`` and ``relaxed``;
+4. the **previous command**, held for at most ``max_hold`` consecutive ticks (default 10):
+   "failed (holding previous command)";
+5. the **safe command**: gravity compensation with joint damping, tau_j = tau_g,j - d_safe v_j
+   (``safe_damping`` [Nms/rad], default 1), within the torque limits, no contact wrench:
+   "failed (safe command)". The first tick, with nothing to hold, goes here directly.
+
+``failures`` counts the ticks without a QP solution (rungs 4 and 5), ``max_consecutive`` the
+longest run of them; the first failure of a solver prints one line on stderr with the
+backend's reason and the time. Every backend run is bounded (daqp's own iteration cap,
+``PROXQP_MAX_ITER`` for proxqp); a backend that raises or returns non-finite numbers is a
+failed rung, never a NaN command. Torques are clipped to the limits after every solve (the
+backends meet bounds to round-off): a command never exceeds a limit.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from ctypes import c_int
+from typing import Any
+
+import numpy as np
+
+from mptc.errors import ConfigurationError, MissingExtraError
+from mptc.extras import missing
+from mptc.formulation import FEASIBILITY_TOL, Problem, closed_form
+from mptc.solvers.limits import JointLimits
+from mptc.solvers.solution import Solution
+
+BACKENDS = ("daqp", "proxqp")
+#: iteration cap of proxqp (as backend or as the fallback of the recovery ladder)
+PROXQP_MAX_ITER = 5000
+#: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
+DAQP_NO_LOWER = -1e30
+#: daqp's constraint ``sense`` flags: active (a warm start), at the lower bound, immutable
+_DAQP_ACTIVE, _DAQP_LOWER, _DAQP_IMMUTABLE = 1, 2, 4
+
+
+def backend_installed(backend: str) -> bool:
+    """daqp comes with the core; proxqp (through qpsolvers) with the ``proxqp`` extra."""
+    return backend == "daqp" or not missing("proxqp")
+
+
+class ProblemSolver:
+    """The solve of a built :class:`~mptc.formulation.Problem` (module docstring); the base of
+    :class:`~mptc.solvers.PinvSolver` and :class:`~mptc.solvers.QPSolver`, which build it."""
+
+    contacts: list = []
+
+    def __init__(
+        self,
+        n_act: int,
+        n_base: int,
+        tau_max: np.ndarray,
+        *,
+        backend: str = "daqp",
+        warm_start: bool = False,
+        max_hold: int = 10,
+        safe_damping: float = 1.0,
+        joint_limits: JointLimits | None = None,
+    ) -> None:
+        if backend not in BACKENDS:
+            raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
+        if not backend_installed(backend):
+            raise MissingExtraError("the proxqp QP backend (qpsolvers and ProxSuite)", "proxqp")
+        if int(max_hold) < 0 or not (np.isfinite(safe_damping) and safe_damping >= 0):
+            raise ConfigurationError(
+                f"max_hold must be >= 0 ticks and safe_damping >= 0 Nms/rad, got {max_hold}, "
+                f"{safe_damping}"
+            )
+        self._n_act, self._n_base = n_act, n_base
+        self.tau_max = tau_max
+        self.backend = backend
+        #: the backend of recovery rung 2 (module docstring), None when not installed
+        self.fallback = next((b for b in BACKENDS if b != backend and backend_installed(b)), None)
+        self.warm_start = bool(warm_start)  # daqp only: fewer iterations, not less time here
+        self.max_hold, self.safe_damping = int(max_hold), float(safe_damping)
+        self.joint_limits = joint_limits if joint_limits and joint_limits.n_rows else None
+        # joint-limit rows put into the next tick's QP from the start (binding last tick)
+        self._limit_rows = np.zeros(self.joint_limits.n_rows if self.joint_limits else 0, bool)
+        self.limited_ticks = 0  # ticks solved by a QP (the closed form left a limit)
+        self.failures = 0  # ticks without a QP solution
+        self.recoveries = 0  # ticks solved by the fallback backend or without joint limits
+        self.relaxed = 0  # ticks solved only once the joint-limit rows were dropped
+        self.consecutive = self.max_consecutive = 0
+        self.last_failure = ""  # the backend's reason of the last failure
+        self._warned = False
+        self._last: np.ndarray | None = None
+        #: whether the closed form may hold on this tick (rung 0: the last solution interior)
+        self._interior = True
+        self._sense = np.zeros(0, dtype=c_int)
+        import daqp
+
+        self._daqp_solve = daqp.solve
+
+    # ------------------------------------------------------------------ joint limits
+    def add_joint_limit_rows(self, p: Problem, mask: np.ndarray | None = None) -> None:
+        """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`; ``mask``: only
+        those rows) at the tick's state."""
+        jl, s = self.joint_limits, p.state
+        assert jl is not None and s is not None
+        act = p.actuation
+        U = act.U if (act.n_base or act.L.shape[0]) else None
+        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(s.terms.Minv, s.bias, U, s.q, s.v, mask)
+
+    def joint_limit_excess(self, p: Problem, u: np.ndarray) -> np.ndarray:
+        """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
+        (:meth:`JointLimits.excess`: > 0 beyond)."""
+        jl, s = self.joint_limits, p.state
+        assert jl is not None and s is not None
+        qdd = s.terms.Minv.dot(p.actuation.tau(u) - s.bias)
+        return jl.excess(qdd, s.q, s.v)
+
+    # ------------------------------------------------------------------ solving
+    def solve_problem(self, p: Problem) -> Solution:
+        """Rungs 0-5 of the module docstring."""
+        jl = self.joint_limits
+        u = closed_form(p) if (p.H_inv is not None or self._interior) else None
+        if u is not None:
+            if jl is None:
+                return self._accept(p, u, "ok", qp=False)
+            ex = self.joint_limit_excess(p, u)
+            if not (ex > 1e-9).any():
+                self._limit_rows = ex > -1e-3  # near a bound: its row starts the next QP
+                return self._accept(p, u, "ok", qp=False)
+        self.limited_ticks += 1
+        if jl is None:
+            return self._ladder(p)
+        mask = self._limit_rows
+        if mask.any():
+            self.add_joint_limit_rows(p, mask)
+        for _ in range(2):
+            u = self._solve_with(self.backend, p)
+            if u is None:
+                break
+            ex = self.joint_limit_excess(p, u)
+            new = (ex > 1e-9) & ~mask
+            if not new.any():
+                # keep the rows at or near (1e-3 rad, rad/s) their bound for the next tick:
+                # a joint resting at its stop keeps its row rather than re-adding it
+                self._limit_rows = mask & (ex > -1e-3)
+                return self._accept(p, u, "ok")
+            mask = mask | new
+            self.add_joint_limit_rows(p, mask)
+        self._limit_rows = np.zeros(jl.n_rows, dtype=bool)
+        self.add_joint_limit_rows(p)
+        return self._ladder(p)
+
+    def _ladder(self, p: Problem) -> Solution:
+        """Rungs 1-5: the primary backend, the other one, without joint limits, hold, safe."""
+        u = self._solve_with(self.backend, p)
+        status = "ok"
+        if u is None and self.fallback is not None:
+            primary = self.last_failure
+            u = self._solve_with(self.fallback, p)
+            if u is not None:
+                status = "recovered (other backend)"
+                self.recoveries += 1
+            self.last_failure = f"{primary}; {self.fallback}: {self.last_failure}"
+        if u is None and p.A_lim is not None:
+            u = self._solve_with(self.backend, p.without_joint_limits())
+            if u is not None:
+                status = "recovered (joint limits relaxed)"
+                self.recoveries += 1
+                self.relaxed += 1
+        if u is not None:
+            return self._accept(p, u, status)
+        self.failures += 1
+        self.consecutive += 1
+        self.max_consecutive = max(self.max_consecutive, self.consecutive)
+        if not self._warned:
+            self._warned = True
+            print(
+                f"mptc: QP failed at t = {p.t:.4f} s ({self.backend}: {self.last_failure}); "
+                "holding the previous command, then the safe command (gravity "
+                "compensation with damping); counted in qp_failures",
+                file=sys.stderr,
+            )
+        if self._last is not None and self.consecutive <= self.max_hold:
+            u, status = self._last.copy(), "failed (holding previous command)"
+        else:
+            u, status = self._safe_command(p), "failed (safe command)"
+        return self._solution(p, u, status)
+
+    def _accept(self, p: Problem, u: np.ndarray, status: str, qp: bool = True) -> Solution:
+        """A solved tick: reset the failure run, remember u (rung 4 holds it) and whether it
+        is interior (rung 0's hint)."""
+        self.consecutive = 0
+        self._last = u.copy()
+        self._interior = not qp or _interior(p, u)
+        return self._solution(p, u, status)
+
+    def _solution(self, p: Problem, u: np.ndarray, status: str) -> Solution:
+        act = p.actuation
+        n_act = act.n_act
+        wrenches, i = [], n_act
+        for c in self.contacts:
+            wrenches.append(u[i : i + c.dim])
+            i += c.dim
+        return Solution(act.tau(u), u[:n_act], wrenches, status, p.regularization, u, act)
+
+    def _solve_with(self, backend: str, p: Problem) -> np.ndarray | None:
+        """u from ``backend``, or None (reason in ``last_failure``) when it fails or returns
+        a non-finite vector."""
+        try:
+            u = self._solve_daqp(p) if backend == "daqp" else self._solve_qpsolvers(p, backend)
+        except Exception as exc:  # a solver error is a failed rung, handled by the ladder
+            self.last_failure = f"{type(exc).__name__}: {exc}"
+            return None
+        if u is None:
+            return None
+        # a finite sum proves every entry finite (NaN/inf propagate); otherwise check exactly
+        if not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all():
+            self.last_failure = "non-finite solution"
+            return None
+        # the backends meet the torque bounds up to round-off: clip, never beyond a limit
+        n = self._n_act
+        np.clip(u[:n], -self.tau_max, self.tau_max, out=u[:n])
+        return u
+
+    def _safe_command(self, p: Problem) -> np.ndarray:
+        """u of the safe command: tau_j = tau_g,j - d_safe v_j within the limits, w = 0."""
+        u = np.zeros(p.n_u)
+        s = p.state
+        if s is not None:
+            nb = self._n_base
+            tau_j = s.terms.tau_g[nb:] - self.safe_damping * s.v[nb:]
+            u[: self._n_act] = np.clip(tau_j, -self.tau_max, self.tau_max)
+        return u
+
+    def _solve_daqp(self, p: Problem) -> np.ndarray | None:
+        """daqp.solve on [simple bounds; contact rows; joint-limit rows; equality rows]. With
+        ``warm_start`` (plain problems only) it starts from the previous active set (``sense``
+        ACTIVE, and LOWER for a lower bound, from the signs of the multipliers) and retries
+        cold if that fails."""
+        n = p.n_u
+        A, lo, up = p.rows()
+        blocks_A = [] if A is None else [A]
+        blocks_up = [p.ub] + ([] if up is None else [up])
+        blocks_lo = [p.lb] + ([] if lo is None else [lo])
+        meq = 0
+        if p.A_eq is not None and p.b_eq is not None:
+            meq = p.A_eq.shape[0]
+            blocks_A.append(p.A_eq)
+            blocks_up.append(p.b_eq)
+            blocks_lo.append(np.full(meq, DAQP_NO_LOWER))
+        A_all = (
+            np.zeros((0, n))
+            if not blocks_A
+            else (blocks_A[0] if len(blocks_A) == 1 else np.vstack(blocks_A))
+        )
+        upper = blocks_up[0] if len(blocks_up) == 1 else np.concatenate(blocks_up)
+        lower = blocks_lo[0] if len(blocks_lo) == 1 else np.concatenate(blocks_lo)
+        m = upper.shape[0]
+        warm = self.warm_start and meq == 0 and p.A_lim is None
+        sense = self._sense
+        if not warm or sense.shape[0] != m:
+            sense = np.zeros(m, dtype=c_int)
+            if warm:
+                self._sense = sense
+        if meq:
+            sense[m - meq :] = _DAQP_ACTIVE | _DAQP_IMMUTABLE
+        x, _, exitflag, info = self._daqp_solve(p.H, p.g, A_all, upper, lower, sense)
+        if not warm:
+            if exitflag > 0:
+                return x
+            self.last_failure = _daqp_reason(exitflag)
+            return None
+        if exitflag <= 0 and sense.any():
+            sense.fill(0)
+            x, _, exitflag, info = self._daqp_solve(p.H, p.g, A_all, upper, lower, sense)
+        sense.fill(0)
+        if exitflag <= 0:
+            self.last_failure = _daqp_reason(exitflag)
+            return None
+        lam = info["lam"]
+        sense[lam > 0.0] = _DAQP_ACTIVE
+        sense[lam < 0.0] = _DAQP_ACTIVE | _DAQP_LOWER
+        return x
+
+    def _solve_qpsolvers(self, p: Problem, backend: str) -> np.ndarray | None:
+        import qpsolvers  # the proxqp extra (backend_installed)
+
+        A, lo, up = p.rows()
+        G = h = None
+        if A is not None and lo is not None and up is not None:
+            lower_rows = lo > DAQP_NO_LOWER  # two-sided rows: also -A u <= -lo
+            G = np.vstack((A, -A[lower_rows])) if lower_rows.any() else A
+            h = np.concatenate((up, -lo[lower_rows])) if lower_rows.any() else up.copy()
+        # a bounded effort: as the fallback of a failed tick, an unbounded interior-point
+        # run took minutes at extreme states (|v| ~ 1e20); the ladder goes on instead
+        opts: dict[str, Any] = {"max_iter": PROXQP_MAX_ITER} if backend == "proxqp" else {}
+        u = qpsolvers.solve_qp(
+            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend, **opts
+        )
+        if u is None:
+            self.last_failure = f"{backend} found no solution"
+        return u
+
+
+def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
+    """Whether no bound and no inequality row of ``p`` is active at ``u`` (within ``tol``)."""
+    if p.A_eq is not None or (u <= p.lb + tol).any() or (u >= p.ub - tol).any():
+        return False
+    A, lo, up = p.rows()
+    if A is None or lo is None or up is None:
+        return True
+    r = A.dot(u)
+    return bool((r < up - tol).all() and (r > lo + tol).all())
+
+
+#: daqp's exit flags (daqp's documentation)
+_DAQP_EXIT = {
+    -1: "infeasible",
+    -2: "cycling detected",
+    -3: "unbounded",
+    -4: "iteration limit reached",
+    -5: "not convex",
+    -6: "initial active set overdetermined",
+}
+
+
+def _daqp_reason(exitflag: int) -> str:
+    return f"exitflag {exitflag}: {_DAQP_EXIT.get(exitflag, 'failed')}"
+
+
+__all__ = ["BACKENDS", "PROXQP_MAX_ITER", "ProblemSolver", "backend_installed"]
