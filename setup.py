@@ -1,6 +1,10 @@
-"""Build of the optional compiled kernel ``mptc._kernel`` (everything else is in pyproject.toml).
+"""Build of the optional compiled modules (everything else is in pyproject.toml):
 
-The kernel is C++ (Eigen headers from the ``cmeel-eigen`` wheel, bindings by pybind11).
+* ``mptc._kernel``: the dense linear algebra of a tick, C++ (Eigen headers from the
+  ``cmeel-eigen`` wheel, bindings by pybind11);
+* ``mptc._dynamics``: the per-tick dynamics pass (``src/mptc/_dynamics.cpp``), C++ calling
+  Pinocchio directly: headers and ``libpinocchio_default`` from the ``pin`` wheel's
+  ``cmeel.prefix`` (libpinocchio, cmeel-boost), linked with an rpath to that folder.
 
 Instruction set. By default it is built for a portable baseline, so that a wheel or a
 container image built on one machine runs on any other of the same architecture: on x86-64
@@ -42,6 +46,31 @@ def eigen_include() -> list[str]:
     return [p for p in ("/usr/include/eigen3", "/usr/local/include/eigen3") if Path(p).is_dir()]
 
 
+def pinocchio_prefix() -> Path | None:
+    """The ``cmeel.prefix`` folder of the ``pin`` wheel (Pinocchio's headers and libraries)."""
+    for entry in sys.path:
+        p = Path(entry) / "cmeel.prefix"
+        if (p / "include" / "pinocchio" / "multibody.hpp").is_file() and (
+            p / "lib" / "libpinocchio_default.so"
+        ).exists():
+            return p
+    return None
+
+
+#: what pinocchio's CMake config (lib/cmake/pinocchio/pinocchioTargets.cmake) gives its users:
+#: pinocchio_headers' definitions and pinocchio_default's PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
+#: (the algorithms are declared extern and run from libpinocchio_default, as in the Python
+#: bindings). PINOCCHIO_WITH_COLLISION / _URDFDOM are left out: they change neither Model nor
+#: Data, only pull in coal / urdfdom headers this module does not use.
+PINOCCHIO_MACROS = [
+    ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+    ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+    ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+    ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+    ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None),
+]
+
+
 def is_x86_64() -> bool:
     return platform.machine().lower() in ("x86_64", "amd64")
 
@@ -66,7 +95,13 @@ class KernelBuild(build_ext):
         except Exception:  # no working compiler: build_extension below fails and warns
             target = []
         for ext in self.extensions:
-            flags = ["-O3", "-DNDEBUG", *target]
+            # _dynamics shares Model / Data objects with libpinocchio: an AVX -march (native)
+            # would change Eigen's static alignment and so their layout; it gets the portable
+            # baseline at most (its work runs in libpinocchio anyway)
+            ext_target = target
+            if ext.name == "mptc._dynamics" and target == ["-march=native"]:
+                ext_target = []
+            flags = ["-O3", "-DNDEBUG", *ext_target]
             ext.extra_compile_args = [*ext.extra_compile_args, *flags]
             ext.define_macros = [*ext.define_macros, ("MPTC_KERNEL_FLAGS", f'"{" ".join(flags)}"')]
         super().build_extensions()
@@ -76,6 +111,14 @@ class KernelBuild(build_ext):
             super().build_extension(ext)
         except Exception as exc:
             bar = "=" * 78
+            if ext.name == "mptc._dynamics":
+                sys.stderr.write(
+                    f"\n{bar}\nWARNING: mptc's compiled dynamics pass ({ext.name}) could not be "
+                    f"built:\n  {exc}\nmptc is installed without it and makes the Pinocchio "
+                    "Python calls instead (same\nresults, slower).\n"
+                    f"{bar}\n\n"
+                )
+                return
             sys.stderr.write(
                 f"\n{bar}\nWARNING: mptc's compiled kernel ({ext.name}) could not be built:\n"
                 f"  {exc}\nmptc is installed without it and runs its numpy code path (same "
@@ -97,4 +140,43 @@ kernel = Pybind11Extension(
     define_macros=[("MPTC_KERNEL_SOURCE_SHA256", f'"{source_sha256}"')],
 )
 
-setup(ext_modules=[kernel], cmdclass={"build_ext": KernelBuild})
+ext_modules = [kernel]
+
+DYNAMICS_SOURCE = Path(__file__).parent / "src" / "mptc" / "_dynamics.cpp"
+pin_prefix = pinocchio_prefix()
+if pin_prefix is None:
+    sys.stderr.write(
+        "WARNING: Pinocchio's headers (the pin wheel's cmeel.prefix) not found on sys.path: "
+        "mptc._dynamics is not built (mptc makes the Pinocchio Python calls instead)\n"
+    )
+else:
+    pin_lib = pin_prefix / "lib"
+    ext_modules.append(
+        Pybind11Extension(
+            "mptc._dynamics",
+            ["src/mptc/_dynamics.cpp"],
+            include_dirs=[
+                *eigen_include(),
+                str(pin_prefix / "include"),
+                str(pin_prefix / "include" / "pinocchio" / "deprecated"),
+            ],
+            library_dirs=[str(pin_lib)],
+            libraries=["pinocchio_default", "boost_serialization"],
+            # installed: site-packages/mptc/ next to site-packages/cmeel.prefix/lib; built in
+            # place (or the wheel somewhere else): the folder found at build time
+            extra_link_args=[
+                "-Wl,-rpath,$ORIGIN/../cmeel.prefix/lib",
+                f"-Wl,-rpath,{pin_lib}",
+            ],
+            cxx_std=17,
+            define_macros=[
+                *PINOCCHIO_MACROS,
+                (
+                    "MPTC_DYNAMICS_SOURCE_SHA256",
+                    f'"{hashlib.sha256(DYNAMICS_SOURCE.read_bytes()).hexdigest()}"',
+                ),
+            ],
+        )
+    )
+
+setup(ext_modules=ext_modules, cmdclass={"build_ext": KernelBuild})
