@@ -202,7 +202,9 @@ class Dynamics {
     if (!mdata_) mdata_.reset(new Data(model_));
     {
       py::gil_scoped_release nogil;
-      pin::crba(model_, *mdata_, q, pin::Convention::LOCAL);
+      // as Ref<const VectorXd>: the template instantiated in libpinocchio_default
+      const Eigen::Ref<const Eigen::VectorXd> qr(q);
+      pin::crba(model_, *mdata_, qr, pin::Convention::LOCAL);
     }
     return symmetric_to_numpy(mdata_->M);
   }
