@@ -104,8 +104,10 @@ def main() -> int:
         if gc_was:
             gc.enable()
 
-    print(f"Talos nv {robot.nv}, {len(lwa)} LWA frames, {len(local)} LOCAL, centroidal on; "
-          f"{args.calls} calls each, alternating; calibration {calibration_ms():.2f} ms")
+    print(
+        f"Talos nv {robot.nv}, {len(lwa)} LWA frames, {len(local)} LOCAL, centroidal on; "
+        f"{args.calls} calls each, alternating; calibration {calibration_ms():.2f} ms"
+    )
     print(f"{'':>10} {'p50':>8} {'p99':>8} {'max':>8}  [us]")
     stats = {}
     for name, t in times.items():

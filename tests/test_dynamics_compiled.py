@@ -149,7 +149,9 @@ def test_mixed_joints_urdf_floating():
 def test_added_frame(talos):
     robot = talos.copy()
     fid = robot.add_frame(
-        "toe_tip", "left_sole_link", pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.1, 0.02, -0.01]))
+        "toe_tip",
+        "left_sole_link",
+        pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.1, 0.02, -0.01])),
     )
     assert fid == robot.model.nframes - 1
     _compare(robot, [fid, robot.frame_id("right_sole_link")], [fid], exact=True)

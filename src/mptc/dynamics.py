@@ -79,7 +79,7 @@ def available() -> bool:
 
 
 def status() -> str:
-    """"available", or why the compiled dynamics pass is not."""
+    """ "available", or why the compiled dynamics pass is not."""
     return "available" if _compiled is not None else _not_loaded
 
 
