@@ -6,8 +6,10 @@ their own numpy code when it has none. Two exist:
 
 * ``"numpy"`` -- :class:`NumpyBackend`: the readable reference (``mptc.taskspace``,
   ``mptc.laws``, ``mptc.weighting``); what runs where no C++ compiler was found at install.
-* ``"compiled"`` -- :class:`CompiledBackend`: ``mptc._kernel`` (C++, Eigen, single-threaded)
-  computes stages 2 and 3 (task space, eqs. 5-12, and the laws with a
+* ``"compiled"`` -- :class:`CompiledBackend`: ``mptc._dynamics`` (Pinocchio's C++) makes the
+  model stage -- M^-1, C, tau_g, the frames' kinematics, the contacts' Jacobians, the
+  centroidal terms -- in one call (:class:`mptc.dynamics.DynamicsPass`; ``MPTC_DYNAMICS=0``
+  switches this part off), and ``mptc._kernel`` (C++, Eigen, single-threaded) computes stages 2 and 3 (task space, eqs. 5-12, and the laws with a
   :attr:`~mptc.laws.Law.compiled_form`, eqs. 17, 52) in one call and the QP cost of eq.
   (50) in another. Results agree with numpy to round-off (tests/test_kernel.py); a task block
   that needs damping (near a singularity) is handed back to the numpy stage, which damps it.
@@ -24,12 +26,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mptc import kernel
 from mptc.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from mptc.dynamics import DynamicsPass
+    from mptc.model import RobotModel
 
 NAMES = ("compiled", "numpy")
 
@@ -75,6 +81,11 @@ class Backend:
         """(H, g) of eq. (50) for PWOW from the Cholesky factors of the task blocks, or None."""
         return None
 
+    def dynamics_pass(self, model: RobotModel) -> DynamicsPass | None:
+        """The model stage for ``model`` (a :class:`mptc.dynamics.DynamicsPass`), or None:
+        ``model.update`` (Pinocchio through its Python bindings)."""
+        return None
+
     def __repr__(self) -> str:
         return f"<mptc backend {self.name!r}>"
 
@@ -102,6 +113,15 @@ class CompiledBackend(Backend):
         self.stacked_terms = mod.stacked_terms  # type: ignore[method-assign]
         self.qp_cost = mod.qp_cost  # type: ignore[method-assign]
         self.qp_cost_pwow = mod.qp_cost_pwow  # type: ignore[method-assign]
+
+    def dynamics_pass(self, model: RobotModel) -> DynamicsPass | None:
+        """``mptc._dynamics`` (Pinocchio's C++, one call per tick) when it is built and not
+        switched off by ``MPTC_DYNAMICS=0``; else None (the Python pass)."""
+        from mptc import dynamics
+
+        if not dynamics.available() or os.environ.get("MPTC_DYNAMICS", "1") == "0":
+            return None
+        return dynamics.DynamicsPass(model)
 
 
 NUMPY = NumpyBackend()

@@ -177,7 +177,7 @@ class Contact:
 
         L = [R^T J_lin; R^T J_ang] with the world-aligned frame Jacobian: the frame's LOCAL
         Jacobian, one Pinocchio call (rows 3: force only)."""
-        J = pin.getFrameJacobian(model.model, model.data, self.frame_id, _LOCAL)
+        J = model.local_jacobian(self.frame_id)
         return J[:3] if self.dim == 3 else J
 
     def normal_bounds(self, s: float) -> tuple[float, float]:
@@ -308,7 +308,7 @@ class PointContact(Contact):
         world-aligned ones (tau_ext = L^T f, f in world axes)."""
         if not self.world_axes:
             return super().generator(model)
-        return pin.getFrameJacobian(model.model, model.data, self.frame_id, _LWA)[:3]
+        return model.frame(self.frame_id).J[:3]
 
     def constraint_matrix(self) -> np.ndarray:
         m = self.mu

@@ -143,6 +143,8 @@ class Controller:
         self.solver: Solver = solver if solver is not None else PinvSolver(stack.model)
         #: the :class:`mptc.backends.Backend` every tick of this controller runs on
         self.backend: backends.Backend = backends.get(backend)
+        #: the backend's model stage (None: ``model.update``)
+        self.dynamics_pass = self.backend.dynamics_pass(self.model)
 
     @property
     def contacts(self) -> list[Contact]:
@@ -152,10 +154,13 @@ class Controller:
         """Torques for state (q, v) at time t [s]. Raises before returning non-finite torque."""
         if type(t) is not float or not math.isfinite(t):
             t = _check_time(t)
+        dyn = self.dynamics_pass
         with one_blas_thread:
-            terms = self.model.update(q, v)
+            terms = self.model.update(q, v) if dyn is None else dyn.update(q, v)
             st = self.stack.evaluate_stacked(t, self.backend)
             sol = self.solver.solve(st, terms, t)
+            if dyn is not None:
+                dyn.after_tick()
         tau = sol.tau
         # the sum is NaN/inf if any entry is (or on overflow: then check exactly)
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():

@@ -37,6 +37,27 @@ def kernel_line() -> str:
     return f"compiled kernel: {st.reason}; build flags: {st.build_flags}"
 
 
+def dynamics_line() -> str:
+    """Whether the compiled backend's model stage (mptc._dynamics) is there, and why not."""
+    from mptc import dynamics
+
+    st = dynamics.status()
+    if st == "available":
+        return "compiled dynamics pass (Pinocchio C++): available"
+    return f"compiled dynamics pass (Pinocchio C++): not used (Python pass): {st}"
+
+
+def threads_line() -> str:
+    """The BLAS pools a tick limits to one thread (mptc.threads)."""
+    from mptc.threads import one_blas_thread
+
+    pools = one_blas_thread.current()
+    if not one_blas_thread.enabled:
+        return "BLAS threads in a tick: not limited (MPTC_BLAS_THREADS=keep)"
+    shown = ", ".join(f"{Path(k).name} ({n} threads outside a tick)" for k, n in pools.items())
+    return f"BLAS threads in a tick: 1 ({shown or 'no BLAS library found'})"
+
+
 def extra_lines() -> list[str]:
     """One line per extra: installed, or the missing packages and the pip command."""
     lines = []
@@ -57,6 +78,8 @@ def report() -> str:
         f"{platform.machine()}",
         f"core: {core}",
         kernel_line(),
+        dynamics_line(),
+        threads_line(),
         "extras:",
         *extra_lines(),
     ]

@@ -32,10 +32,24 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import pinocchio as pin
+
+from mptc.model import (
+    CentroidalTerms,
+    DynamicsTerms,
+    FrameTerms,
+    centroidal_asked,
+    set_centroidal,
+)
+
+if TYPE_CHECKING:
+    from mptc.model import RobotModel
 
 _SOURCE = Path(__file__).with_name("_dynamics.cpp")
 
@@ -109,3 +123,75 @@ def for_robot(
         bool(centroidal),
         not robot._coriolis_sets_jacobians,
     )
+
+
+class DynamicsPass:
+    """:meth:`RobotModel.update <mptc.model.RobotModel.update>` of one robot through
+    ``mptc._dynamics``, for the frames and terms its controller's tick asks for (the compiled
+    backend's model stage, :mod:`mptc.backends`).
+
+    The first tick runs the Python pass and records what the tick asked of the model: the
+    frames (LOCAL_WORLD_ALIGNED placements, J, Jdot), the LOCAL Jacobians (contact
+    generators) and the centroidal terms; every later tick makes one C++ call for them and
+    installs the same terms (:meth:`RobotModel.set_terms`), bit for bit. A query for anything
+    else (a frame added to the stack later) is still answered exactly: the model refreshes its
+    ``pin.Data`` (:meth:`RobotModel._refresh_data`), and the pass asks for that frame from the
+    next tick on. A robot whose model changed (``add_frame`` makes a new ``pin.Data``) gets a
+    new compiled object.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self._dyn: Any = None
+        self._lwa: list[int] = []
+        self._local: list[int] = []
+        self._centroidal = False
+        self._data: Any = None
+        self._misses = robot.frame_misses
+        self._learn = True  # record what the next tick asks for
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
+        robot = self.robot
+        if self._dyn is None or robot.data is not self._data or self._learn:
+            self._learn = True
+            return robot.update(q, v)
+        q, v = robot.check_state(q, v)
+        Minv, tau_g, C, lwa, local, cen = self._dyn.update(q, v)
+        terms = DynamicsTerms._with_lazy_mass_matrix(
+            partial(self._dyn.mass_matrix, q.copy()), Minv, C, tau_g
+        )
+        frames = terms.frames
+        for fid, (R, p, J, Jd) in zip(self._lwa, lwa, strict=True):
+            frames[fid] = FrameTerms(pin.SE3(R, p), J, Jd)
+        terms.local = dict(zip(self._local, local, strict=True))
+        terms.data_stale = True
+        robot.set_terms(q, v, terms)
+        if cen is not None:
+            set_centroidal(robot, CentroidalTerms.from_parts(*cen))
+        return terms
+
+    def after_tick(self) -> None:
+        """After a tick: (re)build the compiled object from what a learning tick asked for,
+        or learn again when a query missed it."""
+        robot = self.robot
+        if robot.frame_misses != self._misses:
+            self._misses = robot.frame_misses
+            self._learn = True
+            return
+        if not self._learn:
+            return
+        terms = robot.terms
+        if terms is None:
+            return
+        lwa, local = sorted(terms.frames), sorted(terms.local)
+        cen = centroidal_asked(robot)
+        same_model = robot.data is self._data
+        if same_model:  # keep what earlier ticks asked for, too
+            lwa = sorted(set(lwa) | set(self._lwa))
+            local = sorted(set(local) | set(self._local))
+            cen = cen or self._centroidal
+        if not same_model or (lwa, local, cen) != (self._lwa, self._local, self._centroidal):
+            self._dyn = for_robot(robot, lwa, local, cen)
+            self._lwa, self._local, self._centroidal = lwa, local, cen
+            self._data = robot.data
+        self._learn = False

@@ -51,13 +51,21 @@ class DynamicsTerms:
     C: np.ndarray
     tau_g: np.ndarray
     frames: dict[int, FrameTerms] = field(default_factory=dict)
+    #: LOCAL frame Jacobians (6 x nv) asked for this tick (:meth:`RobotModel.local_jacobian`)
+    local: dict[int, np.ndarray] = field(default_factory=dict)
+    #: True when the terms came from the compiled pass (mptc.dynamics.DynamicsPass): the
+    #: model's ``pin.Data`` is then not of this state until a query refreshes it
+    data_stale: bool = False
 
     @classmethod
     def _with_lazy_mass_matrix(
         cls, mass_matrix, Minv: np.ndarray, C: np.ndarray, tau_g: np.ndarray
     ) -> DynamicsTerms:
         terms = cls.__new__(cls)
-        terms.__dict__.update(Minv=Minv, C=C, tau_g=tau_g, frames={}, _mass_matrix=mass_matrix)
+        terms.__dict__.update(
+            Minv=Minv, C=C, tau_g=tau_g, frames={}, local={}, data_stale=False,
+            _mass_matrix=mass_matrix,
+        )  # fmt: skip
         return terms
 
     def __getattr__(self, name: str):  # only called when normal lookup fails
@@ -142,6 +150,8 @@ class RobotModel:
         self.velocity_limit = np.asarray(model.velocityLimit, float)[v_first].copy()
         self.effort_limit = np.asarray(model.effortLimit, float)[self.n_base :].copy()
         self.terms: DynamicsTerms | None = None
+        #: frame queries a compiled pass was not asked for (each refreshed :attr:`data`)
+        self.frame_misses = 0
         self._q: np.ndarray | None = None
         self._v: np.ndarray | None = None
         self._lazy_data: pin.Data | None = None  # for lazily computed terms (M)
@@ -577,6 +587,8 @@ class RobotModel:
             raise StateError("RobotModel.update(q, v) has not been called yet")
         ft = terms.frames.get(frame_id)
         if ft is None:
+            if terms.data_stale:
+                self._refresh_data(terms)
             ft = FrameTerms(
                 placement=pin.updateFramePlacement(self.model, self.data, frame_id).copy(),
                 J=pin.getFrameJacobian(self.model, self.data, frame_id, LWA),
@@ -584,6 +596,35 @@ class RobotModel:
             )
             terms.frames[frame_id] = ft
         return ft
+
+    def local_jacobian(self, frame_id: int) -> np.ndarray:
+        """The LOCAL Jacobian (6 x nv) of a frame at the last update, cached per tick (the
+        contacts' generator L)."""
+        terms = self.terms
+        if terms is None:
+            raise StateError("RobotModel.update(q, v) has not been called yet")
+        J = terms.local.get(frame_id)
+        if J is None:
+            if terms.data_stale:
+                self._refresh_data(terms)
+            J = terms.local[frame_id] = pin.getFrameJacobian(
+                self.model, self.data, frame_id, pin.ReferenceFrame.LOCAL
+            )
+        return J
+
+    def _refresh_data(self, terms: DynamicsTerms) -> None:
+        """Bring :attr:`data`'s joint placements, J and dJ to the state of ``terms`` (after a
+        compiled pass, for a frame it was not asked for); the pass learns of the miss
+        (:attr:`frame_misses`) and includes the frame from then on."""
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, self.q, self.v)
+        terms.data_stale = False
+        self.frame_misses += 1
+
+    def set_terms(self, q: np.ndarray, v: np.ndarray, terms: DynamicsTerms) -> None:
+        """Install terms computed elsewhere (the compiled pass, :mod:`mptc.dynamics`) for the
+        checked state (q, v): the same as :meth:`update` would have computed."""
+        self._q, self._v = q, v
+        self.terms = terms
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Generalized accelerations of eq. (3), qdd = M^-1 (tau - C v - tau_g), by ABA."""
@@ -600,6 +641,18 @@ class CentroidalTerms:
 
     __slots__ = ("com", "Jcom", "Jdot_com", "Ag", "dAg", "mass")
 
+    @classmethod
+    def from_parts(
+        cls, com: np.ndarray, Ag: np.ndarray, dAg: np.ndarray, mass: float
+    ) -> CentroidalTerms:
+        """The same object from terms computed elsewhere (the compiled pass)."""
+        self = cls.__new__(cls)
+        self.com, self.Ag, self.dAg, self.mass = com, Ag, dAg, mass
+        inv_m = 1.0 / mass
+        self.Jcom = Ag[:3] * inv_m
+        self.Jdot_com = dAg[:3] * inv_m
+        return self
+
     def __init__(self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
         pin.computeCentroidalMapTimeVariation(model, data, q, v)
         self.mass = pin.computeTotalMass(model)
@@ -609,6 +662,17 @@ class CentroidalTerms:
         inv_m = 1.0 / self.mass
         self.Jcom = self.Ag[:3] * inv_m
         self.Jdot_com = self.dAg[:3] * inv_m
+
+
+def set_centroidal(robot: RobotModel, ct: CentroidalTerms) -> None:
+    """Make ``ct`` the centroidal terms of the robot's current tick (the compiled pass)."""
+    robot.__dict__["_centroidal"] = (robot.terms, ct)
+
+
+def centroidal_asked(robot: RobotModel) -> bool:
+    """Whether the centroidal terms of the current tick were computed (asked for)."""
+    cache = robot.__dict__.get("_centroidal")
+    return cache is not None and cache[0] is robot.terms
 
 
 def centroidal(robot: RobotModel) -> CentroidalTerms:

@@ -18,7 +18,9 @@ the closed form and a QP, and the one recovery ladder, for every solver.
    (twice at most, then with all rows). An optimum of a problem with fewer rows that meets
    every bound is the full problem's, so this is exact.
 2. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
-   ``proxqp`` extra): "recovered (other backend)", counted in ``recoveries``;
+   ``proxqp`` extra): "recovered (other backend)", counted in ``recoveries``; proxqp only on
+   a well-scaled problem (entries of H, g below ``PROXQP_SCALE_LIMIT``: at extreme states
+   its bounded iterations still took minutes);
 3. **without the joint-limit rows** (position / velocity bounds the torque limits cannot
    meet): "recovered (joint limits relaxed)", counted in ``recoveries`` and ``relaxed``;
 4. the **previous command**, held for at most ``max_hold`` consecutive ticks (default 10):
@@ -173,7 +175,7 @@ class ProblemSolver:
         """Rungs 1-5: the primary backend, the other one, without joint limits, hold, safe."""
         u = self._solve_with(self.backend, p)
         status = "ok"
-        if u is None and self.fallback is not None:
+        if u is None and self.fallback is not None and (self.fallback == "daqp" or _well_scaled(p)):
             primary = self.last_failure
             u = self._solve_with(self.fallback, p)
             if u is not None:
@@ -319,6 +321,19 @@ class ProblemSolver:
         if u is None:
             self.last_failure = f"{backend} found no solution"
         return u
+
+
+#: beyond this magnitude of H, g or a finite bound, rung 2 (proxqp) is skipped (see _well_scaled)
+PROXQP_SCALE_LIMIT = 1e15
+
+
+def _well_scaled(p: Problem) -> bool:
+    """Whether an iterative backend (proxqp) can be run on ``p`` in bounded time: every entry
+    of H and g finite and below :data:`PROXQP_SCALE_LIMIT`. At extreme but finite states
+    (|v| >= 1e100) proxqp's iterations, capped in number, took 48-225 s each (issue 19); such
+    a tick goes on down the ladder (hold, safe command) at once."""
+    lim = PROXQP_SCALE_LIMIT
+    return bool(np.abs(p.H).max() < lim and np.abs(p.g).max(initial=0.0) < lim)
 
 
 def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
