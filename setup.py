@@ -8,8 +8,8 @@ container image built on one machine runs on any other of the same architecture:
 including the low-end Atom/Celeron/Pentium parts that have no AVX; x86-64-v3 would exclude
 them), on other architectures no ``-march`` flag (the compiler's default target).
 ``MPTC_NATIVE_KERNEL=1`` builds it with ``-march=native`` for the installing machine only
-(faster where Eigen vectorises, see ``bench/kernel_flags.py``; the large products run in
-SciPy's BLAS, which dispatches at run time either way). ``MPTC_PORTABLE_KERNEL`` (0.1) is
+(faster where Eigen vectorises, see ``bench/kernel_flags.py`` and
+``bench/kernel_structure.py --v3``: every product of the kernel is Eigen's, no BLAS). ``MPTC_PORTABLE_KERNEL`` (0.1) is
 no longer read: portable is the default.
 
 The flags are compiled into the module (``mptc._kernel.build_flags()``, shown by

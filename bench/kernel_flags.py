@@ -57,14 +57,10 @@ def build_variant(name: str, env_extra: dict[str, str], work: Path) -> Path:
 
 def load_variant(name: str, path: Path) -> ModuleType:
     """Import the module at ``path`` as ``<name>._kernel`` (its init function is PyInit__kernel)."""
-    from scipy.linalg import cython_blas
-
     spec = importlib.util.spec_from_file_location(f"kernel_{name}._kernel", path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    capi = cython_blas.__pyx_capi__  # type: ignore[attr-defined]
-    mod.bind_blas(capi["dgemm"], capi["dsyrk"], capi["dtrsm"])
     return mod
 
 

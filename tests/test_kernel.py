@@ -280,3 +280,230 @@ def test_qp_cost_pwow_checks_block_sizes(talos, rng):
         args[i] = bad
         with pytest.raises(ValueError, match="inconsistent sizes"):
             compiled.qp_cost_pwow(*args)
+
+
+# ------------------------------------------------------------------ structure paths
+# The kernel finds, per task block and per tick, the columns where J_k is nonzero and whether
+# its rows are unit selections, and uses reduced products (see _kernel.cpp). These tests feed
+# it synthetic Jacobians with every kind of structure and compare with the numpy path
+# (mptc.taskspace.stacked_task_space, the law forces written out) to RTOL.
+
+
+def _spd(rng, n, cond=10.0):
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    return (Q * np.geomspace(1.0, cond, n)) @ Q.T
+
+
+def _reference(Minv, C, tau_g, v, J, Jdot, buf, sizes, gains, pmask):
+    """The numpy path of stacked_terms: task-space terms and the forces of eq. 17 / 52."""
+    from mptc.taskspace import stacked_task_space
+
+    n = J.shape[0]
+    bounds, a = [], 0
+    for d in sizes:
+        bounds.append((a, a + d))
+        a += d
+    mask = np.zeros((n, n))
+    for a, b in bounds:
+        mask[a:b, a:b] = 1.0
+    xd = buf[n : 2 * n]
+    ts = stacked_task_space(Minv, C, J, Jdot, v, bounds, mask, tau_g, xd)
+    f = np.empty(n)
+    g = 0
+    for a, b in bounds:
+        d = b - a
+        AB = gains[g : g + 2 * d * d].reshape(d, 2 * d)
+        g += 2 * d * d
+        r = AB[:, :d] @ buf[a:b] + AB[:, d:] @ xd[a:b]
+        Mk = ts.Mk[a:b, a:b]
+        acc = ts.Qv[a:b] + buf[3 * n + a : 3 * n + b]
+        if pmask[a]:
+            f[a:b] = r + ts.T_tau_g[a:b] + Mk @ (acc + ts.coriolis_accel[a:b])
+        else:
+            f[a:b] = ts.T_tau_g[a:b] + Mk @ (acc + r)
+    return ts, f
+
+
+def _check_structured(rng, blocks, nv=14, pmask_rows=None):
+    """blocks: list of (J_k, Jdot_k); compares every output of stacked_terms and both QP
+    costs with the numpy path."""
+    J = np.concatenate([b[0] for b in blocks])
+    Jdot = np.concatenate([b[1] for b in blocks])
+    sizes = [b[0].shape[0] for b in blocks]
+    n = J.shape[0]
+    Minv = np.linalg.inv(_spd(rng, nv, 50.0))
+    C = rng.standard_normal((nv, nv))
+    tau_g, v = rng.standard_normal(nv), rng.standard_normal(nv)
+    buf = rng.standard_normal(4 * n)
+    gains = np.concatenate([rng.standard_normal(2 * d * d) for d in sizes])
+    pmask = np.concatenate(
+        [np.full(d, float(k % 2 == 0 if pmask_rows is None else pmask_rows[k]))
+         for k, d in enumerate(sizes)]
+    )  # fmt: skip
+    out = kernel._compiled.stacked_terms(
+        Minv, C, tau_g, v, np.concatenate((J, Jdot)), buf, sizes, gains, pmask, 1e-8
+    )
+    assert out is not None
+    JMinv, Li, Mk, T, Qv, T_tau_g, base, y, f, Lc = out
+    ts, f_ref = _reference(Minv, C, tau_g, v, J, Jdot, buf, sizes, gains, pmask)
+    from mptc.taskspace import block_index
+
+    bounds, a = [], 0
+    for d in sizes:
+        bounds.append((a, a + d))
+        a += d
+    idx = block_index(bounds)
+    assert _rel(JMinv, ts.JMinv) < RTOL
+    assert _rel(Li, ts.Li.ravel()[idx]) < RTOL
+    assert _rel(Mk, ts.Mk.ravel()[idx]) < RTOL
+    assert _rel(T, ts.T) < RTOL
+    assert _rel(Qv, ts.Qv) < RTOL
+    assert _rel(T_tau_g, ts.T_tau_g) < RTOL
+    assert _rel(y, ts.coriolis_accel) < RTOL
+    assert _rel(f, f_ref) < RTOL
+    # the QP costs: PWOW from Lc, and the generic one with the PWOW W, against numpy
+    n_base = 3
+    nw = 4
+    L = np.zeros((nw, nv))
+    L[:, :n_base] = rng.standard_normal((nw, n_base))
+    L[:, nv - 2 :] = rng.standard_normal((nw, 2))
+    U = np.concatenate((np.eye(nv)[:, n_base:], L.T), axis=1)
+    psi_rows = np.concatenate([np.full(d, 0.5 + k) for k, d in enumerate(sizes)])
+    W = ts.Li * np.outer(psi_rows, np.ones(n))
+    Tu = ts.T @ U
+    H_np = 2.0 * Tu.T @ W @ Tu
+    g_np = -2.0 * Tu.T @ W @ f_ref
+    H1, g1 = kernel._compiled.qp_cost_pwow(JMinv, Lc, sizes, psi_rows, L, n_base, f, 0.0)
+    H2, g2 = kernel._compiled.qp_cost(T, U, W, f, 0.0)
+    for H, g in ((H1, g1), (H2, g2)):
+        assert np.array_equal(H, H.T)
+        assert _rel(H, H_np) < 1e-9 and _rel(g, g_np) < 1e-9
+
+
+def _dense(rng, d, nv):
+    return rng.standard_normal((d, nv))
+
+
+def _on_columns(rng, d, nv, cols):
+    out = np.zeros((d, nv))
+    out[:, cols] = rng.standard_normal((d, len(cols)))
+    return out
+
+
+def _selection(nv, cols):
+    out = np.zeros((len(cols), nv))
+    out[np.arange(len(cols)), cols] = 1.0
+    return out
+
+
+def test_structure_selection_sparse_and_dense_blocks(rng):
+    nv = 14
+    blocks = [
+        (_dense(rng, 3, nv), _dense(rng, 3, nv)),  # CoM-like: dense
+        (_selection(nv, [5, 7, 3, 12, 9]), np.zeros((5, nv))),  # posture: unit selection
+        (_on_columns(rng, 6, nv, [0, 1, 2, 8, 9, 10, 11]),  # foot: base + one leg
+         _on_columns(rng, 6, nv, [0, 2, 9])),
+        (_selection(nv, [13]), np.zeros((1, nv))),  # a 1-row selection
+        (_on_columns(rng, 1, nv, [4]), np.zeros((1, nv))),  # 1 row, one column, not 1.0
+    ]  # fmt: skip
+    _check_structured(rng, blocks, nv)
+
+
+def test_structure_zero_column_in_one_task_but_not_another(rng):
+    nv = 12
+    Ja = _dense(rng, 3, nv)
+    Ja[:, 4] = 0.0  # exact zero column in task a
+    Jb = _dense(rng, 6, nv)  # dense in task b, including column 4
+    Jc = _dense(rng, 2, nv)
+    Jc[:, [0, 4, 11]] = 0.0
+    blocks = [(Ja, _dense(rng, 3, nv)), (Jb, np.zeros((6, nv))), (Jc, _dense(rng, 2, nv))]
+    _check_structured(rng, blocks, nv)
+
+
+def test_structure_rows_that_look_like_selections(rng):
+    """Rows with one nonzero that is not 1.0, a 1.0 beside other entries, -1.0, mixed
+    selection and dense rows in one block, and selections in a 3- and 6-row block."""
+    nv = 10
+    near = np.zeros((3, nv))
+    near[0, 2] = 1.0
+    near[1, 5] = 1.0 + 1e-15  # not exactly 1.0
+    near[2, 7] = 1.0
+    plus = _selection(nv, [1, 3, 6])
+    plus[1, 8] = 0.25  # a 1.0 and another entry
+    minus = _selection(nv, [0, 4, 9])
+    minus[2, 9] = -1.0
+    mixed = np.concatenate((_selection(nv, [2, 3]), _dense(rng, 2, nv)))
+    blocks = [
+        (near, np.zeros((3, nv))),
+        (plus, _dense(rng, 3, nv)),
+        (minus, np.zeros((3, nv))),
+        (mixed, _dense(rng, 4, nv)),
+        (_selection(nv, [9, 0, 5]), np.zeros((3, nv))),
+        (_selection(nv, [1, 2, 3, 4, 6, 8]), _on_columns(rng, 6, nv, [0])),
+    ]
+    _check_structured(rng, blocks, nv)
+
+
+@pytest.mark.parametrize("d", range(1, 13))
+def test_structure_blocks_of_every_size(rng, d):
+    """Blocks of size 1..12 in each form: dense, sparse on a few columns, selection."""
+    nv = 16
+    cols = sorted(rng.choice(nv, size=min(nv, d + 2), replace=False).tolist())
+    blocks = [
+        (_dense(rng, d, nv), _dense(rng, d, nv)),
+        (_on_columns(rng, d, nv, cols), _on_columns(rng, d, nv, cols[:2])),
+        (_selection(nv, rng.choice(nv, size=d, replace=False).tolist()), np.zeros((d, nv))),
+    ]
+    _check_structured(rng, blocks, nv, pmask_rows=[1, 0, 1])
+
+
+def test_structure_a_block_that_needs_damping(rng):
+    """A zero row, a repeated selection row and two identical sparse rows: each makes its
+    Li_k singular; the kernel declines (None) instead of using a reduced product on it."""
+    nv = 12
+    Minv = np.linalg.inv(_spd(rng, nv))
+    C = rng.standard_normal((nv, nv))
+    tau_g, v = rng.standard_normal(nv), rng.standard_normal(nv)
+    good = _dense(rng, 3, nv)
+    zero_row = _on_columns(rng, 3, nv, [1, 2])
+    zero_row[1] = 0.0
+    repeated = _selection(nv, [4, 4, 6])
+    twin = _on_columns(rng, 2, nv, [3, 5])
+    twin[1] = twin[0]
+    for bad in (zero_row, repeated, twin, np.zeros((2, nv))):
+        J = np.concatenate((good, bad))
+        n = J.shape[0]
+        sizes = [3, bad.shape[0]]
+        gains = np.concatenate([rng.standard_normal(2 * d * d) for d in sizes])
+        out = kernel._compiled.stacked_terms(
+            Minv, C, tau_g, v, np.concatenate((J, np.zeros_like(J))), rng.standard_normal(4 * n),
+            sizes, gains, np.ones(n), 1e-8,
+        )  # fmt: skip
+        assert out is None
+
+
+def test_structure_qp_cost_with_a_dense_and_a_block_diagonal_weighting(rng):
+    """qp_cost splits W into its diagonal blocks from its zero pattern and copies U's unit
+    columns: check a dense W, a diagonal W, a W with a coupling entry only below the
+    diagonal, and a dense U."""
+    n, nv = 11, 9
+    T = rng.standard_normal((n, nv))
+    f = rng.standard_normal(n)
+    U_sel = np.concatenate((np.eye(nv)[:, 3:], rng.standard_normal((nv, 2))), axis=1)
+    U_sel[4:7, -1] = 0.0
+    Ws = [_spd(rng, n), np.diag(rng.uniform(0.5, 2.0, n))]
+    blocky = np.zeros((n, n))
+    for a, b in ((0, 3), (3, 4), (4, 10), (10, 11)):
+        blocky[a:b, a:b] = _spd(rng, b - a)
+    lower = blocky.copy()
+    lower[8, 1] = 1e-3  # couples blocks 0 and 2 below the diagonal only (W not symmetric)
+    Ws += [blocky, lower]
+    for U in (U_sel, rng.standard_normal((nv, 7))):
+        for W in Ws:
+            H, g = kernel._compiled.qp_cost(T, U, W, f, 0.0)
+            Tu = T @ U
+            H_np = Tu.T @ W @ Tu
+            H_np = H_np + H_np.T
+            g_np = -2.0 * Tu.T @ W @ f
+            assert np.array_equal(H, H.T)
+            assert _rel(H, H_np) < 1e-12 and _rel(g, g_np) < 1e-12

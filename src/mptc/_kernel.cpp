@@ -1,4 +1,4 @@
-// mptc._kernel: the dense linear algebra of one control tick, compiled (C++, pybind11).
+// mptc._kernel: the dense linear algebra of one control tick, compiled (C++, pybind11, Eigen).
 //
 // Each function is the counterpart of a numpy code path that stays in the package as the
 // reference (and as the fallback when this module is not built):
@@ -16,11 +16,36 @@
 // overhead, and the PWOW cost is formed from a Cholesky factor instead of T^T W T. The
 // numbers agree with the numpy path to round-off (tests/test_kernel.py).
 //
-// Who does what, by measurement at these sizes: matrix products of more than a few rows go
-// to the BLAS that SciPy ships (bound at import from scipy.linalg.cython_blas, see bind_blas;
-// its dgemm is 2-3x faster than Eigen's here), Cholesky factorisations and the small 3- and
-// 6-row task blocks to Eigen (fixed-size code; LAPACK's potrf/potri cost ~10x more on a
-// 20 x 20 block). Arrays are row-major (numpy's C order) and are not copied on the way in.
+// Who does what. Every product, factorisation and solve is done here, by Eigen (fixed-size
+// code for the 3- and 6-row task blocks, dynamic-size otherwise) or by short loops over
+// rows; the module calls no BLAS and starts no thread. (Up to 0.2 it sent its larger
+// products to SciPy's OpenBLAS; that pool starts a thread per core, and beside a second
+// process that also runs BLAS threads the tick went from ~0.2 ms to several ms. A control
+// tick must not depend on a thread pool it does not own.) Single-threaded Eigen is slower
+// than OpenBLAS per flop, so the kernel does fewer flops instead, by using the structure the
+// task rows have:
+//
+//   * Per task block k, each tick, one pass over its rows of J (and of Jdot) finds the
+//     columns where the block has a nonzero entry (its support S_k) and whether every row
+//     is a unit selection row (one entry, = 1.0: PostureTask, JointTask). That pass is
+//     exact for any J a task writes (dense rows, arbitrary values, zero rows, NaN counts as
+//     nonzero), so nothing about a task's structure is assumed or declared.
+//   * J_k M^-1 = J_k[:, S_k] M^-1[S_k, :]: rows of M^-1 for a selection block (a copy),
+//     d x |S_k| x nv for a sparse block (a foot: 12 of 38 columns), the plain product for a
+//     dense one (CoM). Li_k = J_k M^-1 J_k^T likewise on S_k only (for a selection block
+//     the submatrix M^-1[sel, sel]).
+//   * The Coriolis action y_k = J_k M^-1 C z_k - Jdot_k z_k (z_k = T_k^T xd_k) is formed
+//     block by block (the 0.2 kernel formed the n x m product P and kept its block
+//     diagonal), Jdot_k on its own support (a posture's Jdot is zero).
+//   * qp_cost_pwow: J M^-1 L^T on the support of the contact generators L, the triangular
+//     solves by rows (forward substitution, row-major friendly), H = 2 B^T B as a
+//     symmetric rank update (lower triangle only, mirrored).
+//   * qp_cost: T U with U's unit selection columns (the actuated joints, S^T) copied and
+//     the rest (L^T) on its row support; W split into its diagonal blocks (found from its
+//     zero pattern, exact for any W) and only the lower triangle of
+//     T_u^T (W + W^T) T_u formed, which is H + H^T of the numpy path.
+//
+// Arrays are row-major (numpy's C order) and are not copied on the way in.
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
@@ -28,9 +53,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace py = pybind11;
@@ -41,83 +68,156 @@ using CMat = Eigen::Ref<const RMat>;
 using CVec = Eigen::Ref<const Vec>;
 using Index = Eigen::Index;
 
-// ------------------------------------------------------------------------------ BLAS
-// Fortran BLAS as scipy.linalg.cython_blas exports it (32-bit integers, column-major).
-using dgemm_t = void(char*, char*, int*, int*, int*, double*, double*, int*, double*, int*,
-                     double*, double*, int*);
-using dsyrk_t = void(char*, char*, int*, int*, double*, double*, int*, double*, double*, int*);
-using dtrsm_t = void(char*, char*, char*, char*, int*, int*, double*, double*, int*, double*,
-                     int*);
-
-struct Blas {
-  dgemm_t* gemm = nullptr;
-  dsyrk_t* syrk = nullptr;
-  dtrsm_t* trsm = nullptr;
+// ------------------------------------------------------------------ row structure
+// The structure of a block of rows R (d x nc): the ascending columns where some row has a
+// nonzero entry, and whether every row is a unit selection row (exactly one nonzero entry,
+// equal to 1.0), with that entry's column per row. Exact for any values: NaN and Inf count
+// as nonzero (they then propagate as in the dense product), -0.0 as zero (it adds nothing).
+struct Support {
+  std::vector<Index> cols;
+  std::vector<Index> sel;
+  bool selection = false;
+  bool dense = false;  // cols holds every column
 };
-static Blas blas;
 
-static void* capsule_pointer(const py::capsule& c) {
-  void* p = PyCapsule_GetPointer(c.ptr(), PyCapsule_GetName(c.ptr()));
-  if (p == nullptr) throw py::error_already_set();
-  return p;
+template <class Rows>
+void find_support(const Rows& R, Support& s, std::vector<double>& acc) {
+  const Index d = R.rows(), nc = R.cols();
+  acc.assign(static_cast<size_t>(nc), 0.0);
+  double* __restrict col = acc.data();
+  s.cols.clear();
+  s.sel.assign(static_cast<size_t>(d), -1);
+  bool selection = d > 0;
+  for (Index i = 0; i < d; ++i) {
+    // this pass runs on every row of J and Jdot each tick, so it is written to vectorise
+    // (64-bit lanes, no branches): per column the sum of |x| (zero exactly when every entry
+    // is, no cancellation: NaN and Inf stay nonzero), per row the count of nonzero entries,
+    // of entries equal to 1.0 and the sum of the nonzero entries' columns (the column of a
+    // row's only nonzero entry)
+    const double* __restrict r = R.data() + i * R.outerStride();
+    int64_t count = 0, ones = 0, col_sum = 0;
+    for (Index c = 0; c < nc; ++c) {
+      const double x = r[c];
+      const int64_t nz = x != 0.0;
+      col[c] += std::fabs(x);
+      count += nz;
+      ones += x == 1.0;
+      col_sum += nz * c;
+    }
+    if (count == 1 && ones == 1)
+      s.sel[i] = col_sum;
+    else
+      selection = false;
+  }
+  for (Index c = 0; c < nc; ++c)
+    if (col[c] != 0.0) s.cols.push_back(c);
+  // a selection block has distinct columns (T_k's identity columns need it; a repeated
+  // column makes Li_k singular anyway)
+  s.selection = selection && static_cast<Index>(s.cols.size()) == d;
+  s.dense = static_cast<Index>(s.cols.size()) == nc;
 }
 
-// Binds dgemm, dsyrk and dtrsm from scipy.linalg.cython_blas.__pyx_capi__ (mptc.kernel does
-// this at import; the kernel's functions refuse to run before).
-void bind_blas(const py::capsule& gemm, const py::capsule& syrk, const py::capsule& trsm) {
-  blas.gemm = reinterpret_cast<dgemm_t*>(capsule_pointer(gemm));
-  blas.syrk = reinterpret_cast<dsyrk_t*>(capsule_pointer(syrk));
-  blas.trsm = reinterpret_cast<dtrsm_t*>(capsule_pointer(trsm));
+// Rows a..a+D of a matrix expression: a fixed-size block for D > 0, a dynamic one otherwise.
+template <int D, class M>
+auto rows_of(M& m, Index a, Index d) {
+  if constexpr (D == Eigen::Dynamic) {
+    return m.middleRows(a, d);
+  } else {
+    (void)d;
+    return m.template middleRows<D>(a);
+  }
 }
 
-static void require_blas() {
-  if (blas.gemm == nullptr || blas.syrk == nullptr || blas.trsm == nullptr)
-    throw std::runtime_error("mptc._kernel: BLAS not bound (import mptc.kernel first)");
-}
-
-// Row-major C (m x n) = alpha op(A) op(B) + beta C; A, B, C are row-major Eigen expressions
-// with unit inner stride (matrices, middleRows, blocks). Column-major BLAS sees each
-// row-major matrix as its transpose, so it computes C^T = op(B)^T op(A)^T: the operands
-// swap, the transpose flags stay.
-template <class MA, class MB, class MC>
-void gemm(const MA& A, bool ta, const MB& B, bool tb, MC&& C, double alpha = 1.0,
-          double beta = 0.0) {
-  int m = static_cast<int>(C.rows()), n = static_cast<int>(C.cols());
-  int k = static_cast<int>(ta ? A.rows() : A.cols());
-  if (m == 0 || n == 0) return;
-  int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
-  int ldc = static_cast<int>(C.outerStride());
-  char fa = ta ? 'T' : 'N', fb = tb ? 'T' : 'N';
-  blas.gemm(&fb, &fa, &n, &m, &k, &alpha, const_cast<double*>(B.data()), &ldb,
-            const_cast<double*>(A.data()), &lda, &beta, C.data(), &ldc);
+// out = R Minv for rows R with support s (R is zero outside s.cols): a copy of rows of Minv
+// for a selection block, the plain product for a dense one, else the sum over the support
+// of R(:, c) Minv(c, :) (row-major axpys of length nv).
+template <class Rows, class Out>
+void rows_times(const Rows& R, const Support& s, const CMat& Minv, Out&& out) {
+  const Index d = R.rows();
+  if (s.selection) {
+    for (Index i = 0; i < d; ++i) out.row(i) = Minv.row(s.sel[i]);
+  } else if (s.dense) {
+    if constexpr (std::decay_t<Out>::RowsAtCompileTime == Eigen::Dynamic)
+      out.noalias() = R * Minv;
+    else  // coefficient-based, vectorised along the rows of Minv (no GEMM packing)
+      out.noalias() = R.lazyProduct(Minv);
+  } else {
+    out.setZero();
+    for (const Index c : s.cols) {
+      const auto m = Minv.row(c);
+      for (Index i = 0; i < d; ++i) {
+        const double r = R(i, c);
+        if (r != 0.0) out.row(i) += r * m;
+      }
+    }
+  }
 }
 
 // ------------------------------------------------------------------ task blocks
-// Task block k (rows a..a+d): Li_k = J_k M^-1 J_k^T, its Cholesky factor Lc_k, M_k = Li_k^-1
-// (eq. 9) and T_k = M_k J_k M^-1 (eq. 12); false when Li_k is not positive definite or fails
-// the conditioning test trace(Li_k) trace(M_k) eps_rel < 1 (as mptc.linalg.damped_spd_inverse).
-// D is the block size for fixed-size Eigen code (small blocks), or Eigen::Dynamic (BLAS
-// products).
+// Task block k (rows a..a+d, support s): JMinv_k = J_k M^-1, Li_k = J_k M^-1 J_k^T, its
+// Cholesky factor Lc_k, M_k = Li_k^-1 (eq. 9) and T_k = M_k J_k M^-1 (eq. 12); false when
+// Li_k is not positive definite or fails the conditioning test
+// trace(Li_k) trace(M_k) eps_rel < 1 (as mptc.linalg.damped_spd_inverse). D is the block
+// size for fixed-size Eigen code (small blocks), or Eigen::Dynamic.
 template <int D, class JRows>
-bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, double* Li, double* Mk,
-                double* Lc, RMat& T, double eps_rel) {
-  Eigen::Map<RMat> Lk(Li, d, d), inv(Mk, d, d);
-  if constexpr (D == Eigen::Dynamic) {
-    gemm(JMinv.middleRows(a, d), false, J.middleRows(a, d), true, Lk);
+bool task_block(Index a, Index d, const JRows& J, const Support& s, const CMat& Minv,
+                RMat& JMinv, double* Li, double* Mk, double* Lc, RMat& T, double eps_rel) {
+  const auto Jk = rows_of<D>(J, a, d);
+  auto JMk = rows_of<D>(JMinv, a, d);
+  rows_times(Jk, s, Minv, JMk);
+  using Small = Eigen::Matrix<double, D, D>;
+  Small factor(d, d);  // Li_k, then its Cholesky factor in place
+  if (s.selection) {
+    for (Index i = 0; i < d; ++i)
+      for (Index j = 0; j < d; ++j) factor(i, j) = JMk(i, s.sel[j]);
+  } else if (s.dense) {
+    if constexpr (D == Eigen::Dynamic)
+      factor.noalias() = JMk * Jk.transpose();
+    else
+      factor.noalias() = JMk.lazyProduct(Jk.transpose());
   } else {
-    Lk.noalias() = JMinv.middleRows(a, d) * J.middleRows(a, d).transpose();
+    const Index ns = static_cast<Index>(s.cols.size());
+    Eigen::Matrix<double, D, Eigen::Dynamic> Jr(d, ns), Mr(d, ns);
+    for (Index c = 0; c < ns; ++c) {
+      Jr.col(c) = Jk.col(s.cols[c]);
+      Mr.col(c) = JMk.col(s.cols[c]);
+    }
+    if constexpr (D == Eigen::Dynamic)
+      factor.noalias() = Mr * Jr.transpose();
+    else
+      factor.noalias() = Mr.lazyProduct(Jr.transpose());
   }
-  Eigen::Matrix<double, D, D> factor = Lk;
-  Eigen::LLT<Eigen::Ref<Eigen::Matrix<double, D, D>>> llt(factor);  // in place
+  Eigen::Map<RMat> Lk(Li, d, d), inv(Mk, d, d);
+  Lk = factor;
+  Eigen::LLT<Eigen::Ref<Small>> llt(factor);  // in place
   if (llt.info() != Eigen::Success) return false;
-  inv.setIdentity();
-  llt.solveInPlace(inv);
-  if (!(Lk.trace() * inv.trace() * eps_rel < 1.0)) return false;
+  Small Minv_k = Small::Identity(d, d);
+  llt.solveInPlace(Minv_k);
+  if (!(Lk.trace() * Minv_k.trace() * eps_rel < 1.0)) return false;
+  inv = Minv_k;
   Eigen::Map<RMat>(Lc, d, d) = factor.template triangularView<Eigen::Lower>();
-  if constexpr (D == Eigen::Dynamic) {
-    gemm(inv, false, JMinv.middleRows(a, d), false, T.middleRows(a, d));
+  auto Tk = rows_of<D>(T, a, d);
+  if (s.selection) {
+    // T_k = M_k M^-1[sel, :]: on the columns sel that is M_k Li_k = I, exactly in exact
+    // arithmetic (numpy's product gives I to round-off, ~cond(Li_k) eps); only the other
+    // columns are a product
+    const Index nv = T.cols(), no = nv - d;
+    std::vector<unsigned char> in_sel(static_cast<size_t>(nv), 0);
+    for (const Index c : s.sel) in_sel[c] = 1;
+    std::vector<Index> other;
+    other.reserve(static_cast<size_t>(no));
+    for (Index c = 0; c < nv; ++c)
+      if (!in_sel[c]) other.push_back(c);
+    Eigen::Matrix<double, D, Eigen::Dynamic> Jo(d, no);
+    for (Index c = 0; c < no; ++c) Jo.col(c) = JMk.col(other[c]);
+    const Eigen::Matrix<double, D, Eigen::Dynamic> To = Minv_k * Jo;
+    for (Index c = 0; c < no; ++c) Tk.col(other[c]) = To.col(c);
+    for (Index i = 0; i < d; ++i)
+      for (Index j = 0; j < d; ++j) Tk(i, s.sel[j]) = i == j ? 1.0 : 0.0;
+  } else if constexpr (D == Eigen::Dynamic) {
+    Tk.noalias() = Minv_k * JMk;
   } else {
-    T.middleRows(a, d).noalias() = inv * JMinv.middleRows(a, d);
+    Tk.noalias() = Minv_k.lazyProduct(JMk);
   }
   return true;
 }
@@ -139,7 +239,6 @@ bool task_block(Index a, Index d, const JRows& J, const RMat& JMinv, double* Li,
 // (mptc.linalg.damped_spd_inverse). Inconsistent sizes raise ValueError.
 py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec buf,
                          const std::vector<int>& sizes, CVec gains, CVec pmask, double eps_rel) {
-  require_blas();
   const Index nv = Minv.rows();
   const Index n = JJ.rows() / 2;
   const Index m = static_cast<Index>(sizes.size());
@@ -157,72 +256,83 @@ py::object stacked_terms(CMat Minv, CMat C, CVec tau_g, CVec v, CMat JJ, CVec bu
   const auto J = JJ.topRows(n);
   const auto Jdot = JJ.bottomRows(n);
   RMat JMinv(n, nv);
-  gemm(J, false, Minv, false, JMinv);
   Vec Li(n_packed);  // J_k M^-1 J_k^T (the inverse of eq. 9)
   Vec Mk(n_packed);  // M_k (eq. 9)
   Vec Lc(n_packed);  // the lower Cholesky factor of Li_k
   RMat T(n, nv);     // rows of T_k = M_k J_k M^-1 (eq. 12)
   std::vector<Index> starts(m);
   std::vector<Index> offsets(m);  // of each block in the packed arrays
+  std::vector<Support> jdot_support(m);
+  std::vector<double> mark;
+  Support s;
   Index a = 0, o = 0;
   for (Index k = 0; k < m; ++k) {
     const int d = sizes[k];
     starts[k] = a;
     offsets[k] = o;
+    find_support(J.middleRows(a, d), s, mark);
+    find_support(Jdot.middleRows(a, d), jdot_support[k], mark);
     double *li = Li.data() + o, *mk = Mk.data() + o, *lc = Lc.data() + o;
     bool ok;
     switch (d) {  // fixed-size Eigen code for the common 3- and 6-row tasks (no call overhead)
       case 3:
-        ok = task_block<3>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
+        ok = task_block<3>(a, d, J, s, Minv, JMinv, li, mk, lc, T, eps_rel);
         break;
       case 6:
-        ok = task_block<6>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
+        ok = task_block<6>(a, d, J, s, Minv, JMinv, li, mk, lc, T, eps_rel);
         break;
       default:
-        ok = task_block<Eigen::Dynamic>(a, d, J, JMinv, li, mk, lc, T, eps_rel);
+        ok = task_block<Eigen::Dynamic>(a, d, J, s, Minv, JMinv, li, mk, lc, T, eps_rel);
     }
     if (!ok) return py::none();
     a += d;
     o += static_cast<Index>(d) * d;
   }
-  Vec Qv = JMinv * (C * v);  // Q v = (J M^-1 C - Jdot) v (eq. 6)
-  Qv.noalias() -= Jdot * v;
+  // Jdot_k u on the support of Jdot_k (a posture's Jdot is zero)
+  auto jdot_times = [&](Index k, const auto& u, Index i) {
+    double acc = 0.0;
+    for (const Index c : jdot_support[k].cols) acc += Jdot(i, c) * u[c];
+    return acc;
+  };
+  const Vec Cv = C * v;
+  Vec Qv = JMinv * Cv;  // Q v = (J M^-1 C - Jdot) v (eq. 6)
+  for (Index k = 0; k < m; ++k)
+    for (Index i = starts[k]; i < starts[k] + sizes[k]; ++i) Qv[i] -= jdot_times(k, v, i);
   Vec Ttau_g = T * tau_g;
   Vec base = Qv + buf.segment(3 * n, n);
-  // y_k = Q_k (T_k^T xd_k) = J_k M^-1 C z_k - Jdot_k z_k with z_k = T_k^T xd_k: all z_k as
-  // the columns of Z = T^T X (X: column k holds task k's rows of xd_err), then
-  // P = J M^-1 (C Z) - Jdot Z, and y_i = P(i, task of row i)
-  RMat X = RMat::Zero(n, m);
+  // y_k = Q_k (T_k^T xd_k) = J_k M^-1 C z_k - Jdot_k z_k with z_k = T_k^T xd_k: the z_k as
+  // the columns of Z, all C z_k in one product, then each block's rows on their own
+  const auto xd = buf.segment(n, n);
+  Eigen::MatrixXd Z(nv, m);
   for (Index k = 0; k < m; ++k)
-    for (Index i = starts[k]; i < starts[k] + sizes[k]; ++i) X(i, k) = buf[n + i];
-  RMat Z(nv, m), CZ(nv, m), P(n, m);
-  gemm(T, true, X, false, Z);
-  gemm(C, false, Z, false, CZ);
-  gemm(JMinv, false, CZ, false, P);
-  gemm(Jdot, false, Z, false, P, -1.0, 1.0);
+    Z.col(k).noalias() = T.middleRows(starts[k], sizes[k]).transpose() *
+                         xd.segment(starts[k], sizes[k]);
+  const Eigen::MatrixXd CZ = C * Z;
   Vec y(n);
-  for (Index k = 0; k < m; ++k)
-    for (Index i = starts[k]; i < starts[k] + sizes[k]; ++i) y[i] = P(i, k);
+  for (Index k = 0; k < m; ++k) {
+    const Index s0 = starts[k], d = sizes[k];
+    y.segment(s0, d).noalias() = JMinv.middleRows(s0, d) * CZ.col(k);
+    for (Index i = s0; i < s0 + d; ++i) y[i] -= jdot_times(k, Z.col(k), i);
+  }
   // per block, r_k = A_k x_err,k + B_k xd_err,k: the impedance force K x + D xd of an MPTC
   // block (g_top), the acceleration P_ID x + D_ID xd of an ID block (g_bot)
-  const auto xd = buf.segment(n, n);
   Vec gtop = Vec::Zero(n), gbot = Vec::Zero(n);
   const double* gp = gains.data();
   for (Index k = 0; k < m; ++k) {
-    const Index s = starts[k], d = sizes[k];
+    const Index s0 = starts[k], d = sizes[k];
     const Eigen::Map<const RMat> AB(gp, d, 2 * d);
     gp += 2 * d * d;
-    auto r = (pmask[s] != 0.0 ? gtop : gbot).segment(s, d);
-    r.noalias() = AB.leftCols(d) * buf.segment(s, d);
-    r.noalias() += AB.rightCols(d) * xd.segment(s, d);
+    auto r = (pmask[s0] != 0.0 ? gtop : gbot).segment(s0, d);
+    r.noalias() = AB.leftCols(d) * buf.segment(s0, d);
+    r.noalias() += AB.rightCols(d) * xd.segment(s0, d);
   }
   // f_des = g_top + T tau_g + M_k (Qv + xdd_ref + pmask * y + g_bot)
   const Vec z = y.cwiseProduct(pmask) + base + gbot;
   Vec f = gtop + Ttau_g;
   for (Index k = 0; k < m; ++k) {
-    const Index s = starts[k], d = sizes[k];
+    const Index s0 = starts[k], d = sizes[k];
     const Eigen::Map<const RMat> Mk_k(Mk.data() + offsets[k], d, d);
-    f.segment(s, d).noalias() += Mk_k * z.segment(s, d);
+    f.segment(s0, d).noalias() += Mk_k * z.segment(s0, d);
   }
   return py::make_tuple(std::move(JMinv), std::move(Li), std::move(Mk), std::move(T),
                         std::move(Qv), std::move(Ttau_g), std::move(base), std::move(y),
@@ -236,21 +346,120 @@ static void regularise(RMat& H, double eps) {
   H.diagonal().array() += scale;
 }
 
+// The strictly upper triangle of H := its lower triangle (H exactly symmetric).
+static void mirror_lower(RMat& H) {
+  for (Index i = 0; i < H.rows(); ++i)
+    for (Index j = i + 1; j < H.cols(); ++j) H(i, j) = H(j, i);
+}
+
+// Out (r x q) = X (r x nc) Y^T for Y (q x nc) whose nonzero columns are s.cols: on the
+// support only (gathered), or the plain product when Y is dense.
+template <class Out>
+void times_transpose_on_support(const CMat& X, const CMat& Y, const Support& s, Out&& out) {
+  if (s.dense) {
+    out.noalias() = X * Y.transpose();
+    return;
+  }
+  const Index ns = static_cast<Index>(s.cols.size());
+  RMat Xs(X.rows(), ns), Ys(Y.rows(), ns);
+  for (Index c = 0; c < ns; ++c) {
+    Xs.col(c) = X.col(s.cols[c]);
+    Ys.col(c) = Y.col(s.cols[c]);
+  }
+  out.noalias() = Xs * Ys.transpose();
+}
+
+// The diagonal blocks of a square W, from its zero pattern (exact for any W, symmetric or
+// not): row b starts a block when no nonzero entry couples a row or column < b with one
+// >= b. Consecutive blocks are merged up to ~`merge` rows (a diagonal W is not done as
+// rank-1 updates). Returns the block starts and the end.
+static std::vector<Index> diagonal_blocks(const CMat& W, Index merge) {
+  const Index n = W.rows();
+  std::vector<Index> lo(n), hi(n);  // first and last nonzero column of each row
+  for (Index i = 0; i < n; ++i) {
+    Index l = i, h = i;
+    for (Index j = 0; j < n; ++j)
+      if (W(i, j) != 0.0) {
+        l = std::min(l, j);
+        h = std::max(h, j);
+      }
+    lo[i] = l;
+    hi[i] = h;
+  }
+  std::vector<Index> suffix_lo(n + 1, n);
+  for (Index i = n - 1; i >= 0; --i) suffix_lo[i] = std::min(suffix_lo[i + 1], lo[i]);
+  std::vector<Index> cuts{0};
+  Index reach = -1;
+  for (Index b = 1; b <= n; ++b) {
+    reach = std::max(reach, hi[b - 1]);
+    const bool cut = b == n || (reach < b && suffix_lo[b] >= b);
+    if (cut && (b == n || b - cuts.back() >= merge)) cuts.push_back(b);
+  }
+  return cuts;
+}
+
 // The QP cost of eq. (50), doubled: H = 2 T_u^T W T_u + R and g = -2 T_u^T W f_des with
-// T_u = T U (eq. 24), for any weighting W; H is exactly symmetric (H + H^T).
+// T_u = T U (eq. 24), for any weighting W; H is exactly symmetric (H + H^T of the numpy
+// path, formed as the lower triangle of T_u^T (W + W^T) T_u, block by block of W).
 py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
-  require_blas();
   if (U.rows() != T.cols() || W.rows() != T.rows() || W.cols() != T.rows() ||
       f_des.size() != T.rows())
     throw std::invalid_argument("qp_cost: inconsistent sizes");
-  RMat Tu(T.rows(), U.cols()), TuW(U.cols(), W.cols()), H(U.cols(), U.cols());
-  gemm(T, false, U, false, Tu);
-  gemm(Tu, true, W, false, TuW);
-  gemm(TuW, false, Tu, false, H);
-  const RMat Ht = H.transpose();
-  H += Ht;
+  const Index n = T.rows(), nv = T.cols(), n_u = U.cols();
+  // T_u = T U: U's unit selection columns (S^T) are columns of T; the others (L^T) on the
+  // rows where they are nonzero
+  RMat Tu(n, n_u);
+  std::vector<Index> count(n_u, 0), row(n_u, -1);
+  std::vector<unsigned char> unit(n_u, 1), used(nv, 0);
+  for (Index i = 0; i < nv; ++i)
+    for (Index j = 0; j < n_u; ++j) {
+      const double x = U(i, j);
+      if (x != 0.0) {
+        ++count[j];
+        row[j] = i;
+        unit[j] = unit[j] && x == 1.0;
+      }
+    }
+  std::vector<Index> rest;
+  for (Index j = 0; j < n_u; ++j) {
+    if (count[j] == 1 && unit[j]) {
+      Tu.col(j) = T.col(row[j]);
+    } else if (count[j] == 0) {
+      Tu.col(j).setZero();
+    } else {
+      rest.push_back(j);
+      for (Index i = 0; i < nv; ++i)
+        if (U(i, j) != 0.0) used[i] = 1;
+    }
+  }
+  if (!rest.empty()) {
+    std::vector<Index> rows;
+    for (Index i = 0; i < nv; ++i)
+      if (used[i]) rows.push_back(i);
+    const Index ns = static_cast<Index>(rows.size()), nr = static_cast<Index>(rest.size());
+    RMat Ts(n, ns), Us(ns, nr);
+    for (Index c = 0; c < ns; ++c) {
+      Ts.col(c) = T.col(rows[c]);
+      for (Index j = 0; j < nr; ++j) Us(c, j) = U(rows[c], rest[j]);
+    }
+    const RMat P = Ts * Us;
+    for (Index j = 0; j < nr; ++j) Tu.col(rest[j]) = P.col(j);
+  }
+  // per diagonal block b of W: H += T_u,b^T (W_bb + W_bb^T) T_u,b (lower), g += T_u,b^T W_bb f_b
+  RMat H = RMat::Zero(n_u, n_u);
+  Vec Wf(n);
+  const std::vector<Index> cuts = diagonal_blocks(W, 8);
+  for (size_t b = 0; b + 1 < cuts.size(); ++b) {
+    const Index s0 = cuts[b], d = cuts[b + 1] - cuts[b];
+    const auto Wb = W.block(s0, s0, d, d);
+    const RMat Ws = Wb + Wb.transpose();
+    const RMat V = Ws * Tu.middleRows(s0, d);
+    H.triangularView<Eigen::Lower>() += Tu.middleRows(s0, d).transpose() * V;
+    Wf.segment(s0, d).noalias() = Wb * f_des.segment(s0, d);
+  }
+  mirror_lower(H);
   regularise(H, eps);
-  Vec g = TuW * f_des;
+  Vec g = Tu.transpose() * Wf;
   g *= -2.0;
   return py::make_tuple(std::move(H), std::move(g));
 }
@@ -266,7 +475,6 @@ py::tuple qp_cost(CMat T, CMat U, CMat W, CVec f_des, double eps) {
 // generators, tau_ext = L^T w), n_base, f_des, eps of the regularisation.
 py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec psi_rows,
                        CMat L, Index n_base, CVec f_des, double eps) {
-  require_blas();
   const Index n = JMinv.rows();
   const Index n_act = JMinv.cols() - n_base;
   const Index n_w = L.rows();
@@ -282,33 +490,30 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
   const Index n_u = n_act + n_w;
   RMat A(n, n_u);
   A.leftCols(n_act) = JMinv.rightCols(n_act);
-  if (n_w > 0) gemm(JMinv, false, L, true, A.rightCols(n_w));
+  if (n_w > 0) {  // J M^-1 L^T on the columns where L is nonzero (the base and the legs)
+    Support s;
+    std::vector<double> acc;
+    find_support(L, s, acc);
+    times_transpose_on_support(JMinv, L, s, A.rightCols(n_w));
+  }
   Vec g = -2.0 * (A.transpose() * psi_rows.cwiseProduct(f_des));
-  // B_k = sqrt(psi_k) Lc_k^-1 A_k in place: row-major L X = A_k is, column-major,
-  // X^T L^T = A_k^T, a right-side solve with the upper-triangular (column-major) L^T
+  // B_k = sqrt(psi_k) Lc_k^-1 A_k in place, by forward substitution on whole rows of A
   Index a = 0;
   const double* Lk = Lc.data();
   for (const int d : sizes) {
-    char side = 'R', uplo = 'U', trans = 'N', diag = 'N';
-    int rows = static_cast<int>(n_u), cols = d, ldl = d;
-    int ldb = static_cast<int>(A.outerStride());
-    double alpha = std::sqrt(psi_rows[a]);
-    blas.trsm(&side, &uplo, &trans, &diag, &rows, &cols, &alpha, const_cast<double*>(Lk), &ldl,
-              A.data() + a * ldb, &ldb);
+    for (Index i = 0; i < d; ++i) {
+      auto ri = A.row(a + i);
+      for (Index j = 0; j < i; ++j) ri -= Lk[i * d + j] * A.row(a + j);
+      ri /= Lk[i * d + i];
+    }
+    A.middleRows(a, d) *= std::sqrt(psi_rows[a]);
     a += d;
     Lk += static_cast<Index>(d) * d;
   }
-  // H = 2 B^T B: column-major, B is seen as B^T (n_u x n) and H = B^T (B^T)^T
-  RMat H(n_u, n_u);
-  {
-    char uplo = 'U', trans = 'N';
-    int nn = static_cast<int>(n_u), kk = static_cast<int>(n), ldb = static_cast<int>(n_u);
-    double two = 2.0, zero = 0.0;
-    blas.syrk(&uplo, &trans, &nn, &kk, &two, A.data(), &ldb, &zero, H.data(), &nn);
-  }
-  // column-major upper = row-major lower triangle: mirror it
-  for (Index i = 0; i < n_u; ++i)
-    for (Index j = i + 1; j < n_u; ++j) H(i, j) = H(j, i);
+  // H = 2 B^T B: lower triangle (a symmetric rank-n update), mirrored
+  RMat H = RMat::Zero(n_u, n_u);
+  H.selfadjointView<Eigen::Lower>().rankUpdate(A.transpose(), 2.0);
+  mirror_lower(H);
   regularise(H, eps);
   return py::make_tuple(std::move(H), std::move(g));
 }
@@ -328,8 +533,6 @@ PYBIND11_MODULE(_kernel, mod) {
   mod.attr("source_sha256") = MPTC_KERNEL_SOURCE_SHA256;
   mod.def("build_flags", [] { return std::string(MPTC_KERNEL_FLAGS); },
           "The compiler flags of this build, e.g. '-O3 -DNDEBUG -march=x86-64-v2 ...'.");
-  mod.def("bind_blas", &bind_blas, py::arg("dgemm"), py::arg("dsyrk"), py::arg("dtrsm"),
-          "Bind BLAS from scipy.linalg.cython_blas.__pyx_capi__ capsules (mptc.kernel does).");
   mod.def("stacked_terms", &stacked_terms, py::arg("Minv"), py::arg("C"), py::arg("tau_g"),
           py::arg("v"), py::arg("JJ"), py::arg("buf"), py::arg("sizes"), py::arg("gains"),
           py::arg("pmask"), py::arg("eps_rel"),

@@ -5,7 +5,6 @@ import numpy as np
 source_sha256: str
 
 def build_flags() -> str: ...
-def bind_blas(dgemm: object, dsyrk: object, dtrsm: object) -> None: ...
 def stacked_terms(
     Minv: np.ndarray,
     C: np.ndarray,

@@ -66,11 +66,8 @@ def _load() -> ModuleType | None:
                 stacklevel=3,
             )
             return None
-    from scipy.linalg import cython_blas
-
-    # the kernel's matrix products run on the BLAS SciPy ships (see _kernel.cpp)
-    capi = cython_blas.__pyx_capi__  # type: ignore[attr-defined]
-    _kernel.bind_blas(capi["dgemm"], capi["dsyrk"], capi["dtrsm"])
+    # every product runs in the module itself (Eigen, single-threaded: see _kernel.cpp); it
+    # binds no BLAS and starts no thread
     return _kernel
 
 
