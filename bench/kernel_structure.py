@@ -183,7 +183,11 @@ def main() -> None:
 
     child = None
     if a.beside:
-        env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+        env = {
+            k: v
+            for k, v in os.environ.items()
+            if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")
+        }
         cmd = [sys.executable, str(HERE / "bench_qp_tick.py"), "--n", "20000", "--rounds", "1",
                "--q-scale", "0.005", "--v-scale", "0.05"]  # fmt: skip
         child = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
@@ -203,7 +207,9 @@ def main() -> None:
             t = alternate(fns, inputs, a.calls)
             for k in fns:
                 p50 = np.median(t[k]) / np.median(t["old"])
-                print(f"  {key:14s} {k:7s} {stats(t[k])}   [us, {a.calls} calls]  p50 / old {p50:.2f}")
+                print(
+                    f"  {key:14s} {k:7s} {stats(t[k])}   [us, {a.calls} calls]  p50 / old {p50:.2f}"
+                )
         tick(mods, kernel, a.ticks)
     finally:
         if child is not None:

@@ -519,3 +519,35 @@ def test_structure_qp_cost_with_a_dense_and_a_block_diagonal_weighting(rng):
             g_np = -2.0 * Tu.T @ W @ f
             assert np.array_equal(H, H.T)
             assert _rel(H, H_np) < 1e-12 and _rel(g, g_np) < 1e-12
+
+
+def test_joint_limit_bounds_and_excess_equal_the_numpy_reference(rng):
+    """The compiled joint-limit stage (bounds on qdd, the one-step excess) is the numpy
+    reference's, also outside the limits and for joints without position limits."""
+    from mptc.solvers.limits import JointLimits
+
+    model = robots.load("talos")
+    jl = JointLimits(model, 1e-3)
+    compiled = backends.get("compiled")
+    for scale in (0.1, 1.0, 3.0):  # 3 rad: far outside some limits
+        q = pin.integrate(model.model, model.q_reference, scale * rng.standard_normal(model.nv))
+        v = 5 * scale * rng.standard_normal(model.nv)
+        qdd = 100 * rng.standard_normal(model.nv)
+        for mask in (None, rng.uniform(size=jl.n_rows) < 0.3):
+            lo_n, hi_n = jl.bounds(q, v, mask)
+            lo_c, hi_c = jl.bounds(q, v, mask, compiled)
+            np.testing.assert_allclose(lo_c, lo_n, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(hi_c, hi_n, rtol=1e-12, atol=1e-9)
+            assert (lo_c <= hi_c).all()
+        ex_n, ex_c = jl.excess(qdd, q, v), jl.excess(qdd, q, v, compiled)
+        np.testing.assert_allclose(ex_c, ex_n, rtol=1e-12, atol=1e-12)
+    vel_only = JointLimits(model, 1e-3, position=False)
+    q, v, qdd = model.q_reference, rng.standard_normal(model.nv), rng.standard_normal(model.nv)
+    np.testing.assert_allclose(
+        vel_only.excess(qdd, q, v, compiled), vel_only.excess(qdd, q, v), rtol=1e-12, atol=1e-12
+    )
+    mod = kernel.compiled_module()
+    with pytest.raises(ValueError, match="inconsistent sizes"):
+        mod.joint_limit_excess(qdd[:3], q[:4], v[:4], q[:4], q[:4], q[:4], q[:4], 1e-3, True)
+    with pytest.raises(ValueError, match="dt must be > 0"):
+        mod.joint_acceleration_bounds(q[:3], v[:3], q[:3], q[:3], q[:3], q[:3], 0.0)

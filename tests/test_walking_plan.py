@@ -499,8 +499,8 @@ def test_swing_boundary_conditions_and_apex(z1: float) -> None:
         assert zs.max() == pytest.approx(0.05, abs=1e-12)
     assert zs.min() >= -1e-12
     # at rest outside the swing
-    np.testing.assert_allclose(tr.position(0.0)[0], tr.p0)
-    np.testing.assert_allclose(tr.position(10.0)[0], tr.p1)
+    np.testing.assert_allclose(tr.position(0.0)[0], tr.p0, atol=1e-12)
+    np.testing.assert_allclose(tr.position(10.0)[0], tr.p1, atol=1e-12)
 
 
 def test_swing_is_c2_inside_by_finite_differences() -> None:

@@ -518,6 +518,69 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
   return py::make_tuple(std::move(H), std::move(g));
 }
 
+// ------------------------------------------------------------------------ joint limits
+// The counterparts of mptc.solvers.limits.acceleration_bounds and JointLimits.excess (the
+// numpy reference; same formulas, same order of operations): a tick evaluates them once or
+// twice on ~30 joints, where numpy's per-call cost (~1-2 us per operation) made the
+// joint-limit rows cost ~100 us a tick.
+
+// One side's bound hi of qdd (mptc.solvers.limits.upper_acceleration_bound).
+static inline double upper_bound(double q, double v, double q_max, double v_max, double a_max,
+                                 double dt) {
+  const double dt2 = dt * dt;
+  const double room = q_max - q - dt * v;
+  const double b = dt * (2.0 * v + a_max * dt);
+  const double disc = b * b - 4.0 * dt2 * (v * v - 2.0 * a_max * room);
+  const double viab = std::max(-v / dt, (std::sqrt(std::max(disc, 0.0)) - b) / (2.0 * dt2));
+  return std::min(std::min(2.0 * room / dt2, viab), (v_max - v) / dt);
+}
+
+// (lo, hi) of qdd per joint (mptc.solvers.limits.acceleration_bounds).
+py::tuple joint_acceleration_bounds(CVec q, CVec v, CVec q_min, CVec q_max, CVec v_max,
+                                    CVec a_max, double dt) {
+  const Index n = q.size();
+  if (v.size() != n || q_min.size() != n || q_max.size() != n || v_max.size() != n ||
+      a_max.size() != n)
+    throw std::invalid_argument("joint_acceleration_bounds: inconsistent sizes");
+  if (!(dt > 0.0)) throw std::invalid_argument("joint_acceleration_bounds: dt must be > 0");
+  Vec lo(n), hi(n);
+  for (Index i = 0; i < n; ++i) {
+    double h = upper_bound(q[i], v[i], q_max[i], v_max[i], a_max[i], dt);
+    double l = -upper_bound(-q[i], -v[i], -q_min[i], v_max[i], a_max[i], dt);
+    if (l > h) {  // outside the limits: keep lo <= hi, towards the inside
+      const double mid = 0.5 * (l + h);
+      l = h = mid;
+    }
+    lo[i] = l;
+    hi[i] = h;
+  }
+  return py::make_tuple(std::move(lo), std::move(hi));
+}
+
+// Per joint, how far qdd leaves the bounds, checked on the state it leads to
+// (mptc.solvers.limits.JointLimits.excess).
+Vec joint_limit_excess(CVec qdd, CVec q, CVec v, CVec q_min, CVec q_max, CVec v_max,
+                       CVec inv_2a, double dt, bool any_position) {
+  const Index n = q.size();
+  if (qdd.size() != n || v.size() != n || q_min.size() != n || q_max.size() != n ||
+      v_max.size() != n || inv_2a.size() != n)
+    throw std::invalid_argument("joint_limit_excess: inconsistent sizes");
+  Vec out(n);
+  for (Index i = 0; i < n; ++i) {
+    const double v1 = v[i] + dt * qdd[i];
+    const double ev = std::abs(v1) - v_max[i];
+    if (!any_position) {
+      out[i] = ev;
+      continue;
+    }
+    const double q1 = q[i] + 0.5 * dt * (v[i] + v1);
+    const double s = q1 + v1 * std::abs(v1) * inv_2a[i];
+    out[i] = std::max(std::max(std::max(q1, s) - q_max[i], q_min[i] - std::min(q1, s)), ev);
+  }
+  return out;
+}
+
+
 #ifndef MPTC_KERNEL_SOURCE_SHA256
 #define MPTC_KERNEL_SOURCE_SHA256 ""
 #endif
@@ -545,4 +608,11 @@ PYBIND11_MODULE(_kernel, mod) {
   mod.def("qp_cost_pwow", &qp_cost_pwow, py::arg("JMinv"), py::arg("Lc"), py::arg("sizes"),
           py::arg("psi_rows"), py::arg("L"), py::arg("n_base"), py::arg("f_des"), py::arg("eps"),
           "qp_cost for the PWOW weighting, from J M^-1 and the Cholesky factor of Li.");
+  mod.def("joint_acceleration_bounds", &joint_acceleration_bounds, py::arg("q"), py::arg("v"),
+          py::arg("q_min"), py::arg("q_max"), py::arg("v_max"), py::arg("a_max"), py::arg("dt"),
+          "(lo, hi) of qdd per joint: mptc.solvers.limits.acceleration_bounds, compiled.");
+  mod.def("joint_limit_excess", &joint_limit_excess, py::arg("qdd"), py::arg("q"), py::arg("v"),
+          py::arg("q_min"), py::arg("q_max"), py::arg("v_max"), py::arg("inv_2a"), py::arg("dt"),
+          py::arg("any_position"),
+          "Per joint, how far qdd leaves its bounds: mptc.solvers.limits.JointLimits.excess.");
 }

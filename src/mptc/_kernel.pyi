@@ -44,3 +44,23 @@ def qp_cost_pwow(
     f_des: np.ndarray,
     eps: float,
 ) -> tuple[np.ndarray, np.ndarray]: ...
+def joint_acceleration_bounds(
+    q: np.ndarray,
+    v: np.ndarray,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray]: ...
+def joint_limit_excess(
+    qdd: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    inv_2a: np.ndarray,
+    dt: float,
+    any_position: bool,
+) -> np.ndarray: ...

@@ -9,7 +9,8 @@ their own numpy code when it has none. Two exist:
 * ``"compiled"`` -- :class:`CompiledBackend`: ``mptc._dynamics`` (Pinocchio's C++) makes the
   model stage -- M^-1, C, tau_g, the frames' kinematics, the contacts' Jacobians, the
   centroidal terms -- in one call (:class:`mptc.dynamics.DynamicsPass`; ``MPTC_DYNAMICS=0``
-  switches this part off), and ``mptc._kernel`` (C++, Eigen, single-threaded) computes stages 2 and 3 (task space, eqs. 5-12, and the laws with a
+  switches this part off), and ``mptc._kernel`` (C++, Eigen, single-threaded) computes the
+  joint-limit bounds and checks (:class:`mptc.solvers.limits.JointLimits`) and stages 2 and 3 (task space, eqs. 5-12, and the laws with a
   :attr:`~mptc.laws.Law.compiled_form`, eqs. 17, 52) in one call and the QP cost of eq.
   (50) in another. Results agree with numpy to round-off (tests/test_kernel.py); a task block
   that needs damping (near a singularity) is handed back to the numpy stage, which damps it.
@@ -81,6 +82,34 @@ class Backend:
         """(H, g) of eq. (50) for PWOW from the Cholesky factors of the task blocks, or None."""
         return None
 
+    def joint_acceleration_bounds(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        v_max: np.ndarray,
+        a_max: np.ndarray,
+        dt: float,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lo, hi) of :func:`mptc.solvers.limits.acceleration_bounds`, or None."""
+        return None
+
+    def joint_limit_excess(
+        self,
+        qdd: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        v_max: np.ndarray,
+        inv_2a: np.ndarray,
+        dt: float,
+        any_position: bool,
+    ) -> np.ndarray | None:
+        """:meth:`mptc.solvers.limits.JointLimits.excess` of the limited joints, or None."""
+        return None
+
     def dynamics_pass(self, model: RobotModel) -> DynamicsPass | None:
         """The model stage for ``model`` (a :class:`mptc.dynamics.DynamicsPass`), or None:
         ``model.update`` (Pinocchio through its Python bindings)."""
@@ -113,6 +142,8 @@ class CompiledBackend(Backend):
         self.stacked_terms = mod.stacked_terms  # type: ignore[method-assign]
         self.qp_cost = mod.qp_cost  # type: ignore[method-assign]
         self.qp_cost_pwow = mod.qp_cost_pwow  # type: ignore[method-assign]
+        self.joint_acceleration_bounds = mod.joint_acceleration_bounds  # type: ignore[method-assign]
+        self.joint_limit_excess = mod.joint_limit_excess  # type: ignore[method-assign]
 
     def dynamics_pass(self, model: RobotModel) -> DynamicsPass | None:
         """``mptc._dynamics`` (Pinocchio's C++, one call per tick) when it is built and not

@@ -39,6 +39,7 @@ from mptc.linalg import _cholesky_inverse, _trace
 from mptc.solvers.actuation import Actuation
 
 if TYPE_CHECKING:
+    from mptc.backends import Backend
     from mptc.model import DynamicsTerms
 
 #: a bound or row is violated when it is exceeded by more than this (absolute, in its units)
@@ -158,6 +159,8 @@ class Problem:
     A_lim: np.ndarray | None = None
     lo_lim: np.ndarray | None = None
     hi_lim: np.ndarray | None = None
+    #: the tick's backend (:mod:`mptc.backends`): the joint-limit checks run on it
+    backend: Backend | None = None
 
     @property
     def n_u(self) -> int:

@@ -14,10 +14,10 @@ simulator:
   dt: 0.001          # control period [s]
   substeps: 1
   ground: {friction: 1.0}
-# joint_limits off: Talos stays far from its joint limits here except the grippers, which
-# rest at their stops (max_joint_limit_violation_rad 2.6e-4 without the bounds, reported in
-# every run), and the bounds' rows cost ~120 us per tick (talos-stand 404 vs 285 us)
-solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true, joint_limits: false}
+# joint_limits on (issue 20): the grippers rest at their stops, whose bounds then keep
+# them there (without the bounds they sat 2.6e-4 rad beyond); the bounds and the one-step
+# check are compiled, see README "Speed"
+solver: {type: qp, backend: daqp, rigid_contacts: false, torque_limits: true, joint_limits: true}
 # the base of a fallen Talos: below 0.6 m (of 1.02 m standing)
 fall_height: 0.6
 contacts:

@@ -39,7 +39,7 @@ simulator:
     # joint friction: Coulomb [Nm] (MuJoCo frictionloss) and viscous [Nms/rad]
     coulomb_friction: {"leg_*": 2.0, "torso_*": 2.0, "arm_*": 1.0}
     viscous_friction: {"leg_*": 0.5, "torso_*": 0.5, "arm_*": 0.2}
-solver: {type: qp, backend: daqp, joint_limits: false}
+solver: {type: qp, backend: daqp, joint_limits: true}
 walking:
   steps: 6
   step_length: 0.15        # [m]

@@ -10,10 +10,10 @@ robot: talos
 weighting: pwow
 initial_state: {q: reference}
 simulator: {type: mujoco, dt: 0.001, substeps: 1, ground: {friction: 1.0}}
-# joint_limits off: Talos stays far from its joint limits here except the grippers, which
-# rest at their stops (max_joint_limit_violation_rad 2.6e-4 without the bounds, reported in
-# every run), and the bounds' rows cost ~120 us per tick (talos-stand 404 vs 285 us)
-solver: {type: qp, backend: daqp, joint_limits: false}
+# joint_limits on (issue 20): the grippers rest at their stops, whose bounds then keep
+# them there (without the bounds they sat 2.6e-4 rad beyond); the bounds and the one-step
+# check are compiled, see README "Speed"
+solver: {type: qp, backend: daqp, joint_limits: true}
 walking:
   steps: 20
   step_length: 0.0         # [m]

@@ -35,6 +35,14 @@ class Actuation:
             U[:, self.n_act :] = self.L.T
         return U
 
+    def times(self, X: np.ndarray) -> np.ndarray:
+        """X U (rows x n_u) for X (rows x nv) without forming U: [X S^T, X L^T]."""
+        out = np.empty((X.shape[0], self.n_u))
+        out[:, : self.n_act] = X[:, self.n_base :]
+        if self.L.shape[0]:
+            out[:, self.n_act :] = X.dot(self.L.T)
+        return out
+
     def tau(self, u: np.ndarray) -> np.ndarray:
         """tau = S^T tau_j + L^T w (eq. 48) without forming U."""
         n_act = self.n_act

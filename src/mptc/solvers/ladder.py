@@ -125,8 +125,10 @@ class ProblemSolver:
         jl, s = self.joint_limits, p.state
         assert jl is not None and s is not None
         act = p.actuation
-        U = act.U if (act.n_base or act.L.shape[0]) else None
-        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(s.terms.Minv, s.bias, U, s.q, s.v, mask)
+        U = act if (act.n_base or act.L.shape[0]) else None
+        p.A_lim, p.lo_lim, p.hi_lim = jl.rows_on_u(
+            s.terms.Minv, s.bias, U, s.q, s.v, mask, p.backend
+        )
 
     def joint_limit_excess(self, p: Problem, u: np.ndarray) -> np.ndarray:
         """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
@@ -134,7 +136,7 @@ class ProblemSolver:
         jl, s = self.joint_limits, p.state
         assert jl is not None and s is not None
         qdd = s.terms.Minv.dot(p.actuation.tau(u) - s.bias)
-        return jl.excess(qdd, s.q, s.v)
+        return jl.excess(qdd, s.q, s.v, p.backend)
 
     # ------------------------------------------------------------------ solving
     def solve_problem(self, p: Problem) -> Solution:
@@ -315,9 +317,7 @@ class ProblemSolver:
         # a bounded effort: as the fallback of a failed tick, an unbounded interior-point
         # run took minutes at extreme states (|v| ~ 1e20); the ladder goes on instead
         opts: dict[str, Any] = {"max_iter": PROXQP_MAX_ITER} if backend == "proxqp" else {}
-        u = qpsolvers.solve_qp(
-            p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend, **opts
-        )
+        u = qpsolvers.solve_qp(p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend, **opts)
         if u is None:
             self.last_failure = f"{backend} found no solution"
         return u
@@ -340,11 +340,12 @@ def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     """Whether no bound and no inequality row of ``p`` is active at ``u`` (within ``tol``)."""
     if p.A_eq is not None or (u <= p.lb + tol).any() or (u >= p.ub - tol).any():
         return False
-    A, lo, up = p.rows()
-    if A is None or lo is None or up is None:
-        return True
-    r = A.dot(u)
-    return bool((r < up - tol).all() and (r > lo + tol).all())
+    for A, lo, up in ((p.A, p.lower, p.upper), (p.A_lim, p.lo_lim, p.hi_lim)):
+        if A is not None and lo is not None and up is not None:
+            r = A.dot(u)
+            if not ((r < up - tol).all() and (r > lo + tol).all()):
+                return False
+    return True
 
 
 #: daqp's exit flags (daqp's documentation)

@@ -24,11 +24,17 @@ bounds that bring it back (they stay consistent: lo <= hi always).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+from mptc.solvers.actuation import Actuation
+
+if TYPE_CHECKING:
+    from mptc.backends import Backend
 
 #: what stands for "no limit" in the QP's bound vectors [Nm] / [rad/s^2]
 NO_LIMIT = 1e9
@@ -161,51 +167,69 @@ class JointLimits:
         return int(self.rows.size)
 
     def bounds(
-        self, q: np.ndarray, v: np.ndarray, mask: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        mask: np.ndarray | None = None,
+        backend: Backend | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi) of qdd on :attr:`rows` (``mask``: on those of them) at state (q, v)."""
+        """(lo, hi) of qdd on :attr:`rows` (``mask``: on those of them) at state (q, v);
+        computed by ``backend`` when it has a compiled form (:func:`acceleration_bounds`
+        otherwise)."""
         x = self.model.joint_positions(q)[self.rows]
         vj = v[self.v_idx]
-        if mask is None:
-            return acceleration_bounds(
-                x, vj, self.q_min, self.q_max, self.v_max, self.a_max, self.dt
-            )
-        return acceleration_bounds(
-            x[mask],
-            vj[mask],
-            self.q_min[mask],
-            self.q_max[mask],
-            self.v_max[mask],
-            self.a_max[mask],
-            self.dt,
-        )
+        args = [x, vj, self.q_min, self.q_max, self.v_max, self.a_max]
+        if mask is not None:
+            args = [a[mask] for a in args]
+        if backend is not None:
+            out = backend.joint_acceleration_bounds(*args, self.dt)
+            if out is not None:
+                return out
+        return acceleration_bounds(*args, self.dt)
 
     def rows_on_u(
         self,
         Minv: np.ndarray,
         h: np.ndarray,
-        U: np.ndarray | None,
+        U: np.ndarray | Actuation | None,
         q: np.ndarray,
         v: np.ndarray,
         mask: np.ndarray | None = None,
+        backend: Backend | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A, lo, hi) with lo <= A u <= hi the bounds on qdd = M^-1 (U u - h), h = C v +
-        tau_g; ``U`` None for a fixed base (U = I); ``mask`` (n_rows bools) keeps only some
-        of the rows."""
-        lo, hi = self.bounds(q, v, mask)
+        tau_g; ``U`` None for a fixed base (U = I), the matrix or the
+        :class:`~mptc.solvers.actuation.Actuation` (then U is not formed); ``mask``
+        (n_rows bools) keeps only some of the rows."""
+        lo, hi = self.bounds(q, v, mask, backend)
         r = self.v_idx if mask is None else self.v_idx[mask]
         Mr = Minv[r]
-        A = Mr if U is None else Mr.dot(U)
+        if U is None:
+            A = Mr
+        elif isinstance(U, Actuation):
+            A = U.times(Mr)
+        else:
+            A = Mr.dot(U)
         b = Mr.dot(h)
         return A, np.maximum(lo, -NO_LIMIT) + b, np.minimum(hi, NO_LIMIT) + b
 
-    def excess(self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def excess(
+        self, qdd: np.ndarray, q: np.ndarray, v: np.ndarray, backend: Backend | None = None
+    ) -> np.ndarray:
         """Per row, how far ``qdd`` (nv) leaves the bounds at (q, v) (> 0: beyond; < 0: the
         margin), checked on the state it leads to (cheaper than :meth:`bounds`): (q1, v1)
         one step ahead inside the position [rad, m] and velocity [rad/s, m/s] limits and able
-        to stop, |v1| v1 / (2 a_max) short of the limit ahead. The largest of the three."""
+        to stop, |v1| v1 / (2 a_max) short of the limit ahead. The largest of the three.
+        Computed by ``backend`` when it has a compiled form."""
         dt, r = self.dt, self.v_idx
         vj = v[r]
+        if backend is not None:
+            out = backend.joint_limit_excess(
+                qdd[r], self.model.joint_positions(q)[self.rows], vj, self.q_min, self.q_max,
+                self.v_max, self._inv_2a, dt, self._any_pos,
+            )  # fmt: skip
+            if out is not None:
+                return out
         v1 = vj + dt * qdd[r]
         ev = np.abs(v1) - self.v_max
         if not self._any_pos:

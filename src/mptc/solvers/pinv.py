@@ -93,10 +93,12 @@ class PinvSolver(ProblemSolver):
         H *= 0.5
         g *= 0.5
         reg = regularise(H, g, terms.tau_g, eps_rel=self.eps_rel)
-        state = st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
+        state = (
+            st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
+        )
         return Problem(
             reg.H, reg.g, -self.tau_max, self.tau_max, self._actuation, state,
-            regularization=reg.rho, H_inv=reg.H_inv,
+            regularization=reg.rho, H_inv=reg.H_inv, backend=st.backend,
         )  # fmt: skip
 
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:

@@ -115,14 +115,16 @@ class QPSolver(ProblemSolver):
         H, g = st.layout.weighting.qp_cost(st, act, 0.0)
         reg = regularise(H, g, None, eps_floor=self.eps)
         G, active = self._contact_rows(t)
-        state = st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
+        state = (
+            st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
+        )
         A_eq = b_eq = None
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, state)
         return Problem(
             reg.H, reg.g, self._u_lb, self._u_ub, act, state, G,
             None if G is None else self._h_lower, None if G is None else self._h,
-            A_eq, b_eq, 0.0,
+            A_eq, b_eq, 0.0, backend=st.backend,
         )  # fmt: skip
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
