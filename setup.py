@@ -11,14 +11,24 @@ container image built on one machine runs on any other of the same architecture:
 ``-march=x86-64-v2 -mtune=generic`` (SSE4.2, POPCNT: every x86-64 CPU sold since ~2009,
 including the low-end Atom/Celeron/Pentium parts that have no AVX; x86-64-v3 would exclude
 them), on other architectures no ``-march`` flag (the compiler's default target).
-``MPTC_NATIVE_KERNEL=1`` builds it with ``-march=native`` for the installing machine only
-(faster where Eigen vectorises, see ``bench/kernel_flags.py`` and
-``bench/kernel_structure.py --v3``: every product of the kernel is Eigen's, no BLAS). ``MPTC_PORTABLE_KERNEL`` (0.1) is
-no longer read: portable is the default.
+On x86-64 the same source is built a second time as ``mptc._kernel_v3`` with
+``-march=x86-64-v3 -mtune=generic`` (AVX, AVX2, BMI1/2, F16C, FMA, LZCNT, MOVBE: Haswell /
+Excavator and later; no AVX-512), which ``mptc.kernel`` loads instead of the portable one
+when the CPU and the OS support all of it (``mptc._kernel.cpu_features()``; forced with
+``MPTC_KERNEL_VARIANT=portable|v3``). Eigen vectorises with AVX2 + FMA there: ~12% off
+``stacked_terms`` and ~35% off ``qp_cost_pwow`` (``bench/kernel_structure.py``). If the
+v3 variant does not compile (a compiler without ``-march=x86-64-v3``: GCC < 11, clang <
+12) the install goes on with the portable one and prints one warning.
 
-The flags are compiled into the module (``mptc._kernel.build_flags()``, shown by
-``mptc doctor``). If the kernel cannot be compiled (no C++17 compiler, no Eigen) the
-install goes on without it and prints a warning saying so; mptc then runs its numpy code
+``MPTC_NATIVE_KERNEL=1`` builds one variant only, ``mptc._kernel`` with ``-march=native``,
+for the installing machine only (every product of the kernel is Eigen's, no BLAS).
+``MPTC_PORTABLE_KERNEL`` (0.1) is no longer read: portable is the default.
+``MPTC_BUILD_DYNAMICS=0`` skips ``mptc._dynamics`` (~2 min to compile; for iterating on the
+kernel: mptc then makes the Pinocchio Python calls); by default it is built.
+
+The flags and the variant are compiled into each module (``build_flags()``, ``variant``,
+shown by ``mptc doctor``). If the kernel cannot be compiled (no C++17 compiler, no Eigen)
+the install goes on without it and prints a warning saying so; mptc then runs its numpy code
 path (same results, slower) and ``mptc.kernel.status()`` / ``mptc doctor`` say why.
 """
 
@@ -35,6 +45,8 @@ from setuptools import setup
 
 #: the portable x86-64 baseline (module docstring); the first the compiler accepts is used
 PORTABLE_X86 = (["-march=x86-64-v2", "-mtune=generic"], ["-mtune=generic"])
+#: the second x86-64 variant, mptc._kernel_v3 (module docstring)
+V3_X86 = ["-march=x86-64-v3", "-mtune=generic"]
 
 
 def eigen_include() -> list[str]:
@@ -75,12 +87,16 @@ def is_x86_64() -> bool:
     return platform.machine().lower() in ("x86_64", "amd64")
 
 
+def native() -> bool:
+    return os.environ.get("MPTC_NATIVE_KERNEL", "0") == "1"
+
+
 class KernelBuild(build_ext):
     """pybind11's build_ext choosing the instruction-set flags (module docstring), compiling
     them into the module, and warning loudly when the kernel cannot be built."""
 
     def target_flags(self) -> list[str]:
-        if os.environ.get("MPTC_NATIVE_KERNEL", "0") == "1":
+        if native():
             return ["-march=native"]
         if not is_x86_64():
             return []
@@ -101,6 +117,8 @@ class KernelBuild(build_ext):
             ext_target = target
             if ext.name == "mptc._dynamics" and target == ["-march=native"]:
                 ext_target = []
+            if ext.name == "mptc._kernel_v3":
+                ext_target = V3_X86  # a compiler without it fails here: build_extension warns
             flags = ["-O3", "-DNDEBUG", *ext_target]
             ext.extra_compile_args = [*ext.extra_compile_args, *flags]
             ext.define_macros = [*ext.define_macros, ("MPTC_KERNEL_FLAGS", f'"{" ".join(flags)}"')]
@@ -111,6 +129,15 @@ class KernelBuild(build_ext):
             super().build_extension(ext)
         except Exception as exc:
             bar = "=" * 78
+            if ext.name == "mptc._kernel_v3":
+                sys.stderr.write(
+                    f"\n{bar}\nWARNING: the x86-64-v3 variant of mptc's compiled kernel "
+                    f"({ext.name}, {' '.join(V3_X86)}) could not be built:\n  {exc}\nmptc "
+                    "is installed with the portable kernel only (same results, ~10-30% slower "
+                    "on\nAVX2 CPUs); `mptc doctor` says which variant runs.\n"
+                    f"{bar}\n\n"
+                )
+                return
             if ext.name == "mptc._dynamics":
                 sys.stderr.write(
                     f"\n{bar}\nWARNING: mptc's compiled dynamics pass ({ext.name}) could not be "
@@ -132,19 +159,32 @@ SOURCE = Path(__file__).parent / "src" / "mptc" / "_kernel.cpp"
 # mptc.kernel compares this with the source next to it: a stale build is never used
 source_sha256 = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
 
-kernel = Pybind11Extension(
-    "mptc._kernel",
-    ["src/mptc/_kernel.cpp"],
-    include_dirs=eigen_include(),
-    cxx_std=17,
-    define_macros=[("MPTC_KERNEL_SOURCE_SHA256", f'"{source_sha256}"')],
-)
 
-ext_modules = [kernel]
+def kernel_extension(name: str, variant: str) -> Pybind11Extension:
+    """``mptc.<name>`` from _kernel.cpp: one source, one hash, the module name and variant
+    set by macros (the target flags by KernelBuild)."""
+    return Pybind11Extension(
+        f"mptc.{name}",
+        ["src/mptc/_kernel.cpp"],
+        include_dirs=eigen_include(),
+        cxx_std=17,
+        define_macros=[
+            ("MPTC_KERNEL_SOURCE_SHA256", f'"{source_sha256}"'),
+            ("MPTC_KERNEL_MODULE", name),
+            ("MPTC_KERNEL_VARIANT", f'"{variant}"'),
+        ],
+    )
+
+
+ext_modules = [kernel_extension("_kernel", "native" if native() else "portable")]
+if is_x86_64() and not native():
+    ext_modules.append(kernel_extension("_kernel_v3", "v3"))
 
 DYNAMICS_SOURCE = Path(__file__).parent / "src" / "mptc" / "_dynamics.cpp"
 pin_prefix = pinocchio_prefix()
-if pin_prefix is None:
+if os.environ.get("MPTC_BUILD_DYNAMICS", "1") == "0":
+    sys.stderr.write("MPTC_BUILD_DYNAMICS=0: mptc._dynamics is not built\n")
+elif pin_prefix is None:
     sys.stderr.write(
         "WARNING: Pinocchio's headers (the pin wheel's cmeel.prefix) not found on sys.path: "
         "mptc._dynamics is not built (mptc makes the Pinocchio Python calls instead)\n"

@@ -8,14 +8,18 @@ Run with the interpreter of a fresh virtual environment that holds only ``pip in
 Checks: ``import mptc``, a RobotModel from the URDF, a Controller (Cartesian + joint task,
 PWOW) and ``compute`` give finite torques; no optional package is importable (so nothing
 above needed one) and the built-in robots and the MuJoCo simulator raise MissingExtraError
-naming their extra; the compiled kernel is built, in use, with the portable default flags,
-and contains no AVX-512 instruction (objdump).
+naming their extra; the compiled kernel is built and in use, not ``-march=native``, and
+both of its variants -- the portable ``mptc._kernel`` and, on x86-64, ``mptc._kernel_v3``
+(x86-64-v3) -- are installed, built from the same source, and contain no AVX-512
+instruction (objdump).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
 import importlib.util
+import platform
 import re
 import shutil
 import subprocess
@@ -78,14 +82,26 @@ def check_kernel() -> None:
     st = kernel.status()
     assert st.in_use, f"compiled kernel not in use: {st.reason}"
     assert "-march=native" not in st.build_flags, st.build_flags
-    so = importlib.util.find_spec("mptc._kernel")
-    assert so is not None and so.origin is not None
     objdump = shutil.which("objdump")
     assert objdump, "objdump (binutils) is needed for the instruction-set check"
-    asm = subprocess.run([objdump, "-d", so.origin], capture_output=True, text=True, check=True)
-    hits = [line for line in asm.stdout.splitlines() if AVX512.search(line)]
-    assert not hits, f"{len(hits)} AVX-512 instructions in {so.origin}, e.g. {hits[:3]}"
-    print(f"compiled kernel in use, flags '{st.build_flags}', no AVX-512 instruction")
+    names = ["mptc._kernel"]
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        names.append("mptc._kernel_v3")
+    expected = {"mptc._kernel": "-march=x86-64-v2", "mptc._kernel_v3": "-march=x86-64-v3"}
+    sha = None
+    for name in names:
+        so = importlib.util.find_spec(name)
+        assert so is not None and so.origin is not None, f"{name} is not installed"
+        mod = importlib.import_module(name)
+        if platform.machine().lower() in ("x86_64", "amd64"):
+            assert expected[name] in mod.build_flags(), (name, mod.build_flags())
+        assert sha is None or mod.source_sha256 == sha, f"{name} built from another source"
+        sha = mod.source_sha256
+        asm = subprocess.run([objdump, "-d", so.origin], capture_output=True, text=True, check=True)
+        hits = [line for line in asm.stdout.splitlines() if AVX512.search(line)]
+        assert not hits, f"{len(hits)} AVX-512 instructions in {so.origin}, e.g. {hits[:3]}"
+        print(f"{name}: flags '{mod.build_flags()}', no AVX-512 instruction")
+    print(f"compiled kernel in use: variant {st.variant} ({st.variant_reason})")
 
 
 def main(urdf: str) -> None:

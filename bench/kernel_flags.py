@@ -68,11 +68,11 @@ def record_inputs() -> dict[str, list[tuple]]:
     """The arguments of every kernel call over the QP ticks of the Talos stand stack."""
     from bench_qp_tick import build, states
 
-    from mptc import kernel
-
     calls: dict[str, list[tuple]] = {"stacked_terms": [], "qp_cost_pwow": []}
-    originals = {k: getattr(kernel, k) for k in calls}
-    assert all(originals.values()), "the compiled kernel of this tree is not in use"
+    model, ctrl = build()
+    backend = ctrl.backend  # the compiled backend: its functions are bound attributes
+    originals = {k: getattr(backend, k) for k in calls}
+    assert backend.name == "compiled", "the compiled kernel of this tree is not in use"
 
     def recorder(key: str):
         def call(*args):
@@ -81,15 +81,14 @@ def record_inputs() -> dict[str, list[tuple]]:
 
         return call
 
-    model, ctrl = build()
     for key in calls:
-        setattr(kernel, key, recorder(key))
+        setattr(backend, key, recorder(key))
     try:
         for i, (q, v) in enumerate(states(model)):
             ctrl.compute(q, v, t=1e-3 * i)
     finally:
         for key, fn in originals.items():
-            setattr(kernel, key, fn)
+            setattr(backend, key, fn)
     return calls
 
 

@@ -33,6 +33,12 @@ machine is whatever it is (the header prints the load average).
 Compiling needs pybind11 and Eigen headers (``--include DIR`` adds folders; by default the
 ones pybind11 and setup.py's eigen_include() find). The compiled modules are cached in
 ``--cache`` (default /tmp/mptc-kernel-structure), keyed by the source's hash and the flags.
+``--variants`` compares the two builds setup.py makes of this tree instead (build them first,
+as above): ``portable`` (``mptc._kernel``, x86-64-v2) and ``v3`` (``mptc._kernel_v3``,
+x86-64-v3), both imported directly, whatever mptc.kernel chose::
+
+    PYTHONPATH=src python bench/kernel_structure.py --variants
+
 Prints what it measured; asserts nothing.
 """
 
@@ -83,6 +89,7 @@ def include_dirs(extra: list[str]) -> list[str]:
 def build(source: str, name: str, flags: list[str], includes: list[str], cache: Path) -> Path:
     """Compile ``source`` (the text of a _kernel.cpp) as the module ``name``; cached."""
     text = source.replace("PYBIND11_MODULE(_kernel, mod)", f"PYBIND11_MODULE({name}, mod)")
+    flags = [*flags, f"-DMPTC_KERNEL_MODULE={name}"]  # the source of this tree reads it
     key = hashlib.sha256((text + " ".join(flags)).encode()).hexdigest()[:16]
     out = cache / key / f"{name}{sysconfig.get_config_var('EXT_SUFFIX')}"
     if out.is_file():
@@ -151,6 +158,9 @@ def main() -> None:
     ap.add_argument("--ticks", type=int, default=10000, help="QPController.compute per module")
     ap.add_argument("--beside", action="store_true", help="a second process runs the bench")
     ap.add_argument("--v3", action="store_true", help="also an x86-64-v3 build of this tree")
+    ap.add_argument("--variants", action="store_true", help="portable vs v3 of setup.py's build")
+    ap.add_argument("--q-scale", type=float, default=0.005, help="tick states (bench_qp_tick)")
+    ap.add_argument("--v-scale", type=float, default=0.05, help="tick states (bench_qp_tick)")
     ap.add_argument("--include", action="append", default=[], help="extra include folder")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/mptc-kernel-structure"))
     a = ap.parse_args()
@@ -163,15 +173,22 @@ def main() -> None:
     if not kernel.in_use():
         raise SystemExit("the new kernel is not in use (build it; MPTC_KERNEL=0?)")
     includes = include_dirs(a.include)
-    old_src = subprocess.run(
-        ["git", "-C", str(ROOT), "show", f"{a.old_ref}:src/mptc/_kernel.cpp"],
-        check=True, capture_output=True, text=True,
-    ).stdout  # fmt: skip
-    mods: dict[str, ModuleType] = {
-        "old": load(build(old_src, "_kernel_old", PORTABLE, includes, a.cache), "_kernel_old"),
-        "new": kernel._compiled,  # type: ignore[dict-item]
-    }
-    if a.v3:
+    mods: dict[str, ModuleType]
+    if a.variants:
+        import importlib
+
+        mods = {k: importlib.import_module(f"mptc.{m}")
+                for k, m in (("portable", "_kernel"), ("v3", "_kernel_v3"))}  # fmt: skip
+    else:
+        old_src = subprocess.run(
+            ["git", "-C", str(ROOT), "show", f"{a.old_ref}:src/mptc/_kernel.cpp"],
+            check=True, capture_output=True, text=True,
+        ).stdout  # fmt: skip
+        mods = {
+            "old": load(build(old_src, "_kernel_old", PORTABLE, includes, a.cache), "_kernel_old"),
+            "new": kernel._compiled,  # type: ignore[dict-item]
+        }
+    if a.v3 and not a.variants:
         new_src = (ROOT / "src" / "mptc" / "_kernel.cpp").read_text()
         mods["new-v3"] = load(build(new_src, "_kernel_v3", V3, includes, a.cache), "_kernel_v3")
 
@@ -191,20 +208,22 @@ def main() -> None:
         print(f"beside: pid {child.pid} running {' '.join(cmd[1:])}")
     print(f"load average {os.getloadavg()[0]:.2f}; OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset; "
           f"modules {', '.join(f'{k}: {m.build_flags()}' for k, m in mods.items())}")  # fmt: skip
+    base = next(iter(mods))  # the reference: old, or portable
     try:
         for key in ("stacked_terms", "qp_cost_pwow"):
             inputs = calls[key]
             fns = {k: getattr(m, key) for k, m in mods.items()}
-            ref = [fns["old"](*x) for x in inputs]
+            ref = [fns[base](*x) for x in inputs]
             for k, f in fns.items():
-                if k != "old":
+                if k != base:
                     d = max(rel_diff(f(*x), r) for x, r in zip(inputs, ref, strict=True))
-                    print(f"{key}: {k} vs old, largest relative difference {d:.1e}")
+                    print(f"{key}: {k} vs {base}, largest relative difference {d:.1e}")
             t = alternate(fns, inputs, a.calls)
             for k in fns:
-                p50 = np.median(t[k]) / np.median(t["old"])
-                print(f"  {key:14s} {k:7s} {stats(t[k])}   [us, {a.calls} calls]  p50 / old {p50:.2f}")
-        tick(mods, kernel, a.ticks)
+                p50 = np.median(t[k]) / np.median(t[base])
+                print(f"  {key:14s} {k:8s} {stats(t[k])}   [us, {a.calls} calls]  "
+                      f"p50 / {base} {p50:.2f}")  # fmt: skip
+        tick(mods, a.ticks, a.q_scale, a.v_scale)
     finally:
         if child is not None:
             still = child.poll() is None
@@ -213,47 +232,53 @@ def main() -> None:
             print(f"beside: {'was still running (stopped)' if still else 'had ended early'}")
 
 
-def tick(mods: dict[str, ModuleType], kernel: ModuleType, n: int) -> None:
-    """QPController.compute with the kernel's functions of each module, alternating ticks."""
+def tick(mods: dict[str, ModuleType], n: int, q_scale: float, v_scale: float) -> None:
+    """QPController.compute with each module as the controller's backend, alternating ticks
+    (the modules of the two first entries of ``mods``: old / new, or portable / v3)."""
     from bench_qp_tick import build, states
 
+    from mptc import backends
+
+    class ModuleBackend(backends.CompiledBackend):
+        def __init__(self, mod: ModuleType) -> None:
+            self.stacked_terms = mod.stacked_terms  # type: ignore[method-assign]
+            self.qp_cost = mod.qp_cost  # type: ignore[method-assign]
+            self.qp_cost_pwow = mod.qp_cost_pwow  # type: ignore[method-assign]
+
     model, ctrl = build()
-    sts = states(model)
-    names = [k for k in mods if k in ("old", "new")]
+    sts = states(model, q_scale=q_scale, v_scale=v_scale)
+    names = list(mods)[:2]
+    base = names[0]
+    bk = {k: ModuleBackend(mods[k]) for k in names}
 
     def point(k: str) -> None:
-        m = mods[k]
-        kernel.stacked_terms, kernel.qp_cost, kernel.qp_cost_pwow = (
-            m.stacked_terms, m.qp_cost, m.qp_cost_pwow,
-        )  # fmt: skip
+        ctrl.backend = bk[k]
 
-    try:
-        taus: dict[str, list[np.ndarray]] = {k: [] for k in names}
-        for k in names:
+    taus: dict[str, list[np.ndarray]] = {k: [] for k in names}
+    for k in names:
+        point(k)
+        for i, (q, v) in enumerate(sts):
+            taus[k].append(np.copy(ctrl.compute(q, v, 1e-3 * i).tau))
+    d = max(rel_diff(x, y) for x, y in zip(taus[names[1]], taus[base], strict=True))
+    print(f"QPController.compute (--q-scale {q_scale} --v-scale {v_scale}): {names[1]} vs "
+          f"{base}, largest relative torque difference {d:.1e}")  # fmt: skip
+    for i in range(300):  # warm-up
+        point(names[i % 2])
+        q, v = sts[i % len(sts)]
+        ctrl.compute(q, v, 1e-3 * i)
+    t: dict[str, list[float]] = {k: [] for k in names}
+    pc = time.perf_counter
+    for i in range(n):
+        q, v = sts[i % len(sts)]
+        for j in range(2):
+            k = names[(i + j) % 2]
             point(k)
-            for i, (q, v) in enumerate(sts):
-                taus[k].append(np.copy(ctrl.compute(q, v, 1e-3 * i).tau))
-        d = max(rel_diff(x, y) for x, y in zip(taus["new"], taus["old"], strict=True))
-        print(f"QPController.compute: new vs old, largest relative torque difference {d:.1e}")
-        for i in range(300):  # warm-up
-            point(names[i % 2])
-            q, v = sts[i % len(sts)]
+            t0 = pc()
             ctrl.compute(q, v, 1e-3 * i)
-        t: dict[str, list[float]] = {k: [] for k in names}
-        pc = time.perf_counter
-        for i in range(n):
-            q, v = sts[i % len(sts)]
-            for j in range(2):
-                k = names[(i + j) % 2]
-                point(k)
-                t0 = pc()
-                ctrl.compute(q, v, 1e-3 * i)
-                t[k].append(pc() - t0)
-        for k in names:
-            p50 = np.median(t[k]) / np.median(t["old"])
-            print(f"  {'compute':14s} {k:7s} {stats(t[k])}   [us, {n} ticks]  p50 / old {p50:.2f}")
-    finally:
-        kernel.use_kernel(True)
+            t[k].append(pc() - t0)
+    for k in names:
+        p50 = np.median(t[k]) / np.median(t[base])
+        print(f"  {'compute':14s} {k:8s} {stats(t[k])}   [us, {n} ticks]  p50 / {base} {p50:.2f}")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import subprocess
@@ -43,7 +44,11 @@ def test_doctor_reports_versions_kernel_and_extras():
     st = kernel.status()
     line = next(x for x in text.splitlines() if x.startswith("compiled kernel:"))
     if st.available:
-        assert line == f"compiled kernel: in use; build flags: {st.build_flags}"
+        assert line == (
+            f"compiled kernel: in use; variant {st.variant} ({st.variant_reason}); "
+            f"build flags: {st.build_flags}"
+        )
+        assert st.variant in ("portable", "v3", "native") and st.variant_reason
     else:
         assert "numpy path" in line and st.reason in line
     for name in extras.EXTRAS:  # the test extra pulls in every other one
@@ -81,9 +86,9 @@ def test_doctor_says_why_the_kernel_is_not_used():
 def test_the_kernel_records_its_build_flags():
     from mptc import _kernel
 
-    flags = _kernel.build_flags()
-    assert flags == kernel.status().build_flags
+    assert kernel.compiled_module().build_flags() == kernel.status().build_flags
     # setup.py: -O3 -DNDEBUG, then the target: portable by default, -march=native on request
+    flags = _kernel.build_flags()
     assert flags.startswith("-O3 -DNDEBUG")
     target = flags.removeprefix("-O3 -DNDEBUG").split()
     assert target in (
@@ -92,6 +97,25 @@ def test_the_kernel_records_its_build_flags():
         ["-mtune=generic"],
         ["-march=x86-64-v2", "-mtune=generic"],
     )
+    assert _kernel.variant == ("native" if target == ["-march=native"] else "portable")
+
+
+def test_doctor_names_the_forced_variant():
+    text = doctor({"MPTC_KERNEL_VARIANT": "portable"})
+    line = next(x for x in text.splitlines() if x.startswith("compiled kernel:"))
+    if kernel.available() and kernel.status().variant != "native":
+        assert "variant portable (forced by MPTC_KERNEL_VARIANT=portable)" in line
+        assert "-march=x86-64-v3" not in line
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("mptc._kernel_v3") is None, reason="no x86-64-v3 variant built"
+)
+def test_the_v3_variant_records_its_build_flags():
+    from mptc import _kernel, _kernel_v3
+
+    assert _kernel_v3.variant == "v3" and _kernel_v3.source_sha256 == _kernel.source_sha256
+    assert _kernel_v3.build_flags() == "-O3 -DNDEBUG -march=x86-64-v3 -mtune=generic"
 
 
 def test_a_kernel_that_is_not_built_is_reported_with_the_reason():

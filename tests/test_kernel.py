@@ -238,6 +238,217 @@ def test_a_kernel_built_from_another_source_is_refused(monkeypatch, tmp_path):
     assert kernel._load() is not None
 
 
+# ------------------------------------------------------------------ variants
+# setup.py builds the portable mptc._kernel and, on x86-64, mptc._kernel_v3 (x86-64-v3);
+# mptc.kernel loads v3 when the CPU / OS supports it, MPTC_KERNEL_VARIANT forces one.
+
+ALL_V3 = dict.fromkeys(kernel.V3_FEATURES, True)
+
+
+@pytest.fixture
+def reload_kernel(monkeypatch):
+    """kernel._load() run again under the test's patches; kernel's state restored after."""
+    for name in ("_not_loaded", "_variant", "_variant_reason"):
+        monkeypatch.setattr(kernel, name, getattr(kernel, name))
+    monkeypatch.delenv(kernel.VARIANT_ENV, raising=False)
+
+    def load(features=None, env=None):
+        if features is not None:
+            monkeypatch.setattr(kernel, "_cpu_features", lambda mod: features)
+        if env is not None:
+            monkeypatch.setenv(kernel.VARIANT_ENV, env)
+        return kernel._load()
+
+    return load
+
+
+def _v3_built() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("mptc._kernel_v3") is not None
+
+
+def test_the_variant_follows_the_cpu_features(reload_kernel):
+    from mptc import _kernel
+
+    if _kernel.variant == "native":
+        pytest.skip("MPTC_NATIVE_KERNEL=1 build: one variant")
+    mod = reload_kernel(ALL_V3 | {"avx2": False, "fma": False})
+    assert mod is _kernel and kernel._variant == "portable"
+    assert kernel._variant_reason == "the CPU / OS lacks avx2, fma of x86-64-v3"
+    mod = reload_kernel(ALL_V3 | {"os_avx_state": False})  # AVX registers not saved by the OS
+    assert mod is _kernel and "os_avx_state" in kernel._variant_reason
+    assert reload_kernel({}) is _kernel and kernel._variant_reason == "not an x86-64 CPU"
+    mod = reload_kernel(ALL_V3)
+    if _v3_built():
+        from mptc import _kernel_v3
+
+        assert mod is _kernel_v3 and kernel._variant == "v3"
+        assert kernel._variant_reason == "the CPU supports x86-64-v3"
+        assert _kernel_v3.variant == "v3" and "-march=x86-64-v3" in _kernel_v3.build_flags()
+    else:
+        assert mod is _kernel and "v3 variant is not built" in kernel._variant_reason
+
+
+def test_the_loaded_variant_is_the_one_this_cpu_supports():
+    """As imported (no forcing): v3 exactly when built and every feature is there."""
+    from mptc import _kernel
+
+    if os.environ.get(kernel.VARIANT_ENV) or _kernel.variant == "native":
+        pytest.skip("variant forced or native build")
+    features = dict(_kernel.cpu_features())
+    want = "v3" if _v3_built() and features and all(features.values()) else "portable"
+    st = kernel.status()
+    assert st.variant == want and kernel.compiled_module().variant == want
+    assert st.build_flags == kernel.compiled_module().build_flags()
+    if features:
+        assert set(features) == set(kernel.V3_FEATURES)
+
+
+def test_mptc_kernel_variant_forces_one(reload_kernel):
+    from mptc import _kernel
+
+    if _kernel.variant == "native":
+        pytest.skip("MPTC_NATIVE_KERNEL=1 build: one variant")
+    assert reload_kernel(ALL_V3, env="portable") is _kernel
+    assert kernel._variant_reason == "forced by MPTC_KERNEL_VARIANT=portable"
+    with pytest.raises(RuntimeError, match="MPTC_KERNEL_VARIANT=v3, but the CPU / OS lacks fma"):
+        reload_kernel(ALL_V3 | {"fma": False}, env="v3")
+    with pytest.raises(RuntimeError, match="MPTC_KERNEL_VARIANT=v3, but not an x86-64 CPU"):
+        reload_kernel({}, env="v3")
+    with pytest.raises(RuntimeError, match="expected 'portable', 'v3'"):
+        reload_kernel(ALL_V3, env="avx512")
+    if _v3_built():
+        from mptc import _kernel_v3
+
+        assert reload_kernel(ALL_V3, env="v3") is _kernel_v3
+        assert kernel._variant_reason == "forced by MPTC_KERNEL_VARIANT=v3"
+
+
+def test_mptc_kernel_variant_in_a_fresh_process():
+    """The variable is read when mptc is imported; a v3 the CPU lacks fails the import."""
+    import subprocess
+    import sys
+
+    from mptc import _kernel
+
+    features = dict(_kernel.cpu_features())
+    code = "from mptc import kernel; st = kernel.status(); print(st.variant, st.build_flags)"
+    env = {k: v for k, v in os.environ.items() if k != "MPTC_KERNEL"}
+    for forced in ("portable", "v3"):
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True,
+            env=env | {kernel.VARIANT_ENV: forced},
+        )  # fmt: skip
+        if forced == "v3" and not (features and all(features.values()) and _v3_built()):
+            assert out.returncode != 0 and "MPTC_KERNEL_VARIANT=v3, but" in out.stderr
+            continue
+        assert out.returncode == 0, out.stderr
+        variant, flags = out.stdout.split(maxsplit=1)
+        if _kernel.variant != "native":
+            assert variant == forced
+            assert ("-march=x86-64-v3" in flags) == (forced == "v3")
+
+
+def test_a_stale_v3_variant_falls_back_to_the_portable_one(monkeypatch, reload_kernel):
+    from mptc import _kernel
+
+    if not _v3_built():
+        pytest.skip("no v3 variant built")
+    import importlib
+
+    real = importlib.import_module
+
+    class Stale:
+        source_sha256 = "0" * 64
+        variant = "v3"
+
+    monkeypatch.setattr(
+        kernel.importlib, "import_module",
+        lambda name: Stale if name == "mptc._kernel_v3" else real(name),
+    )  # fmt: skip
+    monkeypatch.setattr(kernel, "_SOURCE", kernel._SOURCE.with_name("absent.cpp"))  # a wheel
+    with pytest.warns(RuntimeWarning, match="x86-64-v3 kernel"):
+        assert reload_kernel(ALL_V3) is _kernel
+    assert kernel._variant == "portable" and "stale" in kernel._variant_reason
+    with pytest.raises(RuntimeError, match="x86-64-v3 kernel is stale"):
+        reload_kernel(ALL_V3, env="v3")
+
+
+def _balance_inputs(talos):
+    """The kernel's arguments over QP ticks of the Talos balance stack (bench_qp_tick.py's:
+    CoM, angular momentum, torso, posture, both feet; both soles in contact)."""
+    from mptc.tasks import AngularMomentumTask, CoMTask
+
+    s = TaskStack(talos)
+    s.add(CoMTask(talos), MPTCLaw(3000, 1000), 10.0)
+    s.add(AngularMomentumTask(talos), IDLaw(1, 5, kp=1, kd=5), 0.1)
+    s.add(
+        CartesianTask(talos, "torso_2_link", axes=["rx", "ry", "rz"], name="torso"),
+        MPTCLaw(300, 40),
+    )
+    s.add(PostureTask(talos), MPTCLaw(50, 5), 0.1)
+    for side in ("left", "right"):
+        s.add(
+            CartesianTask(talos, f"{side}_sole_link", name=f"{side}_foot"),
+            MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3),
+            100.0,
+        )
+    sole = (0.18, 0.11)  # bench_qp_tick.SOLE
+    contacts = [SurfaceContact(talos, f"{side}_sole_link", *sole, name=f"{side}_sole")
+                for side in ("left", "right")]  # fmt: skip
+    with kernel_on(True):
+        ctrl = QPController(s, contacts)
+    backend = ctrl.backend
+    calls: dict[str, list[tuple]] = {"stacked_terms": [], "qp_cost_pwow": [], "qp_cost": []}
+    for key in calls:
+        fn = getattr(backend, key)
+
+        def record(*args, _key=key, _fn=fn):
+            calls[_key].append(tuple(np.copy(a) if isinstance(a, np.ndarray) else a for a in args))
+            return _fn(*args)
+
+        setattr(backend, key, record)
+    rng = np.random.default_rng(7)
+    for i in range(20):
+        q, v = _state(talos, rng)
+        ctrl.compute(q, v, t=1e-3 * i)
+    return calls
+
+
+def _max_rel(a, b) -> float:
+    if isinstance(a, tuple):
+        return max(_max_rel(x, y) for x, y in zip(a, b, strict=True))
+    return _rel(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.skipif(not _v3_built(), reason="no x86-64-v3 variant built (not x86-64?)")
+def test_both_variants_agree_on_the_talos_balance_stack(talos):
+    from mptc import _kernel, _kernel_v3
+
+    features = dict(_kernel.cpu_features())
+    if not (features and all(features.values())):
+        pytest.skip("this CPU cannot run the x86-64-v3 variant")
+    assert _kernel_v3.source_sha256 == _kernel.source_sha256
+    calls = _balance_inputs(talos)
+    assert len(calls["stacked_terms"]) == 20 and len(calls["qp_cost_pwow"]) == 20
+    for key, inputs in calls.items():
+        for args in inputs:
+            a, b = getattr(_kernel, key)(*args), getattr(_kernel_v3, key)(*args)
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert _max_rel(b, a) < 1e-12, key
+    # the generic QP cost (not called with PWOW): the balance stack's T and f_des, a dense W
+    rng = np.random.default_rng(3)
+    for args in calls["stacked_terms"][:5]:
+        _, _, _, T, _, _, _, _, f, _ = _kernel.stacked_terms(*args)
+        U = np.eye(T.shape[1])[:, 6:]
+        W = _spd(rng, T.shape[0])
+        H1, g1 = _kernel.qp_cost(T, U, W, f, 1e-9)
+        H2, g2 = _kernel_v3.qp_cost(T, U, W, f, 1e-9)
+        assert _rel(H2, H1) < 1e-12 and _rel(g2, g1) < 1e-12
+
+
 def test_inconsistent_sizes_are_a_value_error_not_a_crash(talos, rng):
     """The compiled functions check their shapes (out-of-bounds reads would corrupt memory)."""
     q, v = _state(talos, rng)

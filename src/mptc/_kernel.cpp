@@ -46,6 +46,10 @@
 //     T_u^T (W + W^T) T_u formed, which is H + H^T of the numpy path.
 //
 // Arrays are row-major (numpy's C order) and are not copied on the way in.
+//
+// Two builds of this one source (setup.py): mptc._kernel for the portable baseline
+// (x86-64-v2) and, on x86-64, mptc._kernel_v3 (-march=x86-64-v3: AVX2, FMA; no AVX-512),
+// which mptc.kernel loads when cpu_features() below says the CPU and OS support it.
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
@@ -59,6 +63,7 @@
 #include <string>
 #include <type_traits>
 #include <vector>
+#include <utility>
 
 namespace py = pybind11;
 
@@ -518,6 +523,59 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
   return py::make_tuple(std::move(H), std::move(g));
 }
 
+// ------------------------------------------------------------------ CPU features
+// What this CPU (and its operating system) supports of x86-64-v3, the target of the
+// mptc._kernel_v3 variant (setup.py): mptc.kernel loads that variant only when every entry is
+// true. Read with CPUID and XGETBV, the instructions the compiler's own dispatch
+// (__builtin_cpu_supports) uses: the AVX state must be enabled by the OS (XCR0 bits 1 and 2,
+// OSXSAVE), else AVX / AVX2 / FMA / F16C code faults even on a CPU that has them. The
+// names are those of -march=x86-64-v3 (GCC's i386 ISA levels): AVX, AVX2, BMI1, BMI2, F16C,
+// FMA, LZCNT (ABM), MOVBE, XSAVE (+ OS support). Empty off x86-64.
+#if defined(__x86_64__) || defined(_M_X64)
+#if defined(_MSC_VER)
+#include <immintrin.h>
+#include <intrin.h>
+static void cpuid(unsigned leaf, unsigned sub, unsigned r[4]) {
+  int x[4];
+  __cpuidex(x, static_cast<int>(leaf), static_cast<int>(sub));
+  for (int i = 0; i < 4; ++i) r[i] = static_cast<unsigned>(x[i]);
+}
+static unsigned long long xcr0() { return _xgetbv(0); }
+#else
+#include <cpuid.h>
+static void cpuid(unsigned leaf, unsigned sub, unsigned r[4]) {
+  __cpuid_count(leaf, sub, r[0], r[1], r[2], r[3]);
+}
+static unsigned long long xcr0() {
+  unsigned lo, hi;
+  __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));  // only called when OSXSAVE
+  return (static_cast<unsigned long long>(hi) << 32) | lo;
+}
+#endif
+static std::vector<std::pair<std::string, bool>> cpu_features() {
+  unsigned r[4] = {0, 0, 0, 0};
+  cpuid(0, 0, r);
+  const unsigned max_leaf = r[0];
+  cpuid(0x80000000u, 0, r);
+  const unsigned max_ext = r[0];
+  unsigned l1[4] = {0, 0, 0, 0}, l7[4] = {0, 0, 0, 0}, e1[4] = {0, 0, 0, 0};
+  if (max_leaf >= 1) cpuid(1, 0, l1);
+  if (max_leaf >= 7) cpuid(7, 0, l7);
+  if (max_ext >= 0x80000001u) cpuid(0x80000001u, 0, e1);
+  auto bit = [](unsigned reg, int b) { return ((reg >> b) & 1u) != 0; };
+  const bool osxsave = bit(l1[2], 27);
+  const bool os_avx = osxsave && (xcr0() & 0x6) == 0x6;  // XMM and YMM state enabled
+  return {
+      {"avx", bit(l1[2], 28)},   {"avx2", bit(l7[1], 5)},   {"bmi1", bit(l7[1], 3)},
+      {"bmi2", bit(l7[1], 8)},   {"f16c", bit(l1[2], 29)},  {"fma", bit(l1[2], 12)},
+      {"lzcnt", bit(e1[2], 5)},  {"movbe", bit(l1[2], 22)}, {"xsave", bit(l1[2], 26)},
+      {"os_avx_state", os_avx},
+  };
+}
+#else
+static std::vector<std::pair<std::string, bool>> cpu_features() { return {}; }
+#endif
+
 #ifndef MPTC_KERNEL_SOURCE_SHA256
 #define MPTC_KERNEL_SOURCE_SHA256 ""
 #endif
@@ -525,14 +583,26 @@ py::tuple qp_cost_pwow(CMat JMinv, CVec Lc, const std::vector<int>& sizes, CVec 
 #ifndef MPTC_KERNEL_FLAGS
 #define MPTC_KERNEL_FLAGS "unknown"
 #endif
+// the module's name and variant (setup.py): the portable mptc._kernel, the x86-64-v3
+// mptc._kernel_v3 (same source), or a -march=native mptc._kernel (MPTC_NATIVE_KERNEL=1)
+#ifndef MPTC_KERNEL_MODULE
+#define MPTC_KERNEL_MODULE _kernel
+#endif
+#ifndef MPTC_KERNEL_VARIANT
+#define MPTC_KERNEL_VARIANT "portable"
+#endif
 
-PYBIND11_MODULE(_kernel, mod) {
+PYBIND11_MODULE(MPTC_KERNEL_MODULE, mod) {
   mod.doc() = "Compiled dense linear algebra of the mptc control tick (see mptc.kernel).";
   // the SHA-256 of the source this module was built from (set by setup.py): mptc.kernel
   // refuses a module built from another version of _kernel.cpp
   mod.attr("source_sha256") = MPTC_KERNEL_SOURCE_SHA256;
+  mod.attr("variant") = MPTC_KERNEL_VARIANT;
   mod.def("build_flags", [] { return std::string(MPTC_KERNEL_FLAGS); },
           "The compiler flags of this build, e.g. '-O3 -DNDEBUG -march=x86-64-v2 ...'.");
+  mod.def("cpu_features", &cpu_features,
+          "[(name, supported)] of what x86-64-v3 needs, for this CPU and OS (CPUID, XGETBV); "
+          "empty off x86-64.");
   mod.def("stacked_terms", &stacked_terms, py::arg("Minv"), py::arg("C"), py::arg("tau_g"),
           py::arg("v"), py::arg("JJ"), py::arg("buf"), py::arg("sizes"), py::arg("gains"),
           py::arg("pmask"), py::arg("eps_rel"),

@@ -3,8 +3,10 @@
 import numpy as np
 
 source_sha256: str
+variant: str  # "portable", "v3" (mptc._kernel_v3) or "native"
 
 def build_flags() -> str: ...
+def cpu_features() -> list[tuple[str, bool]]: ...
 def stacked_terms(
     Minv: np.ndarray,
     C: np.ndarray,

@@ -34,7 +34,10 @@ def kernel_line() -> str:
     st = kernel.status()
     if not st.available:
         return f"compiled kernel: not used (numpy path): {st.reason}"
-    return f"compiled kernel: {st.reason}; build flags: {st.build_flags}"
+    return (
+        f"compiled kernel: {st.reason}; variant {st.variant} ({st.variant_reason}); "
+        f"build flags: {st.build_flags}"
+    )
 
 
 def dynamics_line() -> str:
