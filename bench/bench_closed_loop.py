@@ -1,8 +1,14 @@
 """Closed loop at 1 kHz: controller tick (QP included) and MuJoCo step for talos-stand.
 
-Prints the median controller tick, the median MuJoCo step and the real-time factor of the
-whole loop (simulated time / wall time, without logging), the QP failures and whether the
-compiled kernel (mptc.kernel) ran.
+Prints the controller tick's p50, p99 and max over all ticks (10 simulated seconds = 10,000
+ticks by default), the median MuJoCo step and the real-time factor of the whole loop
+(simulated time / wall time, without logging), the QP failures and whether the compiled
+kernel (mptc.kernel) ran.
+
+The bench runs without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE`` (set on this machine
+only; ``--keep-env`` keeps them) and prints the BLAS thread pools it sees. ``--load`` runs
+the loop twice: idle, then beside a second mptc process ticking the Talos QP controller in an
+endless loop (``_timing.Load``).
 
 ``--kernel-ab`` switches the compiled kernel on and off on alternate ticks of the same run
 and prints the median tick of each: the fair comparison on a machine whose speed drifts
@@ -11,8 +17,8 @@ between runs (the real-time factor is then that of the mix).
 ``--repeat N`` runs it N times in one process and prints each run and the best and median
 run (the machine's speed drifts between runs, never in our favour).
 
-    python bench/bench_closed_loop.py [--duration 5] [--scenario talos-walk] [--kernel-ab]
-                                      [--repeat 5]
+    python bench/bench_closed_loop.py [--duration 10] [--scenario talos-walk] [--kernel-ab]
+                                      [--repeat 5] [--load]
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import sys
 import time
 
 import numpy as np
+from _timing import LATENCY_HEADER, fmt_latency, header, idle_and_loaded, reexec_clean, summary
 
 from mptc import kernel
 from mptc.scenarios import loader
@@ -29,7 +36,9 @@ from mptc.scenarios import loader
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
+    ap.add_argument(
+        "--duration", type=float, default=10.0, help="simulated seconds (10 = 10,000 ticks)"
+    )
     ap.add_argument("--scenario", default="talos-stand")
     ap.add_argument("--controller", default="mptc")
     ap.add_argument(
@@ -40,18 +49,40 @@ def main() -> int:
     ap.add_argument(
         "--repeat", type=int, default=1, help="runs in this process (prints each, and the best)"
     )
+    ap.add_argument("--load", action="store_true", help="idle, then beside a second process")
+    ap.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
     args = ap.parse_args()
+    reexec_clean(args.keep_env)
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
     if args.kernel_ab and not kernel.available():
         print("--kernel-ab: the compiled kernel is not built", file=sys.stderr)
         return 2
-    runs = [_run(args) for _ in range(args.repeat)]
+    header(None)
+    for kind, runs in idle_and_loaded(lambda: [_run(args) for _ in range(args.repeat)], args.load):
+        _print_runs(args, kind, runs)
+    if not args.kernel_ab:
+        print(f"compiled kernel: {'in use' if kernel.in_use() else 'off (numpy path)'}")
+    print(
+        f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
+        f" --scenario {args.scenario} --controller {args.controller}"
+        + (" --kernel-ab" if args.kernel_ab else "")
+        + (f" --repeat {args.repeat}" if args.repeat > 1 else "")
+        + (" --load" if args.load else "")
+    )
+    return 0
+
+
+def _print_runs(args: argparse.Namespace, kind: str, runs: list[dict]) -> None:
     r = runs[0]
-    print(f"{args.scenario} ({args.controller}), {r['n']} ticks at 1000 Hz, nv = {r['nv']}")
+    print(
+        f"[{kind}] {args.scenario} ({args.controller}), {r['n']} ticks at 1000 Hz, nv = {r['nv']}"
+    )
     for i, r in enumerate(runs):
         tag = f"run {i + 1}/{len(runs)}: " if len(runs) > 1 else ""
-        print(f"{tag}controller tick: median {r['tick']:.0f} us, p90 {r['p90']:.0f} us")
+        lat = r["latency"]
+        print(f"{tag}controller tick: {LATENCY_HEADER} {'mean':>8s} [us]")
+        print(f"{tag}                 {fmt_latency(lat)} {lat['mean']:8.1f}")
         if args.kernel_ab:
             print(f"  kernel on:     median {r['on']:.0f} us (even ticks)")
             print(f"  kernel off:    median {r['off']:.0f} us (odd ticks, numpy path)")
@@ -68,15 +99,6 @@ def main() -> int:
             f"{float(np.median(ticks)):.0f} us; real time best {rts[-1]:.2f}x, median "
             f"{float(np.median(rts)):.2f}x"
         )
-    if not args.kernel_ab:
-        print(f"compiled kernel: {'in use' if kernel.in_use() else 'off (numpy path)'}")
-    print(
-        f"command: python bench/bench_closed_loop.py --duration {args.duration:g}"
-        f" --scenario {args.scenario} --controller {args.controller}"
-        + (" --kernel-ab" if args.kernel_ab else "")
-        + (f" --repeat {args.repeat}" if args.repeat > 1 else "")
-    )
-    return 0
 
 
 def _run(args: argparse.Namespace) -> dict:
@@ -109,6 +131,7 @@ def _run(args: argparse.Namespace) -> dict:
         "nv": built.model.nv,
         "tick": float(np.median(tick)),
         "p90": float(np.percentile(tick, 90)),
+        "latency": summary([tick]),
         "on": float(np.median(tick[0::2])),
         "off": float(np.median(tick[1::2])),
         "step": float(np.median(step)),

@@ -11,8 +11,14 @@ Two setups (regulation, pseudo-inverse solver, PWOW weighting):
 
 Each tick is timed on its own with ``time.perf_counter`` at 50 random-but-fixed states (seeded;
 q = q_reference + 0.3 N(0,1), v ~ N(0,1) rad/s) visited in turn, t advancing by 1 ms, after a
-warm-up. Reported: median, p90 and mean [us] over all timed ticks, and the best of the
-per-round medians (this 2-core machine's speed drifts by tens of percent over minutes).
+warm-up. Reported: p50, p99 and max [us] over all timed ticks (10,000 per setup by default),
+the mean, and the best of the per-round medians (this 2-core machine's speed drifts by tens of
+percent over minutes).
+
+The bench runs without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE`` (set on this machine
+only; ``--keep-env`` keeps them) and prints the BLAS thread pools it sees. ``--load`` measures
+each setup twice: idle, then beside a second mptc process ticking the Talos QP controller in
+an endless loop (``_timing.Load``).
 
 The solver is eq. (36) alone (``PinvSolver(model, torque_limits=False)``): the random states
 ask for torques beyond the effort limits on many ticks. ``--limits`` times the default solver
@@ -22,19 +28,18 @@ prints the fraction of ticks solved as a QP.
 ``--full`` also reads ``result.lyapunov`` and ``result.tasks`` in the timed region (they are
 built lazily, on first access, so plain ``compute`` does not pay for them).
 
-    python bench/bench_tick.py                 # N=2000 ticks x 3 rounds per setup
+    python bench/bench_tick.py                 # N=2000 ticks x 5 rounds per setup
+    python bench/bench_tick.py --load          # idle, then beside a second process
     python bench/bench_tick.py --n 5000 --rounds 5 --full
 """
 
 from __future__ import annotations
 
 import argparse
-import platform
-import sys
 import time
 
 import numpy as np
-from _timing import calibration_ms, summary
+from _timing import LATENCY_HEADER, fmt_latency, header, idle_and_loaded, reexec_clean, summary
 
 
 def build(name: str, limits: bool = False):
@@ -111,7 +116,7 @@ def bench(name: str, n: int, rounds: int, warmup: int, full: bool, limits: bool 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=2000, help="timed ticks per round (default 2000)")
-    p.add_argument("--rounds", type=int, default=3, help="rounds per setup (default 3)")
+    p.add_argument("--rounds", type=int, default=5, help="rounds per setup (default 5)")
     p.add_argument("--warmup", type=int, default=500, help="untimed ticks first (default 500)")
     p.add_argument(
         "--full",
@@ -122,25 +127,28 @@ def main(argv: list[str] | None = None) -> int:
         "--limits", action="store_true", help="the default solver, within the effort limits"
     )
     p.add_argument("--setups", nargs="+", default=["talos_left_leg", "panda"])
+    p.add_argument("--load", action="store_true", help="idle, then beside a second process")
+    p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
     a = p.parse_args(argv)
-    import mptc
-
-    args = argv if argv is not None else sys.argv[1:]
-    print("command: python " + " ".join([sys.argv[0], *args]))
-    print(f"mptc {mptc.__file__}  python {platform.python_version()}  numpy {np.__version__}")
-    print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
+    reexec_clean(a.keep_env)
+    header(argv)
     what = "compute + lyapunov + tasks" if a.full else "compute"
     print(
-        f"{'setup':16s} {'nv':>3s} {'rows':>4s} {'median':>8s} {'p90':>8s} {'mean':>8s} "
-        f"{'best-round':>10s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]"
+        f"{'setup':16s} {'load':6s} {'nv':>3s} {'rows':>4s} {LATENCY_HEADER} {'mean':>8s} "
+        f"{'best-rnd':>8s}   [us per tick: {what}; {a.rounds} x {a.n} ticks]"
     )
     for name in a.setups:
-        r = bench(name, a.n, a.rounds, a.warmup, a.full, a.limits)
-        print(
-            f"{r['setup']:16s} {r['nv']:3d} {r['rows']:4d} {r['median']:8.1f} {r['p90']:8.1f} "
-            f"{r['mean']:8.1f} {r['best_round_median']:10.1f}"
-            + (f"   QP on {100 * r['qp_fraction']:.0f} % of ticks" if a.limits else "")
-        )
+
+        def run(name: str = name) -> dict:
+            return bench(name, a.n, a.rounds, a.warmup, a.full, a.limits)
+
+        for kind, r in idle_and_loaded(run, a.load):
+            print(
+                f"{r['setup']:16s} {kind:6s} {r['nv']:3d} {r['rows']:4d} {fmt_latency(r)} "
+                f"{r['mean']:8.1f} {r['best_round_median']:8.1f}"
+                + (f"   QP on {100 * r['qp_fraction']:.0f} % of ticks" if a.limits else ""),
+                flush=True,
+            )
     return 0
 
 
