@@ -1,17 +1,26 @@
 """mptc's Talos QP tick against TSID's Talos balance tick, in alternating rounds.
 
 TSID from PyPI cannot be imported beside ``pin`` 4.x (it crashes on first use), so TSID runs
-in a venv of its own (``--venv``, default /tmp/mptc-tsid-venv), made once and reused:
+in a venv of its own (``--venv``, default /tmp/mptc-tsid-venv), made once and reused, in two
+pip steps under the constraints pin 3.9.0 / libpinocchio 3.9.0 / cmeel-boost 1.89.0 /
+cmeel-urdfdom 4.0.1:
 
     python -m venv VENV
-    CMEEL_RUN_TESTS=OFF CMEEL_JOBS=2 VENV/bin/pip install tsid==1.9.0 pin==3.9.0 \\
-        example-robot-data-loaders threadpoolctl
+    VENV/bin/pip install -c C pin==3.9.0 cmeel-urdfdom==4.0.1 cmeel-urdfdom-headers \
+        cmeel-eigen example-robot-data-loaders threadpoolctl
+    PIP_CONSTRAINT=C CMEEL_RUN_TESTS=OFF CMEEL_JOBS=2 VENV/bin/pip install --no-cache-dir \
+        tsid==1.9.0 libtsid==1.9.0
 
-``tsid`` 1.9.0 is a wheel on the index but its C++ library ``libtsid`` 1.9.0 is there only as
-source: pip builds it (10-30 min on 2 cores; cmeel's tests switched off) against
-``libpinocchio`` 3.9.0, the version its build requirements name, so ``pin`` is pinned to 3.9.0
-beside it (``tsid`` 1.10.0 wants cmeel-boost 1.90 and ``pin`` 3.9.0 wants 1.89: that pair does
-not resolve). pip keeps the built wheel in its cache, so a second venv is quick.
+Why so: the ``tsid`` 1.9.0 wheel (Python bindings) is on the index, its C++ library
+``libtsid`` 1.9.0 only as source, which pip builds (~10 min on 2 cores, cmeel's tests off).
+The ``tsid`` wheel links ``libpinocchio_*.so.3``, boost 1.89 and ``liburdfdom_*.so.4.0``, so
+the venv needs pin 3.9.0 (the last 3.x; it wants cmeel-boost 1.89) and cmeel-urdfdom 4.0.1
+(pip would pick 6.0.0, whose libraries the wheel cannot load). ``libtsid`` must be built
+against those same libraries: its build finds the venv's Pinocchio, which needs Eigen and
+the urdfdom headers in the venv (step 1), and the constraints reach pip's isolated build
+environment through PIP_CONSTRAINT. ``--no-cache-dir`` keeps pip from reusing a libtsid wheel
+built earlier against other libraries. ``tsid`` 1.10.0 wants cmeel-boost 1.90, which
+pin 3.9.0 does not take. The pip log stays in VENV/pip-install.log.
 
 TSID tick (as TSID's ``exercizes/tsid_biped.py`` / ``talos_conf.py``): ``RobotWrapper`` of the
 same ``talos_reduced.urdf`` mptc loads, ``InverseDynamicsFormulationAccForce``, a
@@ -53,8 +62,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_VENV = "/tmp/mptc-tsid-venv"
-#: what the venv gets (module docstring)
-TSID_REQUIREMENTS = ["tsid==1.9.0", "pin==3.9.0", "example-robot-data-loaders", "threadpoolctl"]
+#: what the venv gets (module docstring): pip's constraints, step 1, step 2
+TSID_CONSTRAINTS = ["pin==3.9.0", "libpinocchio==3.9.0", "cmeel-boost==1.89.0",
+                    "cmeel-urdfdom==4.0.1"]  # fmt: skip
+TSID_STEP1 = ["pin==3.9.0", "cmeel-urdfdom==4.0.1", "cmeel-urdfdom-headers", "cmeel-eigen",
+              "example-robot-data-loaders", "threadpoolctl"]  # fmt: skip
+TSID_STEP2 = ["tsid==1.9.0", "libtsid==1.9.0"]
 SOLE = (0.18, 0.11)  # as bench_qp_tick.SOLE
 #: TSID's talos_conf.py posture gains (32 joints of talos_reduced)
 TALOS_POSTURE_GAINS = [10.0, 5.0, 5.0, 1.0, 1.0, 10.0, 10.0, 5.0, 5.0, 1.0, 1.0, 10.0,
@@ -164,20 +177,31 @@ def ensure_venv(venv: Path, env: dict[str, str]) -> None:
     pip's last lines when it cannot be made."""
     if venv_ok(venv):
         return
-    print(f"making the TSID venv {venv} (once; libtsid builds from source: 10-30 min) ...",
+    print(f"making the TSID venv {venv} (once; libtsid builds from source: ~10 min) ...",
           flush=True)  # fmt: skip
     if not venv_python(venv).is_file():
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    cons = venv / "constraints.txt"
+    cons.write_text("\n".join(TSID_CONSTRAINTS) + "\n")
     benv = dict(env, CMEEL_RUN_TESTS="OFF", CMEEL_JOBS=str(os.cpu_count() or 2))
+    benv["PIP_CONSTRAINT"] = str(cons)
+    pip = [str(venv_python(venv)), "-m", "pip", "install"]
     log = venv / "pip-install.log"
     with open(log, "w") as fh:
-        r = subprocess.run(
-            [str(venv_python(venv)), "-m", "pip", "install", *TSID_REQUIREMENTS],
-            env=benv, stdout=fh, stderr=subprocess.STDOUT,
-        )  # fmt: skip
+        for cmd in ([*pip, *TSID_STEP1], [*pip, "--no-cache-dir", *TSID_STEP2]):
+            fh.write("$ " + " ".join(cmd) + "\n")
+            fh.flush()
+            r = subprocess.run(cmd, env=benv, stdout=fh, stderr=subprocess.STDOUT)
+            if r.returncode != 0:
+                break
     if r.returncode != 0 or not venv_ok(venv):
+        err = subprocess.run(
+            [str(venv_python(venv)), "-c", "import tsid, pinocchio"], capture_output=True,
+            text=True,
+        ).stderr.strip().splitlines()[-1:]  # fmt: skip
         tail = "".join(log.read_text(errors="replace").splitlines(True)[-30:])
-        print(f"the TSID venv could not be made (pip exit {r.returncode}); log {log}:\n{tail}")
+        print(f"the TSID venv could not be made (pip exit {r.returncode}; import: {err}); "
+              f"log {log}:\n{tail}")  # fmt: skip
         raise SystemExit(3)
     print("TSID venv ready", flush=True)
 
