@@ -2,8 +2,8 @@
 
 TSID from PyPI cannot be imported beside ``pin`` 4.x (it crashes on first use), so TSID runs
 in a venv of its own (``--venv``, default /tmp/mptc-tsid-venv), made once and reused, in two
-pip steps under the constraints pin 3.9.0 / libpinocchio 3.9.0 / cmeel-boost 1.89.0 /
-cmeel-urdfdom 4.0.1:
+pip steps under the constraints C = pin 3.9.0, libpinocchio 3.9.0, cmeel-boost 1.89.0,
+cmeel-urdfdom 4.0.1, cmeel-tinyxml2 10.0.0:
 
     python -m venv VENV
     VENV/bin/pip install -c C pin==3.9.0 cmeel-urdfdom==4.0.1 cmeel-urdfdom-headers \
@@ -15,7 +15,8 @@ Why so: the ``tsid`` 1.9.0 wheel (Python bindings) is on the index, its C++ libr
 ``libtsid`` 1.9.0 only as source, which pip builds (~10 min on 2 cores, cmeel's tests off).
 The ``tsid`` wheel links ``libpinocchio_*.so.3``, boost 1.89 and ``liburdfdom_*.so.4.0``, so
 the venv needs pin 3.9.0 (the last 3.x; it wants cmeel-boost 1.89) and cmeel-urdfdom 4.0.1
-(pip would pick 6.0.0, whose libraries the wheel cannot load). ``libtsid`` must be built
+(pip would pick 6.0.0, whose libraries the wheel cannot load), which links tinyxml2 10
+(pip would pick 11). ``libtsid`` must be built
 against those same libraries: its build finds the venv's Pinocchio, which needs Eigen and
 the urdfdom headers in the venv (step 1), and the constraints reach pip's isolated build
 environment through PIP_CONSTRAINT. ``--no-cache-dir`` keeps pip from reusing a libtsid wheel
@@ -29,7 +30,8 @@ w 0.1), two ``Contact6d`` on ``left_sole_link`` / ``right_sole_link`` (4 corner 
 mptc's 0.18 x 0.11 m sole, mu 0.3, f in [5, 1000] N, rigid, force regularisation 1e-5), and
 ``SolverHQuadProgFast`` (eiquadprog-fast); references at the reference posture. One tick =
 ``computeProblemData(t, q, v)`` + ``solver.solve`` + ``getActuatorForces``: 62 QP variables
-(dv 38, forces 24), 12 equality rows, 40 inequality rows. TSID has no torque bounds here;
+(dv 38, forces 24), 18 equality rows (12 contact, 6 base dynamics), 34 inequality rows
+(printed as "sizes"). TSID has no torque bounds here;
 mptc's tick has them (simple bounds of its QP).
 
 mptc tick: ``bench_qp_tick.py``'s Talos stack (CoM, angular momentum, torso, posture, two
@@ -46,6 +48,7 @@ and print their BLAS pools. ``--load``: the same rounds again beside a second mp
     python bench/tsid_compare.py                      # 5 + 5 rounds x 2000 ticks, idle
     python bench/tsid_compare.py --load               # idle, then under load
     python bench/tsid_compare.py --n 500 --rounds 2   # a short check
+    python bench/tsid_compare.py --blas-threads 1     # mptc's BLAS pools at one thread
 """
 
 from __future__ import annotations
@@ -64,7 +67,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_VENV = "/tmp/mptc-tsid-venv"
 #: what the venv gets (module docstring): pip's constraints, step 1, step 2
 TSID_CONSTRAINTS = ["pin==3.9.0", "libpinocchio==3.9.0", "cmeel-boost==1.89.0",
-                    "cmeel-urdfdom==4.0.1"]  # fmt: skip
+                    "cmeel-urdfdom==4.0.1", "cmeel-tinyxml2==10.0.0"]  # fmt: skip
 TSID_STEP1 = ["pin==3.9.0", "cmeel-urdfdom==4.0.1", "cmeel-urdfdom-headers", "cmeel-eigen",
               "example-robot-data-loaders", "threadpoolctl"]  # fmt: skip
 TSID_STEP2 = ["tsid==1.9.0", "libtsid==1.9.0"]
@@ -119,7 +122,7 @@ def _tsid_worker(states_file: str, urdf: str, srdf_dir: str) -> int:
     posture.setReference(post_traj.computeNext())
     solver = tsid.SolverHQuadProgFast("qp solver")
     solver.resize(form.nVar, form.nEq, form.nIn)
-    sizes = f"{form.nVar} {form.nEq} {form.nIn}"
+    sizes = f"nVar {form.nVar} nEq {form.nEq} nIn {form.nIn}"
     try:
         sys.path.insert(0, str(HERE))
         from _timing import blas_report
@@ -127,7 +130,9 @@ def _tsid_worker(states_file: str, urdf: str, srdf_dir: str) -> int:
         blas = blas_report(import_scipy=False)
     except Exception as exc:  # noqa: BLE001
         blas = f"(no BLAS report: {exc})"
-    print(f"ready pin {pin.__version__} tsid {getattr(tsid, '__version__', '?')} "
+    from importlib.metadata import version
+
+    print(f"ready pin {pin.__version__} tsid {version('tsid')} libtsid {version('libtsid')} "
           f"sizes {sizes} | {blas}", flush=True)  # fmt: skip
     pc = time.perf_counter
     k = len(qs)
@@ -304,9 +309,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--venv", default=DEFAULT_VENV, help=f"TSID venv (default {DEFAULT_VENV})")
     p.add_argument("--load", action="store_true", help="idle, then beside a second process")
     p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
+    p.add_argument(
+        "--blas-threads", type=int, default=None,
+        help="limit mptc's BLAS pools to N threads while timing (threadpoolctl; default: not)",
+    )  # fmt: skip
     a = p.parse_args(argv)
     sys.path.insert(0, str(HERE))
-    from _timing import Load, clean_env, header, reexec_clean
+    from _timing import Load, blas_limit, clean_env, header, reexec_clean
 
     reexec_clean(a.keep_env)
     env = os.environ.copy() if a.keep_env else clean_env()
@@ -332,11 +341,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"mptc: nv {model.nv}, rows {ctrl.stack.dim}, n_u {ctrl.qp.n_u} (daqp); "
                   f"{a.rounds} x {a.n} ticks each, alternating; states q_scale 0.005, "
                   "v_scale 0.05")  # fmt: skip
-            out = {"idle": print_rounds("idle", compare(a, tsid, ctrl, sts, tmp))}
-            if a.load:
-                with Load() as ld:
-                    print(f"\nload: {ld.description}")
-                    out["loaded"] = print_rounds("loaded", compare(a, tsid, ctrl, sts, tmp))
+            if a.blas_threads:
+                print(f"mptc's BLAS pools limited to {a.blas_threads} thread(s) while timing")
+            with blas_limit(a.blas_threads):
+                out = {"idle": print_rounds("idle", compare(a, tsid, ctrl, sts, tmp))}
+                if a.load:
+                    with Load() as ld:
+                        print(f"\nload: {ld.description}")
+                        out["loaded"] = print_rounds("loaded", compare(a, tsid, ctrl, sts, tmp))
         finally:
             tsid.close()
     print("\nsummary (ratio = mptc p50 / TSID p50 over all ticks): " + ", ".join(
