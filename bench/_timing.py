@@ -157,10 +157,8 @@ class Load:
     """A second mptc process beside the measurement (module docstring), as a context
     manager: ``with Load(): ...`` starts it, returns once it ticks, kills it on exit."""
 
-    def __init__(self, startup_timeout: float = 120.0) -> None:
-        self.timeout = startup_timeout
+    def __init__(self) -> None:
         self.proc: subprocess.Popen | None = None
-        self.ticks_per_s: float | None = None
 
     def __enter__(self) -> Load:
         self.proc = subprocess.Popen(
@@ -171,13 +169,10 @@ class Load:
             text=True,
         )
         assert self.proc.stdout is not None
-        t0 = time.monotonic()
         line = self.proc.stdout.readline()  # "ready" once built and warmed up
         if not line.startswith("ready"):
             self.__exit__(None, None, None)
             raise RuntimeError(f"the load process did not start (said {line!r})")
-        if time.monotonic() - t0 > self.timeout:
-            print(f"note: the load took {time.monotonic() - t0:.0f} s to start")
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -218,12 +213,15 @@ def _load_worker() -> int:
     sts = states(model, q_scale=0.005, v_scale=0.05)
     for i in range(200):
         ctrl.compute(*sts[i % len(sts)], 1e-3 * i)
+    parent = os.getppid()
     print("ready", flush=True)
     i = 0
     while True:
         q, v = sts[i % len(sts)]
         ctrl.compute(q, v, 1e-3 * i)
         i += 1
+        if i % 1000 == 0 and os.getppid() != parent:  # the bench died without killing us
+            return 0
 
 
 if __name__ == "__main__":
