@@ -16,11 +16,11 @@ Why so: the ``tsid`` 1.9.0 wheel (Python bindings) is on the index, its C++ libr
 The ``tsid`` wheel links ``libpinocchio_*.so.3``, boost 1.89 and ``liburdfdom_*.so.4.0``, so
 the venv needs pin 3.9.0 (the last 3.x; it wants cmeel-boost 1.89) and cmeel-urdfdom 4.0.1
 (pip would pick 6.0.0, whose libraries the wheel cannot load), which links tinyxml2 10
-(pip would pick 11). ``libtsid`` must be built
-against those same libraries: its build finds the venv's Pinocchio, which needs Eigen and
-the urdfdom headers in the venv (step 1), and the constraints reach pip's isolated build
-environment through PIP_CONSTRAINT. ``--no-cache-dir`` keeps pip from reusing a libtsid wheel
-built earlier against other libraries. ``tsid`` 1.10.0 wants cmeel-boost 1.90, which
+(pip would pick 11). ``libtsid`` must be built against those same libraries: its build
+finds the venv's Pinocchio, which needs Eigen, the urdfdom headers and eiquadprog in the venv
+too (step 1), and the constraints reach pip's isolated build environment through
+PIP_CONSTRAINT. ``--no-cache-dir`` keeps pip from reusing a libtsid wheel built earlier
+against other libraries. ``tsid`` 1.10.0 wants cmeel-boost 1.90, which
 pin 3.9.0 does not take. The pip log stays in VENV/pip-install.log.
 
 TSID tick (as TSID's ``exercizes/tsid_biped.py`` / ``talos_conf.py``): ``RobotWrapper`` of the
@@ -69,7 +69,7 @@ DEFAULT_VENV = "/tmp/mptc-tsid-venv"
 TSID_CONSTRAINTS = ["pin==3.9.0", "libpinocchio==3.9.0", "cmeel-boost==1.89.0",
                     "cmeel-urdfdom==4.0.1", "cmeel-tinyxml2==10.0.0"]  # fmt: skip
 TSID_STEP1 = ["pin==3.9.0", "cmeel-urdfdom==4.0.1", "cmeel-urdfdom-headers", "cmeel-eigen",
-              "example-robot-data-loaders", "threadpoolctl"]  # fmt: skip
+              "eiquadprog", "example-robot-data-loaders", "threadpoolctl"]  # fmt: skip
 TSID_STEP2 = ["tsid==1.9.0", "libtsid==1.9.0"]
 SOLE = (0.18, 0.11)  # as bench_qp_tick.SOLE
 #: TSID's talos_conf.py posture gains (32 joints of talos_reduced)
