@@ -122,6 +122,10 @@ class KernelBuild(build_ext):
             flags = ["-O3", "-DNDEBUG", *ext_target]
             ext.extra_compile_args = [*ext.extra_compile_args, *flags]
             ext.define_macros = [*ext.define_macros, ("MPTC_KERNEL_FLAGS", f'"{" ".join(flags)}"')]
+        # the extensions are independent: compile them side by side (the Pinocchio one takes
+        # ~2 min and ~3 GB alone; the two kernels finish beside it)
+        if not self.parallel:
+            self.parallel = max(1, min(3, os.cpu_count() or 1))
         super().build_extensions()
 
     def build_extension(self, ext: Pybind11Extension) -> None:

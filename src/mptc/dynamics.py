@@ -75,9 +75,10 @@ def _load() -> ModuleType | None:
         if getattr(_dynamics, "source_sha256", "") != sha:
             _not_loaded = f"stale: built from another version of {_SOURCE.name}; rebuild it"
             return None
-    if _dynamics.pinocchio_version != pin.__version__:
+    built_with = getattr(_dynamics, "pinocchio_version", "")
+    if built_with != pin.__version__:
         _not_loaded = (
-            f"built against Pinocchio {_dynamics.pinocchio_version}, but Pinocchio "
+            f"built against Pinocchio {built_with}, but Pinocchio "
             f"{pin.__version__} is imported; rebuild it"
         )
         return None

@@ -17,12 +17,16 @@ the closed form and a QP, and the one recovery ladder, for every solver.
    solution leaves the bounds of other joints their rows are added and it is solved again
    (twice at most, then with all rows). An optimum of a problem with fewer rows that meets
    every bound is the full problem's, so this is exact.
-2. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
-   ``proxqp`` extra): "recovered (other backend)", counted in ``recoveries``; proxqp only on
-   a well-scaled problem (entries of H, g below ``PROXQP_SCALE_LIMIT``: at extreme states
-   its bounded iterations still took minutes);
-3. **without the joint-limit rows** (position / velocity bounds the torque limits cannot
-   meet): "recovered (joint limits relaxed)", counted in ``recoveries`` and ``relaxed``;
+2. **without the joint-limit rows** (position / velocity bounds the torque limits cannot
+   meet: the common failure, e.g. a joint at its stop moving towards it faster than its
+   torque can stop it within one period), with the same backend: "recovered (joint limits
+   relaxed)", counted in ``recoveries`` and ``relaxed``;
+3. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
+   ``proxqp`` extra; with its joint-limit rows, then without): "recovered (other backend)",
+   counted in ``recoveries``; proxqp only on a well-scaled problem (entries of H, g below
+   ``PROXQP_SCALE_LIMIT``: at extreme states its bounded iterations still took minutes). It
+   comes after rung 2 because an infeasible problem costs proxqp its whole iteration budget
+   (~5 ms on Talos) where daqp says "infeasible" at once;
 4. the **previous command**, held for at most ``max_hold`` consecutive ticks (default 10):
    "failed (holding previous command)";
 5. the **safe command**: gravity compensation with joint damping, tau_j = tau_g,j - d_safe v_j
@@ -174,22 +178,26 @@ class ProblemSolver:
         return self._ladder(p)
 
     def _ladder(self, p: Problem) -> Solution:
-        """Rungs 1-5: the primary backend, the other one, without joint limits, hold, safe."""
+        """Rungs 1-5: the primary backend, without joint limits, the other backend, hold, safe."""
         u = self._solve_with(self.backend, p)
         status = "ok"
-        if u is None and self.fallback is not None and (self.fallback == "daqp" or _well_scaled(p)):
-            primary = self.last_failure
-            u = self._solve_with(self.fallback, p)
-            if u is not None:
-                status = "recovered (other backend)"
-                self.recoveries += 1
-            self.last_failure = f"{primary}; {self.fallback}: {self.last_failure}"
         if u is None and p.A_lim is not None:
             u = self._solve_with(self.backend, p.without_joint_limits())
             if u is not None:
                 status = "recovered (joint limits relaxed)"
                 self.recoveries += 1
                 self.relaxed += 1
+        fb = self.fallback
+        if u is None and fb is not None and (fb == "daqp" or _well_scaled(p)):
+            primary = self.last_failure
+            for q in (p, p.without_joint_limits()) if p.A_lim is not None else (p,):
+                u = self._solve_with(fb, q)
+                if u is not None:
+                    status = "recovered (other backend)"
+                    self.recoveries += 1
+                    self.relaxed += q is not p
+                    break
+            self.last_failure = f"{primary}; {fb}: {self.last_failure}"
         if u is not None:
             return self._accept(p, u, status)
         self.failures += 1

@@ -178,14 +178,21 @@ class JointLimits:
         otherwise)."""
         x = self.model.joint_positions(q)[self.rows]
         vj = v[self.v_idx]
-        args = [x, vj, self.q_min, self.q_max, self.v_max, self.a_max]
+        qmin, qmax, vmax, amax = self.q_min, self.q_max, self.v_max, self.a_max
         if mask is not None:
-            args = [a[mask] for a in args]
+            x, vj, qmin, qmax, vmax, amax = (
+                x[mask],
+                vj[mask],
+                qmin[mask],
+                qmax[mask],
+                vmax[mask],
+                amax[mask],
+            )
         if backend is not None:
-            out = backend.joint_acceleration_bounds(*args, self.dt)
+            out = backend.joint_acceleration_bounds(x, vj, qmin, qmax, vmax, amax, self.dt)
             if out is not None:
                 return out
-        return acceleration_bounds(*args, self.dt)
+        return acceleration_bounds(x, vj, qmin, qmax, vmax, amax, self.dt)
 
     def rows_on_u(
         self,

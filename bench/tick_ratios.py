@@ -1,0 +1,115 @@
+"""Ratios of issue 20, measured side by side in one process (alternating, same states).
+
+* fixed base: ``Controller.compute`` of talos_left_leg (3 tasks: two JointTasks and a 6-D
+  foot task, within the effort limits, as bench/bench_tick.py, at states near the reference
+  posture, q = q_ref + 0.05 N(0,1), v = 0.1 N(0,1), where eq. 36 meets the limits) against Pinocchio's
+  ``computeAllTerms`` + ``aba`` on the same leg and states;
+* joint limits: the talos-stand controller with ``solver.joint_limits`` on against off, at
+  near-standing states (q = q_ref + 0.005 N(0,1) on the manifold, v = 0.05 N(0,1)).
+
+p50 / p99 / max [us] over ``--n`` ticks each (default 10,000).
+
+    python bench/tick_ratios.py [--n 10000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+from _timing import calibration_ms, reexec_clean
+
+
+def _stats(x: list[float]) -> str:
+    a = np.array(x) * 1e6
+    return f"p50 {np.median(a):7.1f}  p99 {np.percentile(a, 99):7.1f}  max {a.max():8.1f}"
+
+
+def alternate(fns: dict, states: list, n: int) -> dict[str, list[float]]:
+    pc = time.perf_counter
+    out: dict[str, list[float]] = {k: [] for k in fns}
+    for i in range(300):
+        for f in fns.values():
+            f(*states[i % len(states)], 1e-3 * i)
+    for i in range(n):
+        q, v = states[i % len(states)]
+        for k, f in fns.items():
+            t0 = pc()
+            f(q, v, 1e-3 * i)
+            out[k].append(pc() - t0)
+    return out
+
+
+def fixed_base(n: int) -> None:
+    import pinocchio as pin
+    from bench_tick import build
+
+    model, ctrl = build("talos_left_leg", limits=True)[:2]
+    rng = np.random.default_rng(0)
+    states = [
+        (pin.integrate(model.model, model.q_reference, 0.05 * rng.standard_normal(model.nv)),
+         0.1 * rng.standard_normal(model.nv))
+        for _ in range(50)
+    ]  # fmt: skip
+    pm, pd = model.model, model.model.createData()
+    tau0 = np.zeros(model.nv)
+
+    def pinocchio(q, v, t):
+        pin.computeAllTerms(pm, pd, q, v)
+        pin.aba(pm, pd, q, v, tau0)
+
+    t = alternate({"mptc": ctrl.compute, "pinocchio": pinocchio}, states, n)
+    share = 1.0 - ctrl.solver.limited_ticks / (n + 300)
+    r = np.median(t["mptc"]) / np.median(t["pinocchio"])
+    print(f"[fixed base] talos_left_leg (nv {model.nv}), {n} ticks each, alternating")
+    print(f"  mptc Controller.compute           {_stats(t['mptc'])}")
+    print(f"  pin computeAllTerms + aba         {_stats(t['pinocchio'])}")
+    print(f"  ratio p50 mptc / Pinocchio: {r:.2f}   (target <= 4); eq. 36 closed form on "
+          f"{100 * share:.0f} % of the ticks")  # fmt: skip
+
+
+def joint_limits(n: int) -> None:
+    import pinocchio as pin
+
+    from mptc.scenarios import loader
+
+    built = {
+        jl: loader.build(*loader.load("talos-stand", [f"solver.joint_limits={jl}"]))
+        for jl in ("false", "true")
+    }
+    m = built["false"].model
+    rng = np.random.default_rng(7)
+    states = [
+        (pin.integrate(m.model, m.q_reference, 0.005 * rng.standard_normal(m.nv)),
+         0.05 * rng.standard_normal(m.nv))
+        for _ in range(50)
+    ]  # fmt: skip
+    fns = {f"joint_limits={k}": b.controller.compute for k, b in built.items()}
+    t = alternate(fns, states, n)
+    print(f"[joint limits] talos-stand controller, {n} ticks each, alternating")
+    for k in fns:
+        print(f"  {k:20s} {_stats(t[k])}")
+    solver = built["true"].controller.solver
+    r = np.median(t["joint_limits=true"]) / np.median(t["joint_limits=false"])
+    print(f"  ratio p50 on / off: {r:.2f}; with limits: {solver.relaxed} ticks relaxed, "
+          f"{solver.failures} failed")  # fmt: skip
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=10_000, help="ticks per variant (10,000)")
+    p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
+    a = p.parse_args()
+    if not a.keep_env:
+        reexec_clean()
+    print("command: python " + " ".join(sys.argv))
+    print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
+    fixed_base(a.n)
+    joint_limits(a.n)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
