@@ -5,7 +5,9 @@
   posture, q = q_ref + 0.05 N(0,1), v = 0.1 N(0,1), where eq. 36 meets the limits) against Pinocchio's
   ``computeAllTerms`` + ``aba`` on the same leg and states;
 * joint limits: the talos-stand controller with ``solver.joint_limits`` on against off, at
-  near-standing states (q = q_ref + 0.005 N(0,1) on the manifold, v = 0.05 N(0,1)).
+  near-standing states (q = q_ref + 0.005 N(0,1) on the manifold, v = 0.05 N(0,1)), and in
+  the closed loop: 2 s runs of talos-stand with each, alternating, three of each
+  (``--loop-runs``; every tick's time, ``log["tick_us_all"]``).
 
 p50 / p99 / max [us] over ``--n`` ticks each (default 10,000).
 
@@ -97,9 +99,29 @@ def joint_limits(n: int) -> None:
           f"{solver.failures} failed")  # fmt: skip
 
 
+def closed_loop_joint_limits(runs: int) -> None:
+    from mptc.run.loop import simulate
+    from mptc.scenarios import loader
+
+    print(f"[joint limits, closed loop] talos-stand, 2 s, {runs} runs of each, alternating")
+    for _ in range(runs):
+        for jl in ("false", "true"):
+            built = loader.build(
+                *loader.load("talos-stand", ["duration=2", f"solver.joint_limits={jl}"])
+            )
+            log = simulate(built, progress=False)
+            t = log["tick_us_all"]
+            print(
+                f"  joint_limits={jl:5s} tick p50 {np.median(t):7.1f}  p99 "
+                f"{np.percentile(t, 99):7.1f} us; solved by a QP: "
+                f"{built.controller.solver.limited_ticks} of {t.size} ticks"
+            )
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=10_000, help="ticks per variant (10,000)")
+    p.add_argument("--loop-runs", type=int, default=3, help="closed-loop runs of each (3)")
     p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
     a = p.parse_args()
     if not a.keep_env:
@@ -108,6 +130,7 @@ def main() -> int:
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
     fixed_base(a.n)
     joint_limits(a.n)
+    closed_loop_joint_limits(a.loop_runs)
     return 0
 
 
