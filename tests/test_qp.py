@@ -579,3 +579,25 @@ def test_an_active_contact_in_the_air_is_reported():
     act[:, 1] = 1.0
     meas[200:300, 1, 2] = 0.0  # commanded 450 N, the floor gives none (0.1 s)
     assert contact_mismatch_s(t, act, pos, cmd, meas) == pytest.approx(0.1)
+
+
+def test_an_ill_scaled_problem_skips_the_iterative_backend(talos, monkeypatch):
+    """At extreme but finite states (|v| ~ 1e100) proxqp's capped iterations took minutes
+    (issue 19): the ladder goes from daqp's failure straight to the safe command."""
+    import qpsolvers
+
+    calls: list[str] = []
+    real = qpsolvers.solve_qp
+    monkeypatch.setattr(
+        qpsolvers, "solve_qp", lambda *a, **k: calls.append(k.get("solver")) or real(*a, **k)
+    )
+    ctrl = QPController(_talos_stack(talos), _contacts(talos))
+    assert ctrl.qp.fallback == "proxqp"
+    res = ctrl.compute(talos.q_reference, np.full(talos.nv, 1e100), 0.0)
+    assert res.status == "failed (safe command)" and np.isfinite(res.tau).all()
+    assert calls == []
+    # a well-scaled failing problem still tries it
+    for c in ctrl.qp.contacts:
+        c.f_min = 1e5
+    ctrl.compute(talos.q_reference, np.zeros(talos.nv), 0.001)
+    assert calls == ["proxqp"]
