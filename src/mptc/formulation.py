@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mptc.linalg import _cholesky_inverse, _trace
+from mptc.linalg import _cholesky_inverse, _dposv, _trace
 from mptc.solvers.actuation import Actuation
 
 if TYPE_CHECKING:
@@ -194,16 +194,14 @@ class Problem:
 
 
 def unconstrained_minimiser(p: Problem) -> np.ndarray | None:
-    """u* = -H^-1 g (None when H is not numerically positive definite)."""
+    """u* = -H^-1 g (None when H is not numerically positive definite): one LAPACK posv."""
     if p.H_inv is not None:
         return -p.H_inv.dot(p.g)
-    from scipy.linalg import cho_factor, cho_solve
-
-    try:
-        c = cho_factor(p.H, lower=False, check_finite=False)
-    except np.linalg.LinAlgError:
+    _, u, info = _dposv(p.H, p.g)
+    if info != 0:
         return None
-    return -cho_solve(c, p.g, check_finite=False)
+    u *= -1.0
+    return u
 
 
 def violates(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 import sys
-from ctypes import c_int
 from typing import Any
 
 import numpy as np
@@ -117,7 +116,7 @@ class ProblemSolver:
         self._last: np.ndarray | None = None
         #: whether the closed form may hold on this tick (rung 0: the last solution interior)
         self._interior = True
-        self._sense = np.zeros(0, dtype=c_int)
+        self._sense = np.zeros(0, dtype=np.intc)  # daqp's int flags (C int)
         import daqp
 
         self._daqp_solve = daqp.solve
@@ -289,10 +288,10 @@ class ProblemSolver:
         m = upper.shape[0]
         warm = self.warm_start and meq == 0 and p.A_lim is None
         sense = self._sense
-        if not warm or sense.shape[0] != m:
-            sense = np.zeros(m, dtype=c_int)
-            if warm:
-                self._sense = sense
+        if sense.shape[0] != m:
+            sense = self._sense = np.zeros(m, dtype=np.intc)
+        elif not warm:
+            sense.fill(0)
         if meq:
             sense[m - meq :] = _DAQP_ACTIVE | _DAQP_IMMUTABLE
         x, _, exitflag, info = self._daqp_solve(p.H, p.g, A_all, upper, lower, sense)
