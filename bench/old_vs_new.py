@@ -106,10 +106,15 @@ def tick_setup(pkg: ModuleType, name: str):
     return model, ctrl
 
 
+#: scenario edits applied to both versions (``--set``), e.g. solver.joint_limits=false
+SCENARIO_EDITS: list[str] = []
+
+
 def scenario_built(pkg: ModuleType, name: str, duration: float | None = None):
-    """``loader.build`` of the built-in scenario ``name`` (controller "mptc") with ``pkg``."""
+    """``loader.build`` of the built-in scenario ``name`` (controller "mptc") with ``pkg``,
+    with the ``--set`` edits."""
     loader = importlib.import_module(f"{pkg.__name__}.scenarios.loader")
-    overrides = [] if duration is None else [f"duration={duration}"]
+    overrides = list(SCENARIO_EDITS) + ([] if duration is None else [f"duration={duration}"])
     sc, f = loader.load(name, overrides)
     built = loader.build(sc, f, "mptc")
     _check_from(pkg, built.controller, built.model, built.simulator)
@@ -705,6 +710,14 @@ def main(argv: list[str] | None = None) -> int:
         "were imported first, the one imported second ran up to 2 %% faster)",
     )
     p.add_argument("--tolerance", type=float, default=0.05, help="allowed slowdown (0.05)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a scenario edit for both versions' scenarios (repeatable), e.g. "
+        "solver.joint_limits=false where the new version changed a scenario's default",
+    )
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached old copy")
     p.add_argument(
         "--build-new-kernel",
@@ -713,6 +726,7 @@ def main(argv: list[str] | None = None) -> int:
         "as `pip install -e` would (for a tree that was never installed)",
     )
     a = p.parse_args(argv)
+    SCENARIO_EDITS[:] = a.set
     names = [b.strip() for b in a.bench.split(",") if b.strip()]
     unknown = [b for b in names if b not in BENCHES]
     if unknown or a.repeat < 1:

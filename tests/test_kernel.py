@@ -762,3 +762,39 @@ def test_joint_limit_bounds_and_excess_equal_the_numpy_reference(rng):
         mod.joint_limit_excess(qdd[:3], q[:4], v[:4], q[:4], q[:4], q[:4], q[:4], 1e-3, True)
     with pytest.raises(ValueError, match="dt must be > 0"):
         mod.joint_acceleration_bounds(q[:3], v[:3], q[:3], q[:3], q[:3], q[:3], 0.0)
+
+
+@pytest.mark.parametrize("robot", ["talos", "panda"])
+def test_both_backends_give_the_same_commands_within_torque_and_joint_limits(robot, rng):
+    """Whole controllers on the compiled and on the numpy backend, with effort and joint
+    limits (the joint-limit stage compiled on one, numpy on the other), at states where
+    limits bind: the same status on every tick and the same torques to the QP's tolerance."""
+    from mptc.solvers import JointLimits, PinvSolver
+
+    model = robots.load(robot)
+    jl = JointLimits(model, 1e-3)
+    if robot == "talos":
+        contacts = [
+            SurfaceContact(model, f"{s}_sole_link", 0.18, 0.11, name=f"{s}_sole")
+            for s in ("left", "right")
+        ]
+        make = lambda b: QPController(  # noqa: E731
+            _hybrid_stack(model), contacts, joint_limits=jl, tick_backend=b
+        )
+    else:
+        stack = TaskStack(model)
+        stack.add(CartesianTask(model, "panda_hand", name="hand"), MPTCLaw(800, 80))
+        stack.add(PostureTask(model), MPTCLaw(10, 1), 0.1)
+        make = lambda b: Controller(  # noqa: E731
+            stack, PinvSolver(model, joint_limits=jl), backend=b
+        )
+    fast, ref = make("compiled"), make("numpy")
+    limited = 0
+    for i in range(8):
+        q = pin.integrate(model.model, model.q_reference, 0.3 * rng.standard_normal(model.nv))
+        v = 2.0 * rng.standard_normal(model.nv)
+        a, b = fast.compute(q, v, 1e-3 * i), ref.compute(q, v, 1e-3 * i)
+        assert a.status == b.status
+        assert _rel(a.tau, b.tau) < 1e-6, (i, a.status)
+        limited = fast.solver.limited_ticks
+    assert limited > 0 and fast.solver.limited_ticks == ref.solver.limited_ticks

@@ -124,11 +124,10 @@ class Law(ABC):
     gains: ClassVar[tuple[str, ...]] = ("K", "D")
     #: how often a gain was assigned (the stack rebuilds its constants when it changes)
     gain_version: int = 0
-    #: the affine form the compiled kernel evaluates for this law (see mptc.kernel), with
-    #: the gains of :meth:`compiled_gains` (A, B):
-    #: "force": f = T tau_g + M_k (Q_k v + xdd_ref) + C_k xd_err + A x_err + B xd_err;
-    #: "acceleration": f = T tau_g + M_k (Q_k v + xdd_ref + A x_err + B xd_err);
-    #: None: the kernel does not know the law; :meth:`desired_forces` computes its rows.
+    #: which of the two affine forms of :func:`affine_force` the law is, with the gains
+    #: (A, B) of :meth:`compiled_gains`: both backends evaluate that one form (numpy:
+    #: :func:`affine_force`, compiled: ``_kernel.cpp: stacked_terms``); None: the law's own
+    #: :meth:`desired_forces` computes its rows on both.
     compiled_form: ClassVar[Literal["force", "acceleration"] | None] = None
     #: True when :meth:`desired_forces` is eq. (17) with the law's impedance (K, D)
     passive: ClassVar[bool] = False
@@ -167,14 +166,34 @@ class Law(ABC):
         """f_des of every row of ``rows`` (all tasks of this law class)."""
 
 
+def affine_force(
+    rows: LawRows, form: Literal["force", "acceleration"], A: np.ndarray, B: np.ndarray
+) -> np.ndarray:
+    """The two affine laws, per block with the block-diagonal gains A, B of the rows' laws:
+
+    * ``"force"``, eq. (17): f = A x_err + B xd_err + T tau_g + M_k (Q_k v + xddot_ref) +
+      C_k xd_err (MPTC: A = K_k, B = D_k; C_k xd = M_k (M_k^-1 C_k xd), the coriolis_accel);
+    * ``"acceleration"``, eq. (52) as a force: f = T tau_g + M_k (A x_err + B xd_err + Q_k v +
+      xddot_ref) (ID: A = P_ID, B = D_ID).
+
+    The compiled backend evaluates the same two forms (``_kernel.cpp: stacked_terms``)."""
+    if form == "force":
+        f = A.dot(rows.x_err)
+        f += B.dot(rows.xd_err)
+        f += rows.T_tau_g
+        f += rows.Mk.dot(rows.Qv + rows.xdd_ref + rows.coriolis_accel)
+        return f
+    a = A.dot(rows.x_err)
+    a += B.dot(rows.xd_err)
+    a += rows.Qv
+    a += rows.xdd_ref
+    return rows.T_tau_g + rows.Mk.dot(a)
+
+
 def passive_force(rows: LawRows) -> np.ndarray:
-    """Eq. (17): T tau_g + M_k (Q_k v + xddot_ref) + (C_k + D_k) xdot_err + K_k x_err, per
-    block with the impedance (K_k, D_k) of each row's law."""
-    f = rows.gain("K").dot(rows.x_err)
-    f += rows.gain("D").dot(rows.xd_err)
-    f += rows.T_tau_g
-    f += rows.Mk.dot(rows.Qv + rows.xdd_ref + rows.coriolis_accel)  # C_k xd = M_k (M_k^-1 C_k xd)
-    return f
+    """Eq. (17) with the impedance (K_k, D_k) of each row's law (the Lyapunov monitor's
+    reference force, and the MPTC law)."""
+    return affine_force(rows, "force", rows.gain("K"), rows.gain("D"))
 
 
 class MPTCLaw(Law):
@@ -242,12 +261,8 @@ class IDLaw(Law):
 
     @classmethod
     def desired_forces(cls, rows: LawRows) -> np.ndarray:
-        """Eq. (52) as a force: T tau_g + M_k (Q_k v + xddot_ref + D_ID xd_err + P_ID x_err)."""
-        a = rows.gain("kp").dot(rows.x_err)
-        a += rows.gain("kd").dot(rows.xd_err)
-        a += rows.Qv
-        a += rows.xdd_ref
-        return rows.T_tau_g + rows.Mk.dot(a)
+        """Eq. (52) as a force (:func:`affine_force`, "acceleration", A = P_ID, B = D_ID)."""
+        return affine_force(rows, "acceleration", rows.gain("kp"), rows.gain("kd"))
 
 
 def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
