@@ -54,3 +54,22 @@ def test_the_dict_is_not_modified_by_overrides():
 def test_load_run_of_a_missing_folder_says_so(tmp_path):
     with pytest.raises(ConfigurationError, match="no such folder"):
         mptc.load_run(tmp_path / "nothing")
+
+
+def test_a_run_that_diverges_before_its_first_row_writes_its_files(tmp_path):
+    """A plant torque offset of 1e300 diverges on the first tick (issue 19): the run is
+    reported as diverged at 0 s with no log rows, its folder written and readable."""
+    from mptc import load_run, run_scenario
+
+    out = tmp_path / "run"
+    res = run_scenario(
+        "fixed-base-conflicting",
+        {"simulator.plant.torque_offset": 1e300, "duration": 0.05},
+        out=out,
+        plots=True,
+    )
+    m = res.metrics
+    assert m["diverged"] is True and m["diverged_at_s"] == 0.0 and m["interrupted"] is False
+    assert res.log["t"].size == 0
+    back = load_run(out)
+    assert back.metrics["diverged"] is True and back.metrics["run_id"] == m["run_id"]

@@ -95,19 +95,37 @@ def _no_rows(log: Log) -> Log:
     return {k: (v[:0] if v.ndim else v) for k, v in log.items()}
 
 
+def _names_only(built: Any) -> dict:
+    """The metrics of a run without one complete tick: its names only."""
+    return {
+        "scenario": built.scenario.name,
+        "controller": built.controller_kind,
+        "weighting": built.weighting,
+        "robot": built.scenario.robot,
+        "duration_s": 0.0,
+    }
+
+
 def interrupted_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
     """The metrics of an interrupted run: those of what was simulated, or (no complete tick)
     the names of the run only."""
     try:
         return run_metrics(built, log, twins)
     except (IndexError, ValueError):  # no rows to reduce
-        return {
-            "scenario": built.scenario.name,
-            "controller": built.controller_kind,
-            "weighting": built.weighting,
-            "robot": built.scenario.robot,
-            "duration_s": 0.0,
-        }
+        return _names_only(built)
+
+
+def diverged_at_start_metrics(built: Any, log: Log) -> dict:
+    """A run that diverged before its first logged tick (issue 19: a torque offset or a
+    sensor noise of 1e300): nothing to reduce, so the names, ``diverged: true`` and when,
+    and every maximum of the log absent (a diverged run reports no passivity)."""
+    return {
+        **_names_only(built),
+        "diverged": True,
+        "diverged_at_s": float(log["diverged_at_s"]),
+        "note": "the closed loop diverged before its first logged tick: no log rows, no "
+        "metrics from them",
+    }
 
 
 def finish(
@@ -124,6 +142,8 @@ def finish(
     log["interrupted"] = np.array(interrupted)
     if interrupted:
         metrics = interrupted_metrics(built, log, twins)
+    elif len(log["t"]) == 0 and np.isfinite(log["diverged_at_s"]):
+        metrics = diverged_at_start_metrics(built, log)
     else:
         metrics = run_metrics(built, log, twins)
     metrics.update(extra or {})
