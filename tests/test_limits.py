@@ -138,3 +138,16 @@ def test_a_joint_without_a_range_gets_no_position_bound() -> None:
     lo, hi = jl.bounds(model.q_reference, np.zeros(7))
     assert jl.q_min[0] < -1e8 and jl.q_max[0] > 1e8
     assert hi[0] > 1e3 and lo[0] < -1e3  # only the velocity bound (2.175 rad/s / dt) is left
+
+
+def test_relaxed_solves_are_counted_once_for_either_solver(load_robot):
+    """Both solvers count relaxed ticks in ``relaxed`` (PinvSolver.relaxed_ticks is its 0.2
+    alias): joint_limits_relaxed reports the count once."""
+    from mptc.metrics import solver_limit_counts
+    from mptc.solvers import PinvSolver
+
+    solver = PinvSolver(load_robot("talos_left_leg"))
+    solver.relaxed, solver.failures = 3, 2
+    assert solver.relaxed_ticks == 3
+    counts = solver_limit_counts(solver)
+    assert counts["joint_limits_relaxed"] == 3 and counts["limit_qp_failures"] == 2

@@ -95,9 +95,7 @@ def solver_limit_counts(solver: Any) -> dict[str, int]:
     """limited_solves, joint_limits_relaxed, limit_qp_failures of the module docstring."""
     return {
         "limited_solves": int(getattr(solver, "limited_ticks", 0)),
-        "joint_limits_relaxed": int(
-            getattr(solver, "relaxed_ticks", 0) + getattr(solver, "relaxed", 0)
-        ),
+        "joint_limits_relaxed": int(getattr(solver, "relaxed", 0)),
         "limit_qp_failures": int(getattr(solver, "failed_ticks", 0)),
     }
 
