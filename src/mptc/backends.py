@@ -163,7 +163,7 @@ _default: str | None = None
 
 def compiled_available() -> bool:
     """True when the compiled backend was built and loads."""
-    return kernel.compiled_module() is not None
+    return kernel.available()
 
 
 def default_name() -> str:

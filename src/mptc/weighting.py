@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mptc.errors import ConfigurationError, GainError
+from mptc.formulation import regularise
 from mptc.linalg import eye
 
 if TYPE_CHECKING:
@@ -30,12 +31,6 @@ if TYPE_CHECKING:
     from mptc.stack import StackedTerms
 
 NAMES = ("pwow", "identity", "acceleration")
-
-
-def regularise(H: np.ndarray, eps: float) -> None:
-    """Add the QP's regularisation R = eps (tr(H)/n_u) I to H in place (see mptc.solvers.qp)."""
-    n = H.shape[0]
-    H.ravel()[:: n + 1] += eps * max(H.trace() / n, 1e-12)
 
 
 class Weighting:
@@ -63,7 +58,8 @@ class Weighting:
         H += H.T  # 2 H, exactly symmetric
         g = TuW.dot(f)
         g *= -2.0
-        regularise(H, eps)
+        if eps > 0.0:  # the QP's regularisation (mptc.formulation.regularise, the only rule)
+            H = regularise(H, g, None, eps_floor=eps).H
         return H, g
 
     def __repr__(self) -> str:

@@ -261,37 +261,3 @@ class JointLimits:
 def _mass_matrix(model: RobotModel) -> np.ndarray:
     """M at the reference posture (a Data of its own: the model's per-tick data untouched)."""
     return np.array(pin.crba(model.model, model.model.createData(), model.q_reference))
-
-
-#: daqp's lower bound of one-sided rows
-_DAQP_NO_LOWER = -1e30
-
-
-def solve_bounded_qp(
-    H: np.ndarray,
-    g: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    A: np.ndarray | None = None,
-    lo: np.ndarray | None = None,
-    hi: np.ndarray | None = None,
-) -> np.ndarray | None:
-    """min 1/2 x^T H x + g^T x s.t. lb <= x <= ub, lo <= A x <= hi by daqp; None on failure."""
-    from ctypes import c_int
-
-    import daqp
-
-    if A is None or lo is None or hi is None:
-        A = np.zeros((0, H.shape[0]))
-        upper, lower = ub, lb
-    else:
-        upper, lower = np.concatenate((ub, hi)), np.concatenate((lb, lo))
-    sense = np.zeros(upper.shape[0], dtype=c_int)
-    try:
-        x, _, exitflag, _ = daqp.solve(H, g, A, upper, lower, sense)
-    except Exception:  # a solver error is a failed solve
-        return None
-    if exitflag <= 0 or not np.isfinite(x).all():
-        return None
-    # daqp meets the simple bounds up to round-off: clip, so that a limit is never exceeded
-    return np.clip(np.asarray(x, float), lb, ub)

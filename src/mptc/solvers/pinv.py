@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mptc.errors import ConfigurationError
-from mptc.formulation import Problem, TickState, regularise
+from mptc.formulation import Problem, regularise
 from mptc.linalg import STACK_EPS
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.solvers.actuation import Actuation
@@ -93,9 +93,7 @@ class PinvSolver(ProblemSolver):
         H *= 0.5
         g *= 0.5
         reg = regularise(H, g, terms.tau_g, eps_rel=self.eps_rel)
-        state = (
-            st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
-        )
+        state = st.state  # the tick's snapshot (StackedTerms makes it)
         return Problem(
             reg.H, reg.g, -self.tau_max, self.tau_max, self._actuation, state,
             regularization=reg.rho, H_inv=reg.H_inv, backend=st.backend,

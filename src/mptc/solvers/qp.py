@@ -115,9 +115,7 @@ class QPSolver(ProblemSolver):
         H, g = st.layout.weighting.qp_cost(st, act, 0.0)
         reg = regularise(H, g, None, eps_floor=self.eps)
         G, active = self._contact_rows(t)
-        state = (
-            st.state if st.state is not None else TickState.of(self.model.q, self.model.v, t, terms)
-        )
+        state = st.state  # the tick's snapshot (StackedTerms makes it)
         A_eq = b_eq = None
         if self.rigid_contacts and active:
             A_eq, b_eq = self._rigid_contact_rows(active, act.U, state)
