@@ -93,3 +93,31 @@ def test_the_switch_turns_the_pass_off(monkeypatch):
     stack = TaskStack(model)
     stack.add(PostureTask(model), MPTCLaw(50, 5))
     assert Controller(stack, backend="compiled").dynamics_pass is None
+
+
+def test_a_user_quadruped_from_a_file_runs_the_same_on_both_backends(rng):
+    """example-robot-data's A1 (not a built-in robot), free flyer added, four point feet: the
+    compiled backend (dynamics pass included) gives the numpy backend's commands."""
+    from mptc import RobotModel
+    from mptc.contacts import PointContact
+    from mptc.robots import resolve_path
+
+    urdf = resolve_path("example-robot-data/a1_description/urdf/a1.urdf")
+    m = RobotModel.from_urdf(str(urdf), floating_base=True)
+    feet = [f for f in m.frame_names if f.endswith("_foot")]
+    assert len(feet) == 4
+
+    def make(backend):
+        s = TaskStack(m)
+        s.add(CoMTask(m), MPTCLaw(500, 50), 10.0)
+        s.add(PostureTask(m), MPTCLaw(20, 2), 0.1)
+        return QPController(s, [PointContact(m, f, name=f) for f in feet], tick_backend=backend)
+
+    fast, ref = make("compiled"), make("numpy")
+    for i in range(6):
+        q = pin.integrate(m.model, pin.neutral(m.model), 0.02 * rng.standard_normal(m.nv))
+        v = 0.1 * rng.standard_normal(m.nv)
+        a, b = fast.compute(q, v, 1e-3 * i), ref.compute(q, v, 1e-3 * i)
+        assert a.status == b.status
+        np.testing.assert_allclose(a.tau, b.tau, rtol=1e-6, atol=1e-6 * np.abs(b.tau).max())
+    assert fast.dynamics_pass._dyn is not None
