@@ -9,9 +9,14 @@
   the closed loop: 2 s runs of talos-stand with each, alternating, three of each
   (``--loop-runs``; every tick's time, ``log["tick_us_all"]``).
 
+* BLAS switch: the compiled Talos balance QP tick (bench/bench_qp_tick.py's stack, near-
+  standing states) as it runs (no per-tick BLAS switch: its matrices stay below OpenBLAS's
+  one-thread threshold, ``mptc.threads.needs_limit``) against the same tick forced inside
+  ``one_blas_thread``, idle and beside a second mptc process (``_timing.Load``).
+
 p50 / p99 / max [us] over ``--n`` ticks each (default 10,000).
 
-    python bench/tick_ratios.py [--n 10000]
+    python bench/tick_ratios.py [--n 10000] [--only fixed,limits,loop,blas]
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ import sys
 import time
 
 import numpy as np
-from _timing import calibration_ms, reexec_clean
+from _timing import Load, calibration_ms, reexec_clean
 
 
 def _stats(x: list[float]) -> str:
@@ -41,6 +46,23 @@ def alternate(fns: dict, states: list, n: int) -> dict[str, list[float]]:
             t0 = pc()
             f(q, v, 1e-3 * i)
             out[k].append(pc() - t0)
+    return out
+
+
+def alternate_blocks(fns: dict, states: list, n: int, block: int = 500) -> dict[str, list[float]]:
+    """As :func:`alternate`, in blocks of ``block`` ticks of each (a switch of the BLAS pools
+    disturbs the tick after it, whichever controller that is)."""
+    pc = time.perf_counter
+    out: dict[str, list[float]] = {k: [] for k in fns}
+    i = 0
+    while i < n:
+        for k, f in fns.items():
+            for j in range(i, min(i + block, n)):
+                q, v = states[j % len(states)]
+                t0 = pc()
+                f(q, v, 1e-3 * j)
+                out[k].append(pc() - t0)
+        i += block
     return out
 
 
@@ -118,19 +140,55 @@ def closed_loop_joint_limits(runs: int) -> None:
             )
 
 
+def blas_switch(n: int) -> None:
+    from bench_qp_tick import build, states
+
+    model, auto = build()
+    forced = build()[1]
+    forced._needs_blas_limit = lambda lay: True  # the switch on every tick
+    sts = states(model, q_scale=0.005, v_scale=0.05)
+    fns = {"no switch (as it runs)": auto.compute, "switch every tick": forced.compute}
+    for label in ("idle", "loaded"):
+        with Load() if label == "loaded" else _idle():
+            t = alternate_blocks(fns, sts, n)
+        print(f"[BLAS switch] talos QP tick, compiled, {n} ticks each, blocks of 500 "
+              f"alternating, {label}")  # fmt: skip
+        for k in fns:
+            print(f"  {k:24s} {_stats(t[k])}")
+        r = np.median(t["no switch (as it runs)"]) / np.median(t["switch every tick"])
+        print(f"  ratio p50 no switch / switch: {r:.3f}")
+
+
+class _idle:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=10_000, help="ticks per variant (10,000)")
     p.add_argument("--loop-runs", type=int, default=3, help="closed-loop runs of each (3)")
     p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
+    p.add_argument(
+        "--only", default="", help="comma list of sections: fixed,limits,loop,blas (all)"
+    )
     a = p.parse_args()
     if not a.keep_env:
         reexec_clean()
     print("command: python " + " ".join(sys.argv))
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
-    fixed_base(a.n)
-    joint_limits(a.n)
-    closed_loop_joint_limits(a.loop_runs)
+    only = set(filter(None, a.only.split(",")))
+    if not only or "fixed" in only:
+        fixed_base(a.n)
+    if not only or "limits" in only:
+        joint_limits(a.n)
+    if not only or "loop" in only:
+        closed_loop_joint_limits(a.loop_runs)
+    if not only or "blas" in only:
+        blas_switch(a.n)
     return 0
 
 

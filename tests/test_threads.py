@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg  # noqa: F401  (loads SciPy's OpenBLAS, the pool the kernel's products used)
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from mptc import JointTask, MPTCLaw, TaskStack, robots
+from mptc import JointTask, MPTCLaw, TaskStack, kernel, robots, threads
 from mptc.controller import Controller
 from mptc.threads import BlasThreadLimit, one_blas_thread
 
@@ -59,11 +59,12 @@ def test_an_exception_inside_restores_the_setting():
         assert all(n == 2 for n in _blas_threads())
 
 
-def test_a_controller_tick_runs_inside_the_limit(monkeypatch):
+def _threads_seen_in_a_tick(monkeypatch, backend: str) -> list[int]:
+    """The BLAS pools' thread counts inside a talos_left_leg tick (the user's setting: 2)."""
     model = robots.load("talos_left_leg")
     stack = TaskStack(model)
     stack.add(JointTask(model, model.joint_names), MPTCLaw(100.0, 10.0))
-    ctrl = Controller(stack)
+    ctrl = Controller(stack, backend=backend)
     seen: list[list[int]] = []
     update = model.update
 
@@ -71,12 +72,34 @@ def test_a_controller_tick_runs_inside_the_limit(monkeypatch):
         seen.append(_blas_threads())
         return update(q, v)
 
-    monkeypatch.setattr(model, "update", spy)
+    monkeypatch.setattr(model, "update", spy)  # the first tick runs the Python pass
     with threadpool_limits(limits=2, user_api="blas"):
         res = ctrl.compute(model.q_reference, np.zeros(model.nv))
         assert all(n == 2 for n in _blas_threads())
-    assert seen and all(n == 1 for n in seen[0])
     assert np.isfinite(res.tau).all()
+    assert seen
+    return seen[0]
+
+
+def test_a_numpy_tick_runs_inside_the_limit(monkeypatch):
+    assert all(n == 1 for n in _threads_seen_in_a_tick(monkeypatch, "numpy"))
+
+
+@pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")
+def test_a_small_compiled_tick_skips_the_switch_and_a_large_one_takes_it(monkeypatch):
+    assert all(p.openblas for p in one_blas_thread.pools)  # this machine: numpy's, SciPy's
+    assert all(n == 2 for n in _threads_seen_in_a_tick(monkeypatch, "compiled"))
+    monkeypatch.setattr(threads, "OPENBLAS_ONE_THREAD_BELOW", 4)  # the leg's 6 DoF: "large"
+    assert all(n == 1 for n in _threads_seen_in_a_tick(monkeypatch, "compiled"))
+
+
+def test_needs_limit_follows_backend_size_and_library(monkeypatch):
+    assert threads.needs_limit(3, numpy_backend=True)
+    assert threads.needs_limit(threads.OPENBLAS_ONE_THREAD_BELOW, numpy_backend=False)
+    assert not threads.needs_limit(threads.OPENBLAS_ONE_THREAD_BELOW - 1, numpy_backend=False)
+    other = threads._Pool("libmkl_rt.so", lambda: 2, lambda n: None)  # its own thresholds
+    monkeypatch.setattr(one_blas_thread, "_pools", [*one_blas_thread.pools, other])
+    assert threads.needs_limit(3, numpy_backend=False)
 
 
 def test_the_shared_limit_is_found_once_per_process():

@@ -10,6 +10,12 @@
 //   per LOCAL frame: getFrameJacobian(LOCAL)
 //   centroidal:      computeCentroidalMapTimeVariation on a second Data, computeTotalMass
 //
+// Dynamics.update_rows(q, v, refs) also writes the stacked task rows of eq. (4) and (7) of the
+// built-in task kinds (the compiled form of their Task.write_rows, set once by set_rows): x_err,
+// xd_ref, xdd_ref and [J; Jdot] of a joint, frame (Cartesian), CoM and angular-momentum task,
+// from the references sampled in Python (refs: one flat vector). Rows of other tasks stay zero
+// for Python to write (mptc.dynamics.DynamicsPass.update_with_rows).
+//
 // The model comes from Python through Pinocchio's own binary serialisation
 // (pin.Model.saveToBinary into a pin.serialization.StreamBuffer): every double crosses bit
 // for bit, whatever built the model (URDF, MJCF, reduced, scaled, added frames).
@@ -26,6 +32,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <istream>
@@ -45,6 +52,7 @@
 #include "pinocchio/algorithm/frames.hpp"
 #include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
+#include "pinocchio/spatial/explog.hpp"
 
 namespace py = pybind11;
 namespace pin = pinocchio;
@@ -148,6 +156,21 @@ std::vector<pin::FrameIndex> check_frames(const Model& model, const std::vector<
   return out;
 }
 
+// one built-in task's rows (Task.compiled_rows in Python; kinds as mptc.tasks.base.ROWS_*)
+enum RowKind { ROWS_JOINT = 0, ROWS_FRAME = 1, ROWS_COM = 2, ROWS_ANGULAR_MOMENTUM = 3 };
+
+struct RowItem {
+  int kind = ROWS_JOINT;
+  Eigen::Index offset = 0;   // its first row in the stack
+  std::vector<int> rows;     // the rows kept of the kind's full block (frame 0..5, CoM 0..2)
+  std::size_t slot = 0;      // frame: index into frames_lwa
+  bool position = false;     // frame: the refs hold (p, pd, pdd)
+  bool orientation = false;  // frame: the refs hold (R row-major, w, wd)
+  std::vector<Eigen::Index> q_idx, v_idx;  // joint: per row
+  std::vector<char> continuous;            // joint: q_idx is the cos of a (cos, sin) pair
+  Eigen::Index n_refs = 0;                 // doubles it reads from refs
+};
+
 }  // namespace
 
 class Dynamics {
@@ -178,6 +201,109 @@ class Dynamics {
       py::gil_scoped_release nogil;  // the arrays above are copies: nothing Python is touched
       compute(q, v);
     }
+    return pack();
+  }
+
+  // the row program of update_rows: n rows in all, items (kind, offset, rows, frame id,
+  // position, orientation, q_idx, v_idx, continuous) as mptc.tasks.base.RowProgram
+  void set_rows(long n, const std::vector<py::tuple>& items) {
+    if (n < 0) throw py::value_error("mptc._dynamics.set_rows: n must be >= 0");
+    std::vector<RowItem> out;
+    Eigen::Index n_refs = 0;
+    for (const py::tuple& t : items) {
+      if (t.size() != 9) throw py::value_error("mptc._dynamics.set_rows: items have 9 fields");
+      RowItem it;
+      it.kind = t[0].cast<int>();
+      it.offset = t[1].cast<long>();
+      it.rows = t[2].cast<std::vector<int>>();
+      const long frame = t[3].cast<long>();
+      it.position = t[4].cast<bool>();
+      it.orientation = t[5].cast<bool>();
+      for (long i : t[6].cast<std::vector<long>>()) it.q_idx.push_back(i);
+      for (long i : t[7].cast<std::vector<long>>()) it.v_idx.push_back(i);
+      for (bool c : t[8].cast<std::vector<bool>>()) it.continuous.push_back(c ? 1 : 0);
+      const Eigen::Index d = static_cast<Eigen::Index>(it.rows.size());
+      if (it.offset < 0 || it.offset + d > n)
+        throw py::value_error("mptc._dynamics.set_rows: an item's rows lie outside the stack");
+      int full = 0;
+      switch (it.kind) {
+        case ROWS_JOINT:
+          full = static_cast<int>(d);
+          if (it.q_idx.size() != it.rows.size() || it.v_idx.size() != it.rows.size() ||
+              it.continuous.size() != it.rows.size())
+            throw py::value_error("mptc._dynamics.set_rows: a joint item needs one q, v index per row");
+          for (std::size_t i = 0; i < it.rows.size(); ++i) {
+            const Eigen::Index qi = it.q_idx[i] + (it.continuous[i] ? 1 : 0);
+            if (it.q_idx[i] < 0 || qi >= model_.nq || it.v_idx[i] < 0 || it.v_idx[i] >= model_.nv)
+              throw py::value_error("mptc._dynamics.set_rows: a joint index is out of range");
+          }
+          it.n_refs = 3 * d;
+          break;
+        case ROWS_FRAME: {
+          full = 6;
+          auto at = std::find(lwa_.begin(), lwa_.end(), static_cast<pin::FrameIndex>(frame));
+          if (at == lwa_.end())
+            throw py::value_error("mptc._dynamics.set_rows: a frame item's frame is not in frames_lwa");
+          it.slot = static_cast<std::size_t>(at - lwa_.begin());
+          if (!it.position && !it.orientation)
+            throw py::value_error("mptc._dynamics.set_rows: a frame item needs position or orientation");
+          it.n_refs = (it.position ? 9 : 0) + (it.orientation ? 15 : 0);
+          for (int r : it.rows)
+            if ((r < 3 && !it.position) || (r >= 3 && !it.orientation))
+              throw py::value_error("mptc._dynamics.set_rows: a frame row has no reference");
+          break;
+        }
+        case ROWS_COM:
+          full = 3;
+          it.n_refs = 9;
+          break;
+        case ROWS_ANGULAR_MOMENTUM:
+          full = 3;
+          it.n_refs = 6;
+          if (d != 3) throw py::value_error("mptc._dynamics.set_rows: angular momentum has 3 rows");
+          break;
+        default:
+          throw py::value_error("mptc._dynamics.set_rows: unknown row kind");
+      }
+      if ((it.kind == ROWS_COM || it.kind == ROWS_ANGULAR_MOMENTUM) && !centroidal_)
+        throw py::value_error("mptc._dynamics.set_rows: CoM / momentum rows need centroidal=True");
+      for (int r : it.rows)
+        if (r < 0 || r >= full) throw py::value_error("mptc._dynamics.set_rows: a row is out of range");
+      n_refs += it.n_refs;
+      out.push_back(std::move(it));
+    }
+    items_ = std::move(out);
+    n_rows_ = n;
+    n_refs_ = n_refs;
+  }
+
+  // update(q, v) + (buf, JJ): buf = [x_err | 0 (xd_err) | xd_ref | xdd_ref] (4 n) and
+  // JJ = [J; Jdot] (2 n x nv) of the set_rows items, zero on the rows of other tasks
+  py::tuple update_rows(const InArray& q_in, const InArray& v_in, const InArray& refs_in) {
+    const Eigen::VectorXd q = read_vector(q_in, model_.nq, "q");
+    const Eigen::VectorXd v = read_vector(v_in, model_.nv, "v");
+    const Eigen::VectorXd refs = read_vector(refs_in, n_refs_, "refs");
+    const Eigen::Index n = n_rows_, nv = model_.nv;
+    Array buf = new_vector(4 * n);
+    Array JJ = new_matrix(2 * n, nv);
+    double* b = buf.mutable_data();
+    double* jj = JJ.mutable_data();
+    {
+      py::gil_scoped_release nogil;
+      compute(q, v);
+      std::fill(b, b + 4 * n, 0.0);
+      std::fill(jj, jj + 2 * n * nv, 0.0);
+      write_rows(q, refs.data(), b, jj);
+    }
+    py::tuple out = pack();
+    return py::make_tuple(out[0], out[1], out[2], out[3], out[4], out[5], buf, JJ);
+  }
+
+  long n_rows() const { return static_cast<long>(n_rows_); }
+  long n_refs() const { return static_cast<long>(n_refs_); }
+
+ private:
+  py::tuple pack() {
     Array Minv = symmetric_to_numpy(data_.Minv);
     Array tau_g = vec_to_numpy(data_.g);
     Array C = to_numpy(data_.C);
@@ -196,6 +322,94 @@ class Dynamics {
     return py::make_tuple(Minv, tau_g, C, lwa, local, cen);
   }
 
+  // the rows of every item (the compiled Task.write_rows of each built-in kind)
+  void write_rows(const Eigen::VectorXd& q, const double* ref, double* buf, double* JJ) const {
+    const Eigen::Index n = n_rows_, nv = model_.nv;
+    double* x_err = buf;
+    double* xd_ref = buf + 2 * n;
+    double* xdd_ref = buf + 3 * n;
+    using RowMap = Eigen::Map<Eigen::Matrix<double, 1, Eigen::Dynamic>>;
+    auto J_row = [&](Eigen::Index r) { return RowMap(JJ + r * nv, nv); };
+    auto Jd_row = [&](Eigen::Index r) { return RowMap(JJ + (n + r) * nv, nv); };
+    double e[6], vd[6], vdd[6];
+    for (const RowItem& it : items_) {
+      const Eigen::Index a = it.offset;
+      const std::size_t d = it.rows.size();
+      switch (it.kind) {
+        case ROWS_JOINT:  // x_ref - q, wrapped on the circle for continuous joints
+          for (std::size_t i = 0; i < d; ++i) {
+            const Eigen::Index r = a + static_cast<Eigen::Index>(i);
+            double err = ref[i] - q[it.q_idx[i]];
+            if (it.continuous[i]) {
+              const double dd = ref[i] - std::atan2(q[it.q_idx[i] + 1], q[it.q_idx[i]]);
+              err = std::atan2(std::sin(dd), std::cos(dd));
+            }
+            x_err[r] = err;
+            xd_ref[r] = ref[d + i];
+            xdd_ref[r] = ref[2 * d + i];
+            J_row(r)[it.v_idx[i]] = 1.0;
+          }
+          break;
+        case ROWS_FRAME: {  // [p_ref - p; log3(R_ref R^T)], LOCAL_WORLD_ALIGNED J, Jdot
+          const pin::SE3& M = placements_[it.slot];
+          const double* r0 = ref;
+          if (it.position) {
+            for (int k = 0; k < 3; ++k) {
+              e[k] = r0[k] - M.translation()[k];
+              vd[k] = r0[3 + k];
+              vdd[k] = r0[6 + k];
+            }
+            r0 += 9;
+          }
+          if (it.orientation) {
+            const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R_ref(r0);
+            const Eigen::Matrix3d E = R_ref * M.rotation().transpose();
+            const Eigen::Vector3d w = pin::log3(E);
+            for (int k = 0; k < 3; ++k) {
+              e[3 + k] = w[k];
+              vd[3 + k] = r0[9 + k];
+              vdd[3 + k] = r0[12 + k];
+            }
+          }
+          for (std::size_t i = 0; i < d; ++i) {
+            const int s = it.rows[i];
+            const Eigen::Index r = a + static_cast<Eigen::Index>(i);
+            x_err[r] = e[s];
+            xd_ref[r] = vd[s];
+            xdd_ref[r] = vdd[s];
+            J_row(r) = lwa_J_[it.slot].row(s);
+            Jd_row(r) = lwa_dJ_[it.slot].row(s);
+          }
+          break;
+        }
+        case ROWS_COM: {  // c_ref - c, J_com = A_g,lin / m (CentroidalTerms.from_parts)
+          const double inv_m = 1.0 / mass_;
+          for (std::size_t i = 0; i < d; ++i) {
+            const int s = it.rows[i];
+            const Eigen::Index r = a + static_cast<Eigen::Index>(i);
+            x_err[r] = ref[s] - cdata_->com[0][s];
+            xd_ref[r] = ref[3 + s];
+            xdd_ref[r] = ref[6 + s];
+            J_row(r) = cdata_->Ag.row(s) * inv_m;
+            Jd_row(r) = cdata_->dAg.row(s) * inv_m;
+          }
+          break;
+        }
+        case ROWS_ANGULAR_MOMENTUM:  // x_err = 0, xd_ref = L_ref, J = A_g,ang
+          for (std::size_t i = 0; i < 3; ++i) {
+            const Eigen::Index r = a + static_cast<Eigen::Index>(i);
+            xd_ref[r] = ref[i];
+            xdd_ref[r] = ref[3 + i];
+            J_row(r) = cdata_->Ag.row(3 + i);
+            Jd_row(r) = cdata_->dAg.row(3 + i);
+          }
+          break;
+      }
+      ref += it.n_refs;
+    }
+  }
+
+ public:
   // M (crba, upper triangle mirrored as the Python binding returns it) at q, on its own Data
   Array mass_matrix(const InArray& q_in) {
     const Eigen::VectorXd q = read_vector(q_in, model_.nq, "q");
@@ -260,6 +474,8 @@ class Dynamics {
   double mass_ = 0.0;
   std::vector<pin::SE3> placements_;
   std::vector<pin::context::Matrix6xs> lwa_J_, lwa_dJ_, local_J_;
+  std::vector<RowItem> items_;
+  Eigen::Index n_rows_ = 0, n_refs_ = 0;
 };
 
 PYBIND11_MODULE(_dynamics, m) {
@@ -273,7 +489,8 @@ PYBIND11_MODULE(_dynamics, m) {
 #ifdef MPTC_KERNEL_FLAGS
   m.def("build_flags", [] { return std::string(MPTC_KERNEL_FLAGS); });
 #endif
-  py::class_<Dynamics>(m, "Dynamics")
+  // module_local: an older build of this module (bench/old_vs_new.py) can load beside it
+  py::class_<Dynamics>(m, "Dynamics", py::module_local())
       .def(py::init<const py::object&, const std::vector<long>&, const std::vector<long>&, bool,
                     bool>(),
            py::arg("serialized_model"), py::arg("frames_lwa") = std::vector<long>{},
@@ -284,6 +501,15 @@ PYBIND11_MODULE(_dynamics, m) {
            "per frames_lwa entry (R (3,3), p (3,), J (6,nv), Jdot (6,nv)), LOCAL_WORLD_ALIGNED; "
            "local: per frames_local entry its LOCAL J (6,nv); centroidal: (com (3,), Ag (6,nv), "
            "dAg (6,nv), mass) or None.")
+      .def("set_rows", &Dynamics::set_rows, py::arg("n"), py::arg("items"),
+           "the rows update_rows writes: n rows in all, items (kind, offset, rows, frame id, "
+           "position, orientation, q_idx, v_idx, continuous), see mptc.tasks.base.RowProgram")
+      .def("update_rows", &Dynamics::update_rows, py::arg("q"), py::arg("v"), py::arg("refs"),
+           "update(q, v) + (buf, JJ): buf = [x_err | zeros | xd_ref | xdd_ref] (4 n), JJ = "
+           "[J; Jdot] (2 n, nv) of the set_rows items (zero on the other rows); refs: the "
+           "items' references, concatenated (RowProgram.n_refs each)")
+      .def_property_readonly("n_rows", &Dynamics::n_rows)
+      .def_property_readonly("n_refs", &Dynamics::n_refs)
       .def("mass_matrix", &Dynamics::mass_matrix, py::arg("q"), "M(q) (crba), symmetric (nv, nv)")
       .def("model_binary", &Dynamics::model_binary,
            "the loaded model, re-serialised (Pinocchio binary archive): equal to the input bytes")

@@ -5,21 +5,28 @@
     sol    = solver.solve(st, terms, t)         eq. (36) or the QP of eq. (50) (weighting, solver)
     result = ControlResult(...)                 tau, tau_j, wrenches, status; Lyapunov on access
 
+On the compiled backend the first two stages share one call: ``DynamicsPass.update_with_rows``
+returns the terms and the built-in tasks' rows, which ``evaluate_stacked`` takes as ``rows``.
+
 One :class:`Controller` takes any solver: :class:`~mptc.solvers.PinvSolver` (fully actuated,
 the default for a fixed base) or :class:`~mptc.solvers.QPSolver` (torques and contact
 wrenches within limits; :class:`QPController` is the shorthand), and one backend for its
 dense stages, chosen when it is made (:mod:`mptc.backends`: "compiled" or "numpy").
 
-Threads. Every tick runs with each BLAS pool of the process at one thread
-(:data:`mptc.threads.one_blas_thread`), restored when the tick returns: the tick's matrices are
-too small for threads to help, and beside another busy process a threaded pool made it 20x
-slower. The user's own thread setting is left as it was outside the tick.
+Threads. No tick uses more than one BLAS thread: the tick's matrices are too small for threads
+to help, and beside another busy process a threaded pool made it 20x slower. A numpy-backend
+tick, and a compiled one with a matrix of 64 rows or columns or more, runs with each BLAS pool
+of the process at one thread (:data:`mptc.threads.one_blas_thread`), restored when the tick
+returns; a smaller compiled tick makes only calls that OpenBLAS runs on one thread by its own
+rule, and skips the switch, which costs more than it saves (:func:`mptc.threads.needs_limit`).
+The user's own thread setting is left as it was outside the tick.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -32,7 +39,14 @@ from mptc.solvers.pinv import PinvSolver, tradeoff_matrix
 from mptc.solvers.qp import QPSolver
 from mptc.solvers.solution import Solution
 from mptc.stack import StackedTerms, TaskStack, TaskTerms
-from mptc.threads import one_blas_thread
+from mptc.threads import needs_limit, one_blas_thread
+
+if TYPE_CHECKING:
+    from mptc.layout import StackLayout
+    from mptc.model import RobotModel
+
+#: the context of a tick that needs no BLAS limit (:func:`mptc.threads.needs_limit`)
+_NO_LIMIT = contextlib.nullcontext()
 
 
 class Solver(Protocol):
@@ -145,6 +159,19 @@ class Controller:
         self.backend: backends.Backend = backends.get(backend)
         #: the backend's model stage (None: ``model.update``)
         self.dynamics_pass = self.backend.dynamics_pass(self.model)
+        self._limit_key: tuple = ()
+        self._limit = True
+
+    def _needs_blas_limit(self, lay: StackLayout) -> bool:
+        """Whether this tick runs inside :data:`mptc.threads.one_blas_thread`
+        (:func:`mptc.threads.needs_limit`; decided once per layout and contact set)."""
+        contacts = self.solver.contacts
+        key = (lay, len(contacts), len(one_blas_thread.pools))
+        if key != self._limit_key:
+            dim = _largest_dimension(lay, self.model, self.solver)
+            self._limit = needs_limit(dim, self.backend is backends.NUMPY)
+            self._limit_key = key
+        return self._limit
 
     @property
     def contacts(self) -> list[Contact]:
@@ -155,9 +182,13 @@ class Controller:
         if type(t) is not float or not math.isfinite(t):
             t = _check_time(t)
         dyn = self.dynamics_pass
-        with one_blas_thread:
-            terms = self.model.update(q, v) if dyn is None else dyn.update(q, v)
-            st = self.stack.evaluate_stacked(t, self.backend)
+        lay = self.stack.layout()
+        with one_blas_thread if self._needs_blas_limit(lay) else _NO_LIMIT:
+            if dyn is None:
+                terms, rows = self.model.update(q, v), None
+            else:  # the model stage and the built-in tasks' rows in one compiled call
+                terms, rows = dyn.update_with_rows(q, v, lay, t)
+            st = self.stack.evaluate_stacked(t, self.backend, rows)
             sol = self.solver.solve(st, terms, t)
             if dyn is not None:
                 dyn.after_tick()
@@ -166,6 +197,14 @@ class Controller:
         if not math.isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise SolverError(f"t={t:.4f}s: the stack produced non-finite torques {tau.tolist()}")
         return ControlResult(t, sol, st, self.solver.contacts)
+
+
+def _largest_dimension(lay: StackLayout, model: RobotModel, solver: Solver) -> int:
+    """The largest matrix dimension of a tick (task rows, nv, QP variables, inequality rows)."""
+    contacts = solver.contacts
+    n_u = model.n_act + sum(c.dim for c in contacts)
+    rows = model.n_act + sum(c.constraints(1.0)[0].shape[0] for c in contacts)
+    return max(lay.n, model.nv, n_u, rows)
 
 
 def _check_time(t: object) -> float:

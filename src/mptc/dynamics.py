@@ -18,6 +18,10 @@ placement, J, Jdot), ``Contact.generator`` (the LOCAL frame Jacobian) and
 ``mass_matrix(q)`` is M (crba) on a third Data. Wrong sizes of q or v raise ValueError; an
 unknown frame id raises ValueError when the object is made.
 
+``set_rows(n, items)`` and ``update_rows(q, v, refs)`` add the stacked task rows (eq. 4, 7)
+of the built-in task kinds to the same call (:class:`mptc.tasks.base.RowProgram`):
+:meth:`DynamicsPass.update_with_rows` is the compiled backend's stage 1 for those tasks.
+
 The model reaches C++ through Pinocchio's binary serialisation (:func:`serialize_model`), so
 every double is the Python model's, whatever built it (URDF, MJCF, reduced, scaled, added
 frames). :func:`for_robot` makes one for a :class:`~mptc.model.RobotModel`.
@@ -40,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from mptc.errors import TaskReferenceError
 from mptc.model import (
     CentroidalTerms,
     DynamicsTerms,
@@ -47,8 +52,10 @@ from mptc.model import (
     centroidal_asked,
     set_centroidal,
 )
+from mptc.tasks.base import ROWS_FRAME, ROWS_JOINT
 
 if TYPE_CHECKING:
+    from mptc.layout import StackLayout
     from mptc.model import RobotModel
 
 _SOURCE = Path(__file__).with_name("_dynamics.cpp")
@@ -126,6 +133,59 @@ def for_robot(
     )
 
 
+class TickRows:
+    """Stage 1's rows written by the compiled pass (:meth:`DynamicsPass.update_with_rows`):
+    ``buf`` = [x_err | zeros (the place of xd_err) | xd_ref | xdd_ref] (4 n), ``JJ`` =
+    [J; Jdot] (2 n, nv), for ``layout``; the rows of the entries where ``written`` is False
+    are zero, for their task's ``write_rows``."""
+
+    __slots__ = ("layout", "buf", "JJ", "written")
+
+    def __init__(
+        self, layout: StackLayout, buf: np.ndarray, JJ: np.ndarray, written: tuple[bool, ...]
+    ) -> None:
+        self.layout, self.buf, self.JJ, self.written = layout, buf, JJ, written
+
+
+class _RowSet:
+    """The tasks of one layout whose rows the compiled object writes, and their references."""
+
+    def __init__(self, dyn: Any, lay: StackLayout, lwa: Sequence[int], cen: bool) -> None:
+        items, tasks, written = [], [], []
+        for (a, _), e in zip(lay.bounds, lay.entries, strict=True):
+            prog = e.task.compiled_rows()
+            ok = prog is not None and (
+                prog.frame in lwa if prog.kind == ROWS_FRAME else prog.kind == ROWS_JOINT or cen
+            )
+            written.append(ok)
+            if ok:
+                assert prog is not None
+                items.append(prog.item(a))
+                tasks.append((e.task, prog.n_refs))
+        dyn.set_rows(lay.n, items)
+        self.dyn, self.layout, self.tasks = dyn, lay, tasks
+        self.written = tuple(written)
+        self.n_refs = sum(n for _, n in tasks)
+        self.any = bool(tasks)
+
+    def references(self, t: float) -> np.ndarray:
+        """Every written task's :meth:`~mptc.tasks.base.Task.reference_pieces` at t, flat."""
+        pieces: list[np.ndarray] = []
+        for task, _ in self.tasks:
+            pieces.extend(task.reference_pieces(t))
+        refs = np.concatenate(pieces) if pieces else np.zeros(0)
+        if refs.shape != (self.n_refs,):
+            for task, n in self.tasks:  # name the task whose reference is off
+                got = sum(np.size(p) for p in task.reference_pieces(t))
+                if got != n:
+                    raise TaskReferenceError(
+                        f"task {task.name!r}: its reference gave {got} numbers at t={t}, the "
+                        f"task needs {n}: a reference's value, velocity and acceleration must "
+                        "each have the task's size"
+                    )
+        return refs
+
+
 class DynamicsPass:
     """:meth:`RobotModel.update <mptc.model.RobotModel.update>` of one robot through
     ``mptc._dynamics``, for the frames and terms its controller's tick asks for (the compiled
@@ -150,6 +210,7 @@ class DynamicsPass:
         self._data: Any = None
         self._misses = robot.frame_misses
         self._learn = True  # record what the next tick asks for
+        self._rows: _RowSet | None = None
 
     def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
         robot = self.robot
@@ -157,13 +218,39 @@ class DynamicsPass:
             self._learn = True
             return robot.update(q, v)
         q, v = robot.check_state(q, v)
-        Minv, tau_g, C, lwa, local, cen = self._dyn.update(q, v)
+        return self._install(q, v, *self._dyn.update(q, v))
+
+    def update_with_rows(
+        self, q: np.ndarray, v: np.ndarray, lay: StackLayout, t: float
+    ) -> tuple[DynamicsTerms, TickRows | None]:
+        """:meth:`update` and, in the same call, the rows of ``lay``'s built-in tasks at time t
+        (:class:`TickRows`; None on a tick that runs the Python pass, or when no task of the
+        layout has compiled rows)."""
+        robot = self.robot
+        if self._dyn is None or robot.data is not self._data or self._learn:
+            self._learn = True
+            return robot.update(q, v), None
+        rows = self._rows
+        if rows is None or rows.layout is not lay or rows.dyn is not self._dyn:
+            rows = self._rows = _RowSet(self._dyn, lay, self._lwa, self._centroidal)
+        if not rows.any:
+            return self.update(q, v), None
+        refs = rows.references(t)
+        q, v = robot.check_state(q, v)
+        *parts, buf, JJ = self._dyn.update_rows(q, v, refs)
+        return self._install(q, v, *parts), TickRows(lay, buf, JJ, rows.written)
+
+    def _install(
+        self, q: np.ndarray, v: np.ndarray, Minv, tau_g, C, lwa, local, cen
+    ) -> DynamicsTerms:
+        """The compiled call's terms installed on the robot (:meth:`RobotModel.set_terms`)."""
+        robot = self.robot
         terms = DynamicsTerms._with_lazy_mass_matrix(
             partial(self._dyn.mass_matrix, q.copy()), Minv, C, tau_g
         )
         frames = terms.frames
         for fid, (R, p, J, Jd) in zip(self._lwa, lwa, strict=True):
-            frames[fid] = FrameTerms(pin.SE3(R, p), J, Jd)
+            frames[fid] = FrameTerms.of_parts(R, p, J, Jd)
         terms.local = dict(zip(self._local, local, strict=True))
         terms.data_stale = True
         robot.set_terms(q, v, terms)

@@ -28,13 +28,35 @@ from mptc.linalg import real_array
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-@dataclass
 class FrameTerms:
-    """Kinematics of one frame at the current state (world-aligned, see module doc)."""
+    """Kinematics of one frame at the current state (world-aligned, see module doc):
+    ``placement`` (pin.SE3), ``J``, ``Jdot`` (6, nv)."""
 
-    placement: pin.SE3
-    J: np.ndarray  # (6, nv)
-    Jdot: np.ndarray  # (6, nv)
+    __slots__ = ("_placement", "_Rp", "J", "Jdot")
+
+    def __init__(self, placement: pin.SE3, J: np.ndarray, Jdot: np.ndarray) -> None:
+        self._placement: pin.SE3 | None = placement
+        self._Rp: tuple[np.ndarray, np.ndarray] | None = None
+        self.J, self.Jdot = J, Jdot
+
+    @classmethod
+    def of_parts(cls, R: np.ndarray, p: np.ndarray, J: np.ndarray, Jdot: np.ndarray) -> FrameTerms:
+        """The same terms from the rotation and translation (the compiled pass); the SE3 is
+        made when it is first read (most ticks never read it)."""
+        self = cls.__new__(cls)
+        self._placement, self._Rp, self.J, self.Jdot = None, (R, p), J, Jdot
+        return self
+
+    @property
+    def placement(self) -> pin.SE3:
+        M = self._placement
+        if M is None:
+            assert self._Rp is not None
+            M = self._placement = pin.SE3(*self._Rp)
+        return M
+
+    def __repr__(self) -> str:
+        return f"FrameTerms(placement={self.placement!r}, J={self.J!r}, Jdot={self.Jdot!r})"
 
 
 @dataclass

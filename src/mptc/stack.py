@@ -17,6 +17,7 @@ The weighting (:mod:`mptc.weighting`) is chosen once, when the stack is made. Th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from mptc.model import DynamicsTerms, RobotModel
 from mptc.tasks.base import RowBuffers, Task, TaskEval
 from mptc.taskspace import StackedTaskSpace, TaskSpace, stacked_task_space
 from mptc.weighting import MatrixWeighting, Weighting, make_weighting
+
+if TYPE_CHECKING:
+    from mptc.dynamics import TickRows
 
 
 @dataclass
@@ -124,23 +128,28 @@ class TaskStack:
         return self.evaluate_stacked(t).task_terms()
 
     def evaluate_stacked(
-        self, t: float, backend: str | backends.Backend | None = None
+        self,
+        t: float,
+        backend: str | backends.Backend | None = None,
+        rows: TickRows | None = None,
     ) -> StackedTerms:
         """The stacked rows, task-space terms and desired forces at the model's state (the
         stages of the module docstring), stages 2 and 3 on ``backend`` (a name or a
-        :class:`mptc.backends.Backend`; None: :func:`mptc.backends.default_name`). Laws that
-        need the first state (ID gain matching) are completed on the way
-        (:meth:`prepare_laws`)."""
+        :class:`mptc.backends.Backend`; None: :func:`mptc.backends.default_name`). ``rows``:
+        stage 1 as the compiled pass wrote it this tick, for ``self.layout()``
+        (:meth:`mptc.dynamics.DynamicsPass.update_with_rows`). Laws that need the first state (ID gain
+        matching) are completed on the way (:meth:`prepare_laws`)."""
         if not self.entries:
             raise ConfigurationError("the stack has no tasks; add one with TaskStack.add(...)")
         terms = self.model.terms
         if terms is None:
             raise ConfigurationError("call model.update(q, v) before evaluating the stack")
-        lay = self.layout()
+        # rows of this tick carry the layout they were written for (stack.layout() then)
+        lay = rows.layout if rows is not None else self.layout()
         if not lay.prepared:
             self.prepare_laws(t)
             lay.prepared = True
-        return StackedTerms(lay, self.model, terms, t, backend=backends.get(backend))
+        return StackedTerms(lay, self.model, terms, t, backend=backends.get(backend), rows=rows)
 
     def prepare_laws(self, t: float = 0.0) -> list[str]:
         """Complete the laws that need a state (IDLaw without kp, kd: gain matching, see
@@ -161,8 +170,41 @@ class TaskStack:
         """The stack's constants for the current entries (rebuilt when they change)."""
         lay = self._layout
         if lay is None or not lay.matches(self):
+            if not self.entries:
+                raise ConfigurationError("the stack has no tasks; add one with TaskStack.add(...)")
             lay = self._layout = StackLayout(self)
         return lay
+
+
+def _written_rows(lay: StackLayout, model: RobotModel, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 1 by every task's ``write_rows``: [x_err | zeros | xd_ref | xdd_ref], [J; Jdot]."""
+    rb = RowBuffers()
+    for e in lay.entries:
+        e.task.write_rows(model, t, rb)
+    xs = rb.x_err
+    xs.append(lay.zeros)  # the place of xd_err
+    buf = np.concatenate(xs + rb.xd_ref + rb.xdd_ref, out=np.empty(4 * lay.n))
+    return buf, np.concatenate(rb.J + rb.Jdot)
+
+
+def _write_missing_rows(
+    lay: StackLayout,
+    model: RobotModel,
+    t: float,
+    written: tuple[bool, ...],
+    buf: np.ndarray,
+    JJ: np.ndarray,
+) -> None:
+    """``write_rows`` of the tasks whose rows the compiled pass did not write, into place."""
+    n = lay.n
+    for (a, b), e, done in zip(lay.bounds, lay.entries, written, strict=True):
+        if done:
+            continue
+        rb = RowBuffers()
+        e.task.write_rows(model, t, rb)
+        x, xd_ref, xdd_ref, J, Jdot = rb.concatenated()
+        buf[a:b], buf[2 * n + a : 2 * n + b], buf[3 * n + a : 3 * n + b] = x, xd_ref, xdd_ref
+        JJ[a:b], JJ[n + a : n + b] = J, Jdot
 
 
 class StackedTerms:
@@ -188,6 +230,7 @@ class StackedTerms:
         *,
         laws: bool = True,
         backend: backends.Backend = backends.NUMPY,
+        rows: TickRows | None = None,
     ) -> None:
         assert terms is not None
         self.backend = backend
@@ -200,13 +243,11 @@ class StackedTerms:
         n = lay.n
         v = self.state.v
         # stage 1: rows, into [x_err | xd_err | xd_ref | xdd_ref] and [J; Jdot]
-        rb = RowBuffers()
-        for e in lay.entries:
-            e.task.write_rows(model, t, rb)
-        xs = rb.x_err
-        xs.append(lay.zeros)  # the place of xd_err
-        buf = np.concatenate(xs + rb.xd_ref + rb.xdd_ref, out=np.empty(4 * n))
-        JJ = np.concatenate(rb.J + rb.Jdot)
+        if rows is None:
+            buf, JJ = _written_rows(lay, model, t)
+        else:  # the compiled pass wrote the built-in tasks' rows; the others write theirs
+            buf, JJ = rows.buf, rows.JJ
+            _write_missing_rows(lay, model, t, rows.written, buf, JJ)
         self.x_err = buf[:n]
         self.xd_err = xd = buf[n : 2 * n]
         self.xd_ref = xd_ref = buf[2 * n : 3 * n]

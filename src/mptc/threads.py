@@ -21,6 +21,18 @@ the symbol names SciPy's and NumPy's builds export), four C calls per library an
 concurrent uses (two controllers in two Python threads) share one counter: the outermost
 entry sets the limit, the last exit restores it.
 
+Where the limit is not taken. Switching a pool costs more than the call suggests: the Talos
+QP tick of the compiled backend read ~10 % faster at the median without it, beside a busy
+second process (``python bench/tick_ratios.py --only blas``), because
+``openblas_set_num_threads`` touches the pool's worker threads, which then compete for the
+cores. The compiled backend does its dense products itself, and the small ones left in
+Python stay below OpenBLAS's own threshold for using more than one thread (its interface
+runs gemm single-threaded up to m n k = 65536 x 4 and gemv up to m n = 2304 x 4):
+:func:`needs_limit` says whether a tick whose largest matrix dimension is ``max_dim`` must
+still take the limit -- always on the numpy backend, for any non-OpenBLAS pool (MKL, BLIS,
+an OpenBLAS on OpenMP: their thresholds are their own), and from ``max_dim`` =
+:data:`OPENBLAS_ONE_THREAD_BELOW` on.
+
 ``MPTC_BLAS_THREADS=keep`` in the environment switches the limit off (for measuring what it
 does; nothing else should need it).
 """
@@ -43,10 +55,18 @@ _SUFFIXES = ("", "64_", "_64")
 class _Pool:
     """One library's thread pool: get and set its size."""
 
-    __slots__ = ("name", "get", "set")
+    __slots__ = ("name", "get", "set", "openblas")
 
-    def __init__(self, name: str, get: Callable[[], int | None], set_: Callable[[int], Any]):
+    def __init__(
+        self,
+        name: str,
+        get: Callable[[], int | None],
+        set_: Callable[[int], Any],
+        openblas: bool = False,
+    ):
         self.name, self.get, self.set = name, get, set_
+        #: a pthreads OpenBLAS driven through its own C API (:func:`needs_limit`)
+        self.openblas = openblas
 
 
 def _openblas_pool(filepath: str, dynlib: ctypes.CDLL) -> _Pool | None:
@@ -57,7 +77,7 @@ def _openblas_pool(filepath: str, dynlib: ctypes.CDLL) -> _Pool | None:
         if get is not None and set_ is not None:
             get.restype, get.argtypes = ctypes.c_int, []
             set_.restype, set_.argtypes = None, [ctypes.c_int]
-            return _Pool(filepath, get, set_)
+            return _Pool(filepath, get, set_, openblas=True)
     return None
 
 
@@ -137,4 +157,20 @@ class BlasThreadLimit:
 #: the limit every control tick runs under (:meth:`mptc.controller.Controller.compute`)
 one_blas_thread = BlasThreadLimit(1)
 
-__all__ = ["BlasThreadLimit", "one_blas_thread"]
+#: a tick whose matrices all have fewer rows and columns than this runs every OpenBLAS call
+#: single-threaded by OpenBLAS's own rule (gemm: m n k <= 262144 = 64^3; gemv: m n < 9216)
+OPENBLAS_ONE_THREAD_BELOW = 64
+
+
+def needs_limit(max_dim: int, numpy_backend: bool) -> bool:
+    """Whether a tick must run inside :data:`one_blas_thread` (module docstring): on the
+    numpy backend always; on the compiled one unless every loaded BLAS pool is a pthreads
+    OpenBLAS (the ones this module drives through its C API) and ``max_dim`` (the largest
+    matrix dimension of the tick: task rows, nv, QP variables, rows) is below
+    :data:`OPENBLAS_ONE_THREAD_BELOW`."""
+    if numpy_backend or max_dim >= OPENBLAS_ONE_THREAD_BELOW:
+        return True
+    return not all(p.openblas for p in one_blas_thread.pools)
+
+
+__all__ = ["BlasThreadLimit", "OPENBLAS_ONE_THREAD_BELOW", "needs_limit", "one_blas_thread"]

@@ -5,11 +5,17 @@ x_err = x_ref - x (eq. 7), the reference velocity and acceleration, J_k and Jdot
 appended to the stack's :class:`RowBuffers`. The stack computes xd_err = xdot_ref - J_k v
 (eq. 7) for all rows at once; :meth:`Task.evaluate` does the same for one task (for users and
 tests), from the same :meth:`write_rows`.
+
+A built-in task kind also states its rows for the compiled backend (:meth:`Task.compiled_rows`,
+a :class:`RowProgram`): ``mptc._dynamics`` then writes them inside its dynamics call, from the
+references the task samples in Python (:meth:`Task.reference_pieces`). ``write_rows`` stays the
+readable reference; ``tests/test_compiled_rows.py`` checks both agree for every kind.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +66,51 @@ class RowBuffers:
         )
 
 
+#: the row kinds of :class:`RowProgram` (``mptc._dynamics``'s RowKind)
+ROWS_JOINT, ROWS_FRAME, ROWS_COM, ROWS_ANGULAR_MOMENTUM = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class RowProgram:
+    """How the compiled model stage writes one built-in task's rows (``mptc._dynamics``'s
+    ``Dynamics.set_rows``), each kind the compiled form of its ``write_rows``:
+
+    * ``ROWS_JOINT``: x_err = x_ref - q[q_idx] (wrapped for ``continuous`` joints, whose q_idx
+      is the cos of the (cos, sin) pair), J row i = e_{v_idx[i]}, Jdot = 0;
+      references (x_ref, xd_ref, xdd_ref), ``dim`` each;
+    * ``ROWS_FRAME``: the ``rows`` of [p_ref - p; log3(R_ref R^T)] and of the frame's
+      LOCAL_WORLD_ALIGNED J, Jdot; references (p, pd, pdd) if ``position``, then (R row-major,
+      w, wd) if ``orientation``;
+    * ``ROWS_COM``: the ``rows`` of c_ref - c, J_com = A_g,lin / m; references (c, cd, cdd);
+    * ``ROWS_ANGULAR_MOMENTUM``: x_err = 0, xd_ref = L_ref, J = A_g,ang; references (L, Ld).
+    """
+
+    kind: int
+    rows: tuple[int, ...]
+    frame: int = -1
+    position: bool = False
+    orientation: bool = False
+    q_idx: tuple[int, ...] = ()
+    v_idx: tuple[int, ...] = ()
+    continuous: tuple[bool, ...] = ()
+
+    @property
+    def n_refs(self) -> int:
+        """How many doubles :meth:`Task.reference_pieces` gives for these rows."""
+        if self.kind == ROWS_JOINT:
+            return 3 * len(self.rows)
+        if self.kind == ROWS_FRAME:
+            return 9 * self.position + 15 * self.orientation
+        return 9 if self.kind == ROWS_COM else 6
+
+    def item(self, offset: int) -> tuple:
+        """The tuple ``Dynamics.set_rows`` takes, the task's rows starting at ``offset``."""
+        return (
+            self.kind, offset, list(self.rows), self.frame, self.position, self.orientation,
+            list(self.q_idx), list(self.v_idx), list(self.continuous),
+        )  # fmt: skip
+
+
 @dataclass
 class TaskEval:
     """A task evaluated at one state and time (eqs. 4-8).
@@ -98,6 +149,15 @@ class Task(ABC):
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         """Append the task's error, references, J and Jdot (``dim`` rows in all) at the state
         of the last ``model.update`` and time t to ``out``."""
+
+    def compiled_rows(self) -> RowProgram | None:
+        """The compiled form of :meth:`write_rows` (module docstring), or None: the compiled
+        backend calls ``write_rows`` too (every task kind outside the built-ins)."""
+        return None
+
+    def reference_pieces(self, t: float) -> Sequence[np.ndarray]:
+        """The references of :meth:`compiled_rows` at time t, in its order (flat arrays)."""
+        raise NotImplementedError(f"{type(self).__name__} has no compiled rows")
 
     def evaluate(self, model: RobotModel, t: float) -> TaskEval:
         """:meth:`write_rows` with xd_err = xdot_ref - J v (eq. 7), for this task alone."""

@@ -24,7 +24,7 @@ from mptc.references import (
     OrientationReference,
     VectorReference,
 )
-from mptc.tasks.base import RowBuffers, Task
+from mptc.tasks.base import ROWS_FRAME, RowBuffers, RowProgram, Task
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -150,6 +150,23 @@ class CartesianTask(Task):
             raise TaskReferenceError(
                 f"task {self.name!r}: reference must be a size-3 VectorReference or an OrientationReference"
             )
+
+    def compiled_rows(self) -> RowProgram:
+        layout = self._layout
+        return RowProgram(
+            ROWS_FRAME, tuple(self.row_index.tolist()), frame=int(self.frame_id),
+            position=layout != "orientation", orientation=layout != "position",
+        )  # fmt: skip
+
+    def reference_pieces(self, t: float) -> Sequence[np.ndarray]:
+        layout = self._layout
+        pieces: list[np.ndarray] = []
+        if layout != "orientation":
+            pieces.extend(self.position(t))
+        if layout != "position":
+            R_ref, w_ref, wd_ref = self.orientation(t)
+            pieces += (R_ref.ravel(), w_ref, wd_ref)
+        return pieces
 
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ft = model.frame(self.frame_id)

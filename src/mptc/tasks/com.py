@@ -9,7 +9,7 @@ import numpy as np
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
+from mptc.tasks.base import ROWS_COM, RowBuffers, RowProgram, Task, checked_vector_reference
 
 _AXES = ("x", "y", "z")
 
@@ -46,6 +46,12 @@ class CoMTask(Task):
 
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
+
+    def compiled_rows(self) -> RowProgram:
+        return RowProgram(ROWS_COM, tuple(self.row_index.tolist()))
+
+    def reference_pieces(self, t: float) -> Sequence[np.ndarray]:
+        return self.reference(t)
 
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ct = centroidal(model)

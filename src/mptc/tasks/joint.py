@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from mptc.errors import TaskReferenceError
 from mptc.model import RobotModel
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
+from mptc.tasks.base import ROWS_JOINT, RowBuffers, RowProgram, Task, checked_vector_reference
 
 
 class JointTask(Task):
@@ -59,6 +61,17 @@ class JointTask(Task):
 
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, self.dim)
+
+    def compiled_rows(self) -> RowProgram:
+        cont = np.zeros(self.dim, dtype=bool)
+        cont[self._cont] = True
+        return RowProgram(
+            ROWS_JOINT, tuple(range(self.dim)), q_idx=tuple(self.q_idx.tolist()),
+            v_idx=tuple(self.v_idx.tolist()), continuous=tuple(cont.tolist()),
+        )  # fmt: skip
+
+    def reference_pieces(self, t: float) -> Sequence[np.ndarray]:
+        return self.reference(t)
 
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         x_ref, xd_ref, xdd_ref = self.reference(t)

@@ -8,11 +8,19 @@ MPTC law the rows are (C_k + D_k) L_err. ``reference``: desired L(t) (default 0)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from mptc.model import RobotModel, centroidal
 from mptc.references import Constant, VectorReference
-from mptc.tasks.base import RowBuffers, Task, checked_vector_reference
+from mptc.tasks.base import (
+    ROWS_ANGULAR_MOMENTUM,
+    RowBuffers,
+    RowProgram,
+    Task,
+    checked_vector_reference,
+)
 
 
 class AngularMomentumTask(Task):
@@ -31,6 +39,12 @@ class AngularMomentumTask(Task):
 
     def set_reference(self, reference: object) -> None:
         self.reference = checked_vector_reference(self.name, reference, 3)
+
+    def compiled_rows(self) -> RowProgram:
+        return RowProgram(ROWS_ANGULAR_MOMENTUM, (0, 1, 2))
+
+    def reference_pieces(self, t: float) -> Sequence[np.ndarray]:
+        return self.reference(t)[:2]
 
     def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
         ct = centroidal(model)
