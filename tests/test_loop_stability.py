@@ -116,3 +116,47 @@ def test_a_loop_beyond_its_limit_fails_check_strict(capsys) -> None:
     assert main(["check", "g1-stand", "--strict", *sets]) == 1
     out = capsys.readouterr().out
     assert "StabilityWarning: the sampled closed loop is unstable" in out
+
+
+def test_the_solver_state_is_kept_in_one_place(tmp_path, monkeypatch) -> None:
+    """One check snapshots the controller's solver state once (not once more inside its
+    linearisation), and still leaves its counters as they were."""
+    calls = []
+    snapshot = loop_stability._solver_state
+
+    def counted(controller):
+        calls.append(controller)
+        return snapshot(controller)
+
+    monkeypatch.setattr(loop_stability, "_solver_state", counted)
+    built = _built(_hold(tmp_path, 0.3, v0=(0.1, -0.1)))
+    counters = dict(vars(built.controller.solver))
+    loop_stability.loop_stability(built)
+    assert len(calls) == 1
+    for k, v in counters.items():
+        now = vars(built.controller.solver)[k]
+        assert np.array_equal(now, v) if isinstance(v, np.ndarray) else now == v, k
+
+
+def test_settling_is_the_runs_nominal_loop() -> None:
+    """Settling resets the simulator once and then steps it as `mptc run` does: on MuJoCo
+    (whose reset clears its solver's warm start) its state is the run's, bit for bit."""
+    from mptc.run.loop import simulate
+
+    sc, path = loader.load("g1-stand")
+    a, b = loader.build(sc, path), loader.build(sc, path)
+    resets = []
+    reset = a.simulator.reset
+
+    def counted(*args, **kwargs):
+        resets.append(args)
+        reset(*args, **kwargs)
+
+    a.simulator.reset = counted
+    q, v, t = loop_stability.settle(a, 0.05)
+    assert len(resets) == 1
+    b.scenario.duration = t
+    log = simulate(b, progress=False)
+    assert log["t"][-1] == pytest.approx(t, abs=1e-12)
+    np.testing.assert_array_equal(log["q"][-1], q)
+    np.testing.assert_array_equal(log["v"][-1], v)

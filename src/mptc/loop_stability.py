@@ -37,6 +37,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -138,6 +140,20 @@ def _solver_state(controller: Any) -> list[tuple[Any, dict[str, Any]]]:
     return out
 
 
+@contextmanager
+def _loop_kept(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> Iterator[None]:
+    """The one place that snapshots the controller's solver state (:func:`_solver_state`):
+    the public entry points tick the loop inside it, and leave the solver's counters as they
+    were and the simulator reset at (q, v, t), whatever happens."""
+    kept = _solver_state(built.controller)
+    try:
+        yield
+    finally:
+        for obj, state in kept:
+            vars(obj).update(state)
+        built.simulator.reset(q, v, t)
+
+
 class OneStepMap:
     """F of the module docstring for a built scenario (:func:`mptc.scenarios.loader.build`)."""
 
@@ -151,8 +167,13 @@ class OneStepMap:
         return joint_torques(self.controller.compute(q, v, t), self.model)
 
     def __call__(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.sim.reset(q, v, self.t)
+        return self.advance()
+
+    def advance(self) -> tuple[np.ndarray, np.ndarray]:
+        """One period from the simulator's current state at :attr:`t`, without a reset: the
+        nominal loop as :func:`mptc.run.simulate` steps it (:func:`settle`). Returns copies."""
         sim = self.sim
-        sim.reset(q, v, self.t)
         q0, v0 = sim.state()  # the plant's own reading of (q, v) (e.g. a normalised quaternion)
         tau = self.torque(q0, v0, self.t)
         staged = isinstance(sim, StageController)  # evaluates the controller inside a step
@@ -170,29 +191,28 @@ class OneStepMap:
 def linearise(built: Any, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
     """A = dF/d(dq, v) (2 nv x 2 nv) at (q, v) by central differences (module docstring).
     The simulator is left reset at (q, v, t); the controller's solver counters are kept."""
+    with _loop_kept(built, q, v, t):
+        return _jacobian(built, q, v, t)
+
+
+def _jacobian(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+    """:func:`linearise` without keeping the loop's state (its callers keep it)."""
     model = built.model.model
     F = OneStepMap(built, t)
-    sim = built.simulator
-    kept = _solver_state(built.controller)
     nv = model.nv
     A = np.empty((2 * nv, 2 * nv))
-    try:
-        q1, _ = F(q, v)  # the nominal period: also the ticks that learn (dynamics pass, laws)
-        for i in range(2 * nv):
-            cols = []
-            for sign in (1.0, -1.0):
-                dq, dv = np.zeros(nv), np.zeros(nv)
-                if i < nv:
-                    dq[i] = sign * EPS_Q
-                else:
-                    dv[i - nv] = sign * EPS_V
-                qp, vp = F(pin.integrate(model, q, dq), v + dv)
-                cols.append(np.concatenate((pin.difference(model, q1, qp), vp)))
-            A[:, i] = (cols[0] - cols[1]) / (2.0 * (EPS_Q if i < nv else EPS_V))
-    finally:
-        for obj, state in kept:
-            vars(obj).update(state)
-        sim.reset(q, v, t)
+    q1, _ = F(q, v)  # the nominal period: also the ticks that learn (dynamics pass, laws)
+    for i in range(2 * nv):
+        cols = []
+        for sign in (1.0, -1.0):
+            dq, dv = np.zeros(nv), np.zeros(nv)
+            if i < nv:
+                dq[i] = sign * EPS_Q
+            else:
+                dv[i - nv] = sign * EPS_V
+            qp, vp = F(pin.integrate(model, q, dq), v + dv)
+            cols.append(np.concatenate((pin.difference(model, q1, qp), vp)))
+        A[:, i] = (cols[0] - cols[1]) / (2.0 * (EPS_Q if i < nv else EPS_V))
     return A
 
 
@@ -214,7 +234,8 @@ def velocity_ringing(model: Any, q: np.ndarray, v: np.ndarray) -> float:
 
 
 def settle(built: Any, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray, float]:
-    """Run the nominal loop (no events) ``duration`` s from the initial state, longer while
+    """Run the nominal loop (no events; the simulator reset once, then stepped as
+    :func:`mptc.run.simulate` steps it) ``duration`` s from the initial state, longer while
     its joint velocities ring (:func:`velocity_ringing` of the last :data:`RING_WINDOW_S` s
     beyond :data:`RINGING`: a large transient rings and dies out as the error shrinks) up to
     :data:`MAX_SETTLE_S`; returns (q, v, t) there. Raises :class:`~mptc.errors.StateError`
@@ -231,9 +252,10 @@ def settle(built: Any, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarr
     w = max(3, int(round(RING_WINDOW_S / dt)))
     qs, vs = np.empty((n_max, model.nq)), np.empty((n_max, model.nv))
     ring = 0.0
+    built.simulator.reset(q, v, 0.0)  # once: each period then starts where the last ended
     for k in range(n_max):
         F.t = k * dt
-        q, v = F(q, v)
+        q, v = F.advance()
         qs[k], vs[k] = q, v
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise StateError(f"the nominal loop diverged at t = {(k + 1) * dt:.4g} s")
@@ -304,9 +326,15 @@ def held_by_limits(model: Any, q: np.ndarray) -> list[int]:
 def stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
     """:class:`LoopStability` of the loop linearised at (q, v, t) without the joints
     :func:`held_by_limits`, an unstable linearisation confirmed (or not) by the nonlinear loop
-    (module docstring)."""
+    (module docstring). The simulator is left reset at (q, v, t), the solver's counters kept."""
+    with _loop_kept(built, q, v, t):
+        return _stability_at(built, q, v, t)
+
+
+def _stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
+    """:func:`stability_at` without keeping the loop's state (its callers keep it)."""
     dt = float(built.simulator.dt)
-    A = linearise(built, q, v, t)
+    A = _jacobian(built, q, v, t)
     if not np.isfinite(A).all():
         nan = float("nan")
         return LoopStability(nan, nan, dt, 0, np.zeros(0), True, t, note="non-finite linearisation")
@@ -338,19 +366,15 @@ def loop_stability(built: Any, settle_s: float = SETTLE_S) -> LoopStability:
     counters as they were."""
     dt = float(built.simulator.dt)
     nan = float("nan")
-    kept = _solver_state(built.controller)
     try:
-        q, v, t = settle(built, settle_s)
-        return stability_at(built, q, v, t)
+        with _loop_kept(built, built.q0, built.v0, 0.0):
+            q, v, t = settle(built, settle_s)
+            return _stability_at(built, q, v, t)
     except (SolverError, StateError) as exc:  # the loop itself failed: unstable, said so
         return LoopStability(nan, nan, dt, 0, np.zeros(0), True, note=f"{exc}")
     except Exception as exc:  # anything else: not estimated, said, not hidden
         note = f"{type(exc).__name__}: {exc}"
         return LoopStability(nan, nan, dt, 0, np.zeros(0), False, note=note)
-    finally:
-        for obj, state in kept:
-            vars(obj).update(state)
-        built.simulator.reset(built.q0, built.v0)
 
 
 def unstable_message(loop: LoopStability, hints: list[Any]) -> str:
