@@ -29,6 +29,9 @@ import warnings
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _robots import METRIC_KEYS  # noqa: E402
 
 #: example-robot-data files (relative to mptc.robots.robots_dir()) with a floating base
 FLOATING_BASE_FILES = [
@@ -87,15 +90,7 @@ def _warnings(path: Path) -> list[str]:
 
 
 #: the run's metrics.json keys in a row
-RUN_KEYS = (
-    "fell",
-    "diverged",
-    "qp_failures",
-    "max_com_error_m",
-    "max_torque_over_limit_Nm",
-    "max_joint_limit_violation_rad",
-    "duration_s",
-)
+RUN_KEYS = (*METRIC_KEYS, "duration_s")
 
 
 def mptc_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:

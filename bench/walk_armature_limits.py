@@ -16,39 +16,21 @@ import os
 import sys
 import tempfile
 import warnings
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _robots import write_mjcf  # noqa: E402
 
 KEYS = ("fell", "qp_failures", "steps_completed", "joint_limits_relaxed")
 
 
 def g1_mjcf(folder: Path, armature: float | None) -> Path:
-    """G1 as an MJCF file in ``folder`` (module docstring)."""
+    """G1 as an MJCF file in ``folder`` (module docstring, :func:`_robots.write_mjcf`)."""
     from mptc import robots
-    from mptc.sim.mujoco_source import parse_source
 
-    spec, _, _ = parse_source(robots.load("g1"), True)
-    spec.worldbody.first_body().add_freejoint().name = "floating_base"
-    spec.compile()
-    root = ET.fromstring(spec.to_xml())
-    for body in root.iter("body"):
-        if body.find("inertial") is None:  # Pinocchio needs an inertial on every body
-            body.insert(
-                0, ET.Element("inertial", pos="0 0 0", mass="1e-4", diaginertia="1e-8 1e-8 1e-8")
-            )
-    for joint in root.iter("joint"):
-        if joint.get("type") == "free":  # robots.file_base looks for <freejoint>
-            joint.tag = "freejoint"
-            joint.attrib.pop("type")
-    if armature is not None:
-        default = ET.Element("default")
-        ET.SubElement(default, "joint", armature=str(armature))
-        root.insert(0, default)
-    path = folder / f"g1_armature_{armature}.xml"
-    path.write_text(ET.tostring(root, encoding="unicode"))
-    return path
+    return write_mjcf(robots.load("g1"), folder / f"g1_armature_{armature}.xml", armature=armature)
 
 
 def walk_scenario(robot_file: Path) -> dict:

@@ -34,7 +34,6 @@ import os
 import sys
 import tempfile
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,17 +42,11 @@ import yaml
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).parent))
 
+from _robots import METRIC_KEYS, write_mjcf  # noqa: E402
 from floating_starters import _commit, mptc_cli, run_metrics  # noqa: E402
 
 #: the metrics.json keys of the table
-KEYS = (
-    "fell",
-    "diverged",
-    "qp_failures",
-    "max_com_error_m",
-    "max_torque_over_limit_Nm",
-    "max_joint_limit_violation_rad",
-)
+KEYS = METRIC_KEYS
 #: the walks' extra keys
 WALK_KEYS = ("steps_completed", "steps_planned", "joint_limits_relaxed")
 CONTROLLERS = ("mptc", "id")
@@ -140,40 +133,18 @@ ROBOTS = [
 
 # ------------------------------------------------------------------------- files
 def to_mjcf(rel: str, folder: Path, keyframe: dict[str, float]) -> Path:
-    """The URDF ``rel`` of example-robot-data as an MJCF file in ``folder`` (module
-    docstring); inertias MuJoCo refuses are made physical first (the written file then
-    needs no repair key)."""
+    """The URDF ``rel`` of example-robot-data as an MJCF file in ``folder``
+    (:func:`_robots.write_mjcf`); inertias MuJoCo refuses are made physical first (the
+    written file then needs no repair key)."""
     from mptc import robots
-    from mptc.sim.mujoco_source import parse_source
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "inertias of ... made physical"
         urdf = robots.read_file(
             robots.robots_dir() / rel, floating_base=True, repair_inertias=True, mujoco=True
         )
-    spec, _, _ = parse_source(urdf, True)
-    spec.worldbody.first_body().add_freejoint().name = "floating_base"
-    spec.compile()
-    root = ET.fromstring(spec.to_xml())
-    for body in root.iter("body"):
-        if body.find("inertial") is None:  # Pinocchio needs an inertial on every body
-            body.insert(
-                0, ET.Element("inertial", pos="0 0 0", mass="1e-4", diaginertia="1e-8 1e-8 1e-8")
-            )
-    joints = []
-    for joint in root.iter("joint"):
-        if joint.get("type") == "free":  # robots.file_base looks for <freejoint>
-            joint.tag = "freejoint"
-            joint.attrib.pop("type")
-        else:
-            joints.append(str(joint.get("name")))
-    if keyframe:
-        qpos = [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0] + [keyframe.get(j, 0.0) for j in joints]
-        key = ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="stand")
-        key.set("qpos", " ".join(f"{x:g}" for x in qpos))
     path = folder / f"{Path(rel).stem.replace('.', '_')}.xml"
-    path.write_text(ET.tostring(root, encoding="unicode"))
-    return path
+    return write_mjcf(urdf, path, keyframe=keyframe)
 
 
 def robot_file(r: Robot, folder: Path) -> Path:

@@ -291,3 +291,24 @@ def test_wild_bench_mjcf_of_a_refused_urdf_needs_no_repair(tmp_path: Path, monke
     )
     assert mj.floating_base and sorted(mj.joint_names) == sorted(urdf.joint_names)
     assert not needs_inertia_repair(mj)
+
+
+def test_bench_mjcf_conversion_writes_armature_and_keyframe(tmp_path: Path, monkeypatch) -> None:
+    """bench/_robots.py's URDF -> MJCF (shared by wild_robots and walk_armature_limits): a
+    floating robot with the URDF's joints, the default joint armature on every joint and the
+    keyframe ``stand`` at the angles given."""
+    import xml.etree.ElementTree as ET
+
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "bench"))
+    import _robots
+
+    g1 = robots.load("g1")
+    path = _robots.write_mjcf(
+        g1, tmp_path / "g1.xml", keyframe={"left_knee_joint": 0.6}, armature=0.1
+    )
+    mj = robots.load(str(path))
+    assert mj.floating_base and sorted(mj.joint_names) == sorted(g1.joint_names)
+    assert np.allclose(mj.model.armature[mj.n_base :], 0.1)
+    (key,) = ET.parse(path).getroot().iter("key")
+    qpos = [float(x) for x in str(key.get("qpos")).split()]
+    assert len(qpos) == mj.nq and qpos[7:].count(0.6) == 1
