@@ -4,9 +4,11 @@ complete run (the previous one or the new one) or the simulated part of the new 
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -61,19 +63,73 @@ def _no_temp_left(out: Path) -> None:
     assert not [p for p in out.parent.iterdir() if ".partial-" in p.name]
 
 
-def _interrupt_step_after(monkeypatch: pytest.MonkeyPatch, n: int) -> None:
-    """PinocchioSimulator.step raises KeyboardInterrupt at its n-th call (counted over the
+def _before_each_step(
+    monkeypatch: pytest.MonkeyPatch, act: Callable[[int], None], cls: type = PinocchioSimulator
+) -> None:
+    """``cls.step`` calls ``act(k)`` before its k-th step (k = 1, 2, ... counted over the
     main run and its twins)."""
-    real = PinocchioSimulator.step
-    calls = {"n": 0}
+    real = cls.step
+    calls = itertools.count(1)
 
-    def step(self: PinocchioSimulator, tau: np.ndarray) -> None:
-        calls["n"] += 1
-        if calls["n"] > n:
-            raise KeyboardInterrupt
+    def step(self: object, tau: np.ndarray) -> None:
+        act(next(calls))
         real(self, tau)
 
-    monkeypatch.setattr(PinocchioSimulator, "step", step)
+    monkeypatch.setattr(cls, "step", step)
+
+
+def _interrupt(*args: object, **kwargs: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _interrupt_step_after(
+    monkeypatch: pytest.MonkeyPatch, n: int, cls: type = PinocchioSimulator
+) -> None:
+    """The simulator's step raises KeyboardInterrupt from its (n+1)-th call on."""
+
+    def act(k: int) -> None:
+        if k > n:
+            raise KeyboardInterrupt
+
+    _before_each_step(monkeypatch, act, cls)
+
+
+def _signal_at_step(monkeypatch: pytest.MonkeyPatch, n: int, signum: int) -> None:
+    """The process is sent ``signum`` (a real signal) before PinocchioSimulator's n-th step."""
+
+    def act(k: int) -> None:
+        if k == n:
+            os.kill(os.getpid(), signum)
+
+    _before_each_step(monkeypatch, act)
+
+
+def _complete_run(scenario: Path, out: Path) -> dict:
+    """A complete run of ``scenario`` into ``out``: its metrics."""
+    assert _run(scenario, out) == 0
+    state, m = _state(out)
+    assert state == "complete" and m is not None
+    return m
+
+
+def _signal_while_moving_files_into_place(
+    scenario: Path, out: Path, monkeypatch: pytest.MonkeyPatch, signum: int
+) -> None:
+    """A real ``signum`` during the renames into ``out``: they finish (the new run is
+    complete, no temporary folder left), then the command stops with 130."""
+    before = _complete_run(scenario, out)
+    real = os.replace
+
+    def replace(src: object, dst: object) -> None:
+        os.kill(os.getpid(), signum)
+        real(src, dst)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(outputs.os, "replace", replace)
+    assert _run(scenario, out) == 130
+    monkeypatch.undo()
+    state, m = _state(out)
+    assert state == "complete" and m is not None and m["run_id"] != before["run_id"]
+    _no_temp_left(out)
 
 
 def test_a_complete_run_is_marked_not_interrupted_and_compares(scenario, tmp_path, capsys):
@@ -92,8 +148,7 @@ def test_sigint_during_simulation_writes_what_was_simulated(
     """n = 0, 1: before the first tick is logged; 120, 300: mid-run and at its last tick;
     350, 700: during the first and second twin run (the main run is complete)."""
     out = tmp_path / "out"
-    assert _run(scenario, out) == 0
-    _, before = _state(out)
+    before = _complete_run(scenario, out)
     _interrupt_step_after(monkeypatch, n)
     assert _run(scenario, out) == 130
     err = capsys.readouterr().err
@@ -115,16 +170,11 @@ def test_sigint_while_writing_keeps_the_previous_run(
     scenario, tmp_path, monkeypatch, capsys, where
 ):
     out = tmp_path / "out"
-    assert _run(scenario, out) == 0
-    _, before = _state(out)
-
-    def boom(*args: object, **kwargs: object) -> None:
-        raise KeyboardInterrupt
-
+    before = _complete_run(scenario, out)
     if where == "savez":
-        monkeypatch.setattr(outputs.np, "savez_compressed", boom)
+        monkeypatch.setattr(outputs.np, "savez_compressed", _interrupt)
     elif where == "plots":
-        monkeypatch.setattr(outputs, "_write_plots", boom)
+        monkeypatch.setattr(outputs, "_write_plots", _interrupt)
     else:  # the last file written into the temporary folder
         real = Path.write_text
 
@@ -148,16 +198,7 @@ def test_sigint_while_writing_keeps_the_previous_run(
 
 def test_a_real_sigint_mid_run(scenario, tmp_path, monkeypatch, capsys):
     """SIGINT sent to the process at the 100th step (not a raised KeyboardInterrupt)."""
-    real = PinocchioSimulator.step
-    calls = {"n": 0}
-
-    def step(self: PinocchioSimulator, tau: np.ndarray) -> None:
-        calls["n"] += 1
-        if calls["n"] == 100:
-            os.kill(os.getpid(), signal.SIGINT)
-        real(self, tau)
-
-    monkeypatch.setattr(PinocchioSimulator, "step", step)
+    _signal_at_step(monkeypatch, 100, signal.SIGINT)
     out = tmp_path / "out"
     assert _run(scenario, out) == 130
     state, m = _state(out)
@@ -170,32 +211,14 @@ def test_sigint_while_moving_files_into_place_is_held_until_done(
 ):
     """A real SIGINT during the renames: they finish (the new run is complete), then the
     command stops with 130."""
-    out = tmp_path / "out"
-    assert _run(scenario, out) == 0
-    _, before = _state(out)
-    real = os.replace
-
-    def replace(src: object, dst: object) -> None:
-        os.kill(os.getpid(), signal.SIGINT)
-        real(src, dst)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(outputs.os, "replace", replace)
-    assert _run(scenario, out) == 130
-    monkeypatch.undo()
-    state, m = _state(out)
-    assert state == "complete" and m is not None and m["run_id"] != before["run_id"]
-    _no_temp_left(out)
+    _signal_while_moving_files_into_place(scenario, tmp_path / "out", monkeypatch, signal.SIGINT)
 
 
 def test_sigint_into_a_new_folder_leaves_no_folder_or_a_marked_one(
     scenario, tmp_path, monkeypatch, capsys
 ):
     out = tmp_path / "fresh"
-
-    def boom(*args: object, **kwargs: object) -> None:
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(outputs.np, "savez_compressed", boom)
+    monkeypatch.setattr(outputs.np, "savez_compressed", _interrupt)
     assert _run(scenario, out) == 130
     assert not out.exists()
     _no_temp_left(out)
@@ -237,16 +260,7 @@ def test_compare_refuses_incomplete_or_damaged_folders(scenario, tmp_path, capsy
 def test_sigint_during_a_push_sweep_writes_the_trials_so_far(tmp_path, monkeypatch, capsys):
     from mptc.sim.mujoco_sim import MujocoSimulator
 
-    real = MujocoSimulator.step
-    calls = {"n": 0}
-
-    def step(self: MujocoSimulator, tau: np.ndarray) -> None:
-        calls["n"] += 1
-        if calls["n"] > 70:  # the first trial has 51 ticks: cut the second
-            raise KeyboardInterrupt
-        real(self, tau)
-
-    monkeypatch.setattr(MujocoSimulator, "step", step)
+    _interrupt_step_after(monkeypatch, 70, MujocoSimulator)  # the first trial has 51 ticks
     out = tmp_path / "push"
     sets = ["duration=0.05", "push_test.at=0.01", "push_test.duration=0.01"]
     sets += ["push_test.impulses=[1,2]", "push_test.directions=[[1,0,0]]"]
@@ -272,23 +286,10 @@ def default_sigterm():
     signal.signal(signal.SIGTERM, before)
 
 
-def _sigterm_at_step(monkeypatch: pytest.MonkeyPatch, n: int) -> None:
-    real = PinocchioSimulator.step
-    calls = {"n": 0}
-
-    def step(self: PinocchioSimulator, tau: np.ndarray) -> None:
-        calls["n"] += 1
-        if calls["n"] == n:
-            os.kill(os.getpid(), signal.SIGTERM)
-        real(self, tau)
-
-    monkeypatch.setattr(PinocchioSimulator, "step", step)
-
-
 def test_a_real_sigterm_mid_run_keeps_what_was_simulated(
     scenario, tmp_path, monkeypatch, capsys, default_sigterm
 ):
-    _sigterm_at_step(monkeypatch, 100)
+    _signal_at_step(monkeypatch, 100, signal.SIGTERM)
     out = tmp_path / "out"
     assert _run(scenario, out) == 130
     assert "interrupted" in capsys.readouterr().err
@@ -304,7 +305,7 @@ def test_sigterm_in_run_scenario_raises_run_interrupted_with_the_result(
     import mptc
     from mptc.errors import RunInterrupted
 
-    _sigterm_at_step(monkeypatch, 50)
+    _signal_at_step(monkeypatch, 50, signal.SIGTERM)
     with pytest.raises(RunInterrupted) as exc:
         mptc.run_scenario(scenario, out=tmp_path / "out", plots=False)
     res = exc.value.result
@@ -319,7 +320,7 @@ def test_a_users_sigterm_handler_is_left_alone(scenario, tmp_path, monkeypatch):
     seen: list[int] = []
     before = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
     try:
-        _sigterm_at_step(monkeypatch, 50)
+        _signal_at_step(monkeypatch, 50, signal.SIGTERM)
         res = mptc.run_scenario(scenario, ["duration=0.1"], plots=False)
         assert res.metrics["interrupted"] is False and seen == [signal.SIGTERM]
     finally:
@@ -329,20 +330,7 @@ def test_a_users_sigterm_handler_is_left_alone(scenario, tmp_path, monkeypatch):
 def test_sigterm_while_moving_files_into_place_is_held_until_done(
     scenario, tmp_path, monkeypatch, capsys, default_sigterm
 ):
-    out = tmp_path / "out"
-    assert _run(scenario, out) == 0
-    _, before = _state(out)
-    real = os.replace
-
-    def replace(src: object, dst: object) -> None:
-        os.kill(os.getpid(), signal.SIGTERM)
-        real(src, dst)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(outputs.os, "replace", replace)
-    assert _run(scenario, out) == 130
-    monkeypatch.undo()
-    state, m = _state(out)
-    assert state == "complete" and m is not None and m["run_id"] != before["run_id"]
+    _signal_while_moving_files_into_place(scenario, tmp_path / "out", monkeypatch, signal.SIGTERM)
 
 
 # ----------------------------------------------------------------------------- left-overs

@@ -7,21 +7,16 @@ bench/starter_robots.py runs with ``MPTC_ALL_STARTERS=1`` (about 2 min).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _helpers import erd_robot, load_bench
 from mptc import robots
 
-_spec = importlib.util.spec_from_file_location(
-    "starter_robots", Path(__file__).parents[1] / "bench" / "starter_robots.py"
-)
-assert _spec is not None and _spec.loader is not None
-bench = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(bench)
+bench = load_bench("starter_robots")
 
 REPRESENTATIVE = [
     "kinova_description/robots/kinova.urdf",
@@ -57,21 +52,29 @@ def test_starter_holds_and_tenfold_damping_warns(robot: str, tmp_path: Path) -> 
     assert np.isfinite(r["max_speed"]) and r["max_speed"] < 10.0
 
 
+def _assert_inside_the_margin(robot, q0: np.ndarray, *, only_limited: bool) -> None:
+    """Each joint of q0 (``only_limited``: each with a finite range) LIMIT_MARGIN of its range
+    inside its position limits."""
+    from mptc.starter_design import LIMIT_MARGIN
+
+    x = robot.joint_positions(q0)
+    lo, hi = robot.position_lower, robot.position_upper
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) if only_limited else np.ones(len(x), bool)
+    m = LIMIT_MARGIN * (hi - lo)
+    assert (x[ok] >= lo[ok] + m[ok] - 1e-9).all() and (x[ok] <= hi[ok] - m[ok] + 1e-9).all()
+
+
 @pytest.mark.parametrize(
     "rel", [f for f in bench.FIXED_BASE_FILES if "ur3.urdf" not in f], ids=lambda f: Path(f).stem
 )
 def test_starter_posture_is_inside_the_limits_and_off_singularities(rel: str) -> None:
     """Every file's starter posture: each limited joint LIMIT_MARGIN of its range inside its
     limits, and the tip's position Jacobian on the chosen axes far from singular."""
-    from mptc.starter_design import LIMIT_MARGIN, MIN_SIGMA_PER_REACH, _Tip, design_starter
+    from mptc.starter_design import MIN_SIGMA_PER_REACH, _Tip, design_starter
 
-    robot = robots.load(str(robots.robots_dir() / rel))
+    robot = erd_robot(rel)
     d = design_starter(robot)
-    x = robot.joint_positions(d.q0)
-    lo, hi = robot.position_lower, robot.position_upper
-    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    m = LIMIT_MARGIN * (hi - lo)
-    assert (x[ok] >= lo[ok] + m[ok] - 1e-9).all() and (x[ok] <= hi[ok] - m[ok] + 1e-9).all()
+    _assert_inside_the_margin(robot, d.q0, only_limited=True)
     tip = _Tip(robot, d.frame)
     rows = ["xyz".index(a) for a in d.axes]
     sigma = np.linalg.svd(tip.jacobian(d.q0)[rows], compute_uv=False)[-1]
@@ -82,12 +85,7 @@ def test_starter_posture_is_inside_the_limits_and_off_singularities(rel: str) ->
 
 
 # ------------------------------------------- floating base: `mptc new --base floating` (issue 21)
-_fspec = importlib.util.spec_from_file_location(
-    "floating_starters", Path(__file__).parents[1] / "bench" / "floating_starters.py"
-)
-assert _fspec is not None and _fspec.loader is not None
-fbench = importlib.util.module_from_spec(_fspec)
-_fspec.loader.exec_module(fbench)
+fbench = load_bench("floating_starters")
 
 #: a humanoid without SRDF (flat-feet posture, soles from four spheres), a quadruped with
 #: mesh feet and an SRDF, one with ball feet whose inertias MuJoCo refuses (repair_inertias key)
@@ -144,12 +142,9 @@ def test_cli_new_refuses_a_base_the_robot_does_not_have(tmp_path, monkeypatch, c
 def test_flat_feet_posture_puts_both_soles_flat_and_level() -> None:
     """G1 has no SRDF posture: the neutral one inside the limits has bent knees and tilted
     soles; the starter's small IK makes them flat and level, inside the limit margin."""
-    from mptc.starter_design import LIMIT_MARGIN
     from mptc.starter_floating import design_floating
 
-    robot = robots.load(
-        str(robots.robots_dir() / "g1_description/urdf/g1_29dof_rev_1_0.urdf"), floating_base=True
-    )
+    robot = erd_robot("g1_description/urdf/g1_29dof_rev_1_0.urdf", floating_base=True)
     d = design_floating(robot)
     assert d.reference is None and [f.kind for f in d.feet] == ["surface", "surface"]
     assert {f.frame for f in d.feet} == {"left_ankle_roll_link", "right_ankle_roll_link"}
@@ -161,10 +156,7 @@ def test_flat_feet_posture_puts_both_soles_flat_and_level() -> None:
         heights.append(float((pl.translation + pl.rotation @ f.xyz)[2]))
         assert f.half_lengths is not None and min(f.half_lengths) > 0.02
     assert abs(heights[0] - heights[1]) < 1e-5
-    x = robot.joint_positions(d.q0)
-    lo, hi = robot.position_lower, robot.position_upper
-    m = LIMIT_MARGIN * (hi - lo)
-    assert (x >= lo + m - 1e-9).all() and (x <= hi - m + 1e-9).all()
+    _assert_inside_the_margin(robot, d.q0, only_limited=False)
 
 
 @pytest.mark.parametrize(
@@ -180,7 +172,7 @@ def test_floating_starter_says_why_a_robot_cannot_stand(rel: str, why: str) -> N
     from mptc.errors import ModelError
     from mptc.starter import starter_scenario
 
-    robot = robots.load(str(robots.robots_dir() / rel), floating_base=True)
+    robot = erd_robot(rel, floating_base=True)
     with pytest.raises(ModelError, match=why):
         starter_scenario("x", str(robots.robots_dir() / rel), robot)
 
@@ -195,13 +187,7 @@ def test_mjcf_keyframe_is_the_starter_posture(tmp_path: Path) -> None:
     from mptc.starter import starter_scenario
     from mptc.starter_floating import design_floating
 
-    spec = importlib.util.spec_from_file_location(
-        "walk_armature_limits", Path(__file__).parents[1] / "bench" / "walk_armature_limits.py"
-    )
-    assert spec is not None and spec.loader is not None
-    wal = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(wal)
-    path = wal.g1_mjcf(tmp_path, None)
+    path = load_bench("walk_armature_limits").g1_mjcf(tmp_path, None)
     plain = robots.load(str(path))
     # G1's standing posture (soles flat): hips -0.3, knees 0.6, ankles -0.3 rad
     knees = {
@@ -257,12 +243,8 @@ def test_cli_new_floating_writes_the_repair_key_mujoco_needs(tmp_path, monkeypat
 def test_floating_starter_writes_no_repair_key_for_physical_inertias(tmp_path: Path) -> None:
     from mptc.starter_floating import needs_inertia_repair
 
-    go2 = robots.load(
-        str(robots.robots_dir() / "go2_description/urdf/go2.urdf"), floating_base=True
-    )
-    go1 = robots.load(
-        str(robots.robots_dir() / "go1_description/urdf/go1.urdf"), floating_base=True
-    )
+    go2 = erd_robot("go2_description/urdf/go2.urdf", floating_base=True)
+    go1 = erd_robot("go1_description/urdf/go1.urdf", floating_base=True)
     assert not needs_inertia_repair(go2) and needs_inertia_repair(go1)
     assert not needs_inertia_repair(robots.load("talos"))  # a built-in: no file key at all
 
@@ -270,25 +252,14 @@ def test_floating_starter_writes_no_repair_key_for_physical_inertias(tmp_path: P
 def test_wild_bench_mjcf_of_a_refused_urdf_needs_no_repair(tmp_path: Path, monkeypatch) -> None:
     """bench/wild_robots.py's MJCF of Go1 (whose URDF inertias MuJoCo refuses): a floating
     robot with the URDF's joints, physical inertias (no repair key in its starter)."""
-    import sys
-
-    monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "bench"))
-    spec = importlib.util.spec_from_file_location(
-        "wild_robots", Path(__file__).parents[1] / "bench" / "wild_robots.py"
-    )
-    assert spec is not None and spec.loader is not None
-    wild = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "wild_robots", wild)  # its dataclasses look it up
-    spec.loader.exec_module(wild)
+    wild = load_bench("wild_robots")
     from mptc.robot_files import inertial_problems
     from mptc.starter_floating import needs_inertia_repair
 
     path = wild.to_mjcf("go1_description/urdf/go1.urdf", tmp_path, {})
     assert path.suffix == ".xml" and inertial_problems(path) == []
     mj = robots.load(str(path))
-    urdf = robots.load(
-        str(robots.robots_dir() / "go1_description/urdf/go1.urdf"), floating_base=True
-    )
+    urdf = erd_robot("go1_description/urdf/go1.urdf", floating_base=True)
     assert mj.floating_base and sorted(mj.joint_names) == sorted(urdf.joint_names)
     assert not needs_inertia_repair(mj)
 
@@ -299,9 +270,7 @@ def test_bench_mjcf_conversion_writes_armature_and_keyframe(tmp_path: Path, monk
     keyframe ``stand`` at the angles given."""
     import xml.etree.ElementTree as ET
 
-    monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "bench"))
-    import _robots
-
+    _robots = load_bench("_robots")
     g1 = robots.load("g1")
     path = _robots.write_mjcf(
         g1, tmp_path / "g1.xml", keyframe={"left_knee_joint": 0.6}, armature=0.1

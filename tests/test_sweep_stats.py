@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from mptc.errors import ScenarioError
 from mptc.run.metrics import first_failure_s
 from mptc.sweep import load_campaign
+from mptc.sweep.campaign import LoadedCampaign
 from mptc.sweep.report import comparisons, paired_comparison, write_report
 from mptc.sweep.stats import newcombe_paired, wilcoxon_paired
 from mptc.sweep.trial import run_trial
@@ -83,10 +84,11 @@ variants:
 """
 
 
-def _campaign(tmp_path: Path, extra: str = "") -> Path:
+def _campaign(tmp_path: Path, extra: str = "") -> LoadedCampaign:
+    """The :data:`CAMPAIGN` with the lines ``extra``, written and loaded."""
     p = tmp_path / "c.yaml"
     p.write_text(CAMPAIGN + extra)
-    return p
+    return load_campaign(str(p))
 
 
 def _rows() -> list[dict]:
@@ -102,10 +104,14 @@ def _rows() -> list[dict]:
     return rows
 
 
-def test_metrics_are_compared_only_on_pairs_where_both_survived(tmp_path):
-    lc = load_campaign(str(_campaign(tmp_path)))
+def _compared(lc: LoadedCampaign) -> tuple[dict, dict]:
+    """:func:`comparisons` of :func:`_rows`: survival by variant, metrics by (variant, metric)."""
     surv, met = comparisons(lc, _rows())
-    by = {(e["variant"], e["metric"]): e for e in met}
+    return {e["variant"]: e for e in surv}, {(e["variant"], e["metric"]): e for e in met}
+
+
+def test_metrics_are_compared_only_on_pairs_where_both_survived(tmp_path):
+    surv, by = _compared(_campaign(tmp_path))
     e = by[("id", "rms:A")]
     assert e["pairs"] == 8  # trials 0-7: both survived (16-19: mptc failed, 8-15: id failed)
     assert e["median_diff"] == pytest.approx(-1.0, abs=1e-12)
@@ -113,7 +119,7 @@ def test_metrics_are_compared_only_on_pairs_where_both_survived(tmp_path):
     assert e["p_value"] == pytest.approx(2 / 2**8, abs=1e-12)
     assert e["family"] == "exploratory" and e["p_holm"] is None
     assert by[("pd", "rms:A")]["pairs"] == 16
-    s = {e["variant"]: e for e in surv}["id"]
+    s = surv["id"]
     assert (s["both"], s["only_reference"], s["only_variant"], s["neither"]) == (8, 8, 4, 0)
     assert (s["diff"], s["diff_low"], s["diff_high"]) == pytest.approx(
         newcombe_paired(8, 8, 4, 0), abs=1e-12
@@ -122,10 +128,8 @@ def test_metrics_are_compared_only_on_pairs_where_both_survived(tmp_path):
 
 def test_primary_metrics_and_survival_are_one_holm_family(tmp_path):
     extra = "primary: [id, {variant: pd, metric: torque_hf_ms_Nm2}]\n"
-    lc = load_campaign(str(_campaign(tmp_path, extra)))
-    surv, met = comparisons(lc, _rows())
-    s = {e["variant"]: e for e in surv}
-    m = {(e["variant"], e["metric"]): e for e in met}
+    lc = _campaign(tmp_path, extra)
+    s, m = _compared(lc)
     fam = [s["id"], m[("pd", "torque_hf_ms_Nm2")]]
     assert all(e["family"] == "primary" for e in fam)
     lo, hi = sorted(e["p_value"] for e in fam)
@@ -137,7 +141,7 @@ def test_primary_metrics_and_survival_are_one_holm_family(tmp_path):
 
 
 def test_report_shows_the_interval_next_to_mcnemar_and_the_metric_table(tmp_path):
-    lc = load_campaign(str(_campaign(tmp_path, "primary: [{variant: id, metric: rms:A}]\n")))
+    lc = _campaign(tmp_path, "primary: [{variant: id, metric: rms:A}]\n")
     text = write_report(lc, _rows(), tmp_path).read_text()
     assert "| difference | 95 % Newcombe CI | McNemar p |" in text
     lo, hi = newcombe_paired(8, 8, 4, 0)[1:]
@@ -159,7 +163,7 @@ def test_report_shows_the_interval_next_to_mcnemar_and_the_metric_table(tmp_path
 )
 def test_bad_primary_entries_are_refused_before_any_trial(tmp_path, primary, says):
     with pytest.raises(ScenarioError, match=says):
-        load_campaign(str(_campaign(tmp_path, f"primary: {primary}\n")))
+        _campaign(tmp_path, f"primary: {primary}\n")
 
 
 def _t(n: int = 301, dt: float = 0.01) -> np.ndarray:
