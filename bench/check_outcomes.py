@@ -8,8 +8,9 @@ run as ``mptc run`` does, asks :func:`mptc.loop_stability.loop_stability` (the v
 simulates ``--duration`` s (default: the scenario's, at most 10 s) with no events and records
 the outcome: ``diverged`` (``diverged_at_s``), ``fell`` (stopped early), ``vibrating`` (an
 unstable mode the torque limits bound: the joint velocities ring from tick to tick, RMS of
-their second difference beyond :data:`RINGING`) or ``stable``; the first three are what an
-"unstable" verdict predicts. It prints a table of predicted against actual
+their second difference beyond :data:`RINGING` in most windows of the run after
+:data:`LATE_S`, :func:`windowed_ringing`: a touchdown's impact rings in one or two windows and
+does not count) or ``stable``; the first three are what an "unstable" verdict predicts. It prints a table of predicted against actual
 and the wrong predictions, and writes both to ``--out`` (JSON with the commit and versions).
 
     python bench/check_outcomes.py                          # all built-ins, ~10-20 min
@@ -32,11 +33,52 @@ from typing import Any
 import numpy as np
 
 from mptc.gains import scenario_stability
-from mptc.loop_stability import RINGING, loop_stability, velocity_ringing
+from mptc.loop_stability import RING_WINDOW_S, RINGING, loop_stability, velocity_ringing
 from mptc.run.loop import simulate
 from mptc.scenarios import loader
 
 VARIANTS = ("nominal", "damping-x10", "dt-x2")
+#: [s] outcomes look at the run from here on (the initial transient: contacts closing)
+LATE_S = 0.5
+
+
+def ringing_windows(
+    model: Any,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    start: float = LATE_S,
+    window_s: float = RING_WINDOW_S,
+) -> np.ndarray:
+    """[rad/s] :func:`~mptc.loop_stability.velocity_ringing` of each consecutive window of
+    ``window_s`` of the logged run (t: rows, q: rows x nq, v: rows x nv) from ``start`` on
+    (a run shorter than one window there: one window of what there is; none: empty)."""
+    late = np.flatnonzero(np.asarray(t) >= start)
+    if late.size < 3:
+        return np.zeros(0)
+    dt_log = float(np.median(np.diff(t))) if len(t) > 1 else float("inf")
+    w = max(3, int(round(window_s / dt_log)))
+    starts = range(0, max(1, late.size - w + 1), w)
+    return np.array(
+        [velocity_ringing(model, q[late[i : i + w]], v[late[i : i + w]]) for i in starts]
+    )
+
+
+def windowed_ringing(
+    model: Any, t: np.ndarray, q: np.ndarray, v: np.ndarray, start: float = LATE_S
+) -> tuple[float | None, float | None]:
+    """[rad/s] (median, worst) of :func:`ringing_windows`: a loop that vibrates rings in most
+    windows, a touchdown's impact (or any short transient) in one or two, which the median
+    passes over (the RMS over the whole run counted it). (None, None): < 3 rows after start."""
+    rings = ringing_windows(model, t, q, v, start)
+    if not rings.size:
+        return None, None
+    return float(np.median(rings)), float(rings.max())
+
+
+def is_vibrating(median_ringing: float | None) -> bool:
+    """The ``vibrating`` outcome: the median window rings beyond :data:`RINGING`."""
+    return median_ringing is not None and median_ringing > RINGING
 
 
 def _scale(g: Any, f: float) -> Any:
@@ -100,18 +142,16 @@ def one(name: str, kind: str, controller: str, duration: float | None) -> dict[s
     lim = np.asarray(model.velocity_limit, float)
     ok = np.isfinite(lim) & (lim > 0) & (lim < 1e10)
     v = np.asarray(log["v"])[:, model.n_base :]
-    late = np.asarray(log["t"]) >= 0.5
+    late = np.asarray(log["t"]) >= LATE_S
     over = np.abs(v[late][:, ok]) / lim[ok] if late.any() and ok.any() else np.zeros((0, 0))
     row["max_speed_over_limit"] = float(over.max()) if over.size else None
     # ... and its velocity rings from tick to tick: the RMS of the second difference of the
-    # logged joint velocities after 0.5 s [rad/s] (smooth motion: ~ qddd dt^2, ~1e-6 here)
-    qlog = np.asarray(log["q"])
-    row["velocity_ringing"] = (
-        velocity_ringing(model, qlog[late], np.asarray(log["v"])[late]) if late.sum() > 2 else None
+    # logged joint velocities [rad/s] (smooth motion: ~ qddd dt^2, ~1e-6 here), the median
+    # over windows after LATE_S (a touchdown's impact is not a vibration), and the worst window
+    row["velocity_ringing"], row["velocity_ringing_worst_window"] = windowed_ringing(
+        model, np.asarray(log["t"]), np.asarray(log["q"]), np.asarray(log["v"])
     )
-    row["vibrating"] = bool(
-        row["velocity_ringing"] is not None and row["velocity_ringing"] > RINGING
-    )
+    row["vibrating"] = is_vibrating(row["velocity_ringing"])
     row["outcome"] = (
         "diverged" if row["diverged_at_s"] is not None
         else "fell" if row["fell"]
