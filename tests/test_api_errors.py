@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from mptc import (
     CartesianTask,
@@ -17,6 +19,7 @@ from mptc import (
     errors,
     fully_coupled,
     fully_decoupled,
+    robots,
 )
 from mptc.contacts import PointContact, SurfaceContact
 from mptc.granularity import with_law
@@ -271,3 +274,60 @@ def test_run_scenario_outputs_that_are_not_paths_are_typed_errors(kind, value):
 
     with pytest.raises(errors.OutputPathError, match=f"{kind}=.*not a path"):
         mptc.run_scenario("fixed-base-conflicting", {"duration": 0.01}, **{kind: value})
+
+
+# --------------------------------------------------------- odd types at the entry points
+# issue 19 leftovers: robots.load(None) (and any non-text, non-path) raised TypeError;
+# load_campaign the same; run_scenario(controller=0) ran the file's controller silently
+
+#: values of the wrong type for a name, a path or a flag (numpy arrays and scalars too)
+ODD = st.one_of(
+    st.none(),
+    st.integers(),
+    st.floats(),
+    st.lists(st.integers(), max_size=3),
+    st.lists(st.text(max_size=5), min_size=1, max_size=2),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+    st.binary(max_size=8),
+    st.builds(np.array, st.lists(st.floats(allow_nan=False), max_size=3)),
+    st.sampled_from([np.array("panda"), np.float64(1.0), np.int64(2), (1,), object()]),
+)
+
+
+@pytest.mark.parametrize("value", [None, 3, ["panda"], b"panda", np.array("panda")])
+def test_robots_load_of_a_non_name_says_what_to_pass(value):
+    with pytest.raises(errors.UnknownRobotError, match="built-in robot name .*panda.*pathlib"):
+        robots.load(value)  # type: ignore[arg-type]
+
+
+@given(value=ODD)
+def test_entry_points_refuse_odd_types_with_typed_errors(value):
+    """robots.load, the scenario and campaign loaders, load_run and run_scenario's scenario
+    argument: a typed error (never TypeError, AttributeError ...) for anything that is no
+    name, path or mapping."""
+    import mptc
+    from mptc.scenarios import loader
+    from mptc.sweep import load_campaign
+
+    calls = [robots.load, load_campaign, mptc.load_run]
+    if not isinstance(value, dict):  # a mapping is a scenario: its missing keys are refused
+        calls += [loader.load, lambda x: mptc.run_scenario(x, {"duration": 0.01})]
+    for call in calls:
+        with pytest.raises(errors.MptcError):
+            call(value)
+
+
+@given(value=ODD, key=st.sampled_from(["controller", "weighting", "progress", "plots"]))
+def test_run_scenario_options_of_the_wrong_type_are_typed_errors(value, key):
+    import mptc
+
+    if key in ("controller", "weighting"):
+        assume(value is not None)  # None: the file's
+    with pytest.raises(errors.ConfigurationError, match=f"run_scenario {key}"):
+        mptc.run_scenario("fixed-base-conflicting", {"duration": 0.01}, **{key: value})
+
+
+def test_robots_load_floating_base_must_be_a_bool():
+    with pytest.raises(errors.ModelError, match="floating_base is True or False"):
+        robots.load("panda", floating_base="no")  # type: ignore[arg-type]
+    assert robots.load("panda", floating_base=np.bool_(False)).nq == robots.load("panda").nq

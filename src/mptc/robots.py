@@ -499,8 +499,22 @@ def _motor_limits(m: Any, joints: list[str]) -> dict[str, float]:
 def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
     """A built-in robot by name, or a user robot from a ``.urdf`` / ``.xml`` (MJCF) path.
 
-    Raises UnknownRobotError listing the built-in names when ``name_or_path`` is neither.
+    Raises UnknownRobotError listing the built-in names when ``name_or_path`` is neither (also
+    when it is no text or path at all: None, a number, a list, bytes, an array).
     """
+    if not isinstance(name_or_path, (str, os.PathLike)) or not isinstance(
+        os.fspath(name_or_path), str
+    ):
+        raise UnknownRobotError(
+            f"robots.load: give a built-in robot name ({', '.join(_BUILTIN)}) or the path of a "
+            ".urdf or MJCF .xml file, as str or pathlib.Path; got "
+            f"{type(name_or_path).__name__} {str(name_or_path)[:80]!r}"
+        )
+    if not isinstance(floating_base, (bool, np.bool_)):
+        raise ModelError(
+            f"robots.load: floating_base is True or False, got "
+            f"{type(floating_base).__name__} {str(floating_base)[:80]!r}"
+        )
     entry = _BUILTIN.get(name_or_path)
     if entry is not None:
         return entry[0]()

@@ -198,9 +198,28 @@ def run_scenario(
     run (:class:`~mptc.errors.OutputPathError`). In the main thread a SIGTERM stops the run
     as Ctrl-C does (:func:`mptc.run.signals.terminate_as_interrupt`)."""
     edits = loader.override_strings(overrides, "run_scenario overrides")
+    _check_options(controller=controller, weighting=weighting, progress=progress, plots=plots)
     with terminate_as_interrupt():  # SIGTERM keeps the simulated part, as Ctrl-C does
         return run(
             scenario, controller, weighting, out, progress, plots, edits, video, record=record
+        )
+
+
+def _check_options(**options: object) -> None:
+    """run_scenario's ``controller`` and ``weighting`` (a name or None) and its flags (True or
+    False): anything else is a ConfigurationError, not a truth value read silently (a
+    ``controller=0`` ran the file's controller)."""
+    for key, value in options.items():
+        flag = key in ("progress", "plots")
+        if isinstance(value, (bool, np.bool_)) if flag else value is None or isinstance(value, str):
+            continue
+        want = "True or False" if flag else "a name (str) or None"
+        if key == "controller":
+            from mptc.scenarios.build_tasks import CONTROLLERS
+
+            want += f" ({', '.join(CONTROLLERS)})"
+        raise ConfigurationError(
+            f"run_scenario {key}: {want}, got {type(value).__name__} {str(value)[:80]!r}"
         )
 
 

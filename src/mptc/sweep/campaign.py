@@ -40,6 +40,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
+import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -361,17 +362,26 @@ def builtin_campaigns() -> dict[str, str]:
 
 
 def campaign_path(name_or_path: str) -> Path:
-    """A built-in campaign name (``mptc/campaigns/NAME.yaml``) or a file path."""
+    """A built-in campaign name (``mptc/campaigns/NAME.yaml``) or a file path; ScenarioError
+    listing the built-in names for anything else (also for what is no text or path)."""
     from importlib import resources
 
     folder = resources.files("mptc.campaigns")
+    names = sorted(x.name[:-5] for x in folder.iterdir() if x.name.endswith(".yaml"))
+    if not isinstance(name_or_path, (str, os.PathLike)) or not isinstance(
+        os.fspath(name_or_path), str
+    ):
+        raise ScenarioError(
+            f"a campaign is a built-in name ({', '.join(names)}) or the path of a campaign "
+            f"file, as str or pathlib.Path; got {type(name_or_path).__name__} "
+            f"{str(name_or_path)[:80]!r}"
+        )
     builtin = folder.joinpath(f"{name_or_path}.yaml")
     if builtin.is_file():
         return Path(str(builtin))
     p = Path(name_or_path)
     if p.is_file():
         return p
-    names = sorted(x.name[:-5] for x in folder.iterdir() if x.name.endswith(".yaml"))
     raise ScenarioError(
         f"no campaign {name_or_path!r}: give a built-in name ({', '.join(names)}) or a file path"
     )
