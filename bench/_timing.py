@@ -139,8 +139,45 @@ def blas_limit(threads: int | None):
     return threadpool_limits(limits=threads)
 
 
+def provenance() -> str:
+    """What made a result: the git commit of mptc's tree (``+dirty`` with uncommitted
+    changes), the compiled kernel (variant, flags), the compiled dynamics pass, and the
+    versions of Pinocchio, MuJoCo and NumPy."""
+    import mptc
+    from mptc import dynamics, kernel
+
+    root = Path(mptc.__file__).resolve().parents[2]
+    try:
+        sha = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"],
+            capture_output=True, text=True, check=True, timeout=10,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, check=True, timeout=10,
+        ).stdout.strip()  # fmt: skip
+        commit = sha + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown (not a git checkout)"
+    ks = kernel.status()
+    build = f"kernel {ks.variant} [{ks.build_flags}]" if ks.available else f"kernel: {ks.reason}"
+    import pinocchio
+
+    try:
+        import mujoco
+
+        mj = mujoco.__version__
+    except ImportError:
+        mj = "not installed"
+    return (
+        f"commit {commit}; {build}; _dynamics {dynamics.status()}; pin {pinocchio.__version__}, "
+        f"mujoco {mj}, numpy {np.__version__}"
+    )
+
+
 def header(argv: list[str] | None) -> None:
-    """The lines every tick bench starts with: command, versions, speed gauge, BLAS pools."""
+    """The lines every tick bench starts with: command, versions and build, speed gauge, BLAS
+    pools."""
     import platform
 
     import mptc
@@ -148,6 +185,7 @@ def header(argv: list[str] | None) -> None:
     args = argv if argv is not None else sys.argv[1:]
     print("command: python " + " ".join([sys.argv[0], *args]))
     print(f"mptc {mptc.__file__}  python {platform.python_version()}  numpy {np.__version__}")
+    print(provenance())
     print(blas_report())
     print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
 

@@ -26,7 +26,7 @@ import sys
 import time
 
 import numpy as np
-from _timing import Load, calibration_ms, reexec_clean
+from _timing import Load, header, reexec_clean
 
 
 def _stats(x: list[float]) -> str:
@@ -178,8 +178,7 @@ def main() -> int:
     a = p.parse_args()
     if not a.keep_env:
         reexec_clean()
-    print("command: python " + " ".join(sys.argv))
-    print(f"calibration loop: {calibration_ms():.2f} ms (smaller = faster machine right now)")
+    header(sys.argv[1:])
     only = set(filter(None, a.only.split(",")))
     if not only or "fixed" in only:
         fixed_base(a.n)

@@ -63,6 +63,14 @@ class _Lift(Task):
         out.add(z, np.zeros(1), np.zeros(1), ft.J[2:3], ft.Jdot[2:3])
 
 
+class _OffsetFoot(CartesianTask):
+    """A user's subclass that rewrites write_rows alone (a 1 cm offset of the target)."""
+
+    def write_rows(self, model: RobotModel, t: float, out: RowBuffers) -> None:
+        super().write_rows(model, t, out)
+        out.x_err[-1] = out.x_err[-1] + 0.01  # its position rows: the last piece
+
+
 def _talos_stack(model: RobotModel, extra: bool) -> TaskStack:
     q0 = model.q_reference
     s = TaskStack(model, "pwow")
@@ -84,6 +92,8 @@ def _talos_stack(model: RobotModel, extra: bool) -> TaskStack:
     if extra:  # tasks without compiled rows, between and after the built-in ones
         s.add(DCMTask(model, _Plan(), k_xi=2.0), IDLaw(1, 1, kp=1, kd=1))
         s.add(_Lift(model, "torso_2_link"), MPTCLaw(20, 4))
+        s.add(_OffsetFoot(model, "right_sole_link", axes=["x", "y", "z"], name="rf_off"),
+              MPTCLaw(100, 20))  # fmt: skip
     return s
 
 
@@ -128,9 +138,9 @@ def test_compiled_rows_equal_write_rows_on_talos(extra: bool) -> None:
     dyn = comp.dynamics_pass
     _, rows = dyn.update_with_rows(q, v, stack.layout(), t)
     assert rows is not None
-    expected = [e.task.compiled_rows() is not None for e in stack.entries]
-    assert list(rows.written) == expected
-    assert all(expected[:9]) and (not extra or expected[9:] == [False, False])
+    written = list(rows.written)
+    assert written[:9] == [True] * 9  # every built-in kind
+    assert not extra or written[9:] == [False, False, False]  # DCM, a user's task, a subclass
 
 
 def test_continuous_joints_wrap_in_the_compiled_rows() -> None:

@@ -52,7 +52,7 @@ from mptc.model import (
     centroidal_asked,
     set_centroidal,
 )
-from mptc.tasks.base import ROWS_FRAME, ROWS_JOINT
+from mptc.tasks.base import ROWS_FRAME, ROWS_JOINT, compiled_rows_of
 
 if TYPE_CHECKING:
     from mptc.layout import StackLayout
@@ -153,7 +153,7 @@ class _RowSet:
     def __init__(self, dyn: Any, lay: StackLayout, lwa: Sequence[int], cen: bool) -> None:
         items, tasks, written = [], [], []
         for (a, _), e in zip(lay.bounds, lay.entries, strict=True):
-            prog = e.task.compiled_rows()
+            prog = compiled_rows_of(e.task)
             ok = prog is not None and (
                 prog.frame in lwa if prog.kind == ROWS_FRAME else prog.kind == ROWS_JOINT or cen
             )

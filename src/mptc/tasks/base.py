@@ -111,6 +111,16 @@ class RowProgram:
         )  # fmt: skip
 
 
+def compiled_rows_of(task: Task) -> RowProgram | None:
+    """``task.compiled_rows()``, unless the class that wrote it is not the one whose
+    ``write_rows`` the task runs (a subclass that rewrote ``write_rows`` alone keeps its own
+    rows on every backend)."""
+    mro = type(task).__mro__
+    rows_owner = next(c for c in mro if "write_rows" in c.__dict__)
+    program_owner = next(c for c in mro if "compiled_rows" in c.__dict__)
+    return task.compiled_rows() if rows_owner is program_owner else None
+
+
 @dataclass
 class TaskEval:
     """A task evaluated at one state and time (eqs. 4-8).
