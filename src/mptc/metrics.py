@@ -36,9 +36,12 @@ Keys (a contract read by other tools):
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mptc.scenarios.spec import RunSpec
 
 
 def _backend_name(controller: Any) -> str:
@@ -101,12 +104,12 @@ def solver_limit_counts(solver: Any) -> dict[str, int]:
 
 
 def compute_metrics(
-    built: Any, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]
+    built: RunSpec, log: dict[str, np.ndarray], twins: dict[str, dict[str, np.ndarray]]
 ) -> dict:
     """All metrics of one run; ``twins`` maps an event name to the log of the run without it."""
-    sc, model = built.scenario, built.model
+    run, model = built.settings, built.model
     t = log["t"]
-    dt = built.simulator.dt * sc.log_every
+    dt = built.simulator.dt * run.log_every
     windows = built.schedule.windows()
     outside = _outside(t, windows, dt)
     vdot = log["Vdot"]
@@ -121,10 +124,10 @@ def compute_metrics(
     outside &= not diverged
     step_ok &= not diverged
     m: dict[str, Any] = {
-        "scenario": sc.name,
+        "scenario": run.name,
         "controller": built.controller_kind,
         "weighting": built.weighting,
-        "robot": sc.robot_label,
+        "robot": run.robot_label,
         "duration_s": float(t[-1]) if t.size else 0.0,
         "diverged": diverged,
         "diverged_at_s": None
@@ -152,13 +155,9 @@ def compute_metrics(
         if float(log["wall_time_s"]) > 0
         else None,
     }
-    checks = []
-    for chk in sc.decoupling_checks:
-        spec = next(x for x in sc.tasks if x.name == chk.group)
-        from mptc.scenarios.loader import expand_joints
-
-        joints = expand_joints(spec.joints, model)
-        _, vi = model.joint_indices(list(joints))
+    checks: list[dict[str, Any]] = []
+    for chk in built.checks:
+        _, vi = model.joint_indices(list(chk.joints))
         ji = vi - model.n_base  # columns of joint_pos (angles, also of continuous joints)
         twin = twins[chk.event]
         n = min(len(twin["t"]), len(t))
@@ -168,8 +167,7 @@ def compute_metrics(
         dev = float(np.abs(log["joint_pos"][:n][w][:, ji] - twin["joint_pos"][:n][w][:, ji]).max())
         # how far the untouched group still was from rest at its setpoint when the event hit:
         # exact decoupling of the positions needs it at rest (its M_k, C_k depend on the rest)
-        ev = next(e for e in sc.events if e.name == chk.event)
-        i = int(np.searchsorted(t, getattr(ev, "at", getattr(ev, "start", 0.0)) - 1e-9))
+        i = int(np.searchsorted(t, chk.event_at - 1e-9))
         ref = log["joint_ref"][i, ji]
         checks.append(
             {

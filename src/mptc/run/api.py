@@ -17,6 +17,7 @@ from mptc.run.push import push_sweep
 from mptc.run.recorders import Log
 from mptc.run.signals import terminate_as_interrupt
 from mptc.scenarios import loader
+from mptc.scenarios.spec import RunSpec
 
 
 def run(
@@ -110,18 +111,18 @@ def _no_rows(log: Log) -> Log:
     return {k: (v[:0] if v.ndim else v) for k, v in log.items()}
 
 
-def _names_only(built: Any) -> dict:
+def _names_only(built: RunSpec) -> dict:
     """The metrics of a run without one complete tick: its names only."""
     return {
-        "scenario": built.scenario.name,
+        "scenario": built.settings.name,
         "controller": built.controller_kind,
         "weighting": built.weighting,
-        "robot": built.scenario.robot_label,
+        "robot": built.settings.robot_label,
         "duration_s": 0.0,
     }
 
 
-def interrupted_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
+def interrupted_metrics(built: RunSpec, log: Log, twins: dict[str, Log]) -> dict:
     """The metrics of an interrupted run: those of what was simulated, or (no complete tick)
     the names of the run only."""
     try:
@@ -130,7 +131,7 @@ def interrupted_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
         return _names_only(built)
 
 
-def diverged_at_start_metrics(built: Any, log: Log) -> dict:
+def diverged_at_start_metrics(built: RunSpec, log: Log) -> dict:
     """A run that diverged before its first logged tick (issue 19: a torque offset or a
     sensor noise of 1e300): nothing to reduce, so the names, ``diverged: true`` and when,
     and every maximum of the log absent (a diverged run reports no passivity)."""
@@ -144,7 +145,7 @@ def diverged_at_start_metrics(built: Any, log: Log) -> dict:
 
 
 def finish(
-    built: Any,
+    built: RunSpec,
     log: Log,
     twins: dict[str, Log],
     interrupted: bool,

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from mptc.run.recorders import Log
+from mptc.scenarios.spec import RunSpec
 from mptc.sim.interaction import CONTACT_FORCE_N, Grab
 
 #: after the first contact, breaks within this window [s] are the impact, not chatter
@@ -88,7 +89,7 @@ class InteractionRecorder:
         return None
 
 
-def interaction_recorder(built: Any) -> InteractionRecorder | None:
+def interaction_recorder(built: RunSpec) -> InteractionRecorder | None:
     """The recorder of a run whose simulator has obstacles or whose events grab the robot."""
     sim = built.simulator
     grabs = [e for e in built.schedule.perturbations() if isinstance(e, Grab)]
@@ -135,14 +136,14 @@ def max_displacement(pos: np.ndarray) -> float:
     return best
 
 
-def interaction_metrics(built: Any, log: Log) -> dict:
+def interaction_metrics(built: RunSpec, log: Log) -> dict:
     """Metrics of a run with obstacles and/or grabs (docs/logs.md): peak contact force,
     energies into the environment (positive into it), contact transitions and stability,
     high-frequency content of the contact force; peak grab force and energy into the person."""
     from mptc.sweep.trial import high_frequency_power
 
     t = log["t"]
-    dt = built.simulator.dt * built.scenario.log_every
+    dt = built.settings.log_dt
     out: dict[str, Any] = {}
     e_env = 0.0
     if "obstacle_normal_force" in log:

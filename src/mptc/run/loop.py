@@ -26,12 +26,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from mptc.errors import ScenarioError, SolverError, StateError
 from mptc.extras import needs
+from mptc.model import RobotModel
 from mptc.run.recorders import (
     Log,
     joint_torques,
@@ -42,6 +42,7 @@ from mptc.run.recorders import (
     task_leaves,
 )
 from mptc.run.sensing import SensorNoise
+from mptc.scenarios.spec import RunSpec
 from mptc.sim.base import StageController
 from mptc.sim.events import ReferenceChange, VelocityJump
 
@@ -57,16 +58,15 @@ FrameCallback = Callable[[float, np.ndarray, np.ndarray, dict], None]
 MAX_LOG_BYTES = 2 * 1024**3
 
 
-def log_size(built: Any) -> tuple[int, int]:
+def log_size(built: RunSpec) -> tuple[int, int]:
     """(rows, floats per row) of the log of a built scenario (what :func:`simulate`
     preallocates)."""
-    sc = built.scenario
-    n_steps = int(round(sc.duration / built.simulator.dt))
+    run = built.settings
     width = sum(int(np.prod(s)) for r in recorders_for(built) for s in r.shapes.values())
-    return n_steps // sc.log_every + 1, width
+    return run.n_steps // run.log_every + 1, width
 
 
-def check_log_size(built: Any) -> None:
+def check_log_size(built: RunSpec) -> None:
     """Refuse, before anything is allocated, a run whose log would exceed
     :data:`MAX_LOG_BYTES`; the ScenarioError names ``duration`` and the keys to change."""
     rows, width = log_size(built)
@@ -88,7 +88,7 @@ RUNAWAY_FACTOR = 100.0
 RUNAWAY_SPEED = 1000.0
 
 
-def runaway_speeds(model: Any) -> np.ndarray:
+def runaway_speeds(model: RobotModel) -> np.ndarray:
     """Per actuated joint, the speed [rad/s or m/s] no physical run reaches: RUNAWAY_FACTOR
     times its velocity limit, or RUNAWAY_SPEED when the model has none."""
     lim = np.asarray(model.velocity_limit, float)
@@ -97,23 +97,24 @@ def runaway_speeds(model: Any) -> np.ndarray:
 
 
 def simulate(
-    built: Any,
+    built: RunSpec,
     progress: bool = True,
     label: str = "",
     on_tick: FrameCallback | None = None,
 ) -> Log:
     """Closed-loop simulation of a built scenario (:func:`mptc.scenarios.loader.build`);
-    returns the log (one row per logged tick, plus ``wall_time_s`` and ``diverged_at_s``)."""
-    sc, model, ctrl, sim, sched = (
-        built.scenario,
+    returns the log (one row per logged tick, plus ``wall_time_s`` and ``diverged_at_s``).
+    It reads the resolved spec only (``built.settings``: duration, log_every, sensor noise)."""
+    run, model, ctrl, sim, sched = (
+        built.settings,
         built.model,
         built.controller,
         built.simulator,
         built.schedule,
     )
     dt = sim.dt
-    n_steps = int(round(sc.duration / dt))
-    every = sc.log_every
+    n_steps = run.n_steps
+    every = run.log_every
     check_log_size(built)
     recorders = recorders_for(built)
     log = new_log(n_steps // every + 1, recorders)
@@ -123,7 +124,7 @@ def simulate(
         by_name.setdefault(e.task.name, e.task)
     floating, fall_height = model.floating_base, built.fall_height
     tick_us = log["tick_us"]
-    spec = sc.simulator.sensor_noise
+    spec = run.sensor_noise
     noise = None if spec is None else SensorNoise(model, spec)
     if noise is not None and not noise.active:
         noise = None  # all-zero noise: the plain path, bit-identical to no sensor_noise key
@@ -142,7 +143,7 @@ def simulate(
         saved, sim.controller = sim.controller, controller  # type: ignore[union-attr]
     bar = tqdm(
         total=n_steps + 1,
-        desc=label or sc.name,
+        desc=label or run.name,
         unit="tick",
         delay=1.0,
         disable=not progress,
@@ -224,10 +225,10 @@ def simulate(
     log["interrupted"] = np.array(interrupted)
     if interrupted:
         t_end = float(log["t"][-1]) if row else 0.0
-        tqdm.write(f"{label or sc.name}: interrupted at t = {t_end:.4f} s ({row} ticks logged)")
+        tqdm.write(f"{label or run.name}: interrupted at t = {t_end:.4f} s ({row} ticks logged)")
     if diverged_at is not None:
         tqdm.write(
-            f"{label or sc.name}: the closed loop diverged at t = {diverged_at:.4f} s "
+            f"{label or run.name}: the closed loop diverged at t = {diverged_at:.4f} s "
             f"({why}stiff gains for simulator.dt = {dt} s? see `mptc check`); metrics cover "
             "the run until then, its Lyapunov maxima are null"
         )

@@ -4,16 +4,15 @@ contract, see :mod:`mptc.metrics` and :func:`floating_metrics`)."""
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from mptc.metrics import compute_metrics
 from mptc.run.interaction import interaction_metrics
 from mptc.run.recorders import Log
+from mptc.scenarios.spec import RunSpec
 
 
-def run_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
+def run_metrics(built: RunSpec, log: Log, twins: dict[str, Log]) -> dict:
     """All metrics of one run; ``twins``: event name -> log of the run without that event."""
     m = compute_metrics(built, log, twins)
     if "wrench_meas" in log:  # a run of a contact simulator (ContactRecorder)
@@ -23,7 +22,7 @@ def run_metrics(built: Any, log: Log, twins: dict[str, Log]) -> dict:
     return m
 
 
-def floating_metrics(built: Any, log: Log) -> dict:
+def floating_metrics(built: RunSpec, log: Log) -> dict:
     """Metrics of a run with contacts: ``fell`` (base below ``fall_height``, a body other than
     the soles on the floor, diverged, or ``falling_at_end``: see :func:`falling_at_end`), ``max_com_error_m``, ``max_foot_slip_m`` (of active
     contacts, xy), ``contact_force_sum_over_weight``, ``qp_failures``, ``max_abs_torque_nm``,
@@ -122,7 +121,7 @@ def first_failure_s(
     return min(times) if times else None
 
 
-def _floor_heights(built: Any) -> np.ndarray:
+def _floor_heights(built: RunSpec) -> np.ndarray:
     """(n_contacts, 3) with each contact point's height above the floor when touching in z
     (a ball foot's radius), so that contact positions less it are on z = 0."""
     cs = list(getattr(built.controller, "contacts", []))

@@ -33,6 +33,7 @@ from mptc.run.readback import read_run
 from mptc.run.recorders import Log, stack_leaves
 from mptc.run.signals import interrupts_deferred
 from mptc.scenarios.schema import Scenario
+from mptc.scenarios.spec import RunSpec
 from mptc.tasks import CartesianTask
 
 
@@ -197,7 +198,7 @@ def clean_partials(out: Path) -> list[Path]:
     return removed
 
 
-def write(result: RunResult, built: Any, out: Path, plots: bool = True) -> Path:
+def write(result: RunResult, built: RunSpec, out: Path, plots: bool = True) -> Path:
     """metrics.json, log.npz (the log plus task_names, joint_names, psi) and the PNG plots of
     one run into ``out``, atomically (see the module docstring): nothing in ``out`` changes
     until every file is written. Partial folders of ``out`` left by a killed writer are
@@ -234,7 +235,7 @@ def _move_into_place(tmp: Path, out: Path) -> None:
     os.replace(tmp / "metrics.json", out / "metrics.json")  # complete again, the new run
 
 
-def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
+def _write_files(result: RunResult, built: RunSpec, out: Path, plots: bool) -> None:
     """The files of one run into the (temporary) folder ``out``; metrics.json last."""
     run_id = uuid.uuid4().hex
     metrics = result.metrics
@@ -242,7 +243,7 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
     metrics.setdefault("interrupted", False)
     # the rates of the log: how many rows and ticks duration_s allows (mptc.run.readback)
     metrics["dt_s"] = float(built.simulator.dt)
-    metrics["log_dt_s"] = float(built.simulator.dt * built.scenario.log_every)
+    metrics["log_dt_s"] = float(built.simulator.dt * built.settings.log_every)
     names = {
         "task_names": np.array([e.task.name for e in built.stack.entries]),
         "joint_names": np.array(built.model.joint_names),
@@ -264,7 +265,7 @@ def _write_files(result: RunResult, built: Any, out: Path, plots: bool) -> None:
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
 
 
-def _write_plots(result: RunResult, built: Any, out: Path, names: dict) -> None:
+def _write_plots(result: RunResult, built: RunSpec, out: Path, names: dict) -> None:
     from mptc import plots as P
     from mptc.view.scene import cartesian_errors, cartesian_tasks
 
@@ -291,17 +292,16 @@ class Display:
     simulators a MuJoCo model of the same robot whose state is set from the simulation."""
 
     def __init__(
-        self, built: Any, video: str | Path | None, view: bool, markers: bool = True
+        self, built: RunSpec, video: str | Path | None, view: bool, markers: bool = True
     ) -> None:
         with needs("video" if video else "sim"):
             from mptc.sim.mujoco_sim import MujocoSimulator
         from mptc.video import VideoRecorder, open_viewer
         from mptc.view.overlay import Overlay
 
-        sim = built.simulator
-        self.mirror = not isinstance(sim, MujocoSimulator)
-        if self.mirror:
-            sim = MujocoSimulator(built.model)
+        own = built.simulator
+        self.mirror = not isinstance(own, MujocoSimulator)
+        sim = own if isinstance(own, MujocoSimulator) else MujocoSimulator(built.model)
         self.sim = sim
         self.viewer = open_viewer(sim.model, sim.data) if view else None
         self.video = None
@@ -323,7 +323,7 @@ class Display:
                 track_body=sim.info.root_body,
                 distance=3.0 if lookat is None else 1.8,
                 lookat=lookat,
-                title=f"{built.scenario.name} ({built.controller_kind})",
+                title=f"{built.settings.name} ({built.controller_kind})",
             )
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray, info: dict) -> None:

@@ -12,6 +12,7 @@ from mptc.run.outputs import RunResult, write
 from mptc.run.recorders import Log
 from mptc.scenarios import loader
 from mptc.scenarios.schema import Scenario
+from mptc.scenarios.spec import RunSpec
 from mptc.sim.events import ExternalWrench
 
 
@@ -39,7 +40,7 @@ def push_sweep(
     assert pt is not None
     trials: list[dict] = []
     per_direction: list[dict] = []
-    kept: tuple[loader.Built, Log, dict] | None = None
+    kept: tuple[RunSpec, Log, dict] | None = None
     for raw in pt.directions:
         direction = np.asarray(raw, float) / np.linalg.norm(raw)
         survived = 0.0

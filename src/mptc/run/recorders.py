@@ -30,6 +30,7 @@ import pinocchio as pin
 
 from mptc import lyapunov
 from mptc.model import RobotModel, centroidal
+from mptc.scenarios.spec import RunSpec
 from mptc.sim.base import ContactSimulator
 from mptc.tasks import CartesianTask, CoMTask, JointTask
 
@@ -324,7 +325,7 @@ def overlay(recorders: list[Recorder], log: Log, row: int) -> dict[str, float]:
     return {}
 
 
-def recorders_for(built: Any) -> list[Recorder]:
+def recorders_for(built: RunSpec) -> list[Recorder]:
     """The recorders of a built run: state always; contacts (and walking) for a contact
     simulator, joint torques and references otherwise (the log keys of each kind of run are
     a contract)."""

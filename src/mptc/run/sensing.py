@@ -15,12 +15,13 @@ import numpy as np
 import pinocchio as pin
 
 from mptc.model import RobotModel
+from mptc.scenarios.spec import SensorNoiseSettings
 
 
 class SensorNoise:
     """Seeded noise of one run (a fresh instance per run gives the same samples)."""
 
-    def __init__(self, model: RobotModel, spec) -> None:
+    def __init__(self, model: RobotModel, spec: SensorNoiseSettings) -> None:
         self.model = model
         self.rng = np.random.default_rng(spec.seed)
         nb, nv = model.n_base, model.nv

@@ -10,6 +10,7 @@ from mptc.model import RobotModel
 from mptc.scenarios import schema as S
 from mptc.scenarios.build_tasks import expand_joints, reference_anchors, vector_reference
 from mptc.scenarios.common import at_key, sized
+from mptc.scenarios.spec import DecouplingCheck
 from mptc.sim.events import (
     Event,
     EventSchedule,
@@ -80,6 +81,31 @@ def check_decoupling(scenario: S.Scenario, file: str) -> None:
                 file,
                 f"decoupling_checks[{i}].group",
             )
+
+
+def decoupling_checks(
+    scenario: S.Scenario, model: RobotModel, file: str
+) -> tuple[DecouplingCheck, ...]:
+    """Key ``decoupling_checks``, resolved for the metrics: each check's group as joint names
+    (a group without ``joints`` is a ScenarioError at ``decoupling_checks[i].group``) and
+    the time its event starts (``at``, or ``start`` of a windowed event)."""
+    check_decoupling(scenario, file)
+    out = []
+    for i, chk in enumerate(scenario.decoupling_checks):
+        key = f"decoupling_checks[{i}].group"
+        spec = _task_spec(scenario, chk.group, file, key)
+        joints = getattr(spec, "joints", None)
+        if joints is None:
+            raise ScenarioError(
+                f"task {chk.group!r} has no joints to compare; name a joint task", file, key
+            )
+        with at_key(file, key):
+            names = tuple(expand_joints(joints, model))
+        ev = next(e for e in scenario.events if e.name == chk.event)
+        at = float(getattr(ev, "at", getattr(ev, "start", 0.0)))
+        window = (float(chk.window[0]), float(chk.window[1]))
+        out.append(DecouplingCheck(chk.event, chk.group, window, names, at))
+    return tuple(out)
 
 
 def _task_spec(scenario: S.Scenario, name: str, file: str, key: str) -> S.TaskSpec:

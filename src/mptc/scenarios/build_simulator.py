@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -27,15 +28,25 @@ if TYPE_CHECKING:
 SOLE_THICKNESS = 0.02
 
 
-def contact_geometry(
-    contacts: list[S.ContactSpec],
-) -> tuple[dict[str, tuple[float, ...]], dict[str, float | None]]:
-    """The MuJoCo geometry of the declared contacts: (sole boxes frame -> (lx, ly, lz, cx,
-    cy) [m], ``box`` or the sole x :data:`SOLE_THICKNESS`; points frame -> ball radius [m]
-    or None: the link's own geoms)."""
+@dataclass(frozen=True)
+class ContactGeometry:
+    """The MuJoCo collision geometry of the declared contacts (key ``contacts``), resolved:
+    ``boxes`` sole frame -> (lx, ly, lz, cx, cy) [m]; ``points`` point frame -> ball radius
+    [m] or None (the link's own geoms); ``keys`` frame -> the key a geometry error at that
+    frame names (``contacts[i].offset``, ``.radius`` or ``.frame``)."""
+
+    boxes: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    points: dict[str, float | None] = field(default_factory=dict)
+    keys: dict[str, str] = field(default_factory=dict)
+
+
+def contact_geometry(contacts: list[S.ContactSpec]) -> ContactGeometry:
+    """The :class:`ContactGeometry` of key ``contacts``: a surface's ``box``, or its sole x
+    :data:`SOLE_THICKNESS`; a point's ``radius``."""
     boxes: dict[str, tuple[float, ...]] = {}
     points: dict[str, float | None] = {}
-    for c in contacts:
+    keys: dict[str, str] = {}
+    for i, c in enumerate(contacts):
         frame = contact_frame(c)
         if c.type == "point":
             points[frame] = c.radius
@@ -43,21 +54,23 @@ def contact_geometry(
             boxes[frame] = (*c.box.size, *c.box.center)
         else:
             boxes[frame] = (*c.sole(), SOLE_THICKNESS, 0.0, 0.0)
-    return boxes, points
+        key = "offset" if c.offset is not None else ("radius" if c.type == "point" else "frame")
+        keys.setdefault(frame, f"contacts[{i}].{key}")  # the first contact at that frame
+    return ContactGeometry(boxes, points, keys)
 
 
 def build_simulator(
     spec: S.SimulatorSpec,
     model: RobotModel,
     file: str,
-    contacts: list[S.ContactSpec] | None = None,
+    geometry: ContactGeometry | None = None,
 ) -> PinocchioSimulator | MujocoSimulator:
     """The simulator of key ``simulator``, step ``dt`` [s]. The plant differs from ``model``
     by ``plant``: masses and rotational inertias scaled (``mass_scale``, ``inertia_scale``),
     joint friction (``viscous_friction`` [Nms/rad], ``coulomb_friction`` [Nm], scalar or per
     joint), ``torque_delay`` [s], ``actuator_bandwidth`` [Hz], ``torque_offset`` [Nm] and
     per-link inertia errors (``links``) through :func:`plant_errors`; MuJoCo's floor by
-    ``ground``; MuJoCo's contact geometry from ``contacts`` (:func:`contact_geometry`; a sole
+    ``ground``; MuJoCo's contact geometry from ``geometry`` (:func:`contact_geometry`; a sole
     inside the foot or a point without geometry is a ScenarioError at that contact's key).
     A simulator that cannot be built is a ScenarioError at ``simulator``."""
     p = spec.plant
@@ -75,10 +88,10 @@ def build_simulator(
                 for k, v in (("ground_stiffness", g.stiffness), ("ground_damping", g.damping))
                 if v is not None
             }
-            boxes, points = contact_geometry(contacts or [])
+            geo = geometry or ContactGeometry()
             # MuJoCo scales its own bodies; its Pinocchio robot maps names and indices only
             obstacles, geoms = build_interaction(spec, model, file)
-            with contact_key(file, contacts or []):
+            with contact_key(file, geo):
                 return MujocoSimulator(
                     model.copy(),
                     spec.dt,
@@ -92,8 +105,8 @@ def build_simulator(
                     plant_errors=errors,
                     obstacles=obstacles,
                     robot_geoms=geoms,
-                    sole_boxes=boxes,
-                    contact_points=points,
+                    sole_boxes=geo.boxes,
+                    contact_points=geo.points,
                     **ground,
                 )
         scaled = p.mass_scale != 1.0 or p.inertia_scale not in (None, 1.0)
@@ -188,13 +201,10 @@ def build_interaction(
 
 
 @contextmanager
-def contact_key(file: str, contacts: list[S.ContactSpec]) -> Iterator[None]:
+def contact_key(file: str, geometry: ContactGeometry) -> Iterator[None]:
     """A ContactGeometryError of the block as a ScenarioError at its contact's key
     (``contacts[i].offset``, or ``.radius`` / ``.frame`` for a contact without offset)."""
     try:
         yield
     except ContactGeometryError as exc:
-        i = next(i for i, c in enumerate(contacts) if contact_frame(c) == exc.frame)
-        c = contacts[i]
-        key = "offset" if c.offset is not None else ("radius" if c.type == "point" else "frame")
-        raise ScenarioError(str(exc), file, f"contacts[{i}].{key}") from None
+        raise ScenarioError(str(exc), file, geometry.keys.get(exc.frame, "contacts")) from None

@@ -11,15 +11,17 @@ builder per section, in this order (each raises ScenarioError naming its key):
 * :mod:`~mptc.scenarios.build_events` -- ``events``, ``decoupling_checks`` -> EventSchedule
 * :mod:`~mptc.scenarios.build_contacts` -- ``contacts`` (walking activation schedules)
 * :mod:`~mptc.scenarios.build_solver` -- ``solver`` -> Controller | QPController
-* :mod:`~mptc.scenarios.build_simulator` -- ``simulator`` (a copy of the robot model)
+* :mod:`~mptc.scenarios.build_simulator` -- ``simulator`` (a copy of the robot model; the
+  contacts' collision geometry resolved first, :func:`~mptc.scenarios.build_simulator.contact_geometry`)
 
-Everything is built fresh, so twin runs share no state.
+The result is a :class:`~mptc.scenarios.spec.RunSpec` (``Built``): typed, resolved objects
+and settings; the run reads nothing else. Everything is built fresh, so twin runs share no
+state.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -35,9 +37,9 @@ from mptc.safe_yaml import parse_yaml, read_text
 from mptc.safe_yaml import short as _short
 from mptc.scenarios import schema as S
 from mptc.scenarios.build_contacts import add_contact_frames, build_contacts, contacts_from
-from mptc.scenarios.build_events import build_events
+from mptc.scenarios.build_events import build_events, decoupling_checks
 from mptc.scenarios.build_robot import build_initial_state, build_robot
-from mptc.scenarios.build_simulator import build_simulator
+from mptc.scenarios.build_simulator import build_simulator, contact_geometry
 from mptc.scenarios.build_solver import build_controller
 from mptc.scenarios.build_tasks import (
     CONTROLLERS,
@@ -49,8 +51,7 @@ from mptc.scenarios.build_tasks import (
 )
 from mptc.scenarios.build_walking import build_walk
 from mptc.scenarios.common import at_key
-from mptc.sim.events import EventSchedule
-from mptc.stack import TaskStack
+from mptc.scenarios.spec import RunSettings, RunSpec, SensorNoiseSettings
 from mptc.walking.walk import Walk
 
 with needs("cli"):
@@ -59,6 +60,8 @@ with needs("cli"):
 __all__ = [
     "CONTROLLERS",
     "Built",
+    "RunSpec",
+    "RunSettings",
     "Walk",
     "build",
     "builtin_names",
@@ -306,24 +309,8 @@ def _override(raw: dict, item: str, file: str) -> None:
         raise ScenarioError(f"cannot set {key!r}", file, key)
 
 
-@dataclass
-class Built:
-    """The objects of one run."""
-
-    scenario: S.Scenario
-    file: str
-    model: RobotModel
-    stack: TaskStack
-    controller: Any
-    simulator: Any
-    schedule: EventSchedule
-    q0: np.ndarray
-    v0: np.ndarray
-    controller_kind: str
-    weighting: str
-    walk: Walk | None = None
-    #: [m] the base below this height is a fall (:func:`fall_height`)
-    fall_height: float = 0.6
+#: the objects of one run (the name callers know; :class:`~mptc.scenarios.spec.RunSpec`)
+Built = RunSpec
 
 
 def fall_height(scenario: S.Scenario, q0: np.ndarray, floating_base: bool) -> float:
@@ -350,9 +337,10 @@ def build(
     weighting: str | None = None,
     without_event: str | None = None,
 ) -> Built:
-    """Build a run, one builder per section; ``controller``/``weighting`` override the file,
-    ``without_event`` drops one event (twin runs). Everything is built fresh; the robot
-    description is parsed once (the simulator gets a copy of the model)."""
+    """Build a run (:class:`~mptc.scenarios.spec.RunSpec`), one builder per section;
+    ``controller``/``weighting`` override the file, ``without_event`` drops one event (twin
+    runs). Everything is built fresh; the robot description is parsed once (the simulator
+    gets a copy of the model)."""
     kind, override = controller_kind(scenario, controller)
     wname = weighting or scenario.weighting
     model = build_robot(scenario.robot, file, mujoco=scenario.simulator.type == "mujoco")
@@ -376,10 +364,43 @@ def build(
             model.frame_id(scenario.push_test.frame)
     schedule = build_events(scenario, model, q0, file, without_event)
     contacts = build_contacts(scenario.contacts, model, walk, file)
+    checks = decoupling_checks(scenario, model, file)
     ctrl = build_controller(scenario.solver, stack, contacts, model, file, scenario.simulator.dt)
-    sim = build_simulator(scenario.simulator, model, file, scenario.contacts)
-    fall = fall_height(scenario, q0, model.floating_base)
-    return Built(scenario, file, model, stack, ctrl, sim, schedule, q0, v0, kind, wname, walk, fall)
+    geometry = contact_geometry(scenario.contacts)
+    sim = build_simulator(scenario.simulator, model, file, geometry)
+    settings = run_settings(scenario, fall_height(scenario, q0, model.floating_base))
+    return RunSpec(
+        file=file,
+        model=model,
+        stack=stack,
+        controller=ctrl,
+        simulator=sim,
+        schedule=schedule,
+        q0=q0,
+        v0=v0,
+        controller_kind=kind,
+        weighting=wname,
+        settings=settings,
+        scenario=scenario,
+        checks=checks,
+        walk=walk,
+    )
+
+
+def run_settings(scenario: S.Scenario, fall: float) -> RunSettings:
+    """The :class:`RunSettings` of a scenario whose ``duration`` is known (a walk's set by
+    :func:`build`); ``fall`` [m] from :func:`fall_height`."""
+    assert scenario.duration is not None  # required without a walk, set by build with one
+    noise = scenario.simulator.sensor_noise
+    return RunSettings(
+        name=scenario.name,
+        robot_label=scenario.robot_label,
+        duration=float(scenario.duration),
+        dt=float(scenario.simulator.dt),
+        log_every=int(scenario.log_every),
+        fall_height=float(fall),
+        sensor_noise=None if noise is None else SensorNoiseSettings(**noise.model_dump()),
+    )
 
 
 # kept for callers of the old loader: loader._com(model, q) (tests)

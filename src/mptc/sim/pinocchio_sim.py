@@ -40,7 +40,14 @@ from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
 from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock, TorqueFn
-from mptc.sim.events import ExternalWrench, Grab, TorqueOffset, active, check_perturbations
+from mptc.sim.events import (
+    ExternalWrench,
+    Grab,
+    TorqueOffset,
+    Windowed,
+    active,
+    check_perturbations,
+)
 from mptc.sim.plant_errors import PlantErrors, with_link_errors
 from mptc.solvers.limits import NO_LIMIT, effort_bounds
 
@@ -129,8 +136,9 @@ class PinocchioSimulator:
         """tau_act + tau_int + tau_friction + J^T w_ext (nv) [Nm] at the start of the last step."""
         return self._tau
 
-    def perturb(self, events: Iterable[TorqueOffset | ExternalWrench]) -> None:
-        """Apply these windowed events from now on (TorqueOffset: n_act entries)."""
+    def perturb(self, events: Iterable[Windowed]) -> None:
+        """Apply these windowed events from now on (TorqueOffset: n_act entries; a Grab is a
+        ConfigurationError: it needs MuJoCo)."""
         checked = check_perturbations(events, self.plant.n_act, "PinocchioSimulator.perturb")
         out: list[tuple[TorqueOffset | ExternalWrench, np.ndarray | None]] = []
         for e in checked:
