@@ -420,6 +420,8 @@ def _short_stability_warnings() -> None:
 
     from mptc.gains import StabilityWarning
 
+    if getattr(warnings.formatwarning, "mptc_short", False):
+        return  # installed by an earlier main(): wrapping it again nests (RecursionError)
     default = warnings.formatwarning
 
     def fmt(
@@ -433,6 +435,7 @@ def _short_stability_warnings() -> None:
             return f"StabilityWarning: {message}\n"
         return default(message, category, filename, lineno, line)
 
+    fmt.mptc_short = True  # type: ignore[attr-defined]
     warnings.formatwarning = fmt
 
 
