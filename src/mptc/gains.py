@@ -25,10 +25,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mptc.errors import ConfigurationError, GainError
+from mptc.reals import DAMPING_RATIO, Real
+
+#: [rad/s] a natural frequency of the task error dynamics
+FREQUENCY = Real(gt=0.0, unit="rad/s")
 
 if TYPE_CHECKING:
     from mptc.laws import Law
     from mptc.model import RobotModel
+    from mptc.scenarios.spec import RunSpec
     from mptc.stack import TaskStack
     from mptc.tasks import Task
 
@@ -75,8 +80,7 @@ def damping_from_ratio(
     (dim x dim) SPD stiffness, ``Li`` = J M^-1 J^T at the state the design is for; D is
     symmetric positive definite. GainError when zeta <= 0 or Li is singular.
     """
-    if not (np.isfinite(zeta) and zeta > 0):
-        raise GainError(f"task {task!r}: damping_ratio must be a finite number > 0, got {zeta}")
+    DAMPING_RATIO.check(zeta, f"task {task!r}: damping_ratio", GainError)
     L_half, L_mhalf = _task_sqrt_inertia(Li, task)
     omega = _sym_sqrt(L_mhalf @ K @ L_mhalf)
     D = 2.0 * zeta * (L_half @ omega @ L_half)
@@ -86,8 +90,7 @@ def damping_from_ratio(
 def stiffness_from_frequency(omega: float, Li: np.ndarray, task: str = "task") -> np.ndarray:
     """K = omega^2 Lambda (Lambda = Li^-1): every mode of (E) has natural frequency
     ``omega`` [rad/s] (then D = 2 zeta omega Lambda from :func:`damping_from_ratio`)."""
-    if not (np.isfinite(omega) and omega > 0):
-        raise GainError(f"task {task!r}: natural frequency must be > 0 rad/s, got {omega}")
+    FREQUENCY.check(omega, f"task {task!r}: natural frequency", GainError)
     L_half, _ = _task_sqrt_inertia(Li, task)
     K = omega**2 * (L_half @ L_half)
     return 0.5 * (K + K.T)
@@ -304,7 +307,7 @@ def loop_integrator(simulator_type: str, integrator: str) -> str:
     return integrator if simulator_type == "pinocchio" else "zero_order_hold"
 
 
-def scenario_stability(built: Any) -> list[TaskStability]:
+def scenario_stability(built: RunSpec) -> list[TaskStability]:
     """:func:`stack_stability` of a built scenario (:func:`mptc.scenarios.loader.build`) at
     its initial state, step and integrator."""
     sc = built.scenario

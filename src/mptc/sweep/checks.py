@@ -19,13 +19,14 @@ its key (the scenario's own message inside):
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from mptc.errors import MptcError, ScenarioError
 from mptc.scenarios import loader
 from mptc.scenarios import schema as S
 
 if TYPE_CHECKING:
+    from mptc.scenarios.spec import RunSpec
     from mptc.sweep.campaign import LoadedCampaign
 
 #: the most random pushes (``random_pushes``: rate x its interval) one trial may build
@@ -76,13 +77,13 @@ def check_campaign(lc: LoadedCampaign, base: S.Scenario) -> None:
             raise ScenarioError(
                 f"variant {v.name!r}, trial 0 cannot be built: {inner}", lc.file, f"variants[{i}]"
             ) from None
-        if spec.push is not None and built.scenario.duration is not None:
-            _push_inside(lc, built.scenario.duration)  # a walk's duration is known only now
+        if spec.push is not None:
+            _push_inside(lc, built.settings.duration)  # a walk's duration is known only now
         _check_primary_tasks(lc, i, built)
     lc.seed_keys = seed_keys
 
 
-def _check_primary_tasks(lc: LoadedCampaign, i: int, built: Any) -> None:
+def _check_primary_tasks(lc: LoadedCampaign, i: int, built: RunSpec) -> None:
     """A primary ``rms:<task>`` / ``max:<task>`` names a task of variant ``i``'s scenario, for
     the first variant and the variant the entry compares with it."""
     from mptc.run.recorders import row_metadata

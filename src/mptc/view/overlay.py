@@ -15,12 +15,15 @@ on ``scene.geoms[scene.ngeom]``) after ``Renderer.update_scene`` and before ``re
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mptc.tasks import CoMTask
 from mptc.view.scene import FORCE_SCALE, LiveScene, cartesian_tasks, targets_at
+
+if TYPE_CHECKING:
+    from mptc.scenarios.spec import RunSpec
 
 Colour = tuple[float, float, float, float]
 RGBA: dict[str, Colour] = {
@@ -54,7 +57,7 @@ class Marker:
 class Overlay:
     """The markers of a run at a tick (:meth:`markers`)."""
 
-    def __init__(self, built: Any) -> None:
+    def __init__(self, built: RunSpec) -> None:
         from mptc.sim.base import ContactSimulator
 
         walk = getattr(built, "walk", None)

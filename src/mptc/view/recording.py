@@ -34,7 +34,7 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,6 +42,9 @@ from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
 from mptc.view.geometry import RobotGeometry, Shape, robot_geometry
 from mptc.view.scene import FORCE_SCALE, cartesian_tasks, dcm, pose_rotations
+
+if TYPE_CHECKING:
+    from mptc.scenarios.spec import RunSpec
 
 TIMELINE = "time"
 #: opacity (0-255) of the robot's shapes: the CoM, targets and force arrows inside it show
@@ -342,7 +345,7 @@ class RunRecorder:
     the file from the run's log. Made by ``mptc.run.run(..., record=FILE)`` and
     ``mptc run SCENARIO --record FILE.rrd``."""
 
-    def __init__(self, built: Any, path: str | Path) -> None:
+    def __init__(self, built: RunSpec, path: str | Path) -> None:
         self.path = check_path(path)
         self.built = built
         self.geometry = robot_geometry(built.model)  # read (and warned about) before the run
@@ -362,7 +365,7 @@ class RunRecorder:
             task_names=[e.task.name for e in b.stack.entries],
             contacts=contacts,
             dcm_b=walk.plan.b if walk is not None else None,
-            name=f"{b.scenario.name} ({b.controller_kind}, {b.weighting})",
+            name=f"{b.settings.name} ({b.controller_kind}, {b.weighting})",
             geometry=self.geometry,
         )
 
