@@ -361,16 +361,17 @@ def test_noisy_walk_keeps_walking_and_logs_the_true_state():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    delay=st.floats(0.0, 6.0),
+    periods=st.floats(0.0, 6.0),
     cmds=st.lists(st.floats(-100, 100), min_size=1, max_size=20),
 )
-def test_delay_is_linear_interpolation_of_the_command_sequence(delay, cmds):
-    """u_k = the command sequence (held before its start) linearly interpolated at k - d."""
-    act = Actuators(1.0, 1, delay=delay)
+def test_delay_is_linear_interpolation_of_the_command_sequence(periods, cmds):
+    """u_k = the command sequence (held before its start) linearly interpolated at k - d/dt
+    (a delay of up to 6 periods of 0.1 s: within the 1 s cap of torque_delay)."""
+    act = Actuators(0.1, 1, delay=periods * 0.1)
     for k, c in enumerate(cmds):
         act.period(np.array([c]))
         u = act.substep()[0]
-        want = np.interp(k - delay, np.arange(len(cmds)), cmds)  # np.interp holds the ends
+        want = np.interp(k - periods, np.arange(len(cmds)), cmds)  # np.interp holds the ends
         assert u == pytest.approx(want, abs=1e-9 * (1 + abs(want)))
 
 

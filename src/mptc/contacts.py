@@ -27,6 +27,20 @@ import pinocchio as pin
 
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+from mptc.reals import (
+    CONTACT_F_MAX,
+    CONTACT_F_MIN,
+    FINITE,
+    FRICTION,
+    LENGTH,
+    Real,
+    force_range_problem,
+)
+
+#: [N] a contact's ramp force scale ``f_ramp``
+_F_RAMP = Real(gt=0.0, unit="N")
+#: [m] a point contact's ball radius (0: a point on the floor itself)
+_RADIUS = Real(ge=0.0, unit="m")
 
 _LOCAL = pin.ReferenceFrame.LOCAL
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -41,18 +55,6 @@ def snap_activation(s: float) -> float:
     if s < 1e-12:
         return 0.0
     return s
-
-
-def _check_real(kind: str, who: object, arg: str, value: object, none_ok: bool = False) -> None:
-    """ConfigurationError unless ``value`` is a real number (None allowed if ``none_ok``)."""
-    if value is None and none_ok:
-        return
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
-        raise ConfigurationError(
-            f"{kind} {who!r}: {arg} must be a number, got {value!r} ({type(value).__name__})"
-        )
 
 
 class PiecewiseLinear:
@@ -115,24 +117,19 @@ class Contact:
             )
         if f_min is None:
             f_min = self.default_f_min
-        for arg, val in (("mu", mu), ("f_min", f_min), ("f_max", f_max), ("f_ramp", f_ramp)):
-            _check_real(type(self).__name__, name or frame, arg, val, none_ok=arg == "f_ramp")
+        who = f"contact {name or frame!r}:"
+        # the ranges of the scenario keys contacts[i].mu / f_min / f_max (mptc.reals)
+        self.mu = FRICTION.check(mu, f"{who} friction coefficient mu")
+        self.f_min = CONTACT_F_MIN.check(f_min, f"{who} f_min")
+        self.f_max = CONTACT_F_MAX.check(f_max, f"{who} f_max")
+        if f_ramp is not None:
+            _F_RAMP.check(f_ramp, f"{who} ramp force scale f_ramp")
+        problem = force_range_problem(self.f_min, self.f_max)
+        if problem is not None:
+            raise ConfigurationError(f"{who} {problem}")
         self.frame = frame
         self.frame_id = model.frame_id(frame)
         self.name = name or frame
-        if not (np.isfinite(mu) and mu > 0):
-            raise ConfigurationError(
-                f"contact {self.name!r}: friction coefficient mu must be > 0, got {mu}"
-            )
-        if not (0 <= f_min < f_max):
-            raise ConfigurationError(
-                f"contact {self.name!r}: need 0 <= f_min < f_max [N], got f_min={f_min}, f_max={f_max}"
-            )
-        self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
-        if f_ramp is not None and not (np.isfinite(f_ramp) and f_ramp > 0):
-            raise ConfigurationError(
-                f"contact {self.name!r}: ramp force scale f_ramp must be > 0 N, got {f_ramp}"
-            )
         #: force scale of activation ramps [N] (module docstring): the robot's weight by default
         self.f_ramp = float(f_ramp) if f_ramp is not None else model.mass * 9.81
         self._ramp = (0.0, 1.0, 1.0, 0.0)  # (t0, s0, s1, duration)
@@ -149,11 +146,7 @@ class Contact:
     def ramp_to(self, target: float, t0: float, duration: float) -> None:
         """Ramp the activation linearly from its value at t0 to ``target`` over ``duration`` [s]."""
         for arg, val in (("target", target), ("t0", t0), ("duration", duration)):
-            _check_real("ramp_to of contact", self.name, arg, val)
-            if not np.isfinite(val):
-                raise ConfigurationError(
-                    f"contact {self.name!r}: ramp_to {arg} must be finite, got {val!r}"
-                )
+            FINITE.check(val, f"contact {self.name!r}: ramp_to {arg}")
         if not 0.0 <= target <= 1.0:
             raise ConfigurationError(
                 f"contact {self.name!r}: activation must be in [0, 1], got {target}"
@@ -227,14 +220,8 @@ class SurfaceContact(Contact):
         f_ramp: float | None = None,
     ) -> None:
         """``length``, ``width`` [m] of the sole; the other arguments are :class:`Contact`'s."""
-        _check_real("SurfaceContact", name or frame, "length", length)
-        _check_real("SurfaceContact", name or frame, "width", width)
-        if not (length > 0 and width > 0):
-            raise ConfigurationError(
-                f"contact {name or frame!r}: sole length and width must be > 0 m, "
-                f"got {length} x {width}"
-            )
-        self.length, self.width = float(length), float(width)
+        self.length = LENGTH.check(length, f"contact {name or frame!r}: sole length")
+        self.width = LENGTH.check(width, f"contact {name or frame!r}: sole width")
         self.half_length, self.half_width = 0.5 * self.length, 0.5 * self.width
         super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
         self.mu_yaw = self.mu * min(self.half_length, self.half_width)
@@ -294,11 +281,7 @@ class PointContact(Contact):
         world_axes: bool = False,
         radius: float = 0.0,
     ) -> None:
-        _check_real("PointContact", name or frame, "radius", radius)
-        if not (np.isfinite(radius) and radius >= 0):
-            raise ConfigurationError(
-                f"contact {name or frame!r}: radius must be >= 0 m, got {radius}"
-            )
+        _RADIUS.check(radius, f"contact {name or frame!r}: radius")
         self.world_axes = bool(world_axes)
         self.floor_height = float(radius)
         super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)

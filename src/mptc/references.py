@@ -14,11 +14,11 @@ import pinocchio as pin
 
 from mptc.errors import TaskReferenceError
 
+# the shortest duration [s] a trajectory accepts (its accelerations scale with 1/duration^2);
+# one constant with the scenario schema's min_jerk duration and grab pull_time (mptc.reals)
+from mptc.reals import MIN_DURATION
+
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
-
-
-#: the shortest duration [s] a trajectory accepts (its accelerations scale with 1/duration^2)
-MIN_DURATION = 1e-9
 
 
 def _vec(name: str, value: object, size: int | None = None) -> np.ndarray:

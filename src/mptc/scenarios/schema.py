@@ -2,8 +2,11 @@
 
 Every number of every section must be finite: NaN and inf are refused wherever a float is
 accepted (``allow_inf_nan=False`` in :class:`Strict`, the base of every section; no key gives
-inf a meaning). Checks that span keys (duplicate names, a step longer than the run, a push
-sweep's impulses) raise :class:`SpecError`, which names the key it is about.
+inf a meaning). The range of a key that a constructor also takes (a contact's ``mu``, the
+plant's ``torque_delay``, ...) is a :class:`mptc.reals.Real` that both use, so that the file
+and the Python API accept the same values. Checks that span keys (duplicate names, a step
+longer than the run, a push sweep's impulses) raise :class:`SpecError`, which names the key
+it is about.
 
 See ``docs/scenarios.md`` for every key with its unit and default; the built-in scenarios
 in this folder are examples of the format.
@@ -26,6 +29,19 @@ with needs("cli"):
         model_validator,
     )
 
+from mptc.reals import (
+    ACTUATOR_BANDWIDTH,
+    CONTACT_F_MAX,
+    CONTACT_F_MIN,
+    DAMPING_RATIO,
+    DURATION,
+    FRICTION,
+    LENGTH,
+    SENSOR_NOISE,
+    TIME_STEP,
+    TORQUE_DELAY,
+    force_range_problem,
+)
 from mptc.sim.interaction import geom_size_problem
 
 Number = float
@@ -81,7 +97,7 @@ class MinJerkRef(Strict):
     goal: Vector
     goal_is_offset: bool = Field(False, description="goal is added to start")
     t_start: float = 0.0
-    duration: float = Field(gt=0)
+    duration: float = DURATION.field()
 
 
 class SineRef(Strict):
@@ -131,9 +147,8 @@ class TaskBase(Strict):
     name: str
     K: Gain = Field(description="stiffness [N/m] or [Nm/rad]")
     D: Gain | None = Field(None, description="damping [Ns/m] or [Nms/rad]")
-    damping_ratio: float | None = Field(
+    damping_ratio: float | None = DAMPING_RATIO.field(
         None,
-        gt=0,
         description="instead of D: D from K and the task inertia at the initial state "
         "(mptc.gains.damping_from_ratio; 1 = critically damped)",
     )
@@ -223,7 +238,7 @@ class ContactBox(Strict):
     @field_validator("size")
     @classmethod
     def _positive(cls, value: list[float]) -> list[float]:
-        if min(value) <= 0:
+        if any(LENGTH.problem(x) for x in value):
             raise ValueError(f"box size entries must be > 0 m, got {value}")
         return value
 
@@ -248,14 +263,17 @@ class ContactSpec(Strict):
     radius: float | None = Field(
         None, gt=0, description="[m] point contact: a ball foot of this radius centred there"
     )
-    mu: float = Field(0.7, description="friction coefficient of the linearised cone")
-    f_min: float = Field(5.0, ge=0, description="minimum normal force when active [N]")
-    f_max: float = Field(5000.0, description="maximum normal force [N]")
+    mu: float = FRICTION.field(0.7, description="friction coefficient of the linearised cone")
+    f_min: float = CONTACT_F_MIN.field(5.0, description="minimum normal force when active [N]")
+    f_max: float = CONTACT_F_MAX.field(5000.0, description="maximum normal force [N]")
 
     @model_validator(mode="after")
     def _shape(self) -> ContactSpec:
-        if self.half_lengths is not None and min(self.half_lengths) <= 0:
+        if self.half_lengths is not None and any(LENGTH.problem(x) for x in self.half_lengths):
             raise SpecError("half_lengths", f"must be > 0 m, got {self.half_lengths}")
+        problem = force_range_problem(self.f_min, self.f_max)
+        if problem is not None:
+            raise SpecError("f_max", problem)
         if self.type == "point":
             for key in ("length", "width", "half_lengths", "box"):
                 if getattr(self, key) is not None:
@@ -369,7 +387,7 @@ class GrabSpec(FrameWindowSpec):
     stiffness: float | Vector = Field(description="K_h [N/m], > 0: scalar or per world axis")
     damping: float | Vector = Field(0.0, description="D_h [N s/m], >= 0: scalar or per axis")
     pull: Vector = Field(description="[m] the hand's displacement, world axes (3 entries)")
-    pull_time: float = Field(0.5, gt=0, description="[s] duration of the hand's move")
+    pull_time: float = DURATION.field(0.5, description="[s] duration of the hand's move")
 
 
 EventSpec = Annotated[
@@ -400,9 +418,9 @@ class PlantSpec(Strict):
     inertia_scale: float | None = Field(None, gt=0, description="default: mass_scale")
     viscous_friction: PerJoint = Field(0.0, description="[Nms/rad]")
     coulomb_friction: PerJoint = Field(0.0, description="[Nm]")
-    torque_delay: float = Field(0.0, ge=0, le=1.0, description="[s] command -> applied torque")
-    actuator_bandwidth: float | None = Field(
-        None, gt=0, description="[Hz] first-order lag of the applied torque; None: none"
+    torque_delay: float = TORQUE_DELAY.field(0.0, description="[s] command -> applied torque")
+    actuator_bandwidth: float | None = ACTUATOR_BANDWIDTH.field(
+        None, description="[Hz] first-order lag of the applied torque; None: none"
     )
     torque_offset: float | dict[str, float] = Field(
         0.0, description="[Nm] added to the applied torque, every joint or per joint"
@@ -416,12 +434,14 @@ class SensorNoiseSpec(Strict):
     """Gaussian noise on the state the controller sees (standard deviations; the simulator
     integrates the true state, the logs and metrics use it)."""
 
-    q: float = Field(0.0, ge=0, description="[rad] or [m] per joint coordinate")
-    v: float = Field(0.0, ge=0, description="[rad/s] or [m/s] per joint velocity")
-    base_position: float = Field(0.0, ge=0, description="[m] per axis")
-    base_orientation: float = Field(0.0, ge=0, description="[rad] per axis (rotation vector)")
-    base_velocity: float = Field(0.0, ge=0, description="[m/s] per axis, linear")
-    base_angular_velocity: float = Field(0.0, ge=0, description="[rad/s] per axis")
+    q: float = SENSOR_NOISE.field(0.0, description="[rad] or [m] per joint coordinate")
+    v: float = SENSOR_NOISE.field(0.0, description="[rad/s] or [m/s] per joint velocity")
+    base_position: float = SENSOR_NOISE.field(0.0, description="[m] per axis")
+    base_orientation: float = SENSOR_NOISE.field(
+        0.0, description="[rad] per axis (rotation vector)"
+    )
+    base_velocity: float = SENSOR_NOISE.field(0.0, description="[m/s] per axis, linear")
+    base_angular_velocity: float = SENSOR_NOISE.field(0.0, description="[rad/s] per axis")
     seed: int = Field(0, ge=0)
 
 
@@ -434,7 +454,7 @@ class GroundSpec(Strict):
     dampratio: float = Field(1.0, gt=0)
     stiffness: float | None = Field(None, gt=0)
     damping: float | None = Field(None, ge=0)
-    friction: float = Field(1.0, gt=0)
+    friction: float = FRICTION.field(1.0)
 
 
 def _three(key: str, value: list[float]) -> None:
@@ -467,7 +487,7 @@ class ObstacleSpec(Strict):
     dampratio: float = Field(1.0, gt=0)
     stiffness: float | None = Field(None, gt=0, description="[N/m] direct solref form")
     damping: float | None = Field(None, ge=0, description="[N s/m] with stiffness")
-    friction: float = Field(0.5, gt=0, description="sliding friction coefficient")
+    friction: float = FRICTION.field(0.5, description="sliding friction coefficient")
 
     @model_validator(mode="after")
     def _shape(self) -> ObstacleSpec:
@@ -517,7 +537,7 @@ class InteractionSpec(Strict):
 
 class SimulatorSpec(InteractionSpec):
     type: Literal["pinocchio", "mujoco"] = "pinocchio"
-    dt: float = Field(1e-3, gt=0, description="[s]; the control period for mujoco")
+    dt: float = TIME_STEP.field(1e-3, description="[s]; the control period for mujoco")
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
     substeps: int = Field(1, ge=1, le=10000, description="MuJoCo steps per control period")
     plant: PlantSpec = Field(default_factory=PlantSpec)

@@ -17,7 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mptc.controller import Controller
+from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+from mptc.reals import SENSOR_NOISE
 from mptc.sim.events import EventSchedule
 from mptc.stack import TaskStack
 
@@ -42,6 +44,26 @@ class SensorNoiseSettings:
     base_velocity: float = 0.0
     base_angular_velocity: float = 0.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        # the ranges of the schema's simulator.sensor_noise keys (mptc.reals)
+        for key in NOISE_KEYS:
+            object.__setattr__(self, key, SENSOR_NOISE.check(getattr(self, key), f"{key} noise"))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigurationError(
+                f"sensor noise seed must be an integer >= 0, got {self.seed!r}"
+            )
+
+
+#: the standard deviations of :class:`SensorNoiseSettings`
+NOISE_KEYS = (
+    "q",
+    "v",
+    "base_position",
+    "base_orientation",
+    "base_velocity",
+    "base_angular_velocity",
+)
 
 
 @dataclass(frozen=True)

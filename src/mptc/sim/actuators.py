@@ -21,7 +21,7 @@ from collections import deque
 
 import numpy as np
 
-from mptc.errors import ConfigurationError
+from mptc.reals import ACTUATOR_BANDWIDTH, TIME_STEP, TORQUE_DELAY
 
 
 def delayed_command(history: deque[np.ndarray], n: int, f: float) -> np.ndarray:
@@ -40,20 +40,21 @@ def lag_step(tau: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
 class Actuators:
     """Delay and first-order lag of the n_act joint torques (see the module doc).
 
-    ``delay`` [s] >= 0; ``bandwidth`` [Hz] > 0 or None (no lag); ``dt`` the control period [s]
-    and ``n_substeps`` the integration steps per period (the lag's step h = dt / n_substeps).
+    ``delay`` [s] in :data:`~mptc.reals.TORQUE_DELAY` (0 to 1 s); ``bandwidth`` [Hz] > 0 or
+    None (no lag); ``dt`` the control period [s] and ``n_substeps`` the integration steps per
+    period (the lag's step h = dt / n_substeps). The ranges are those of the scenario keys
+    ``simulator.plant.torque_delay`` / ``actuator_bandwidth`` (:mod:`mptc.reals`): a
+    ConfigurationError outside them.
     """
 
     def __init__(
         self, dt: float, n_substeps: int = 1, delay: float = 0.0, bandwidth: float | None = None
     ) -> None:
-        if not (math.isfinite(delay) and delay >= 0):
-            raise ConfigurationError(f"torque_delay must be a finite number >= 0 [s], got {delay}")
-        if bandwidth is not None and not (math.isfinite(bandwidth) and bandwidth > 0):
-            raise ConfigurationError(
-                f"actuator_bandwidth must be a finite number > 0 [Hz] (or absent), got {bandwidth}"
-            )
-        self.delay, self.bandwidth = float(delay), bandwidth
+        dt = TIME_STEP.check(dt, "Actuators: the control period dt")
+        delay = TORQUE_DELAY.check(delay, "torque_delay")
+        if bandwidth is not None:
+            bandwidth = ACTUATOR_BANDWIDTH.check(bandwidth, "actuator_bandwidth (or None)")
+        self.delay, self.bandwidth = delay, bandwidth
         ratio = delay / dt
         if abs(ratio - round(ratio)) < 1e-9:  # whole periods: no interpolation round-off
             ratio = float(round(ratio))

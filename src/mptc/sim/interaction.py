@@ -7,12 +7,12 @@ rule the MuJoCo builder applies (:func:`geom_size_problem`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mptc.errors import ConfigurationError
+from mptc.reals import DURATION, GEOM_SIZE
 from mptc.references import MinimumJerk
 
 #: a total normal force above this [N] counts as "in contact" (transitions, stability)
@@ -37,8 +37,7 @@ def geom_size_problem(kind: str, size: object) -> str | None:
     if len(vals) != n:
         label = what.get(kind, "(radius, half-length)")
         return f"a {kind} has {n} size entries {label} [m], got {len(vals)}"
-    bad = [x for x in vals if not (math.isfinite(x) and x > 0)]
-    if bad:
+    if any(GEOM_SIZE.problem(x) for x in vals):
         return f"every size entry of a {kind} must be > 0 m, got {vals}"
     return None
 
@@ -73,8 +72,7 @@ class Grab:
         self.stiffness = _axes("stiffness", self.stiffness, self.name, positive=True)
         self.damping = _axes("damping", self.damping, self.name, positive=False)
         self.pull = _axes("pull", self.pull, self.name, positive=None)
-        if not (math.isfinite(self.pull_time) and self.pull_time > 0):
-            raise ConfigurationError(f"Grab {self.name!r}: pull_time must be > 0 s")
+        self.pull_time = DURATION.check(self.pull_time, f"Grab {self.name!r}: pull_time")
         if not self.end > self.start:
             raise ConfigurationError(f"Grab {self.name!r}: end must be after start")
         self._path = MinimumJerk(np.zeros(3), self.pull, self.start, self.pull_time)

@@ -28,6 +28,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.extras import needs
+from mptc.reals import FRICTION
 from mptc.sim.interaction import check_geom_size
 
 with needs("sim"):
@@ -84,8 +85,7 @@ class Obstacle:
                 f"{ctx}: solref must be (timeconst > 0, dampratio > 0) or "
                 f"(-stiffness < 0, -damping <= 0), got {self.solref!r}"
             )
-        if not (math.isfinite(self.friction) and self.friction > 0):
-            raise ConfigurationError(f"{ctx}: friction must be > 0, got {self.friction!r}")
+        object.__setattr__(self, "friction", FRICTION.check(self.friction, f"{ctx}: friction"))
 
     @property
     def geom_name(self) -> str:

@@ -13,6 +13,7 @@ import pinocchio as pin
 from mptc.errors import ConfigurationError, UnknownFrameError
 from mptc.extras import needs
 from mptc.model import RobotModel
+from mptc.reals import POSITIVE
 
 with needs("sim"):
     import mujoco
@@ -39,11 +40,7 @@ def _positive(name: str, value: float) -> float:
         raise ConfigurationError(
             f"build_mjmodel: {name} must be a positive number, got {value!r}"
         ) from None
-    if not (math.isfinite(x) and x > 0):
-        raise ConfigurationError(
-            f"build_mjmodel: {name} must be a finite number > 0, got {value!r}"
-        )
-    return x
+    return POSITIVE.check(x, f"build_mjmodel: {name}")
 
 
 def _link_frames(robot: RobotModel) -> list[str]:

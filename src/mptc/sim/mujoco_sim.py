@@ -45,6 +45,7 @@ import numpy as np
 from mptc.errors import ConfigurationError, ModelError, UnknownFrameError, check_finite_vector
 from mptc.extras import needs
 from mptc.model import RobotModel
+from mptc.reals import TIME_STEP
 from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock
 from mptc.sim.events import (
@@ -99,8 +100,7 @@ class MujocoSimulator:
         plant_errors: PlantErrors | None = None,
         **build_options,
     ) -> None:
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise ConfigurationError(f"MujocoSimulator: dt must be > 0 s, got {dt!r}")
+        TIME_STEP.check(dt, "MujocoSimulator: dt")
         if not (isinstance(n_substeps, (int, np.integer)) and n_substeps >= 1):
             raise ConfigurationError(
                 f"MujocoSimulator: n_substeps must be an integer >= 1, got {n_substeps!r}"

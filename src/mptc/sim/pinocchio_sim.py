@@ -38,6 +38,7 @@ import pinocchio as pin
 
 from mptc.errors import ConfigurationError, StateError
 from mptc.model import LWA, RobotModel
+from mptc.reals import TIME_STEP
 from mptc.sim.actuators import Actuators
 from mptc.sim.base import StepClock, TorqueFn
 from mptc.sim.events import (
@@ -79,8 +80,7 @@ class PinocchioSimulator:
             )
         if integrator not in INTEGRATORS:
             raise ConfigurationError(f"unknown integrator {integrator!r}; use one of {INTEGRATORS}")
-        if not dt > 0:
-            raise ConfigurationError(f"simulator dt must be > 0 s, got {dt}")
+        TIME_STEP.check(dt, "PinocchioSimulator: dt")
         errors = PlantErrors() if plant_errors is None else plant_errors
         self.plant = with_link_errors(plant, errors.links) if errors.links else plant
         self.dt = float(dt)
