@@ -83,7 +83,7 @@ def test_push_sweep_reports_largest_survived_push(tmp_path):
                 "length: 0.18, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
                 "length: 0.0, width: 0.11, mu: 0.7, f_min: 10}\n  - {name: right",
             ),
-            "length and width",
+            "contacts[0].length",  # refused on load, the range of SurfaceContact's length
         ),
         (
             (

@@ -84,6 +84,13 @@ def test_friction_mu_schema_iff_contact(mu):
     assert schema == surface == point == (math.isfinite(mu) and mu > 0)
 
 
+@given(length=reals, width=reals)
+def test_sole_size_schema_iff_contact(length, width):
+    schema = _accepts(lambda: S.ContactSpec.model_validate(_contact(length=length, width=width)))
+    contact = _accepts(lambda: SurfaceContact(_panda(), "panda_hand", length, width))
+    assert schema == contact
+
+
 @given(f_min=reals, f_max=reals)
 def test_normal_force_range_schema_iff_contact(f_min, f_max):
     schema = _accepts(lambda: S.ContactSpec.model_validate(_contact(f_min=f_min, f_max=f_max)))

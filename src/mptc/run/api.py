@@ -54,7 +54,7 @@ def run(
     from mptc.loop_stability import warn_if_unstable  # (it imports mptc.run's loop)
 
     warn_if_unstable(built)  # StabilityWarning when the sampled closed loop is unstable
-    label = f"{scenario.name} [{built.controller_kind}/{built.weighting}]"
+    label = f"{built.settings.name} [{built.controller_kind}/{built.weighting}]"
     if scenario.push_test is not None:
         if video or view or record:
             raise ConfigurationError(
@@ -77,7 +77,7 @@ def run(
         recorder.close(log)  # also of an interrupted run: what was simulated
     interrupted = bool(log["interrupted"])
     twins: dict[str, Log] = {}
-    for chk in scenario.decoupling_checks:
+    for chk in built.checks:
         if chk.event in twins:
             continue
         if interrupted:  # not simulated: the check covers nothing

@@ -252,8 +252,8 @@ class ContactSpec(Strict):
     frame: str
     offset: Placement | None = Field(None, description="contact placement in the frame")
     type: Literal["surface", "point"] = "surface"
-    length: float | None = Field(None, description="sole length along the frame's x [m]")
-    width: float | None = Field(None, description="sole width along the frame's y [m]")
+    length: float | None = LENGTH.field(None, description="sole length along the frame's x [m]")
+    width: float | None = LENGTH.field(None, description="sole width along the frame's y [m]")
     half_lengths: Annotated[Vector, Field(min_length=2, max_length=2)] | None = Field(
         None, description="[m] half the sole's length and width (instead of length, width)"
     )
