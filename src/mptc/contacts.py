@@ -220,8 +220,15 @@ class SurfaceContact(Contact):
         f_ramp: float | None = None,
     ) -> None:
         """``length``, ``width`` [m] of the sole; the other arguments are :class:`Contact`'s."""
-        self.length = LENGTH.check(length, f"contact {name or frame!r}: sole length")
-        self.width = LENGTH.check(width, f"contact {name or frame!r}: sole width")
+        who = f"contact {name or frame!r}:"
+        for arg, val in (("length", length), ("width", width)):
+            if LENGTH.problem(val) == "must be a number":
+                LENGTH.check(val, f"{who} {arg}")  # raises, naming the argument
+        if LENGTH.problem(length) or LENGTH.problem(width):
+            raise ConfigurationError(
+                f"{who} sole length and width must be {LENGTH.describe()}, got {length} x {width}"
+            )
+        self.length, self.width = float(length), float(width)
         self.half_length, self.half_width = 0.5 * self.length, 0.5 * self.width
         super().__init__(model, frame, mu, f_min, f_max, name, f_ramp)
         self.mu_yaw = self.mu * min(self.half_length, self.half_width)
