@@ -40,7 +40,7 @@ import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +48,10 @@ import pinocchio as pin
 from mptc.errors import SolverError, StateError
 from mptc.run.recorders import joint_torques
 from mptc.sim.base import StageController
+
+if TYPE_CHECKING:
+    from mptc.model import RobotModel
+    from mptc.scenarios.spec import RunSpec
 
 #: [1/s] growth rate beyond which the loop is called unstable (an error doubling in < 0.7 s)
 UNSTABLE_RATE = 1.0
@@ -141,7 +145,7 @@ def _solver_state(controller: Any) -> list[tuple[Any, dict[str, Any]]]:
 
 
 @contextmanager
-def _loop_kept(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> Iterator[None]:
+def _loop_kept(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> Iterator[None]:
     """The one place that snapshots the controller's solver state (:func:`_solver_state`):
     the public entry points tick the loop inside it, and leave the solver's counters as they
     were and the simulator reset at (q, v, t), whatever happens."""
@@ -157,7 +161,7 @@ def _loop_kept(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> Iterator[N
 class OneStepMap:
     """F of the module docstring for a built scenario (:func:`mptc.scenarios.loader.build`)."""
 
-    def __init__(self, built: Any, t: float = 0.0) -> None:
+    def __init__(self, built: RunSpec, t: float = 0.0) -> None:
         self.built, self.t = built, float(t)
         self.model = built.model
         self.sim = built.simulator
@@ -188,14 +192,14 @@ class OneStepMap:
         return q1.copy(), v1.copy()
 
 
-def linearise(built: Any, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+def linearise(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
     """A = dF/d(dq, v) (2 nv x 2 nv) at (q, v) by central differences (module docstring).
     The simulator is left reset at (q, v, t); the controller's solver counters are kept."""
     with _loop_kept(built, q, v, t):
         return _jacobian(built, q, v, t)
 
 
-def _jacobian(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+def _jacobian(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
     """:func:`linearise` without keeping the loop's state (its callers keep it)."""
     model = built.model.model
     F = OneStepMap(built, t)
@@ -216,7 +220,7 @@ def _jacobian(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
     return A
 
 
-def velocity_ringing(model: Any, q: np.ndarray, v: np.ndarray) -> float:
+def velocity_ringing(model: RobotModel, q: np.ndarray, v: np.ndarray) -> float:
     """[rad/s or m/s] how much the joint velocities ring from tick to tick over a window
     (q: ticks x nq, v: ticks x nv): the RMS of their second difference (smooth motion:
     ~ qddd dt^2), over the joints that do not rest on a position limit for most of the
@@ -233,7 +237,7 @@ def velocity_ringing(model: Any, q: np.ndarray, v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.diff(v[:, cols], n=2, axis=0) ** 2)))
 
 
-def settle(built: Any, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray, float]:
+def settle(built: RunSpec, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray, float]:
     """Run the nominal loop (no events; the simulator reset once, then stepped as
     :func:`mptc.run.simulate` steps it) ``duration`` s from the initial state, longer while
     its joint velocities ring (:func:`velocity_ringing` of the last :data:`RING_WINDOW_S` s
@@ -272,13 +276,13 @@ def settle(built: Any, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarr
 
 
 def _distance(
-    model: Any, a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+    model: RobotModel, a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
 ) -> float:
     return float(np.linalg.norm(np.concatenate((pin.difference(model, a[0], b[0]), b[1] - a[1]))))
 
 
 def confirm_growth(
-    built: Any, q: np.ndarray, v: np.ndarray, t: float, mode: np.ndarray, horizon: float
+    built: RunSpec, q: np.ndarray, v: np.ndarray, t: float, mode: np.ndarray, horizon: float
 ) -> float:
     """How much the loop's distance from its nominal run grows over ``horizon`` s when it
     starts :data:`CONFIRM_SIZE` away along ``mode`` (2 nv, tangent coordinates) at (q, v, t):
@@ -302,7 +306,7 @@ def confirm_growth(
     return _distance(model, nominal, perturbed) / d0
 
 
-def _on_limit(model: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _on_limit(model: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(tangent indices, rows x joints bool): which actuated joints with a position range
     (lower < upper: a URDF joint without one reads 0..0) rest within :data:`LIMIT_HELD` of a
     limit at each row of q (rows x nq, or one q)."""
@@ -314,7 +318,7 @@ def _on_limit(model: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ranged + model.n_base, near
 
 
-def held_by_limits(model: Any, q: np.ndarray) -> list[int]:
+def held_by_limits(model: RobotModel, q: np.ndarray) -> list[int]:
     """Tangent indices of the actuated joints resting within :data:`LIMIT_HELD` of a position
     limit at q: the plant's range limit holds them (MuJoCo), not the controller, and the
     finite differences across that one-sided constraint are meaningless (a joint at its stop
@@ -323,7 +327,7 @@ def held_by_limits(model: Any, q: np.ndarray) -> list[int]:
     return [int(i) for i in iv[near[0]]]
 
 
-def stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
+def stability_at(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
     """:class:`LoopStability` of the loop linearised at (q, v, t) without the joints
     :func:`held_by_limits`, an unstable linearisation confirmed (or not) by the nonlinear loop
     (module docstring). The simulator is left reset at (q, v, t), the solver's counters kept."""
@@ -331,7 +335,7 @@ def stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopStab
         return _stability_at(built, q, v, t)
 
 
-def _stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
+def _stability_at(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
     """:func:`stability_at` without keeping the loop's state (its callers keep it)."""
     dt = float(built.simulator.dt)
     A = _jacobian(built, q, v, t)
@@ -358,7 +362,7 @@ def _stability_at(built: Any, q: np.ndarray, v: np.ndarray, t: float) -> LoopSta
     return LoopStability(rho, rate, dt, grow, z, unstable, t, growth, horizon, held=held_names)
 
 
-def loop_stability(built: Any, settle_s: float = SETTLE_S) -> LoopStability:
+def loop_stability(built: RunSpec, settle_s: float = SETTLE_S) -> LoopStability:
     """:class:`LoopStability` of a built scenario, linearised after ``settle_s`` s of its
     nominal loop (:func:`settle`: a robot set on the floor settles into its contacts first;
     at the initial state itself a closing contact makes even the nonlinear confirmation
@@ -396,14 +400,14 @@ def unstable_message(loop: LoopStability, hints: list[Any]) -> str:
     )
 
 
-def settle_time(built: Any) -> float:
+def settle_time(built: RunSpec) -> float:
     """[s] how long :func:`loop_stability` settles a built scenario: :data:`SETTLE_S`, or the
     run's duration when shorter (the run itself never gets further)."""
     duration = built.scenario.duration
     return SETTLE_S if duration is None else min(SETTLE_S, float(duration))
 
 
-def warn_if_unstable(built: Any) -> LoopStability | None:
+def warn_if_unstable(built: RunSpec) -> LoopStability | None:
     """At the start of a run: when the per-task estimate (:func:`mptc.gains.scenario_stability`)
     flags a task, ask the closed loop (:func:`loop_stability`, settling at most the run's
     duration) and issue a :class:`mptc.gains.StabilityWarning` if it is unstable; returns it
