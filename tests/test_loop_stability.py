@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -155,7 +156,7 @@ def test_settling_is_the_runs_nominal_loop() -> None:
     a.simulator.reset = counted
     q, v, t = loop_stability.settle(a, 0.05)
     assert len(resets) == 1
-    b.scenario.duration = t
+    b = dataclasses.replace(b, settings=dataclasses.replace(b.settings, duration=t))
     log = simulate(b, progress=False)
     assert log["t"][-1] == pytest.approx(t, abs=1e-12)
     np.testing.assert_array_equal(log["q"][-1], q)
