@@ -164,13 +164,13 @@ def test_a_base_far_from_its_targets_skips_the_iterative_rung(monkeypatch) -> No
     from mptc.solvers import ladder
 
     calls = []
-    real = ladder.ProblemSolver._solve_qpsolvers
+    real = ladder.ProblemSolver._solve_proxqp
 
-    def counted(self, p, backend):
-        calls.append(backend)
-        return real(self, p, backend)
+    def counted(self, p):
+        calls.append("proxqp")
+        return real(self, p)
 
-    monkeypatch.setattr(ladder.ProblemSolver, "_solve_qpsolvers", counted)
+    monkeypatch.setattr(ladder.ProblemSolver, "_solve_proxqp", counted)
     model = _model("talos")
     ctrl = _controller("talos", "numpy")
     ctrl.compute(model.q_reference, np.zeros(model.nv), 0.0)

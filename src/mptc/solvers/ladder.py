@@ -4,7 +4,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 :meth:`ProblemSolver.solve_problem`, in order:
 
 0. **closed form** (:func:`mptc.formulation.closed_form`): the unconstrained minimiser, when
-   it meets every bound, contact row and joint-limit bound: status "ok", no QP. For a fixed
+   it meets every bound and contact row (``FEASIBILITY_TOL``) and every joint-limit bound
+   (``JOINT_LIMIT_TOL``, on the state it leads to): status "ok", no QP. For a fixed
    base this is eq. (36). It is tried on every tick whose problem carries H^-1 already (the
    fixed-base stack: one product), and otherwise (a Cholesky factorisation first) only while
    it can succeed: after a tick whose solution had no bound or row active (within
@@ -12,7 +13,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
    contact at its friction cone) skips it until one tick's QP solution is interior again.
    Either way the command is the problem's optimum; the hint only saves time.
 1. **the QP** with the primary backend (``daqp``, default: the dual active-set solver called
-   directly; or ``proxqp`` through ``qpsolvers``): status "ok", counted in ``limited_ticks``.
+   directly; or ``proxqp``: ProxSuite's dense ProxQP called directly with both of its
+   iteration counts capped, the ``proxqp`` extra): status "ok", counted in ``limited_ticks``.
    Joint-limit rows enter lazily: only those binding on the last tick at first; when the
    solution leaves the bounds of other joints their rows are added and it is solved again
    (twice at most, then with all rows). An optimum of a problem with fewer rows that meets
@@ -24,7 +26,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 3. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
    ``proxqp`` extra; with its joint-limit rows, then without): "recovered (other backend)",
    counted in ``recoveries``; proxqp only on a well-scaled problem (entries of H, g below
-   ``PROXQP_SCALE_LIMIT``: at extreme states its bounded iterations still took minutes). It
+   ``PROXQP_SCALE_LIMIT`` and the unconstrained minimiser within ``PROXQP_REACH`` times the
+   largest bound: at extreme states its bounded iterations still took minutes). It
    comes after rung 2 because an infeasible problem costs proxqp its whole iteration budget
    (~5 ms on Talos) where daqp says "infeasible" at once;
 4. the **previous command**, held for at most ``max_hold`` consecutive ticks (default 10):
@@ -35,9 +38,9 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 
 ``failures`` counts the ticks without a QP solution (rungs 4 and 5), ``max_consecutive`` the
 longest run of them; the first failure of a solver prints one line on stderr with the
-backend's reason and the time. Every backend run is bounded (daqp's own iteration cap,
-``PROXQP_MAX_ITER`` for proxqp); a backend that raises or returns non-finite numbers is a
-failed rung, never a NaN command. Torques are clipped to the limits after every solve (the
+backend's reason and the time. Every backend run is bounded (daqp's own iteration cap;
+``PROXQP_MAX_ITER`` outer and ``PROXQP_MAX_ITER_IN`` inner iterations for proxqp); a backend
+that raises or returns non-finite numbers is a failed rung, never a NaN command. Torques are clipped to the limits after every solve (the
 backends meet bounds to round-off): a command never exceeds a limit.
 """
 
@@ -64,7 +67,7 @@ _DAQP_ACTIVE, _DAQP_LOWER, _DAQP_IMMUTABLE = 1, 2, 4
 
 
 def backend_installed(backend: str) -> bool:
-    """daqp comes with the core; proxqp (through qpsolvers) with the ``proxqp`` extra."""
+    """daqp comes with the core; proxqp (ProxSuite, called directly) with the ``proxqp`` extra."""
     return backend == "daqp" or not missing("proxqp")
 
 
@@ -98,7 +101,7 @@ class ProblemSolver:
         self._n_act, self._n_base = n_act, n_base
         self.tau_max = tau_max
         self.backend = backend
-        #: the backend of recovery rung 2 (module docstring), None when not installed
+        #: the backend of recovery rung 3 (module docstring), None when not installed
         self.fallback = next((b for b in BACKENDS if b != backend and backend_installed(b)), None)
         self.warm_start = bool(warm_start)  # daqp only: fewer iterations, not less time here
         self.max_hold, self.safe_damping = int(max_hold), float(safe_damping)
@@ -236,7 +239,12 @@ class ProblemSolver:
         """u from ``backend``, or None (reason in ``last_failure``) when it fails or returns
         a non-finite vector."""
         try:
-            u = self._solve_daqp(p) if backend == "daqp" else self._solve_qpsolvers(p, backend)
+            if backend == "daqp":
+                u = self._solve_daqp(p)
+            elif backend == "proxqp":
+                u = self._solve_proxqp(p)
+            else:
+                u = self._solve_qpsolvers(p, backend)
         except Exception as exc:  # a solver error is a failed rung, handled by the ladder
             self.last_failure = f"{type(exc).__name__}: {exc}"
             return None
@@ -312,12 +320,17 @@ class ProblemSolver:
         return x
 
     def _solve_proxqp(self, p: Problem) -> np.ndarray | None:
+        """:func:`_proxqp_bounded` on ``p``; None (reason in ``last_failure``) when it does
+        not converge."""
         u = _proxqp_bounded(p)
         if u is None:
             self.last_failure = "proxqp did not converge within its iteration caps"
         return u
 
     def _solve_qpsolvers(self, p: Problem, backend: str) -> np.ndarray | None:
+        """``qpsolvers.solve_qp`` with ``solver=backend`` on ``p``, its two-sided rows split
+        into G u <= h. No backend of :data:`BACKENDS` goes here today (daqp and proxqp are
+        called directly); it is the path for a further qpsolvers backend."""
         import qpsolvers  # the proxqp extra (backend_installed)
 
         A, lo, up = p.rows()
@@ -326,8 +339,6 @@ class ProblemSolver:
             lower_rows = lo > DAQP_NO_LOWER  # two-sided rows: also -A u <= -lo
             G = np.vstack((A, -A[lower_rows])) if lower_rows.any() else A
             h = np.concatenate((up, -lo[lower_rows])) if lower_rows.any() else up.copy()
-        if backend == "proxqp":
-            return self._solve_proxqp(p)
         u = qpsolvers.solve_qp(p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend)
         if u is None:
             self.last_failure = f"{backend} found no solution"
@@ -377,7 +388,7 @@ JOINT_LIMIT_TOL = 3e-5
 #: the largest finite bound of u (see _well_scaled)
 PROXQP_REACH = 1e3
 
-#: beyond this magnitude of H, g or a finite bound, rung 2 (proxqp) is skipped (see _well_scaled)
+#: beyond this magnitude of H, g or a finite bound, proxqp (rung 3) is skipped (_well_scaled)
 PROXQP_SCALE_LIMIT = 1e15
 
 
