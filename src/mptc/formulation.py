@@ -140,6 +140,10 @@ class Problem:
     G w <= h: ``lower`` -inf there) and then any joint-limit rows (``limit_rows`` says how
     many; the solver may add or drop them, see :mod:`mptc.solvers.ladder`). ``actuation``
     maps u to tau, ``state`` is the tick's :class:`TickState`.
+
+    ``stacked`` (optional, a builder's speed-up): the buffers ``(lo, hi)`` of which ``lb``,
+    ``lower`` and ``ub``, ``upper`` are views, lo = [lb; lower], hi = [ub; upper]; then
+    :meth:`bounds_of_rows` (the feasibility checks, daqp) concatenates nothing.
     """
 
     H: np.ndarray
@@ -161,6 +165,8 @@ class Problem:
     hi_lim: np.ndarray | None = None
     #: the tick's backend (:mod:`mptc.backends`): the joint-limit checks run on it
     backend: Backend | None = None
+    #: (lo, hi) with lb, lower views of lo and ub, upper of hi (see the class docstring)
+    stacked: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     @property
     def n_u(self) -> int:
@@ -179,6 +185,28 @@ class Problem:
         out = Problem(**{k: getattr(self, k) for k in self.__dataclass_fields__})
         out.A_lim = out.lo_lim = out.hi_lim = None
         return out
+
+    def bounds_of_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) of [u; A u], the simple bounds then the contact rows (not the joint-limit
+        rows), one vector each: [lb; lower], [ub; upper] (``stacked`` when it holds them)."""
+        st = self.stacked
+        A, lo, up = self.A, self.lower, self.upper
+        if A is None or lo is None or up is None:
+            return self.lb, self.ub
+        if st is not None and self.lb.base is lo.base is st[0] and self.ub.base is up.base is st[1]:
+            return st
+        return np.concatenate((self.lb, lo)), np.concatenate((self.ub, up))
+
+    def with_rows(self, u: np.ndarray) -> np.ndarray:
+        """[u; A u]: what :meth:`bounds_of_rows` bounds."""
+        A = self.A
+        if A is None or self.lower is None or self.upper is None:
+            return u
+        n = u.shape[0]
+        x = np.empty(n + A.shape[0])
+        x[:n] = u
+        np.dot(A, u, out=x[n:])
+        return x
 
     def rows(self) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
         """(A, lower, upper) of every inequality row: contact rows, then joint-limit rows."""
@@ -206,14 +234,14 @@ def unconstrained_minimiser(p: Problem) -> np.ndarray | None:
 
 def violates(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     """Whether ``u`` leaves a bound or an inequality row of ``p`` (its joint-limit rows
-    excepted: the solver checks those on the state they lead to) by more than ``tol``."""
-    if (u < p.lb - tol).any() or (u > p.ub + tol).any():
-        return True
-    if p.A is not None and p.upper is not None and p.lower is not None:
-        r = p.A.dot(u)
-        if (r > p.upper + tol).any() or (r < p.lower - tol).any():
-            return True
-    return False
+    excepted: the solver checks those on the state they lead to) by more than ``tol``: one
+    check of [u; A u] against its bounds (:meth:`Problem.bounds_of_rows`)."""
+    lo, hi = p.bounds_of_rows()
+    x = p.with_rows(u)
+    return _count((x < lo - tol) | (x > hi + tol)) > 0
+
+
+_count = np.count_nonzero  # of a bool array, in C (.any() runs a Python wrapper: ~1 us)
 
 
 def closed_form(p: Problem) -> np.ndarray | None:
@@ -222,7 +250,9 @@ def closed_form(p: Problem) -> np.ndarray | None:
     if p.A_eq is not None:
         return None
     u = unconstrained_minimiser(p)
-    if u is None or not math.isfinite(float(u.sum())) or violates(p, u):
+    # a finite sum proves every entry finite (NaN/inf propagate; an overflowing sum of
+    # finite entries is rejected too, and such a u leaves the bounds anyway)
+    if u is None or not math.isfinite(sum(u.tolist())) or violates(p, u):
         return None
     return u
 

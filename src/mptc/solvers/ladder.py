@@ -99,7 +99,7 @@ class ProblemSolver:
                 f"{safe_damping}"
             )
         self._n_act, self._n_base = n_act, n_base
-        self.tau_max = tau_max
+        self.tau_max = tau_max  # the property: checked, kept read-only with its negative
         self.backend = backend
         #: the backend of recovery rung 3 (module docstring), None when not installed
         self.fallback = next((b for b in BACKENDS if b != backend and backend_installed(b)), None)
@@ -122,6 +122,32 @@ class ProblemSolver:
         import daqp
 
         self._daqp_solve = daqp.solve
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """The torque limits [Nm] (n_act, read-only; :data:`~mptc.solvers.limits.NO_LIMIT`
+        for none). Assigning new ones re-derives every bound built from them (the torque
+        bounds of the next problem and the clip of every solution)."""
+        return self._tau_max
+
+    @tau_max.setter
+    def tau_max(self, value: np.ndarray) -> None:
+        lim = np.array(value, dtype=float)  # a copy: the caller's array stays theirs
+        if lim.shape != (self._n_act,) or not (lim > 0).all():
+            raise ConfigurationError(
+                f"torque limits must be {self._n_act} positive values [Nm], got "
+                f"{lim.ravel().tolist()}"
+            )
+        neg = -lim
+        # read-only: an edit in place would bypass the bounds derived here (assign instead)
+        lim.setflags(write=False)
+        neg.setflags(write=False)
+        self._tau_max, self._tau_min = lim, neg
+        self._torque_limits_changed()
+
+    def _torque_limits_changed(self) -> None:
+        """Re-derive the bounds a subclass built from :attr:`tau_max` (on every assignment;
+        the problem's bound vectors must be writable arrays: daqp refuses read-only ones)."""
 
     # ------------------------------------------------------------------ joint limits
     def add_joint_limit_rows(self, p: Problem, mask: np.ndarray | None = None) -> None:
@@ -255,8 +281,10 @@ class ProblemSolver:
             self.last_failure = "non-finite solution"
             return None
         # the backends meet the torque bounds up to round-off: clip, never beyond a limit
-        n = self._n_act
-        np.clip(u[:n], -self.tau_max, self.tau_max, out=u[:n])
+        # (np.clip's order, max then min, by the ufuncs: np.clip's wrapper costs ~3 us)
+        tau_j = u[: self._n_act]
+        np.maximum(tau_j, self._tau_min, out=tau_j)
+        np.minimum(tau_j, self._tau_max, out=tau_j)
         return u
 
     def _safe_command(self, p: Problem) -> np.ndarray:
@@ -266,7 +294,7 @@ class ProblemSolver:
         if s is not None:
             nb = self._n_base
             tau_j = s.terms.tau_g[nb:] - self.safe_damping * s.v[nb:]
-            u[: self._n_act] = np.clip(tau_j, -self.tau_max, self.tau_max)
+            u[: self._n_act] = np.clip(tau_j, self._tau_min, self._tau_max)
         return u
 
     def _solve_daqp(self, p: Problem) -> np.ndarray | None:
@@ -274,24 +302,18 @@ class ProblemSolver:
         ``warm_start`` (plain problems only) it starts from the previous active set (``sense``
         ACTIVE, and LOWER for a lower bound, from the signs of the multipliers) and retries
         cold if that fails."""
-        n = p.n_u
-        A, lo, up = p.rows()
-        blocks_A = [] if A is None else [A]
-        blocks_up = [p.ub] + ([] if up is None else [up])
-        blocks_lo = [p.lb] + ([] if lo is None else [lo])
+        lower, upper = p.bounds_of_rows()  # [lb; lower], [ub; upper]: the builder's buffers
+        A = p.A if p.lower is not None and p.upper is not None else None
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            A = p.A_lim if A is None else np.vstack((A, p.A_lim))
+            lower, upper = np.concatenate((lower, p.lo_lim)), np.concatenate((upper, p.hi_lim))
         meq = 0
-        if p.A_eq is not None and p.b_eq is not None:
+        if p.A_eq is not None and p.b_eq is not None:  # equality rows last, no lower bound
             meq = p.A_eq.shape[0]
-            blocks_A.append(p.A_eq)
-            blocks_up.append(p.b_eq)
-            blocks_lo.append(np.full(meq, DAQP_NO_LOWER))
-        A_all = (
-            np.zeros((0, n))
-            if not blocks_A
-            else (blocks_A[0] if len(blocks_A) == 1 else np.vstack(blocks_A))
-        )
-        upper = blocks_up[0] if len(blocks_up) == 1 else np.concatenate(blocks_up)
-        lower = blocks_lo[0] if len(blocks_lo) == 1 else np.concatenate(blocks_lo)
+            A = p.A_eq if A is None else np.vstack((A, p.A_eq))
+            upper = np.concatenate((upper, p.b_eq))
+            lower = np.concatenate((lower, np.full(meq, DAQP_NO_LOWER)))
+        A_all = np.zeros((0, p.n_u)) if A is None else A
         m = upper.shape[0]
         warm = self.warm_start and meq == 0 and p.A_lim is None
         sense = self._sense
@@ -414,17 +436,18 @@ def _well_scaled(p: Problem) -> bool:
 
 def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     """Whether no bound and no contact row of ``p`` is active at ``u`` (within ``tol``): the
-    hint that the next tick's closed form may hold (joint-limit rows are not looked at)."""
-    if p.A_eq is not None or (u <= p.lb + tol).any() or (u >= p.ub - tol).any():
+    hint that the next tick's closed form may hold (joint-limit rows are not looked at: the
+    closed form is checked against the limits themselves, JOINT_LIMIT_TOL, and a joint
+    resting at its stop keeps its row active). One check of [u; A u] against its bounds."""
+    if p.A_eq is not None:
         return False
-    # the joint-limit rows are left out: the closed form is checked against the limits
-    # themselves (JOINT_LIMIT_TOL), and a joint resting at its stop keeps its row active
-    for A, lo, up in ((p.A, p.lower, p.upper),):
-        if A is not None and lo is not None and up is not None:
-            r = A.dot(u)
-            if not ((r < up - tol).all() and (r > lo + tol).all()):
-                return False
-    return True
+    lo, hi = p.bounds_of_rows()
+    x = p.with_rows(u)
+    # u is finite (a backend's solution, _solve_with): "all strictly inside" is "none active"
+    return _count((x > lo + tol) & (x < hi - tol)) == x.shape[0]
+
+
+_count = np.count_nonzero  # of a bool array, in C (.any() runs a Python wrapper: ~1 us)
 
 
 #: daqp's exit flags (daqp's documentation)

@@ -75,6 +75,10 @@ class PinvSolver(ProblemSolver):
         self.model, self.eps_rel = model, float(eps_rel)
         self._actuation = Actuation(0, model.n_act, np.zeros((0, model.nv)))
 
+    def _torque_limits_changed(self) -> None:
+        """The problem's bounds -tau_max <= tau <= tau_max, made once per limit set."""
+        self._lb, self._ub = self._tau_min.copy(), self._tau_max.copy()
+
     @property
     def relaxed_ticks(self) -> int:
         """Ticks solved only once the joint bounds were dropped (``relaxed``, 0.2's name)."""
@@ -95,14 +99,14 @@ class PinvSolver(ProblemSolver):
         reg = regularise(H, g, terms.tau_g, eps_rel=self.eps_rel)
         state = st.state  # the tick's snapshot (StackedTerms makes it)
         return Problem(
-            reg.H, reg.g, -self.tau_max, self.tau_max, self._actuation, state,
+            reg.H, reg.g, self._lb, self._ub, self._actuation, state,
             regularization=reg.rho, H_inv=reg.H_inv, backend=st.backend,
         )  # fmt: skip
 
     def solve(self, st: StackedTerms, terms: DynamicsTerms, t: float) -> Solution:
         p = self.build(st, terms, t)
         if not np.isfinite(p.regularization):  # no task sees anything: the gravity torque
-            tau = np.clip(terms.tau_g, -self.tau_max, self.tau_max)
+            tau = np.clip(terms.tau_g, self._tau_min, self._tau_max)
             return Solution(tau, tau, regularization=p.regularization, u=tau, actuation=p.actuation)
         return self.solve_problem(p)
 

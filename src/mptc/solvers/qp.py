@@ -77,6 +77,13 @@ class QPSolver(ProblemSolver):
             raise ConfigurationError(
                 f"torque limits must be {model.n_act} positive values [Nm], got {lim.tolist()}"
             )
+        self.n_u = model.n_act + sum(c.dim for c in contacts)
+        # the bounds of u and of the contact rows G u <= h, kept for every tick in two
+        # buffers [lb of u; lower of the rows], [ub of u; h] (the problem's ``stacked``):
+        # torque part from tau_max (_torque_limits_changed, called by the base class below),
+        # wrench part and h written in place by _fill_rows; G rebuilt only when a contact
+        # returns another matrix (_build_rows, which makes new buffers)
+        self._buffers(0)
         super().__init__(
             model.n_act, model.n_base, lim, backend=backend, warm_start=warm_start,
             max_hold=max_hold, safe_damping=safe_damping, joint_limits=joint_limits,
@@ -85,18 +92,29 @@ class QPSolver(ProblemSolver):
         self.contacts = list(contacts)
         self.rigid_contacts = rigid_contacts
         self.eps = float(eps)
-        self.n_u = model.n_act + sum(c.dim for c in contacts)
-        self.lb = np.concatenate((-lim, np.full(self.n_u - model.n_act, -_BIG)))
-        self.ub = -self.lb
-        # contact rows G u <= h: G rebuilt only when a contact returns another matrix; the
-        # bounds [lb, ub] of u and the row bounds h are kept and written in place every tick
         self._G: np.ndarray | None = None
         self._G_key: list[np.ndarray] = []
-        self._h = np.zeros(0)
-        self._h_lower = np.zeros(0)
-        self._u_lb, self._u_ub = self.lb.copy(), self.ub.copy()
         self._released: list[bool] = []  # per contact: its wrench fixed to 0 by the bounds
         self._L_empty = np.zeros((0, model.nv))
+
+    def _buffers(self, n_ineq: int) -> None:
+        """New bound buffers for ``n_ineq`` contact rows: u within [-_BIG, _BIG] (the torque
+        part is then written from tau_max), rows G u <= 0 without a lower bound."""
+        n_u = self.n_u
+        self._lo = np.full(n_u + n_ineq, DAQP_NO_LOWER)
+        self._hi = np.zeros(n_u + n_ineq)
+        self._lo[:n_u], self._hi[:n_u] = -_BIG, _BIG
+        self._u_lb, self._h_lower = self._lo[:n_u], self._lo[n_u:]
+        self._u_ub, self._h = self._hi[:n_u], self._hi[n_u:]
+
+    def _torque_limits_changed(self) -> None:
+        """lb, ub of u (torques at -+tau_max, wrenches at -+_BIG) and the torque part of the
+        per-tick bounds, written in place (a released contact's zero bounds stay)."""
+        n = self._n_act
+        self.lb = np.concatenate((self._tau_min, np.full(self.n_u - n, -_BIG)))
+        self.ub = -self.lb
+        self._u_lb[:n] = self._tau_min
+        self._u_ub[:n] = self._tau_max
 
     # ------------------------------------------------------------------ building
     def actuation(self) -> Actuation:
@@ -123,6 +141,7 @@ class QPSolver(ProblemSolver):
             reg.H, reg.g, self._u_lb, self._u_ub, act, state, G,
             None if G is None else self._h_lower, None if G is None else self._h,
             A_eq, b_eq, 0.0, backend=st.backend,
+            stacked=None if G is None else (self._lo, self._hi),
         )  # fmt: skip
 
     def _contact_rows(self, t: float) -> tuple[np.ndarray | None, list[Contact]]:
@@ -179,9 +198,8 @@ class QPSolver(ProblemSolver):
             G[r : r + Gc.shape[0], i : i + c.dim] = Gc
             r += Gc.shape[0]
             i += c.dim
-        self._h = np.zeros(n_ineq)
-        self._h_lower = np.full(n_ineq, DAQP_NO_LOWER)
-        self._u_lb, self._u_ub = self.lb.copy(), self.ub.copy()
+        self._buffers(n_ineq)
+        self._u_lb[:], self._u_ub[:] = self.lb, self.ub
         self._G = G if blocks else None
         self._G_key = list(blocks)
         self._released = [False] * len(blocks)  # the new bound vectors: no wrench fixed
