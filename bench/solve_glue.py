@@ -8,7 +8,9 @@ Setups:
   rows, two SurfaceContacts, daqp) at near-standing states (q_scale 0.005, v_scale 0.05);
 * ``fixed``: talos_left_leg of bench/bench_tick.py with the default PinvSolver (effort
   limits on: a QP on the ticks where eq. 36 would exceed them);
-* ``fixed-free``: the same without torque limits (eq. 36 in closed form on every tick).
+* ``fixed-free``: the same without torque limits (eq. 36 in closed form on every tick);
+* ``stand``: the controller of the ``talos-stand`` scenario (``loader.build``: joint-limit
+  rows on) at near-standing states (q_scale 0.005, v_scale 0.05, as ``qp``).
 
 The solve is timed by a wrapper on the solver instance (``solver.solve``): ~0.1 us of its
 own, the same for old and new. ``--old REF`` also loads the package at git ref ``REF`` as
@@ -36,7 +38,7 @@ import numpy as np
 from _timing import calibration_ms, reexec_clean
 
 SOLE = (0.18, 0.11)
-SETUPS = ("qp", "fixed", "fixed-free")
+SETUPS = ("qp", "fixed", "fixed-free", "stand")
 
 
 def qp_setup(pkg: ModuleType):
@@ -98,9 +100,27 @@ def fixed_setup(pkg: ModuleType, limits: bool = True):
     return model, pkg.Controller(stack, solver), sts
 
 
+def stand_setup(pkg: ModuleType):
+    """(model, controller, states) of the talos-stand scenario's controller."""
+    import pinocchio as pin
+
+    loader = importlib.import_module(f"{pkg.__name__}.scenarios.loader")
+    sc, f = loader.load("talos-stand", [])
+    built = loader.build(sc, f, "mptc")
+    m = built.model
+    rng = np.random.default_rng(7)
+    sts = []
+    for _ in range(50):
+        q = pin.integrate(m.model, m.q_reference, 0.005 * rng.standard_normal(m.nv))
+        sts.append((q, 0.05 * rng.standard_normal(m.nv)))
+    return m, built.controller, sts
+
+
 def setup(pkg: ModuleType, name: str):
     if name == "qp":
         return qp_setup(pkg)
+    if name == "stand":
+        return stand_setup(pkg)
     return fixed_setup(pkg, limits=name == "fixed")
 
 
@@ -198,8 +218,11 @@ def breakdown(name: str, n: int, warmup: int) -> None:
     wrap(ladder, "closed_form", "    closed_form")
     wrap(formulation, "unconstrained_minimiser", "      unconstrained_minimiser")
     wrap(formulation, "violates", "      violates")
+    wrap(s, "joint_limit_excess", "    joint_limit_excess")
+    wrap(s, "add_joint_limit_rows", "    add_joint_limit_rows")
     wrap(s, "_solve_with", "    _solve_with")
     wrap(s, "_daqp_solve", "      daqp.solve")
+    wrap(ladder, "_proxqp_bounded", "      proxqp")
     wrap(s, "_accept", "    _accept")
     wrap(ladder, "_interior", "      _interior")
     wrap(s, "_solution", "      _solution")

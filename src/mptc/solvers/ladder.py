@@ -161,12 +161,16 @@ class ProblemSolver:
             s.terms.Minv, s.bias, U, s.q, s.v, mask, p.backend
         )
 
-    def joint_limit_excess(self, p: Problem, u: np.ndarray) -> np.ndarray:
+    def joint_limit_excess(
+        self, p: Problem, u: np.ndarray, tau: np.ndarray | None = None
+    ) -> np.ndarray:
         """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
-        (:meth:`JointLimits.excess`: > 0 beyond)."""
+        (:meth:`JointLimits.excess`: > 0 beyond); ``tau`` = U u when the caller has it."""
         jl, s = self.joint_limits, p.state
         assert jl is not None and s is not None
-        qdd = s.terms.Minv.dot(p.actuation.tau(u) - s.bias)
+        if tau is None:
+            tau = p.actuation.tau(u)
+        qdd = s.terms.Minv.dot(tau - s.bias)
         return jl.excess(qdd, s.q, s.v, p.backend)
 
     # ------------------------------------------------------------------ solving
@@ -177,27 +181,29 @@ class ProblemSolver:
         if u is not None:
             if jl is None:
                 return self._accept(p, u, "ok", qp=False)
-            ex = self.joint_limit_excess(p, u)
-            if not (ex > JOINT_LIMIT_TOL).any():
+            tau = p.actuation.tau(u)  # for the check and the solution
+            ex = self.joint_limit_excess(p, u, tau)
+            if not _count(ex > JOINT_LIMIT_TOL):
                 self._limit_rows = ex > -1e-3  # near a bound: its row starts the next QP
-                return self._accept(p, u, "ok", qp=False)
+                return self._accept(p, u, "ok", qp=False, tau=tau)
         self.limited_ticks += 1
         if jl is None:
             return self._ladder(p)
         mask = self._limit_rows
-        if mask.any():
+        if _count(mask):
             self.add_joint_limit_rows(p, mask)
         for _ in range(2):
             u = self._solve_with(self.backend, p)
             if u is None:
                 break
-            ex = self.joint_limit_excess(p, u)
+            tau = p.actuation.tau(u)
+            ex = self.joint_limit_excess(p, u, tau)
             new = (ex > JOINT_LIMIT_TOL) & ~mask
-            if not new.any():
+            if not _count(new):
                 # keep the rows at or near (1e-3 rad, rad/s) their bound for the next tick:
                 # a joint resting at its stop keeps its row rather than re-adding it
                 self._limit_rows = mask & (ex > -1e-3)
-                return self._accept(p, u, "ok")
+                return self._accept(p, u, "ok", tau=tau)
             mask = mask | new
             self.add_joint_limit_rows(p, mask)
         self._limit_rows = np.zeros(jl.n_rows, dtype=bool)
@@ -244,22 +250,34 @@ class ProblemSolver:
             u, status = self._safe_command(p), "failed (safe command)"
         return self._solution(p, u, status)
 
-    def _accept(self, p: Problem, u: np.ndarray, status: str, qp: bool = True) -> Solution:
+    def _accept(
+        self,
+        p: Problem,
+        u: np.ndarray,
+        status: str,
+        qp: bool = True,
+        tau: np.ndarray | None = None,
+    ) -> Solution:
         """A solved tick: reset the failure run, remember u (rung 4 holds it) and whether it
-        is interior (rung 0's hint)."""
+        is interior (rung 0's hint). ``tau``: U u when the joint-limit check computed it."""
         self.consecutive = 0
         self._last = u.copy()
         self._interior = not qp or _interior(p, u)
-        return self._solution(p, u, status)
+        return self._solution(p, u, status, tau)
 
-    def _solution(self, p: Problem, u: np.ndarray, status: str) -> Solution:
+    def _solution(
+        self, p: Problem, u: np.ndarray, status: str, tau: np.ndarray | None = None
+    ) -> Solution:
+        """The tick's :class:`Solution` of ``u`` (``tau`` = U u when known)."""
         act = p.actuation
         n_act = act.n_act
         wrenches, i = [], n_act
         for c in self.contacts:
             wrenches.append(u[i : i + c.dim])
             i += c.dim
-        return Solution(act.tau(u), u[:n_act], wrenches, status, p.regularization, u, act)
+        if tau is None:
+            tau = act.tau(u)
+        return Solution(tau, u[:n_act], wrenches, status, p.regularization, u, act)
 
     def _solve_with(self, backend: str, p: Problem) -> np.ndarray | None:
         """u from ``backend``, or None (reason in ``last_failure``) when it fails or returns
