@@ -179,71 +179,83 @@ def run(ctrls, sts, n: int, warmup: int) -> tuple[list[np.ndarray], list[np.ndar
 
 
 def _fmt(x: np.ndarray) -> str:
-    return f"p50 {np.median(x):6.1f}  p99 {np.percentile(x, 99):6.1f}"
+    return f"p50 {np.median(x):6.1f}  p99 {np.percentile(x, 99):6.1f}  max {x.max():7.1f}"
+
+
+#: what --breakdown times: (where, attribute, label); where is "solver", "weighting" or a
+#: module of mptc (its function, looked up where the caller finds it)
+PARTS = [
+    ("solver", "solve", "solve (the stage)"),
+    ("solver", "build", "  build"),
+    ("solver", "actuation", "    actuation (U's L)"),
+    ("weighting", "qp_cost", "    weighting.qp_cost"),
+    ("mptc.solvers.qp", "regularise", "    regularise (QP)"),
+    ("mptc.solvers.pinv", "regularise", "    regularise (pinv)"),
+    ("solver", "_contact_rows", "    contact rows"),
+    ("solver", "solve_problem", "  solve_problem"),
+    ("mptc.solvers.ladder", "closed_form", "    closed_form"),
+    ("mptc.formulation", "unconstrained_minimiser", "      unconstrained_minimiser"),
+    ("mptc.formulation", "violates", "      violates"),
+    ("solver", "joint_limit_excess", "    joint_limit_excess"),
+    ("solver", "add_joint_limit_rows", "    add_joint_limit_rows"),
+    ("solver", "_solve_with", "    _solve_with"),
+    ("solver", "_daqp_solve", "      daqp.solve"),
+    ("mptc.solvers.ladder", "_proxqp_bounded", "      proxqp"),
+    ("solver", "_accept", "    _accept"),
+    ("mptc.solvers.ladder", "_interior", "      _interior"),
+    ("solver", "_solution", "      _solution"),
+]
 
 
 def breakdown(name: str, n: int, warmup: int) -> None:
     """Per-call p50 of the parts of the new solve stage (each part wrapped with a timer)."""
     import mptc
-    from mptc import formulation
-    from mptc.solvers import ladder, qp
 
     _, ctrl, sts = setup(mptc, name)
     samples: dict[str, list[float]] = {}
     pc = time.perf_counter
-
-    def wrap(obj: object, attr: str, label: str) -> None:
+    missing, wrapped = [], []
+    where = {"solver": ctrl.solver, "weighting": ctrl.stack.weighting_object}
+    for owner, attr, label in PARTS:
+        obj = where.get(owner) or importlib.import_module(owner)
         fn = getattr(obj, attr, None)
-        if fn is None:
-            return
+        if fn is None:  # renamed: that line of the table would be missing
+            missing.append(f"{owner}.{attr}")
+            continue
         out = samples.setdefault(label, [])
 
-        def timed(*a, **kw):
+        def timed(*a, _fn=fn, _out=out, **kw):
             t0 = pc()
-            r = fn(*a, **kw)
-            out.append(pc() - t0)
+            r = _fn(*a, **kw)
+            _out.append(pc() - t0)
             return r
 
+        wrapped.append((obj, attr, fn))
         setattr(obj, attr, timed)
-
-    s = ctrl.solver
-    wrap(s, "solve", "solve (the stage)")
-    wrap(s, "build", "  build")
-    wrap(s, "actuation", "    actuation (U's L)")
-    wrap(ctrl.stack.weighting_object, "qp_cost", "    weighting.qp_cost")
-    wrap(qp, "regularise", "    regularise (QP)")
-    wrap(importlib.import_module("mptc.solvers.pinv"), "regularise", "    regularise (pinv)")
-    wrap(s, "_contact_rows", "    contact rows")
-    wrap(s, "solve_problem", "  solve_problem")
-    wrap(ladder, "closed_form", "    closed_form")
-    wrap(formulation, "unconstrained_minimiser", "      unconstrained_minimiser")
-    wrap(formulation, "violates", "      violates")
-    wrap(s, "joint_limit_excess", "    joint_limit_excess")
-    wrap(s, "add_joint_limit_rows", "    add_joint_limit_rows")
-    wrap(s, "_solve_with", "    _solve_with")
-    wrap(s, "_daqp_solve", "      daqp.solve")
-    wrap(ladder, "_proxqp_bounded", "      proxqp")
-    wrap(s, "_accept", "    _accept")
-    wrap(ladder, "_interior", "      _interior")
-    wrap(s, "_solution", "      _solution")
     k = len(sts)
-    for i in range(warmup + n):
-        if i == warmup:
-            for v in samples.values():
-                v.clear()
-        q, v = sts[i % k]
-        ctrl.compute(q, v, 1e-3 * i)
+    try:
+        for i in range(warmup + n):
+            if i == warmup:
+                for v in samples.values():
+                    v.clear()
+            q, v = sts[i % k]
+            ctrl.compute(q, v, 1e-3 * i)
+    finally:  # the modules' functions back (the next setup wraps them afresh)
+        for obj, attr, fn in wrapped:
+            setattr(obj, attr, fn)
     print(f"[{name}] breakdown over {n} ticks ({counters(ctrl)}): per call p50 [us], calls/tick")
     for label, xs in samples.items():
         if xs:
             a = np.asarray(xs) * 1e6
             print(f"  {label:34s} {np.median(a):7.2f}  x{len(xs) / n:4.2f}")
+    if missing:
+        print(f"  not in this setup: {', '.join(missing)}")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--setups", default=",".join(SETUPS), help=f"of {','.join(SETUPS)}")
-    ap.add_argument("--n", type=int, default=3000, help="timed ticks per round (3000)")
+    ap.add_argument("--n", type=int, default=4000, help="timed ticks per round (4000)")
     ap.add_argument("--rounds", type=int, default=3, help="rounds (3)")
     ap.add_argument("--warmup", type=int, default=300)
     ap.add_argument("--old", help="git ref to compare against in this process (old_vs_new)")
