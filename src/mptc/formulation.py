@@ -238,7 +238,7 @@ def violates(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     check of [u; A u] against its bounds (:meth:`Problem.bounds_of_rows`)."""
     lo, hi = p.bounds_of_rows()
     x = p.with_rows(u)
-    return _count((x < lo - tol) | (x > hi + tol)) > 0
+    return bool(_count((x < lo - tol) | (x > hi + tol)))
 
 
 _count = np.count_nonzero  # of a bool array, in C (.any() runs a Python wrapper: ~1 us)

@@ -462,7 +462,7 @@ def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     lo, hi = p.bounds_of_rows()
     x = p.with_rows(u)
     # u is finite (a backend's solution, _solve_with): "all strictly inside" is "none active"
-    return _count((x > lo + tol) & (x < hi - tol)) == x.shape[0]
+    return bool(_count((x > lo + tol) & (x < hi - tol)) == x.shape[0])
 
 
 _count = np.count_nonzero  # of a bool array, in C (.any() runs a Python wrapper: ~1 us)
