@@ -40,8 +40,9 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 longest run of them; the first failure of a solver prints one line on stderr with the
 backend's reason and the time. Every backend run is bounded (daqp's own iteration cap;
 ``PROXQP_MAX_ITER`` outer and ``PROXQP_MAX_ITER_IN`` inner iterations for proxqp); a backend
-that raises or returns non-finite numbers is a failed rung, never a NaN command. Torques are clipped to the limits after every solve (the
-backends meet bounds to round-off): a command never exceeds a limit.
+that raises or returns non-finite numbers is a failed rung, never a NaN command. Torques are
+clipped to the limits after every solve (the backends meet bounds to round-off): a command
+never exceeds a limit.
 """
 
 from __future__ import annotations
