@@ -95,7 +95,7 @@ def test_torque_limits_are_assigned_not_edited_in_place(talos):
     qp = QPController(_talos_stack(talos), _contacts(talos)).qp
     with pytest.raises(ValueError):
         qp.tau_max[0] = 1.0  # would bypass the bounds derived from it: read-only
-    for bad in (np.zeros(talos.n_act), np.ones(3), np.full(talos.n_act, np.nan)):
+    for bad in (np.zeros(talos.n_act), np.ones(3), np.full(talos.n_act, np.nan), "big", None):
         with pytest.raises(ConfigurationError, match="positive"):
             qp.tau_max = bad
     mine = np.full(talos.n_act, 50.0)

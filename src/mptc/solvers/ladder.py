@@ -133,11 +133,14 @@ class ProblemSolver:
 
     @tau_max.setter
     def tau_max(self, value: np.ndarray) -> None:
-        lim = np.array(value, dtype=float)  # a copy: the caller's array stays theirs
+        try:
+            lim = np.array(value, dtype=float)  # a copy: the caller's array stays theirs
+        except (TypeError, ValueError):
+            lim = np.full(0, np.nan)  # not numbers: the error below names what was given
         if lim.shape != (self._n_act,) or not (lim > 0).all():
             raise ConfigurationError(
-                f"torque limits must be {self._n_act} positive values [Nm], got "
-                f"{lim.ravel().tolist()}"
+                f"torque limits must be {self._n_act} positive values [Nm] (assign a new "
+                f"array to tau_max), got {value!r:.200}"
             )
         neg = -lim
         # read-only: an edit in place would bypass the bounds derived here (assign instead)
