@@ -68,3 +68,23 @@ def test_tick_breakdown_hooks_exist():
     ctrl = Controller(stack)
     assert callable(ctrl.model.update) and callable(ctrl.stack.layout)
     assert callable(ctrl.solver.solve)
+
+
+def test_solve_glue_parts_exist():
+    """bench/solve_glue.py --breakdown wraps these: each exists on the QP solver, the
+    pseudo-inverse solver, the weighting or its module (a rename drops a line)."""
+    from mptc.solvers import PinvSolver, QPSolver
+    from mptc.weighting import Weighting
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        parts = importlib.import_module("solve_glue").PARTS
+    finally:
+        sys.path.remove(str(BENCH))
+    for owner, attr, _ in parts:
+        if owner == "solver":
+            assert any(callable(getattr(c, attr, None)) for c in (QPSolver, PinvSolver)), attr
+        elif owner == "weighting":
+            assert callable(getattr(Weighting, attr)), attr
+        else:
+            assert callable(getattr(importlib.import_module(owner), attr)), (owner, attr)
