@@ -73,8 +73,12 @@ def test_tick_breakdown_hooks_exist():
 def test_solve_glue_parts_exist():
     """bench/solve_glue.py --breakdown wraps these: each exists on the QP solver, the
     pseudo-inverse solver, the weighting or its module (a rename drops a line)."""
+    from mptc import robots
     from mptc.solvers import PinvSolver, QPSolver
     from mptc.weighting import Weighting
+
+    model = robots.load("talos_left_leg")
+    solvers = (QPSolver(model, []), PinvSolver(model))
 
     sys.path.insert(0, str(BENCH))
     try:
@@ -83,7 +87,7 @@ def test_solve_glue_parts_exist():
         sys.path.remove(str(BENCH))
     for owner, attr, _ in parts:
         if owner == "solver":
-            assert any(callable(getattr(c, attr, None)) for c in (QPSolver, PinvSolver)), attr
+            assert any(callable(getattr(c, attr, None)) for c in solvers), attr
         elif owner == "weighting":
             assert callable(getattr(Weighting, attr)), attr
         else:
