@@ -190,3 +190,15 @@ def test_new_writes_a_starter_that_checks(tmp_path, monkeypatch, capsys, robot):
     assert main(["check", "mine.yaml"]) == 0
     assert main(["new", "mine", "--robot", robot]) == 2  # no silent overwrite
     assert main(["new", "mine", "--robot", robot, "--force"]) == 0
+
+
+def test_the_short_warning_format_is_installed_once():
+    """Every ``main()`` installs it; wrapping it again each time overflowed the stack after
+    ~1,000 calls in one process (the test suite's INTERNALERROR on the next warning)."""
+    import warnings
+
+    from mptc import cli
+
+    for _ in range(1200):
+        cli._short_stability_warnings()
+    assert "UserWarning" in warnings.formatwarning("x", UserWarning, "f.py", 1)

@@ -421,6 +421,8 @@ def _short_stability_warnings() -> None:
     from mptc.gains import StabilityWarning
 
     default = warnings.formatwarning
+    if getattr(default, "_mptc_short", False):  # already installed by an earlier main()
+        return  # (wrapping it again at every call overflowed the stack after ~1,000 calls)
 
     def fmt(
         message: Warning | str,
@@ -433,6 +435,7 @@ def _short_stability_warnings() -> None:
             return f"StabilityWarning: {message}\n"
         return default(message, category, filename, lineno, line)
 
+    fmt._mptc_short = True  # type: ignore[attr-defined]
     warnings.formatwarning = fmt
 
 
