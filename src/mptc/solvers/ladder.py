@@ -4,7 +4,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 :meth:`ProblemSolver.solve_problem`, in order:
 
 0. **closed form** (:func:`mptc.formulation.closed_form`): the unconstrained minimiser, when
-   it meets every bound, contact row and joint-limit bound: status "ok", no QP. For a fixed
+   it meets every bound and contact row (``FEASIBILITY_TOL``) and every joint-limit bound
+   (``JOINT_LIMIT_TOL``, on the state it leads to): status "ok", no QP. For a fixed
    base this is eq. (36). It is tried on every tick whose problem carries H^-1 already (the
    fixed-base stack: one product), and otherwise (a Cholesky factorisation first) only while
    it can succeed: after a tick whose solution had no bound or row active (within
@@ -12,7 +13,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
    contact at its friction cone) skips it until one tick's QP solution is interior again.
    Either way the command is the problem's optimum; the hint only saves time.
 1. **the QP** with the primary backend (``daqp``, default: the dual active-set solver called
-   directly; or ``proxqp`` through ``qpsolvers``): status "ok", counted in ``limited_ticks``.
+   directly; or ``proxqp``: ProxSuite's dense ProxQP called directly with both of its
+   iteration counts capped, the ``proxqp`` extra): status "ok", counted in ``limited_ticks``.
    Joint-limit rows enter lazily: only those binding on the last tick at first; when the
    solution leaves the bounds of other joints their rows are added and it is solved again
    (twice at most, then with all rows). An optimum of a problem with fewer rows that meets
@@ -24,7 +26,8 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 3. the same problem with the **other backend** (``daqp`` <-> ``proxqp`` when installed, the
    ``proxqp`` extra; with its joint-limit rows, then without): "recovered (other backend)",
    counted in ``recoveries``; proxqp only on a well-scaled problem (entries of H, g below
-   ``PROXQP_SCALE_LIMIT``: at extreme states its bounded iterations still took minutes). It
+   ``PROXQP_SCALE_LIMIT`` and the unconstrained minimiser within ``PROXQP_REACH`` times the
+   largest bound: at extreme states its bounded iterations still took minutes). It
    comes after rung 2 because an infeasible problem costs proxqp its whole iteration budget
    (~5 ms on Talos) where daqp says "infeasible" at once;
 4. the **previous command**, held for at most ``max_hold`` consecutive ticks (default 10):
@@ -35,10 +38,11 @@ the closed form and a QP, and the one recovery ladder, for every solver.
 
 ``failures`` counts the ticks without a QP solution (rungs 4 and 5), ``max_consecutive`` the
 longest run of them; the first failure of a solver prints one line on stderr with the
-backend's reason and the time. Every backend run is bounded (daqp's own iteration cap,
-``PROXQP_MAX_ITER`` for proxqp); a backend that raises or returns non-finite numbers is a
-failed rung, never a NaN command. Torques are clipped to the limits after every solve (the
-backends meet bounds to round-off): a command never exceeds a limit.
+backend's reason and the time. Every backend run is bounded (daqp's own iteration cap;
+``PROXQP_MAX_ITER`` outer and ``PROXQP_MAX_ITER_IN`` inner iterations for proxqp); a backend
+that raises or returns non-finite numbers is a failed rung, never a NaN command. Torques are
+clipped to the limits after every solve (the backends meet bounds to round-off): a command
+never exceeds a limit.
 """
 
 from __future__ import annotations
@@ -64,7 +68,7 @@ _DAQP_ACTIVE, _DAQP_LOWER, _DAQP_IMMUTABLE = 1, 2, 4
 
 
 def backend_installed(backend: str) -> bool:
-    """daqp comes with the core; proxqp (through qpsolvers) with the ``proxqp`` extra."""
+    """daqp comes with the core; proxqp (ProxSuite, called directly) with the ``proxqp`` extra."""
     return backend == "daqp" or not missing("proxqp")
 
 
@@ -96,9 +100,9 @@ class ProblemSolver:
                 f"{safe_damping}"
             )
         self._n_act, self._n_base = n_act, n_base
-        self.tau_max = tau_max
+        self.tau_max = tau_max  # the property: checked, kept read-only with its negative
         self.backend = backend
-        #: the backend of recovery rung 2 (module docstring), None when not installed
+        #: the backend of recovery rung 3 (module docstring), None when not installed
         self.fallback = next((b for b in BACKENDS if b != backend and backend_installed(b)), None)
         self.warm_start = bool(warm_start)  # daqp only: fewer iterations, not less time here
         self.max_hold, self.safe_damping = int(max_hold), float(safe_damping)
@@ -120,6 +124,35 @@ class ProblemSolver:
 
         self._daqp_solve = daqp.solve
 
+    @property
+    def tau_max(self) -> np.ndarray:
+        """The torque limits [Nm] (n_act, read-only; :data:`~mptc.solvers.limits.NO_LIMIT`
+        for none). Assigning new ones re-derives every bound built from them (the torque
+        bounds of the next problem and the clip of every solution)."""
+        return self._tau_max
+
+    @tau_max.setter
+    def tau_max(self, value: np.ndarray) -> None:
+        try:
+            lim = np.array(value, dtype=float)  # a copy: the caller's array stays theirs
+        except (TypeError, ValueError):
+            lim = np.full(0, np.nan)  # not numbers: the error below names what was given
+        if lim.shape != (self._n_act,) or not (lim > 0).all():
+            raise ConfigurationError(
+                f"torque limits must be {self._n_act} positive values [Nm] (assign a new "
+                f"array to tau_max), got {value!r:.200}"
+            )
+        neg = -lim
+        # read-only: an edit in place would bypass the bounds derived here (assign instead)
+        lim.setflags(write=False)
+        neg.setflags(write=False)
+        self._tau_max, self._tau_min = lim, neg
+        self._torque_limits_changed()
+
+    def _torque_limits_changed(self) -> None:
+        """Re-derive the bounds a subclass built from :attr:`tau_max` (on every assignment;
+        the problem's bound vectors must be writable arrays: daqp refuses read-only ones)."""
+
     # ------------------------------------------------------------------ joint limits
     def add_joint_limit_rows(self, p: Problem, mask: np.ndarray | None = None) -> None:
         """Set the joint-limit rows of ``p`` (:meth:`JointLimits.rows_on_u`; ``mask``: only
@@ -132,12 +165,16 @@ class ProblemSolver:
             s.terms.Minv, s.bias, U, s.q, s.v, mask, p.backend
         )
 
-    def joint_limit_excess(self, p: Problem, u: np.ndarray) -> np.ndarray:
+    def joint_limit_excess(
+        self, p: Problem, u: np.ndarray, tau: np.ndarray | None = None
+    ) -> np.ndarray:
         """Per joint-limit row, how far the qdd of ``u`` leaves its bounds
-        (:meth:`JointLimits.excess`: > 0 beyond)."""
+        (:meth:`JointLimits.excess`: > 0 beyond); ``tau`` = U u when the caller has it."""
         jl, s = self.joint_limits, p.state
         assert jl is not None and s is not None
-        qdd = s.terms.Minv.dot(p.actuation.tau(u) - s.bias)
+        if tau is None:
+            tau = p.actuation.tau(u)
+        qdd = s.terms.Minv.dot(tau - s.bias)
         return jl.excess(qdd, s.q, s.v, p.backend)
 
     # ------------------------------------------------------------------ solving
@@ -148,27 +185,29 @@ class ProblemSolver:
         if u is not None:
             if jl is None:
                 return self._accept(p, u, "ok", qp=False)
-            ex = self.joint_limit_excess(p, u)
-            if not (ex > JOINT_LIMIT_TOL).any():
+            tau = p.actuation.tau(u)  # for the check and the solution
+            ex = self.joint_limit_excess(p, u, tau)
+            if not _count(ex > JOINT_LIMIT_TOL):
                 self._limit_rows = ex > -1e-3  # near a bound: its row starts the next QP
-                return self._accept(p, u, "ok", qp=False)
+                return self._accept(p, u, "ok", qp=False, tau=tau)
         self.limited_ticks += 1
         if jl is None:
             return self._ladder(p)
         mask = self._limit_rows
-        if mask.any():
+        if _count(mask):
             self.add_joint_limit_rows(p, mask)
         for _ in range(2):
             u = self._solve_with(self.backend, p)
             if u is None:
                 break
-            ex = self.joint_limit_excess(p, u)
+            tau = p.actuation.tau(u)
+            ex = self.joint_limit_excess(p, u, tau)
             new = (ex > JOINT_LIMIT_TOL) & ~mask
-            if not new.any():
+            if not _count(new):
                 # keep the rows at or near (1e-3 rad, rad/s) their bound for the next tick:
                 # a joint resting at its stop keeps its row rather than re-adding it
                 self._limit_rows = mask & (ex > -1e-3)
-                return self._accept(p, u, "ok")
+                return self._accept(p, u, "ok", tau=tau)
             mask = mask | new
             self.add_joint_limit_rows(p, mask)
         self._limit_rows = np.zeros(jl.n_rows, dtype=bool)
@@ -215,28 +254,45 @@ class ProblemSolver:
             u, status = self._safe_command(p), "failed (safe command)"
         return self._solution(p, u, status)
 
-    def _accept(self, p: Problem, u: np.ndarray, status: str, qp: bool = True) -> Solution:
+    def _accept(
+        self,
+        p: Problem,
+        u: np.ndarray,
+        status: str,
+        qp: bool = True,
+        tau: np.ndarray | None = None,
+    ) -> Solution:
         """A solved tick: reset the failure run, remember u (rung 4 holds it) and whether it
-        is interior (rung 0's hint)."""
+        is interior (rung 0's hint). ``tau``: U u when the joint-limit check computed it."""
         self.consecutive = 0
         self._last = u.copy()
         self._interior = not qp or _interior(p, u)
-        return self._solution(p, u, status)
+        return self._solution(p, u, status, tau)
 
-    def _solution(self, p: Problem, u: np.ndarray, status: str) -> Solution:
+    def _solution(
+        self, p: Problem, u: np.ndarray, status: str, tau: np.ndarray | None = None
+    ) -> Solution:
+        """The tick's :class:`Solution` of ``u`` (``tau`` = U u when known)."""
         act = p.actuation
         n_act = act.n_act
         wrenches, i = [], n_act
         for c in self.contacts:
             wrenches.append(u[i : i + c.dim])
             i += c.dim
-        return Solution(act.tau(u), u[:n_act], wrenches, status, p.regularization, u, act)
+        if tau is None:
+            tau = act.tau(u)
+        return Solution(tau, u[:n_act], wrenches, status, p.regularization, u, act)
 
     def _solve_with(self, backend: str, p: Problem) -> np.ndarray | None:
         """u from ``backend``, or None (reason in ``last_failure``) when it fails or returns
         a non-finite vector."""
         try:
-            u = self._solve_daqp(p) if backend == "daqp" else self._solve_qpsolvers(p, backend)
+            if backend == "daqp":
+                u = self._solve_daqp(p)
+            elif backend == "proxqp":
+                u = self._solve_proxqp(p)
+            else:
+                u = self._solve_qpsolvers(p, backend)
         except Exception as exc:  # a solver error is a failed rung, handled by the ladder
             self.last_failure = f"{type(exc).__name__}: {exc}"
             return None
@@ -247,8 +303,10 @@ class ProblemSolver:
             self.last_failure = "non-finite solution"
             return None
         # the backends meet the torque bounds up to round-off: clip, never beyond a limit
-        n = self._n_act
-        np.clip(u[:n], -self.tau_max, self.tau_max, out=u[:n])
+        # (np.clip's order, max then min, by the ufuncs: np.clip's wrapper costs ~3 us)
+        tau_j = u[: self._n_act]
+        np.maximum(tau_j, self._tau_min, out=tau_j)
+        np.minimum(tau_j, self._tau_max, out=tau_j)
         return u
 
     def _safe_command(self, p: Problem) -> np.ndarray:
@@ -258,7 +316,7 @@ class ProblemSolver:
         if s is not None:
             nb = self._n_base
             tau_j = s.terms.tau_g[nb:] - self.safe_damping * s.v[nb:]
-            u[: self._n_act] = np.clip(tau_j, -self.tau_max, self.tau_max)
+            u[: self._n_act] = np.clip(tau_j, self._tau_min, self._tau_max)
         return u
 
     def _solve_daqp(self, p: Problem) -> np.ndarray | None:
@@ -266,24 +324,18 @@ class ProblemSolver:
         ``warm_start`` (plain problems only) it starts from the previous active set (``sense``
         ACTIVE, and LOWER for a lower bound, from the signs of the multipliers) and retries
         cold if that fails."""
-        n = p.n_u
-        A, lo, up = p.rows()
-        blocks_A = [] if A is None else [A]
-        blocks_up = [p.ub] + ([] if up is None else [up])
-        blocks_lo = [p.lb] + ([] if lo is None else [lo])
+        lower, upper = p.bounds_of_rows()  # [lb; lower], [ub; upper]: the builder's buffers
+        A = p.A if p.lower is not None and p.upper is not None else None
+        if p.A_lim is not None and p.lo_lim is not None and p.hi_lim is not None:
+            A = p.A_lim if A is None else np.vstack((A, p.A_lim))
+            lower, upper = np.concatenate((lower, p.lo_lim)), np.concatenate((upper, p.hi_lim))
         meq = 0
-        if p.A_eq is not None and p.b_eq is not None:
+        if p.A_eq is not None and p.b_eq is not None:  # equality rows last, no lower bound
             meq = p.A_eq.shape[0]
-            blocks_A.append(p.A_eq)
-            blocks_up.append(p.b_eq)
-            blocks_lo.append(np.full(meq, DAQP_NO_LOWER))
-        A_all = (
-            np.zeros((0, n))
-            if not blocks_A
-            else (blocks_A[0] if len(blocks_A) == 1 else np.vstack(blocks_A))
-        )
-        upper = blocks_up[0] if len(blocks_up) == 1 else np.concatenate(blocks_up)
-        lower = blocks_lo[0] if len(blocks_lo) == 1 else np.concatenate(blocks_lo)
+            A = p.A_eq if A is None else np.vstack((A, p.A_eq))
+            upper = np.concatenate((upper, p.b_eq))
+            lower = np.concatenate((lower, np.full(meq, DAQP_NO_LOWER)))
+        A_all = np.zeros((0, p.n_u)) if A is None else A
         m = upper.shape[0]
         warm = self.warm_start and meq == 0 and p.A_lim is None
         sense = self._sense
@@ -312,12 +364,17 @@ class ProblemSolver:
         return x
 
     def _solve_proxqp(self, p: Problem) -> np.ndarray | None:
+        """:func:`_proxqp_bounded` on ``p``; None (reason in ``last_failure``) when it does
+        not converge."""
         u = _proxqp_bounded(p)
         if u is None:
             self.last_failure = "proxqp did not converge within its iteration caps"
         return u
 
     def _solve_qpsolvers(self, p: Problem, backend: str) -> np.ndarray | None:
+        """``qpsolvers.solve_qp`` with ``solver=backend`` on ``p``, its two-sided rows split
+        into G u <= h. No backend of :data:`BACKENDS` goes here today (daqp and proxqp are
+        called directly); it is the path for a further qpsolvers backend."""
         import qpsolvers  # the proxqp extra (backend_installed)
 
         A, lo, up = p.rows()
@@ -326,8 +383,6 @@ class ProblemSolver:
             lower_rows = lo > DAQP_NO_LOWER  # two-sided rows: also -A u <= -lo
             G = np.vstack((A, -A[lower_rows])) if lower_rows.any() else A
             h = np.concatenate((up, -lo[lower_rows])) if lower_rows.any() else up.copy()
-        if backend == "proxqp":
-            return self._solve_proxqp(p)
         u = qpsolvers.solve_qp(p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend)
         if u is None:
             self.last_failure = f"{backend} found no solution"
@@ -377,7 +432,7 @@ JOINT_LIMIT_TOL = 3e-5
 #: the largest finite bound of u (see _well_scaled)
 PROXQP_REACH = 1e3
 
-#: beyond this magnitude of H, g or a finite bound, rung 2 (proxqp) is skipped (see _well_scaled)
+#: beyond this magnitude of H, g or a finite bound, proxqp (rung 3) is skipped (_well_scaled)
 PROXQP_SCALE_LIMIT = 1e15
 
 
@@ -403,17 +458,18 @@ def _well_scaled(p: Problem) -> bool:
 
 def _interior(p: Problem, u: np.ndarray, tol: float = FEASIBILITY_TOL) -> bool:
     """Whether no bound and no contact row of ``p`` is active at ``u`` (within ``tol``): the
-    hint that the next tick's closed form may hold (joint-limit rows are not looked at)."""
-    if p.A_eq is not None or (u <= p.lb + tol).any() or (u >= p.ub - tol).any():
+    hint that the next tick's closed form may hold (joint-limit rows are not looked at: the
+    closed form is checked against the limits themselves, JOINT_LIMIT_TOL, and a joint
+    resting at its stop keeps its row active). One check of [u; A u] against its bounds."""
+    if p.A_eq is not None:
         return False
-    # the joint-limit rows are left out: the closed form is checked against the limits
-    # themselves (JOINT_LIMIT_TOL), and a joint resting at its stop keeps its row active
-    for A, lo, up in ((p.A, p.lower, p.upper),):
-        if A is not None and lo is not None and up is not None:
-            r = A.dot(u)
-            if not ((r < up - tol).all() and (r > lo + tol).all()):
-                return False
-    return True
+    lo, hi = p.bounds_of_rows()
+    x = p.with_rows(u)
+    # u is finite (a backend's solution, _solve_with): "all strictly inside" is "none active"
+    return bool(_count((x > lo + tol) & (x < hi - tol)) == x.shape[0])
+
+
+_count = np.count_nonzero  # of a bool array, in C (.any() runs a Python wrapper: ~1 us)
 
 
 #: daqp's exit flags (daqp's documentation)
