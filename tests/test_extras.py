@@ -92,7 +92,7 @@ def test_import_mptc_imports_no_optional_package():
         (["tqdm"], "import mptc.run", "tqdm is not installed: pip install 'mptc[cli]'"),
         (["pyarrow"], "from mptc.sweep.store import TrialStore; TrialStore('.').write_parquet()",
          "pyarrow is not installed: pip install 'mptc[sweep]'"),
-        (["qpsolvers", "proxsuite"],
+        (["proxsuite"],
          f"from mptc import RobotModel; from mptc.solvers import QPSolver\n"
          f"QPSolver(RobotModel.from_urdf({URDF!r}), [], backend='proxqp')",
          "is not installed: pip install 'mptc[proxqp]'"),

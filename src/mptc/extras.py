@@ -33,7 +33,7 @@ EXTRAS: dict[str, tuple[Package, ...]] = {
     "sim": (Package("mujoco", "MuJoCo"),),
     "video": (Package("av", "PyAV"), Package("PIL", "Pillow")),
     "robots": (),
-    "proxqp": (Package("qpsolvers", "qpsolvers"), Package("proxsuite", "ProxSuite")),
+    "proxqp": (Package("proxsuite", "ProxSuite"),),
     "cli": (
         Package("matplotlib", "matplotlib"),
         Package("yaml", "PyYAML"),
@@ -50,7 +50,7 @@ PURPOSE = {
     "sim": "the MuJoCo simulator (floating-base scenarios)",
     "video": "offscreen MP4 videos (--video)",
     "robots": "the built-in robots (Talos, G1, Romeo, Solo-12, Go2, Panda, UR5) from example-robot-data",
-    "proxqp": "the second QP backend (rung 1 of the QP recovery ladder)",
+    "proxqp": "the second QP backend (rung 3 of the QP recovery ladder)",
     "cli": "scenario files, plots and progress bars of the mptc command",
     "sweep": "robustness campaigns (mptc sweep)",
     "view": "3-D recordings of runs for rerun (--record FILE.rrd)",

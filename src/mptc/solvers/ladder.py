@@ -61,7 +61,7 @@ from mptc.solvers.solution import Solution
 BACKENDS = ("daqp", "proxqp")
 #: iteration cap of proxqp (as backend or as the fallback of the recovery ladder)
 PROXQP_MAX_ITER = 200
-#: lower bound daqp (and qpsolvers' daqp wrapper) uses for one-sided rows
+#: lower bound daqp uses for one-sided rows
 DAQP_NO_LOWER = -1e30
 #: daqp's constraint ``sense`` flags: active (a warm start), at the lower bound, immutable
 _DAQP_ACTIVE, _DAQP_LOWER, _DAQP_IMMUTABLE = 1, 2, 4
@@ -93,7 +93,7 @@ class ProblemSolver:
         if backend not in BACKENDS:
             raise ConfigurationError(f"unknown QP backend {backend!r}; use one of {BACKENDS}")
         if not backend_installed(backend):
-            raise MissingExtraError("the proxqp QP backend (qpsolvers and ProxSuite)", "proxqp")
+            raise MissingExtraError("the proxqp QP backend (ProxSuite)", "proxqp")
         if int(max_hold) < 0 or not (np.isfinite(safe_damping) and safe_damping >= 0):
             raise ConfigurationError(
                 f"max_hold must be >= 0 ticks and safe_damping >= 0 Nms/rad, got {max_hold}, "
@@ -289,10 +289,8 @@ class ProblemSolver:
         try:
             if backend == "daqp":
                 u = self._solve_daqp(p)
-            elif backend == "proxqp":
+            else:  # "proxqp" (BACKENDS, checked when the solver is made)
                 u = self._solve_proxqp(p)
-            else:
-                u = self._solve_qpsolvers(p, backend)
         except Exception as exc:  # a solver error is a failed rung, handled by the ladder
             self.last_failure = f"{type(exc).__name__}: {exc}"
             return None
@@ -369,23 +367,6 @@ class ProblemSolver:
         u = _proxqp_bounded(p)
         if u is None:
             self.last_failure = "proxqp did not converge within its iteration caps"
-        return u
-
-    def _solve_qpsolvers(self, p: Problem, backend: str) -> np.ndarray | None:
-        """``qpsolvers.solve_qp`` with ``solver=backend`` on ``p``, its two-sided rows split
-        into G u <= h. No backend of :data:`BACKENDS` goes here today (daqp and proxqp are
-        called directly); it is the path for a further qpsolvers backend."""
-        import qpsolvers  # the proxqp extra (backend_installed)
-
-        A, lo, up = p.rows()
-        G = h = None
-        if A is not None and lo is not None and up is not None:
-            lower_rows = lo > DAQP_NO_LOWER  # two-sided rows: also -A u <= -lo
-            G = np.vstack((A, -A[lower_rows])) if lower_rows.any() else A
-            h = np.concatenate((up, -lo[lower_rows])) if lower_rows.any() else up.copy()
-        u = qpsolvers.solve_qp(p.H, p.g, G, h, p.A_eq, p.b_eq, p.lb, p.ub, solver=backend)
-        if u is None:
-            self.last_failure = f"{backend} found no solution"
         return u
 
 
