@@ -22,13 +22,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "  mptc sweep report runs/sweep-robustness-stand   # re-make the report from the rows\n"
         "  mptc sweep robustness-stand --limit 20      # 20 more trials, then the report\n"
         "  mptc sweep robustness-stand --replay mptc-00007\n"
+        "  mptc sweep gains model-errors-talos-walk-all   # MPTC's K, D and the matched ID gains\n"
         "  mptc sweep my_campaign.yaml --scheduler tcp://10.0.0.5:8786",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     s.add_argument(
         "campaign",
         help="built-in campaign name or path of a campaign YAML file; or `report` followed by "
-        "a campaign folder: re-make its report.md and plots from its stored rows",
+        "a campaign folder: re-make its report.md and plots from its stored rows; or `gains` "
+        "followed by a campaign: print each variant's task gains at the initial state and check "
+        "that the ID gains match MPTC's impedance (exit 2 if not)",
     )
     s.add_argument("dir", nargs="?", default=None, help=argparse.SUPPRESS)
     s.add_argument("--out", default=None, metavar="DIR", help="default: runs/sweep-<name>")
@@ -66,6 +69,8 @@ def command(args: argparse.Namespace) -> int:
         path = report_dir(args.dir)
         print(f"report re-made from the stored rows: {path}")
         return 0
+    if args.campaign == "gains":
+        return _gains(args.dir)
     if args.dir is not None:
         raise ConfigurationError(
             f"unexpected argument {args.dir!r}: mptc sweep CAMPAIGN [options], or mptc sweep "
@@ -88,4 +93,21 @@ def command(args: argparse.Namespace) -> int:
         args.campaign, args.out, args.workers, args.scheduler, args.limit, not args.quiet, timeout
     )
     print(f"{ran} trials run now; results in {out}/results.parquet, report {out}/report.md")
+    return 0
+
+
+def _gains(campaign: str | None) -> int:
+    """``mptc sweep gains CAMPAIGN``: the gain table, then the matching check."""
+    from mptc.errors import ConfigurationError
+    from mptc.sweep.campaign import load_campaign
+    from mptc.sweep.gains import format_table, gain_table, verify
+
+    if campaign is None:
+        raise ConfigurationError("give the campaign: mptc sweep gains CAMPAIGN")
+    lc = load_campaign(campaign)
+    rows = [g for v in lc.spec.variants for g in gain_table(lc, v)]
+    print(f"{lc.name}: gains of trial 0 at the initial state (diagonals)\n")
+    print(format_table(rows))
+    verify(lc.name, rows)
+    print("\nevery ID law is matched to MPTC's impedance (kp = Lambda^-1 K, kd = Lambda^-1 D)")
     return 0
