@@ -141,7 +141,7 @@ def blas_limit(threads: int | None):
 
 def provenance() -> str:
     """What made a result: the git commit of mptc's tree (``+dirty`` with uncommitted
-    changes), the compiled kernel (variant, flags), the compiled dynamics pass, and the
+    changes outside bench/results), the compiled kernel (variant, flags), the compiled dynamics pass, and the
     versions of Pinocchio, MuJoCo and NumPy."""
     import mptc
     from mptc import dynamics, kernel
@@ -153,7 +153,9 @@ def provenance() -> str:
             capture_output=True, text=True, check=True, timeout=10,
         ).stdout.strip()  # fmt: skip
         dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            # the results a bench writes (tracked) do not make the tree dirty
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
+             ".", ":!bench/results"],
             capture_output=True, text=True, check=True, timeout=10,
         ).stdout.strip()  # fmt: skip
         commit = sha + ("+dirty" if dirty else "")
