@@ -14,9 +14,17 @@
   one-thread threshold, ``mptc.threads.needs_limit``) against the same tick forced inside
   ``one_blas_thread``, idle and beside a second mptc process (``_timing.Load``).
 
+* compiled rows: the same Talos QP tick and the talos_left_leg / panda ticks of
+  bench/bench_tick.py with the built-in tasks' rows written in the compiled dynamics call (as
+  it runs) against the same controllers writing every row in Python (``write_rows``), blocks
+  of 500 ticks alternating;
+* stages: the Talos QP tick's stages each timed alone at the same states (the dynamics call
+  with the rows, its C++ part, the references, the stacked terms, the kernel's part of them,
+  the solve stage) and the whole tick: where the time goes.
+
 p50 / p99 / max [us] over ``--n`` ticks each (default 10,000).
 
-    python bench/tick_ratios.py [--n 10000] [--only fixed,limits,loop,blas]
+    python bench/tick_ratios.py [--n 10000] [--only fixed,limits,loop,blas,rows,stages]
 """
 
 from __future__ import annotations
@@ -159,6 +167,82 @@ def blas_switch(n: int) -> None:
         print(f"  ratio p50 no switch / switch: {r:.3f}")
 
 
+def _python_rows(ctrl):
+    """``ctrl`` with every task's rows written by its ``write_rows`` (the compiled dynamics
+    call still runs, without the rows)."""
+    dyn = ctrl.dynamics_pass
+    dyn.update_with_rows = lambda q, v, lay, t: (dyn.update(q, v), None)
+    return ctrl
+
+
+def compiled_rows(n: int) -> None:
+    import bench_qp_tick
+    import bench_tick
+
+    for name in ("talos QP", "talos_left_leg", "panda"):
+        if name == "talos QP":
+            model, ctrl = bench_qp_tick.build()
+            ref = _python_rows(bench_qp_tick.build()[1])
+            sts = bench_qp_tick.states(model, q_scale=0.005, v_scale=0.05)
+        else:
+            model, ctrl = bench_tick.build(name)
+            ref = _python_rows(bench_tick.build(name)[1])
+            sts = bench_tick.states(model)
+        t = alternate_blocks({"compiled rows": ctrl.compute, "python rows": ref.compute}, sts, n)
+        r = np.median(t["compiled rows"]) / np.median(t["python rows"])
+        print(f"[compiled rows] {name}, {n} ticks each, blocks of 500 alternating")
+        for k, x in t.items():
+            print(f"  {k:14s} {_stats(x)}")
+        print(f"  ratio p50 compiled / python rows: {r:.3f}")
+
+
+def stages(n: int) -> None:
+    from bench_qp_tick import build, states
+
+    from mptc.linalg import TASK_INERTIA_EPS
+
+    model, ctrl = build()
+    sts = states(model, q_scale=0.005, v_scale=0.05)
+    for i in range(300):
+        ctrl.compute(*sts[i % len(sts)], 1e-3 * i)
+    dyn, lay, k = ctrl.dynamics_pass, ctrl.stack.layout(), ctrl.backend
+    rows = dyn._rows
+    refs = rows.references(0.1)
+    terms, tr = dyn.update_with_rows(*sts[0], lay, 0.1)
+    st = ctrl.stack.evaluate_stacked(0.1, k, tr)
+    gains, pmask = lay.kernel_gains()
+    parts = {
+        "whole tick": lambda q, v: ctrl.compute(q, v, 0.1),
+        "dynamics call + rows": lambda q, v: dyn.update_with_rows(q, v, lay, 0.1),
+        "  its C++ part": lambda q, v: dyn._dyn.update_rows(q, v, refs),
+        "  the references": lambda q, v: rows.references(0.1),
+        "stacked terms": lambda q, v: ctrl.stack.evaluate_stacked(0.1, k, tr),
+        "  the kernel's part": lambda q, v: k.stacked_terms(
+            terms.Minv,
+            terms.C,
+            terms.tau_g,
+            v,
+            tr.JJ,
+            tr.buf,
+            lay.sizes,
+            gains,
+            pmask,
+            TASK_INERTIA_EPS,
+        ),  # fmt: skip
+        "solve stage": lambda q, v: ctrl.solver.solve(st, terms, 0.1),
+    }
+    print(f"[stages] talos QP tick, compiled, each part alone, {n} calls each")
+    pc = time.perf_counter
+    for name, f in parts.items():
+        ts = []
+        for i in range(n):
+            q, v = sts[i % len(sts)]
+            t0 = pc()
+            f(q, v)
+            ts.append(pc() - t0)
+        print(f"  {name:22s} {_stats(ts)}")
+
+
 class _idle:
     def __enter__(self) -> None:
         return None
@@ -173,7 +257,7 @@ def main() -> int:
     p.add_argument("--loop-runs", type=int, default=3, help="closed-loop runs of each (3)")
     p.add_argument("--keep-env", action="store_true", help="keep OPENBLAS_CORETYPE/_L2_SIZE")
     p.add_argument(
-        "--only", default="", help="comma list of sections: fixed,limits,loop,blas (all)"
+        "--only", default="", help="comma list: fixed,limits,loop,blas,rows,stages (all)"
     )
     a = p.parse_args()
     if not a.keep_env:
@@ -188,6 +272,10 @@ def main() -> int:
         closed_loop_joint_limits(a.loop_runs)
     if not only or "blas" in only:
         blas_switch(a.n)
+    if not only or "rows" in only:
+        compiled_rows(a.n)
+    if not only or "stages" in only:
+        stages(a.n)
     return 0
 
 
