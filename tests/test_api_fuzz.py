@@ -9,10 +9,12 @@ Each call is timed; the suite prints the slowest call and the median (``pytest -
 number of calls follows the hypothesis profile (tests/conftest.py): "ci" (the default, ~10 s)
 and ``--hypothesis-profile long`` (20 times more, new seeds every run).
 
-Known (found by the long profile, not yet fixed): a floating-base tick can still take
-minutes in proxqp (the ladder's rung 2): Talos on numpy, seed 3368568381, call #4000 (base
-y = 5.5e8 m, |v| ~ 2) took 406 s; its QP has max |H| 1.3 and max |g| 3.7e11, inside
-``mptc.solvers.ladder.PROXQP_SCALE_LIMIT`` (1e15), so ``_well_scaled`` lets proxqp run.
+Found by the long profile and fixed: a floating-base tick took minutes in proxqp (the
+ladder's rung 3): Talos on numpy, seed 3368568381, call #4000 (base y = 5.5e8 m, |v| ~ 2)
+took 406 s; its QP had max |H| 1.3 and max |g| 3.7e11, inside
+``mptc.solvers.ladder.PROXQP_SCALE_LIMIT``. proxqp now runs with both iteration counts capped
+and is skipped when the unconstrained minimiser lies beyond ``PROXQP_REACH`` times every
+finite bound (:func:`test_a_base_far_from_its_targets_skips_the_iterative_rung`).
 """
 
 from __future__ import annotations
