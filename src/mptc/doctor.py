@@ -57,8 +57,17 @@ def threads_line() -> str:
     pools = one_blas_thread.current()
     if not one_blas_thread.enabled:
         return "BLAS threads in a tick: not limited (MPTC_BLAS_THREADS=keep)"
+    from mptc.threads import OPENBLAS_ONE_THREAD_BELOW, needs_limit
+
     shown = ", ".join(f"{Path(k).name} ({n} threads outside a tick)" for k, n in pools.items())
-    return f"BLAS threads in a tick: 1 ({shown or 'no BLAS library found'})"
+    how = (
+        "the pools set to 1 for every tick"
+        if needs_limit(0, numpy_backend=False)
+        else "the pools set to 1 for numpy-backend ticks and compiled ones with a matrix of "
+        f"{OPENBLAS_ONE_THREAD_BELOW} rows or more; smaller compiled ticks by OpenBLAS's own "
+        "one-thread rule"
+    )
+    return f"BLAS threads in a tick: 1 ({how}; {shown or 'no BLAS library found'})"
 
 
 def extra_lines() -> list[str]:
