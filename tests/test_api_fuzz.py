@@ -159,10 +159,22 @@ def test_fuzzed_ticks_are_finite_or_typed_and_bounded_in_time(name, backend):
     assert ratio <= HANG_RATIO, f"{out.cases[slowest]} took {ratio:.0f} median ticks"
 
 
-def test_a_base_far_from_its_targets_skips_the_iterative_rung(monkeypatch) -> None:
-    """The fuzz's 406 s tick: Talos with its base 5.5e8 m from the targets (|g| / |H| ~ 1e11,
-    the bounds ~1e6). daqp finds it infeasible; proxqp is not tried (``_well_scaled``), the
-    ladder holds / falls back to the safe command at once, with finite torques."""
+@pytest.mark.parametrize(
+    ("name", "backend", "seed", "index"),
+    [
+        # the 406 s tick: Talos, base 5.5e8 m from its targets (|g| / |H| ~ 1e11)
+        ("talos", "numpy", 3368568381, 4000),
+        # 34 ms (250x the median): Go2, base 8e7 m away; within 1e3 x the wrenches' box (1e6),
+        # far beyond 1e3 x its torque limits
+        ("go2", BACKENDS[-1], 1234384271, 2949),
+    ],
+)
+def test_a_base_far_from_its_targets_skips_the_iterative_rung(
+    monkeypatch, name, backend, seed, index
+) -> None:
+    """Ticks of the long-profile fuzz, replayed: daqp finds them infeasible; proxqp is not
+    tried (``_well_scaled``), the ladder holds / falls back to the safe command at once, with
+    finite torques."""
     from mptc.solvers import ladder
 
     calls = []
@@ -173,14 +185,14 @@ def test_a_base_far_from_its_targets_skips_the_iterative_rung(monkeypatch) -> No
         return real(self, p)
 
     monkeypatch.setattr(ladder.ProblemSolver, "_solve_proxqp", counted)
-    model = _model("talos")
-    ctrl = _controller("talos", "numpy")
+    model = _model(name)
+    ctrl = _controller(name, backend)
     ctrl.compute(model.q_reference, np.zeros(model.nv), 0.0)
-    rng = np.random.default_rng(3368568381)  # the fuzz's seed: its call #4000
-    for _ in range(4000):
+    rng = np.random.default_rng(seed)  # the fuzz's seed: replay up to its call #index
+    for _ in range(index):
         _state(model, rng), rng.uniform(0, 10)
     q, v, _ = _state(model, rng)
-    assert abs(q[1]) > 1e8  # the base far away
+    assert np.abs(q).max() > 1e7  # the base far away
     res = ctrl.compute(q, v, float(rng.uniform(0, 10)))
     assert np.isfinite(res.tau).all()
     assert calls == []  # the iterative rung was skipped

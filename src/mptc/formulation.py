@@ -45,6 +45,10 @@ if TYPE_CHECKING:
 #: a bound or row is violated when it is exceeded by more than this (absolute, in its units)
 FEASIBILITY_TOL = 1e-9
 
+#: [N, Nm] the simple bound of the QP's wrench entries of u: no physical limit (the contact
+#: rows limit them), only a box that keeps the problem bounded
+WRENCH_BOUND = 1e6
+
 
 @dataclass(frozen=True)
 class TickState:

@@ -54,7 +54,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError, MissingExtraError
 from mptc.extras import missing
-from mptc.formulation import FEASIBILITY_TOL, Problem, closed_form
+from mptc.formulation import FEASIBILITY_TOL, WRENCH_BOUND, Problem, closed_form
 from mptc.solvers.limits import JointLimits
 from mptc.solvers.solution import Solution
 
@@ -420,7 +420,8 @@ PROXQP_SCALE_LIMIT = 1e15
 def _well_scaled(p: Problem) -> bool:
     """Whether an iterative backend (proxqp) can be run on ``p`` in bounded time: every entry
     of H and g finite and below :data:`PROXQP_SCALE_LIMIT`, and the unconstrained minimiser's
-    scale |g| / |H| within :data:`PROXQP_REACH` times the largest finite bound of u. At
+    scale |g| / |H| within :data:`PROXQP_REACH` times the largest physical bound of u (a
+    torque limit; not the wrenches' box :data:`~mptc.formulation.WRENCH_BOUND`). At
     extreme but finite states (|v| >= 1e100) proxqp's iterations, capped in number, took
     48-225 s each; with a base 5.5e8 m from its targets (|H| 1.3, |g| 3.7e11: the minimiser
     at ~1e11 against bounds of 1e6) 406 s (issue 19's fuzz). Such a tick goes on down the
@@ -432,8 +433,11 @@ def _well_scaled(p: Problem) -> bool:
     if not (h < lim and g < lim):
         return False
     bounds = np.abs(np.concatenate((p.lb, p.ub)))
-    finite = bounds[np.isfinite(bounds) & (bounds < 1e20)]  # 1e30: daqp's "none"
-    reach = PROXQP_REACH * max(float(finite.max(initial=1.0)), 1.0)
+    # the limits that mean something: the wrenches' box (WRENCH_BOUND) and daqp's "none"
+    # (1e30) are no physical bound (with the box, a quadruped 8e7 m from its targets still
+    # ran proxqp's 200 x 50 iterations: 34 ms, 250x the median tick)
+    real = bounds[bounds < WRENCH_BOUND]
+    reach = PROXQP_REACH * max(float(real.max(initial=1.0)), 1.0)
     return g <= reach * max(h, 1e-300)
 
 

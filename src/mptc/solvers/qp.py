@@ -34,7 +34,7 @@ import numpy as np
 
 from mptc.contacts import Contact
 from mptc.errors import ConfigurationError
-from mptc.formulation import Problem, TickState, regularise
+from mptc.formulation import WRENCH_BOUND, Problem, TickState, regularise
 from mptc.model import DynamicsTerms, RobotModel
 from mptc.solvers.actuation import Actuation
 from mptc.solvers.ladder import BACKENDS, DAQP_NO_LOWER, PROXQP_MAX_ITER, ProblemSolver
@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from mptc.stack import StackedTerms
 
 #: bound on the wrench entries of u (they are limited by the contact rows)
-_BIG = 1e6
+_BIG = WRENCH_BOUND
 
 #: the problem type of 0.2 (an alias: the formulation's one object)
 QPProblem = Problem
