@@ -5,45 +5,24 @@ the fused feasibility checks decide as the per-block checks they replaced."""
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mptc import CartesianTask, Controller, IDLaw, MPTCLaw, PostureTask, TaskStack, robots
+from mptc import CartesianTask, Controller, MPTCLaw, PostureTask, TaskStack, robots
 from mptc.contacts import SurfaceContact
 from mptc.controller import QPController
 from mptc.errors import ConfigurationError
 from mptc.formulation import FEASIBILITY_TOL, Problem, violates
 from mptc.solvers import Actuation, PinvSolver
 from mptc.solvers.ladder import _interior
-from mptc.tasks import AngularMomentumTask, CoMTask
-
-SOLE = (0.18, 0.11)
+from test_qp import SOLE, _talos_stack
+from test_qp import _talos_state as _state
 
 
 @pytest.fixture(scope="module")
 def talos():
     return robots.load("talos")
-
-
-def _talos_stack(model):
-    s = TaskStack(model)
-    s.add(CoMTask(model), MPTCLaw(3000, 1000), 10.0)
-    s.add(AngularMomentumTask(model), IDLaw(1, 5, kp=1, kd=5), 0.1)
-    s.add(PostureTask(model), MPTCLaw(50, 5), 0.1)
-    for side in ("left", "right"):
-        s.add(
-            CartesianTask(model, f"{side}_sole_link", name=f"{side}_foot"),
-            MPTCLaw([3000] * 3 + [300] * 3, [300] * 3 + [30] * 3),
-            100.0,
-        )
-    return s
-
-
-def _state(model, rng, q_scale=0.05, v_scale=0.5):
-    q = pin.integrate(model.model, model.q_reference, q_scale * rng.standard_normal(model.nv))
-    return q, v_scale * rng.standard_normal(model.nv)
 
 
 def _contacts(model, cls=SurfaceContact):
