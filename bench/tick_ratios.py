@@ -30,6 +30,7 @@ p50 / p99 / max [us] over ``--n`` ticks each (default 10,000).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 
@@ -157,7 +158,7 @@ def blas_switch(n: int) -> None:
     sts = states(model, q_scale=0.005, v_scale=0.05)
     fns = {"no switch (as it runs)": auto.compute, "switch every tick": forced.compute}
     for label in ("idle", "loaded"):
-        with Load() if label == "loaded" else _idle():
+        with Load() if label == "loaded" else contextlib.nullcontext():
             t = alternate_blocks(fns, sts, n)
         print(f"[BLAS switch] talos QP tick, compiled, {n} ticks each, blocks of 500 "
               f"alternating, {label}")  # fmt: skip
@@ -243,14 +244,6 @@ def stages(n: int) -> None:
         print(f"  {name:22s} {_stats(ts)}")
 
 
-class _idle:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
-
-
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=10_000, help="ticks per variant (10,000)")
@@ -263,19 +256,21 @@ def main() -> int:
     if not a.keep_env:
         reexec_clean()
     header(sys.argv[1:])
+    sections = {
+        "fixed": lambda: fixed_base(a.n),
+        "limits": lambda: joint_limits(a.n),
+        "loop": lambda: closed_loop_joint_limits(a.loop_runs),
+        "blas": lambda: blas_switch(a.n),
+        "rows": lambda: compiled_rows(a.n),
+        "stages": lambda: stages(a.n),
+    }
     only = set(filter(None, a.only.split(",")))
-    if not only or "fixed" in only:
-        fixed_base(a.n)
-    if not only or "limits" in only:
-        joint_limits(a.n)
-    if not only or "loop" in only:
-        closed_loop_joint_limits(a.loop_runs)
-    if not only or "blas" in only:
-        blas_switch(a.n)
-    if not only or "rows" in only:
-        compiled_rows(a.n)
-    if not only or "stages" in only:
-        stages(a.n)
+    unknown = only - set(sections)
+    if unknown:
+        p.error(f"unknown sections {sorted(unknown)}; choose from {list(sections)}")
+    for name, run in sections.items():
+        if not only or name in only:
+            run()
     return 0
 
 
