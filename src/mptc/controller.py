@@ -202,7 +202,7 @@ class Controller:
 def _largest_dimension(lay: StackLayout, model: RobotModel, solver: Solver) -> int:
     """The largest matrix dimension of a tick (task rows, nv, QP variables, inequality rows)."""
     contacts = solver.contacts
-    n_u = model.n_act + sum(c.dim for c in contacts)
+    n_u = getattr(solver, "n_u", model.nv)  # the QP's variables; the pseudo-inverse's: tau
     rows = model.n_act + sum(c.constraints(1.0)[0].shape[0] for c in contacts)
     return max(lay.n, model.nv, n_u, rows)
 

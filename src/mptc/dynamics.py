@@ -214,11 +214,17 @@ class DynamicsPass:
 
     def update(self, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
         robot = self.robot
-        if self._dyn is None or robot.data is not self._data or self._learn:
-            self._learn = True
+        if self._learning():
             return robot.update(q, v)
         q, v = robot.check_state(q, v)
         return self._install(q, v, *self._dyn.update(q, v))
+
+    def _learning(self) -> bool:
+        """Whether this tick runs the Python pass (no compiled object for the robot's current
+        model, or what the tick asks for is being learned)."""
+        if self._dyn is None or self.robot.data is not self._data or self._learn:
+            self._learn = True
+        return self._learn
 
     def update_with_rows(
         self, q: np.ndarray, v: np.ndarray, lay: StackLayout, t: float
@@ -227,8 +233,7 @@ class DynamicsPass:
         (:class:`TickRows`; None on a tick that runs the Python pass, or when no task of the
         layout has compiled rows)."""
         robot = self.robot
-        if self._dyn is None or robot.data is not self._data or self._learn:
-            self._learn = True
+        if self._learning():
             return robot.update(q, v), None
         rows = self._rows
         if rows is None or rows.layout is not lay or rows.dyn is not self._dyn:

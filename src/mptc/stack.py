@@ -139,13 +139,12 @@ class TaskStack:
         stage 1 as the compiled pass wrote it this tick, for ``self.layout()``
         (:meth:`mptc.dynamics.DynamicsPass.update_with_rows`). Laws that need the first state (ID gain
         matching) are completed on the way (:meth:`prepare_laws`)."""
-        if not self.entries:
-            raise ConfigurationError("the stack has no tasks; add one with TaskStack.add(...)")
+        # rows of this tick carry the layout they were written for (stack.layout() then);
+        # layout() refuses a stack without tasks
+        lay = rows.layout if rows is not None else self.layout()
         terms = self.model.terms
         if terms is None:
             raise ConfigurationError("call model.update(q, v) before evaluating the stack")
-        # rows of this tick carry the layout they were written for (stack.layout() then)
-        lay = rows.layout if rows is not None else self.layout()
         if not lay.prepared:
             self.prepare_laws(t)
             lay.prepared = True
@@ -167,7 +166,8 @@ class TaskStack:
         return [e.task.name for e in todo]
 
     def layout(self) -> StackLayout:
-        """The stack's constants for the current entries (rebuilt when they change)."""
+        """The stack's constants for the current entries (rebuilt when they change);
+        ConfigurationError for a stack without tasks."""
         lay = self._layout
         if lay is None or not lay.matches(self):
             if not self.entries:
