@@ -151,7 +151,7 @@ def evaluate(rel: str, duration: float = 5.0, folder: Path | None = None) -> dic
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model = robots.load(str(path_in), floating_base=True)
+            model = robots.load(str(path_in), floating_base=True, lock_massless=True)
             design = design_floating(model)
     except MptcError as exc:  # cannot happen after `mptc new` succeeded, but say so
         return {**out, "skipped": str(exc).splitlines()[0][:200]}
@@ -162,6 +162,7 @@ def evaluate(rel: str, duration: float = 5.0, folder: Path | None = None) -> dic
         mass_kg=float(pin.computeTotalMass(model.model)),
         feet=f"{len(design.feet)} {'/'.join(kinds)}",
         posture=design.reference or "flat feet (no SRDF)",
+        locked_joints=len(model.locked_joints),
         inertias_repaired="repair_inertias: true" in text,
     )
     t0 = time.perf_counter()
@@ -194,6 +195,8 @@ def table(rows: list[dict]) -> str:
         check = "ok" if not r["warnings"] else f"{len(r['warnings'])} warning(s)"
         if r.get("inertias_repaired"):
             check += " (inertias repaired)"
+        if r.get("locked_joints"):
+            check += f" ({r['locked_joints']} massless joints locked)"
         fell = "diverged" if r["diverged"] else ("yes" if r["fell"] else "no")
         lines.append(
             f"| {r['robot']} | {r['nv']} | {r['mass_kg']:.1f} | {r['feet']} | {r['posture']} | "

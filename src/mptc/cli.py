@@ -300,7 +300,8 @@ def _cmd_new(args: argparse.Namespace) -> int:
     if path.exists() and not args.force:
         print(f"mptc: error: {path} exists; use --force to overwrite it", file=sys.stderr)
         return 2
-    robot = robots.load(args.robot, floating_base=args.base == "floating")
+    # joints that move no mass are locked (the starter writes them as robot.lock_joints)
+    robot = robots.load(args.robot, floating_base=args.base == "floating", lock_massless=True)
     if args.base is not None and robot.floating_base != (args.base == "floating"):
         have = "floating" if robot.floating_base else "fixed"
         print(

@@ -128,6 +128,9 @@ class RobotModel:
         #: (each a package's parent folder, as Pinocchio's ``package_dirs``); the MuJoCo
         #: builder searches them first
         self.package_dirs: list[str] = []
+        #: joints of ``source`` this model holds fixed at its reference posture (the scenario
+        #: key ``robot.lock_joints``, :func:`mptc.robots.lock`); the MuJoCo plant welds them
+        self.locked_joints: tuple[str, ...] = ()
         if floating_base is None:
             floating_base = (
                 model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"

@@ -220,8 +220,12 @@ def physical_inertias(src: Path, dst: Path, moving: set[str] | None = None) -> l
     moments A <= B <= C with C > A + B (the triangle inequality, which MuJoCo enforces and
     Pinocchio does not) get A and B raised by half the excess (and 1e-9 kg m^2), the
     principal axes kept; a negative moment (or a zero one with products of inertia, or on a
-    link of ``moving`` with a mass, :func:`moving_links`) is first set to 1e-9 kg m^2. Relative mesh paths are
-    made absolute (the copy lives elsewhere). Returns the links changed."""
+    link of ``moving`` with a mass, :func:`moving_links`) is first set to 1e-9 kg m^2. A
+    moving link with a mass and no rotational inertia at all (a point mass: iCub's 1.3 kg head)
+    gets that of a solid sphere of its mass and :data:`POINT_MASS_DENSITY` instead: with
+    1e-9 kg m^2 the joints that turn it about axes through its centre (iCub's neck) made
+    modes of ~1e-9 kg m^2, and the mass matrix cond ~1e9. Relative mesh paths are made
+    absolute (the copy lives elsewhere). Returns the links changed."""
     tree = ET.parse(src)
     changed = []
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -235,9 +239,12 @@ def physical_inertias(src: Path, dst: Path, moving: set[str] | None = None) -> l
         w, R = np.linalg.eigh(inertia)
         mass_el = link.find("inertial/mass")
         heavy = mass_el is not None and _number(mass_el, "value") > 0
-        point = heavy and str(link.get("name")) in (moving or set()) and w[0] < MIN_MOMENT
+        on_joint = heavy and str(link.get("name")) in (moving or set())
+        point = on_joint and w[0] < MIN_MOMENT
         floor = _needs_floor(inertia, w) or point
-        if floor:
+        if on_joint and mass_el is not None and w[2] < MIN_MOMENT:  # a point mass: a sphere
+            w = np.full(3, _sphere_moment(_number(mass_el, "value")))
+        elif floor:
             w = np.maximum(w, 1e-9)
         excess = w[2] - w[0] - w[1]
         if excess <= 0 and not floor:
@@ -256,8 +263,20 @@ def physical_inertias(src: Path, dst: Path, moving: set[str] | None = None) -> l
     return changed
 
 
+#: [kg/m^3] the density of the sphere a point-mass link becomes (:func:`physical_inertias`):
+#: water's, about a robot link's mean density (motors, shells and the air inside)
+POINT_MASS_DENSITY = 1000.0
+
+
+def _sphere_moment(mass: float) -> float:
+    """The principal moment [kg m^2] of a solid sphere of ``mass`` [kg] and density
+    :data:`POINT_MASS_DENSITY`: 2/5 m r^2 with r = (3 m / (4 pi rho))^(1/3)."""
+    r = (3.0 * mass / (4.0 * math.pi * POINT_MASS_DENSITY)) ** (1.0 / 3.0)
+    return 0.4 * mass * r * r
+
+
 #: part of the repaired copies' names: a change of :func:`physical_inertias` makes new copies
-REPAIR_VERSION = 4
+REPAIR_VERSION = 5
 
 
 def cache_dir() -> Path:
@@ -313,9 +332,21 @@ def checked_source(
     return physical_copy(path, floating), [p.link for p in fixable]
 
 
+def massless_joints(
+    model: pin.Model, q: np.ndarray, joint_names: list[str], first: int
+) -> list[str]:
+    """The joints (``joint_names``, velocity entries from ``first`` on) whose diagonal entry
+    of the mass matrix at ``q`` is zero to round-off (1e-12 of the largest): they move no
+    mass (the links they carry have no <inertial>)."""
+    M = pin.crba(model, model.createData(), q)
+    scale = max(float(np.abs(np.diag(M)).max()), 1e-300)
+    return [n for i, n in enumerate(joint_names) if M[first + i, first + i] <= 1e-12 * scale]
+
+
 def check_mass_matrix(model: pin.Model, q: np.ndarray, joint_names: list[str], first: int) -> None:
     """ModelError when the mass matrix at ``q`` is not positive definite, naming the joints
-    (``joint_names``, velocity entries from ``first`` on) that move no mass."""
+    (``joint_names``, velocity entries from ``first`` on) that move no mass and how to lock
+    them (``robot.lock_joints``)."""
     M = pin.crba(model, model.createData(), q)
     M = np.triu(M) + np.triu(M, 1).T
     try:
@@ -323,10 +354,15 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, joint_names: list[str], f
         return
     except np.linalg.LinAlgError:
         pass
-    scale = max(float(np.abs(np.diag(M)).max()), 1e-300)
-    light = [n for i, n in enumerate(joint_names) if M[first + i, first + i] <= 1e-12 * scale]
+    light = massless_joints(model, q, joint_names, first)
     which = f": joints {', '.join(light)} move no mass" if light else ""
+    fix = (
+        f"; lock them (scenario key robot.lock_joints: [{', '.join(light)}], or "
+        "mptc.robots.lock(robot, [...])), or"
+        if light
+        else "; "
+    )
     raise ModelError(
-        f"the mass matrix of {model.name} is singular at its reference posture{which}; give "
+        f"the mass matrix of {model.name} is singular at its reference posture{which}{fix} give "
         "every moving link a mass and an inertia (<inertial>) in the robot file"
     )

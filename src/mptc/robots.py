@@ -43,7 +43,7 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -54,7 +54,7 @@ import pinocchio as pin
 from mptc.errors import MissingExtraError, ModelError, UnknownRobotError
 from mptc.extras import ROBOT_DATA
 from mptc.model import RobotModel
-from mptc.robot_files import check_mass_matrix, checked_source, physical_copy
+from mptc.robot_files import check_mass_matrix, checked_source, massless_joints, physical_copy
 from mptc.robot_files import physical_inertias as physical_inertias  # re-exported
 
 
@@ -313,17 +313,54 @@ def load_file(
     name: str | None = None,
     repair_inertias: bool = False,
     mujoco: bool = False,
+    lock_joints: Sequence[str] = (),
 ) -> RobotModel:
     """A user robot from a URDF or MJCF (``.xml`` / ``.mjcf``) file (:func:`read_file`) with
-    the reference posture ``reference`` (:func:`with_reference`)."""
+    the reference posture ``reference`` (:func:`with_reference`) and ``lock_joints`` held
+    there (:func:`lock`)."""
     robot = read_file(
         path,
         floating_base=floating_base,
         name=name,
         repair_inertias=repair_inertias,
         mujoco=mujoco,
+        check_mass=not lock_joints,
     )
-    return with_reference(robot, srdf, reference)
+    robot = with_reference(robot, srdf, reference)
+    return lock(robot, lock_joints) if lock_joints else robot
+
+
+def lock(robot: RobotModel, joints: Sequence[str]) -> RobotModel:
+    """``robot`` with ``joints`` held fixed at its reference posture (Pinocchio's
+    ``buildReducedModel``; the MuJoCo plant welds the same joints at the same angles): for
+    joints that move no mass (fingers whose links have no <inertial>, which make the mass
+    matrix singular) or that a scenario does not use. ModelError naming an unknown joint (and
+    the joints there are), or a mass matrix still singular."""
+    names = [str(j) for j in joints]
+    unknown = [j for j in names if j not in robot._joint_v_index]
+    if unknown:
+        raise ModelError(
+            f"{robot.name}: lock_joints names {unknown}, which are not joints of the robot "
+            f"(its joints: {', '.join(robot.joint_names)})"
+        )
+    keep = [j for j in robot.joint_names if j not in set(names)]
+    if not keep:
+        raise ModelError(f"{robot.name}: lock_joints would lock every joint; keep at least one")
+    out = robot.reduced(keep, name=robot.name)
+    out.package_dirs = list(robot.package_dirs)
+    out.locked_joints = (*robot.locked_joints, *names)
+    check_mass_matrix(out.model, out.q_reference, out.joint_names, out.n_base)
+    return out
+
+
+def lock_massless_joints(robot: RobotModel) -> RobotModel:
+    """``robot`` with the joints that move no mass locked (:func:`lock`; unchanged when there
+    are none); ModelError when its mass matrix is singular all the same."""
+    light = massless_joints(robot.model, robot.q_reference, robot.joint_names, robot.n_base)
+    if light:
+        return lock(robot, light)
+    check_mass_matrix(robot.model, robot.q_reference, robot.joint_names, robot.n_base)
+    return robot
 
 
 def read_file(
@@ -333,13 +370,15 @@ def read_file(
     name: str | None = None,
     repair_inertias: bool = False,
     mujoco: bool = False,
+    check_mass: bool = True,
 ) -> RobotModel:
     """A user robot from a URDF or MJCF (``.xml`` / ``.mjcf``) file, with a fixed base or a
     free-flyer base (an MJCF ``<freejoint>`` is the base itself), checked first
     (:func:`mptc.robot_files.checked_source`: size, kind, masses and inertias; with
     ``repair_inertias`` a URDF's non-physical inertias are read from a repaired copy, with a
     warning naming the links; ``mujoco``: for a MuJoCo plant, which also needs the triangle
-    inequality). ModelError for a file that cannot be used, saying why."""
+    inequality; ``check_mass``: the mass matrix must be positive definite, as it must be
+    after :func:`lock`). ModelError for a file that cannot be used, saying why."""
     source, repaired = checked_source(path, repair_inertias, mujoco, floating_base)
     if repaired:
         warnings.warn(
@@ -353,7 +392,8 @@ def read_file(
         robot.package_dirs = [str(path.parent)] if repaired else []
     else:
         robot = _mjcf(path, floating_base, stem)
-    check_mass_matrix(robot.model, robot.q_reference, robot.joint_names, robot.n_base)
+    if check_mass:
+        check_mass_matrix(robot.model, robot.q_reference, robot.joint_names, robot.n_base)
     return robot
 
 
@@ -496,8 +536,13 @@ def _motor_limits(m: Any, joints: list[str]) -> dict[str, float]:
     return out
 
 
-def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
-    """A built-in robot by name, or a user robot from a ``.urdf`` / ``.xml`` (MJCF) path.
+def load(
+    name_or_path: str, *, floating_base: bool = False, lock_massless: bool = False
+) -> RobotModel:
+    """A built-in robot by name, or a user robot from a ``.urdf`` / ``.xml`` (MJCF) path;
+    ``lock_massless``: a file's joints that move no mass are locked (:func:`lock_massless_joints`,
+    as ``mptc new`` loads a file: its starter then says so in ``robot.lock_joints``) instead
+    of refused.
 
     Raises UnknownRobotError listing the built-in names when ``name_or_path`` is neither (also
     when it is no text or path at all: None, a number, a list, bytes, an array).
@@ -521,7 +566,8 @@ def load(name_or_path: str, *, floating_base: bool = False) -> RobotModel:
     path = Path(name_or_path)
     if path.is_file():  # read_file refuses what is not a URDF / MJCF, saying why
         # an MJCF <freejoint> is the floating base (from_mjcf), whatever floating_base says
-        return read_file(path, floating_base=floating_base)
+        robot = read_file(path, floating_base=floating_base, check_mass=not lock_massless)
+        return lock_massless_joints(robot) if lock_massless else robot
     raise UnknownRobotError(
         f"unknown robot {name_or_path!r}: use one of {', '.join(_BUILTIN)}, "
         "or the path of an existing .urdf or MJCF .xml file"

@@ -125,6 +125,12 @@ def _robot_key(robot_name: str, robot: RobotModel, d: FloatingDesign) -> str:
         out += f"\n  srdf: {where(d.srdf)}\n  reference: {d.reference}"
     elif d.reference is not None:  # an MJCF keyframe
         out += f"\n  reference: {d.reference}"
+    if robot.locked_joints:
+        out += (
+            "\n  # these joints move no mass (their links have no <inertial>): held at the"
+            "\n  # reference posture in the controller's model and the plant"
+            f"\n  lock_joints: [{', '.join(robot.locked_joints)}]"
+        )
     if d.repair_inertias:
         out += (
             "\n  # MuJoCo refuses some link inertias of this file (a negative principal moment or"

@@ -401,6 +401,28 @@ def flat_feet(robot: RobotModel, q: np.ndarray, feet: list[Foot], iters: int = 1
     return x
 
 
+#: [rad] a posture whose soles are tilted by more than this from flat is flattened by the
+#: starter (:func:`flat_feet`); 0.1 deg is well below what the plant's sole box notices
+MAX_SOLE_TILT = np.radians(0.1)
+
+
+def sole_tilt(robot: RobotModel, q: np.ndarray, feet: list[Foot]) -> float:
+    """[rad] the largest angle between a surface foot's orientation at ``q`` and at the
+    neutral posture with the same base (flat, as :func:`flat_feet` makes it); 0 without
+    surface feet."""
+    model, data = robot.model, robot.model.createData()
+    neutral = pin.neutral(model)
+    neutral[: robot.n_base and 7] = q[: robot.n_base and 7]
+    ids = [model.getFrameId(f.frame, pin.FrameType.BODY) for f in feet if f.kind == "surface"]
+    pin.framesForwardKinematics(model, data, neutral)
+    flat = [data.oMf[i].rotation.copy() for i in ids]
+    pin.framesForwardKinematics(model, data, q)
+    angles = [
+        np.linalg.norm(pin.log3(R @ data.oMf[i].rotation.T)) for i, R in zip(ids, flat, strict=True)
+    ]
+    return float(max(angles, default=0.0))
+
+
 def _check_stance(robot: RobotModel, feet: list[Foot]) -> list[Foot]:
     """``feet``, or ModelError when they cannot hold the robot still (two points)."""
     if len(feet) < 3 and all(f.kind == "point" for f in feet):
@@ -444,8 +466,19 @@ def design_floating(robot: RobotModel, builtin: bool = False) -> FloatingDesign:
             "no SRDF posture: the neutral posture inside the joint limits, legs turned so "
             "that the feet are flat and level (mptc.starter_floating.flat_feet)"
         )
+    q_file = q0  # the file's posture (the scenario's reference posture when it has one)
+    if reference is not None and (tilt := sole_tilt(robot, q0, feet)) > MAX_SOLE_TILT:
+        # the file's posture stands on tilted soles (iCub's half_sitting: 3.6 deg): a sole
+        # box on its edge holds almost no CoP, and the robot fell; turn the legs, keep the rest
+        q0 = flat_feet(robot, q0, feet)
+        feet = find_feet(robot, q0)
+        note += (
+            f", legs turned to make the feet flat and level (mptc.starter_floating.flat_feet): "
+            f"soles tilted by {np.degrees(tilt):.1f} deg in the file's posture, "
+            f"{np.degrees(sole_tilt(robot, q0, feet)):.1f} deg within the joint limits"
+        )
     _check_stance(robot, feet)
-    ref = q0 if reference is not None else robot.q_reference
+    ref = q_file if reference is not None else robot.q_reference
     dq = pin.difference(robot.model, ref, q0)[robot.n_base :]
     offsets = {j: float(x) for j, x in zip(robot.joint_names, dq, strict=True) if abs(x) > 1e-6}
     repair = needs_inertia_repair(robot)

@@ -68,10 +68,15 @@ def build_robot_file(spec: S.RobotFileSpec, file: str, mujoco: bool = False) -> 
             floating_base=base == "floating",
             repair_inertias=spec.repair_inertias,
             mujoco=mujoco,
+            check_mass=not spec.lock_joints,  # after the locks (robots.lock checks it)
         )
     srdf = None if spec.srdf is None else robots.resolve_path(spec.srdf, folder)
     with at_key(file, "robot.srdf" if spec.srdf is not None else "robot.reference"):
-        return robots.with_reference(robot, srdf, spec.reference)
+        robot = robots.with_reference(robot, srdf, spec.reference)
+    if not spec.lock_joints:
+        return robot
+    with at_key(file, "robot.lock_joints"):
+        return robots.lock(robot, spec.lock_joints)
 
 
 def _erd_hint() -> str:

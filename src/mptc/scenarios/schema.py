@@ -698,6 +698,11 @@ class RobotFileSpec(Strict):
         False,
         description="make non-physical link inertias physical (URDF; MuJoCo refuses them)",
     )
+    lock_joints: list[str] = Field(
+        [],
+        description="joints held fixed at the reference posture, in the controller's model "
+        "and the MuJoCo plant (e.g. fingers that move no mass)",
+    )
 
     @model_validator(mode="after")
     def _posture(self) -> RobotFileSpec:

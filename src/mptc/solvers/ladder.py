@@ -47,8 +47,12 @@ never exceeds a limit.
 
 from __future__ import annotations
 
+import inspect
 import math
 import sys
+from collections.abc import Callable
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -120,9 +124,7 @@ class ProblemSolver:
         #: whether the closed form may hold on this tick (rung 0: the last solution interior)
         self._interior = True
         self._sense = np.zeros(0, dtype=np.intc)  # daqp's int flags (C int)
-        import daqp
-
-        self._daqp_solve = daqp.solve
+        self._daqp_solve = _daqp_solve_function()
 
     @property
     def tau_max(self) -> np.ndarray:
@@ -466,6 +468,19 @@ _DAQP_EXIT = {
     -5: "not convex",
     -6: "initial active set overdetermined",
 }
+
+
+def _daqp_solve_function() -> Callable[..., Any]:
+    """``daqp.solve`` with daqp's presolve off where daqp has one (0.11 and newer). Its
+    presolve tightens mixed-integer problems only (it returns at once without binary
+    constraints, daqp's src/presolve.c), and these QPs have none: the solution is the same
+    (bit for bit on 240 Talos ticks), but with it on, each call costs ~25-35 % more here
+    (bench/solve_glue.py, ``--only daqp``)."""
+    import daqp
+
+    if "presolve" in inspect.signature(daqp.solve).parameters:
+        return partial(daqp.solve, presolve=0)
+    return daqp.solve
 
 
 def _daqp_reason(exitflag: int) -> str:
