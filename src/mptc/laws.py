@@ -34,6 +34,7 @@ import numpy as np
 
 from mptc.errors import GainError
 from mptc.linalg import block_diag, real_array
+from mptc.reals import DAMPING, ID_GAIN, STIFFNESS, GainRange, gain_entries_problem
 
 
 def _numeric(value: object, task: str, param: str) -> np.ndarray:
@@ -57,6 +58,7 @@ def gain_matrix(
     the matrix is not symmetric, or it is not positive definite (semi-definite if not ``definite``).
     """
     arr = _numeric(value, task, param)
+    entries = arr
     if arr.ndim == 0:
         arr = float(arr) * np.eye(dim)
     elif arr.ndim == 1 and arr.shape[0] == dim:
@@ -70,9 +72,10 @@ def gain_matrix(
         raise GainError(f"task {task!r}: {param} has non-finite entries: {arr.tolist()}")
     if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
         raise GainError(f"task {task!r}: {param} must be symmetric, got {arr.tolist()}")
+    _check_entries(entries, task, param, STIFFNESS if definite else DAMPING)
     eig = np.linalg.eigvalsh(arr)
     if (definite and eig[0] <= 0) or eig[0] < 0:
-        kind = "positive definite" if definite else "positive semi-definite"
+        kind = (STIFFNESS if definite else DAMPING).kind
         raise GainError(
             f"task {task!r}: {param} must be {kind}; smallest eigenvalue is {eig[0]:.6g} "
             f"(value {np.asarray(value).tolist()})"
@@ -265,8 +268,17 @@ class IDLaw(Law):
         return affine_force(rows, "acceleration", rows.gain("kp"), rows.gain("kd"))
 
 
+def _check_entries(arr: np.ndarray, task: str, param: str, gain: GainRange) -> None:
+    """A scalar or diagonal gain's entries within the range the schema also checks
+    (:func:`mptc.reals.gain_entries_problem`); GainError naming task and parameter."""
+    problem = gain_entries_problem(arr, gain)
+    if problem is not None:
+        raise GainError(f"task {task!r}: {param} {problem}")
+
+
 def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
     arr = _numeric(value, task, param)
+    entries = arr
     if arr.ndim == 0:
         arr = float(arr) * np.eye(dim)
     elif arr.ndim == 1 and arr.shape[0] == dim:
@@ -276,6 +288,7 @@ def _accel_gain(value: object, dim: int, task: str, param: str) -> np.ndarray:
             f"task {task!r}: {param} must be a finite scalar, vector of {dim} or "
             f"{dim}x{dim} matrix, got {np.asarray(value).tolist()}"
         )
+    _check_entries(entries, task, param, ID_GAIN)
     if np.linalg.eigvals(arr).real.min() <= 0:
         raise GainError(f"task {task!r}: {param} must have eigenvalues with positive real part")
     return _frozen(arr)

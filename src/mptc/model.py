@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from mptc.errors import ModelError, StateError, UnknownFrameError, UnknownJointError
 from mptc.linalg import real_array
+from mptc.reals import MASS_SCALE
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -257,11 +258,12 @@ class RobotModel:
 
     def scaled(self, mass_scale: float = 1.0, inertia_scale: float | None = None) -> RobotModel:
         """A copy whose link masses (and rotational inertias) are scaled: a plant with model error."""
-        if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
-            raise ModelError(
-                f"mass_scale and inertia_scale must be > 0, got {mass_scale}, {inertia_scale}"
-            )
-        inertia_scale = mass_scale if inertia_scale is None else inertia_scale
+        mass_scale = MASS_SCALE.check(mass_scale, "mass_scale", ModelError)
+        inertia_scale = (
+            mass_scale
+            if inertia_scale is None
+            else MASS_SCALE.check(inertia_scale, "inertia_scale", ModelError)
+        )
         model = self.model.copy()
         for i in range(model.njoints):
             Y = model.inertias[i]

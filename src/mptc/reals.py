@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from numbers import Real as _RealNumber
 from typing import Any
 
+import numpy as np
+
 from mptc.errors import ConfigurationError, MptcError
 
 
@@ -31,6 +33,8 @@ class Real:
     lt: float | None = None
     le: float | None = None
     unit: str = ""
+    #: 0 is accepted too, outside the bounds (a ramp of 0 s: none)
+    or_zero: bool = False
 
     @property
     def bounds(self) -> dict[str, float]:
@@ -43,11 +47,14 @@ class Real:
         ops = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
         parts = [f"{ops[k]} {v:g}" for k, v in self.bounds.items()]
         text = "a finite number" + (" " + " and ".join(parts) if parts else "")
+        text = f"0 or {text}" if self.or_zero else text
         return f"{text} [{self.unit}]" if self.unit else text
 
     def contains(self, value: float) -> bool:
         """Whether the real number ``value`` is finite and within the bounds."""
         x = float(value)
+        if self.or_zero and x == 0.0:
+            return True
         return (
             math.isfinite(x)
             and (self.gt is None or x > self.gt)
@@ -73,13 +80,45 @@ class Real:
             raise error(f"{what} {problem}, got {value!r}{kind}")
         return float(value)  # type: ignore[arg-type]
 
+    def check_all(
+        self, values: object, what: str, error: type[MptcError] = ConfigurationError
+    ) -> np.ndarray:
+        """``values`` (a number or an array of them) as a float array with every entry in
+        the range, else ``error`` naming the first entry that is not."""
+        arr = np.asarray(values, dtype=float) if _all_real(values) else None
+        if arr is None:
+            raise error(f"{what} must be {self.describe()} (or an array of them), got {values!r}")
+        for x in arr.reshape(-1):
+            if not self.contains(x):
+                raise error(f"{what} must be {self.describe()} (each entry), got {values!r}")
+        return arr
+
     def field(self, default: Any = ..., **kwargs: Any) -> Any:
         """A pydantic ``Field`` with this range's bounds (the schema's side; finiteness comes
-        from the schema's ``allow_inf_nan=False``)."""
+        from the schema's ``allow_inf_nan=False``). A range that also takes 0 (``or_zero``)
+        gets ``ge=0`` only: its model checks the rest with :meth:`valid` in a validator."""
         from pydantic import Field
 
-        options: dict[str, Any] = {**self.bounds, **kwargs}
+        bounds = {"ge": 0.0} if self.or_zero else self.bounds
+        options: dict[str, Any] = {**bounds, **kwargs}
         return Field(default, **options)
+
+    def valid(self, value: float) -> float:
+        """``value`` when it is in the range, else a ValueError saying the range (a pydantic
+        validator's way to refuse it)."""
+        problem = self.problem(value)
+        if problem is not None:
+            raise ValueError(f"{problem}, got {value!r}")
+        return float(value)
+
+
+def _all_real(values: object) -> bool:
+    """Whether ``values`` is a real number or a (nested) sequence or array of them."""
+    if isinstance(values, np.ndarray):
+        return values.dtype.kind in "iuf"
+    if isinstance(values, (list, tuple)):
+        return all(_all_real(v) for v in values)
+    return isinstance(values, _RealNumber) and not isinstance(values, bool)
 
 
 #: any finite number
@@ -104,6 +143,10 @@ ACTUATOR_BANDWIDTH = Real(gt=0.0, unit="Hz")
 MIN_DURATION = 1e-9
 #: [s] the duration of a move: a min_jerk reference's ``duration``, a grab's ``pull_time``
 DURATION = Real(ge=MIN_DURATION, unit="s")
+#: [s] a time: a min_jerk reference's start
+TIME = Real(unit="s")
+#: [s] a sine reference's fade-in, 0 for none: ``reference.ramp``, ``Sinusoid(ramp=)``
+RAMP = Real(ge=MIN_DURATION, unit="s", or_zero=True)
 #: [s] a simulator's control period: ``simulator.dt``, ``PinocchioSimulator(dt=)``
 TIME_STEP = Real(gt=0.0, unit="s")
 #: [m] a length > 0 (a sole's length and width, a box's size)
@@ -114,6 +157,64 @@ GEOM_SIZE = LENGTH
 SENSOR_NOISE = Real(ge=0.0)
 #: a damping ratio (gains from ``damping_ratio``)
 DAMPING_RATIO = Real(gt=0.0)
+#: a plant's scale of the link masses and of their rotational inertias:
+#: ``simulator.plant.mass_scale`` / ``inertia_scale``, ``RobotModel.scaled``
+MASS_SCALE = Real(gt=0.0)
+#: [1/s] the DCM error gain: a dcm task's ``k_xi``, ``DCMTask(k_xi=)``
+DCM_GAIN = Real(gt=0.0, unit="1/s")
+#: [rad or m] how far inside its position limits the QP keeps a joint: ``JointLimits(margin=)``
+LIMIT_MARGIN = Real(ge=0.0, unit="rad or m")
+#: [rad/s^2] a joint's largest acceleration in the limit rows: ``JointLimits(max_acceleration=)``
+MAX_ACCELERATION = Real(gt=0.0, unit="rad/s^2")
+#: [m] the largest |step_length| and step_width, and the largest |lateral|, of a footstep plan
+MAX_STEP_LENGTH = 1.0
+MAX_LATERAL = 0.5
+#: [m] a walk's forward advance per step: ``walking.step_length``, ``plan_footsteps``
+STEP_LENGTH = Real(gt=-MAX_STEP_LENGTH, lt=MAX_STEP_LENGTH, unit="m")
+#: [m] the distance between the feet: ``walking.step_width``, ``plan_footsteps``
+STEP_WIDTH = Real(gt=0.0, lt=MAX_STEP_LENGTH, unit="m")
+#: [m] a walk's sideways advance per step: ``walking.lateral``, ``plan_footsteps``
+LATERAL_STEP = Real(gt=-MAX_LATERAL, lt=MAX_LATERAL, unit="m")
+
+
+@dataclass(frozen=True)
+class GainRange:
+    """What a gain matrix must be (``kind``, in messages) and the range of each entry of a
+    scalar or diagonal one (:func:`gain_entries_problem`)."""
+
+    entries: Real
+    kind: str
+
+
+#: a task's stiffness K (``tasks[i].K``, :func:`mptc.laws.gain_matrix`)
+STIFFNESS = GainRange(Real(gt=0.0), "positive definite")
+#: a task's damping D (``tasks[i].D``)
+DAMPING = GainRange(Real(ge=0.0), "positive semi-definite")
+#: an ID law's kp, kd (``tasks[i].id_gains``, ``IDLaw``)
+ID_GAIN = GainRange(Real(gt=0.0), "a matrix whose eigenvalues have a positive real part")
+
+
+def gain_entries_problem(value: object, gain: GainRange) -> str | None:
+    """What is wrong with a scalar or diagonal gain (a number or a flat list of numbers; a
+    full matrix is checked by its eigenvalues where the law is built), None when each entry
+    is within ``gain.entries``."""
+    if isinstance(value, np.ndarray):
+        if value.ndim > 1:
+            return None
+        entries = value.reshape(-1).tolist()
+    elif isinstance(value, (list, tuple)):
+        if any(isinstance(x, (list, tuple, np.ndarray)) for x in value):
+            return None
+        entries = list(value)
+    else:
+        entries = [value]
+    for x in entries:
+        problem = gain.entries.problem(x)
+        if problem is not None:
+            return (
+                f"must be {gain.kind}: each entry of a scalar or diagonal gain {problem}, got {x!r}"
+            )
+    return None
 
 
 def force_range_problem(f_min: float, f_max: float) -> str | None:
@@ -128,10 +229,23 @@ __all__ = [
     "ACTUATOR_BANDWIDTH",
     "CONTACT_F_MAX",
     "CONTACT_F_MIN",
+    "DAMPING",
     "DAMPING_RATIO",
+    "DCM_GAIN",
+    "ID_GAIN",
+    "LATERAL_STEP",
+    "LIMIT_MARGIN",
+    "MASS_SCALE",
+    "MAX_ACCELERATION",
+    "MAX_LATERAL",
+    "MAX_STEP_LENGTH",
+    "STEP_LENGTH",
+    "STEP_WIDTH",
+    "STIFFNESS",
     "DURATION",
     "FINITE",
     "FRICTION",
+    "GainRange",
     "GEOM_SIZE",
     "LENGTH",
     "MIN_DURATION",
@@ -139,7 +253,10 @@ __all__ = [
     "POSITIVE",
     "Real",
     "SENSOR_NOISE",
+    "RAMP",
+    "TIME",
     "TIME_STEP",
     "TORQUE_DELAY",
     "force_range_problem",
+    "gain_entries_problem",
 ]

@@ -16,7 +16,7 @@ from mptc.errors import TaskReferenceError
 
 # the shortest duration [s] a trajectory accepts (its accelerations scale with 1/duration^2);
 # one constant with the scenario schema's min_jerk duration and grab pull_time (mptc.reals)
-from mptc.reals import MIN_DURATION
+from mptc.reals import DURATION, RAMP, TIME, Real
 
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -43,21 +43,10 @@ def _vec(name: str, value: object, size: int | None = None) -> np.ndarray:
     return arr
 
 
-def _time(name: str, value: object, *, duration: bool = False, allow_zero: bool = False) -> float:
-    """``value`` as a finite float [s]; a duration must be 0 (if ``allow_zero``) or
-    >= MIN_DURATION. Raises TaskReferenceError naming ``name``."""
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
-    x = float(value) if ok else float("nan")  # type: ignore[arg-type]
-    if not (ok and np.isfinite(x)):
-        raise TaskReferenceError(f"{name} must be a finite number of seconds, got {value!r}")
-    if duration and not ((allow_zero and x == 0.0) or x >= MIN_DURATION):
-        least = "0 (none) or " if allow_zero else ""
-        raise TaskReferenceError(
-            f"{name} must be {least}>= {MIN_DURATION:g} s (a finite duration), got {value!r}"
-        )
-    return x
+def _time(name: str, value: object, within: Real = TIME) -> float:
+    """``value`` [s] as a float within ``within`` (the range the schema's key also has,
+    :mod:`mptc.reals`). Raises TaskReferenceError naming ``name``."""
+    return within.check(value, name, TaskReferenceError)
 
 
 class VectorReference(ABC):
@@ -93,7 +82,7 @@ class MinimumJerk(VectorReference):
         self.start = _vec("min_jerk start", start)
         self.goal = _vec("min_jerk goal", goal, self.start.size)
         self.t_start = _time("min_jerk t_start", t_start)
-        self.duration = _time("min_jerk duration", duration, duration=True)
+        self.duration = _time("min_jerk duration", duration, DURATION)
         self.size = self.start.size
 
     def __call__(self, t: float) -> Triple:
@@ -126,7 +115,7 @@ class Sinusoid(VectorReference):
         self.amplitude = _vec("sine amplitude", amplitude, n)
         self.omega = 2 * np.pi * _vec("sine frequency", frequency, n)
         self.phase = _vec("sine phase", phase, n)
-        self.ramp = _time("sine ramp", ramp, duration=True, allow_zero=True)
+        self.ramp = _time("sine ramp", ramp, RAMP)
         self.size = n
 
     def __call__(self, t: float) -> Triple:

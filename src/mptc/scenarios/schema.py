@@ -33,14 +33,25 @@ from mptc.reals import (
     ACTUATOR_BANDWIDTH,
     CONTACT_F_MAX,
     CONTACT_F_MIN,
+    DAMPING,
     DAMPING_RATIO,
+    DCM_GAIN,
     DURATION,
     FRICTION,
+    ID_GAIN,
+    LATERAL_STEP,
     LENGTH,
+    MASS_SCALE,
+    RAMP,
     SENSOR_NOISE,
+    STEP_LENGTH,
+    STEP_WIDTH,
+    STIFFNESS,
     TIME_STEP,
     TORQUE_DELAY,
+    GainRange,
     force_range_problem,
+    gain_entries_problem,
 )
 from mptc.sim.interaction import geom_size_problem
 
@@ -109,7 +120,12 @@ class SineRef(Strict):
     amplitude: Vector | float
     frequency: Vector | float = Field(description="[Hz]")
     phase: Vector | float = 0.0
-    ramp: float = Field(0.0, ge=0, description="[s] fade the amplitude in (minimum jerk)")
+    ramp: float = RAMP.field(0.0, description="[s] fade the amplitude in (minimum jerk)")
+
+    @field_validator("ramp")
+    @classmethod
+    def _ramp(cls, value: float) -> float:
+        return RAMP.valid(value)  # 0 (none) or at least MIN_DURATION, as Sinusoid
 
 
 VectorRef = Annotated[ConstantRef | MinJerkRef | SineRef, Field(discriminator="type")]
@@ -132,15 +148,18 @@ class IdGains(Strict):
 
     @field_validator("kp", "kd")
     @classmethod
-    def _not_negative(cls, value: Gain) -> Gain:
-        # scalars and diagonals here; a full matrix is checked (PSD) where the law is built
-        if isinstance(value, float | int) and value < 0:
-            raise ValueError(f"an ID gain must be >= 0, got {value}")
-        if isinstance(value, list):
-            flat = [x for x in value if isinstance(x, float | int)]
-            if len(flat) == len(value) and flat and min(flat) < 0:
-                raise ValueError(f"an ID gain must be >= 0, got {value}")
-        return value
+    def _positive(cls, value: Gain) -> Gain:
+        # scalars and diagonals here; a full matrix is checked where the law is built
+        return _gain_entries(value, ID_GAIN)
+
+
+def _gain_entries(value: Gain | None, gain: GainRange) -> Gain | None:
+    """``value`` when each entry of a scalar or diagonal gain is within the law's range
+    (:func:`mptc.reals.gain_entries_problem`), else a ValueError."""
+    problem = None if value is None else gain_entries_problem(value, gain)
+    if problem is not None:
+        raise ValueError(problem)
+    return value
 
 
 class TaskBase(Strict):
@@ -155,6 +174,16 @@ class TaskBase(Strict):
     weight: float = Field(1.0, gt=0, description="psi_k")
     law: Literal["mptc", "id"] = "mptc"
     id_gains: IdGains | None = None
+
+    @field_validator("K")
+    @classmethod
+    def _stiffness(cls, value: Gain) -> Gain:
+        return _gain_entries(value, STIFFNESS)  # type: ignore[return-value]
+
+    @field_validator("D")
+    @classmethod
+    def _damping(cls, value: Gain | None) -> Gain | None:
+        return _gain_entries(value, DAMPING)
 
     @model_validator(mode="after")
     def _one_damping(self) -> TaskBase:
@@ -192,7 +221,7 @@ class DCMTaskSpec(TaskBase):
     the DCM law r_vrp = r_vrp,ref + (1 + k_xi b)(xi - xi_ref) (use ``law: id``)."""
 
     type: Literal["dcm"]
-    k_xi: float = Field(3.0, gt=0, description="DCM error gain [1/s]")
+    k_xi: float = DCM_GAIN.field(3.0, description="DCM error gain [1/s]")
 
 
 class FootTaskSpec(TaskBase):
@@ -414,8 +443,8 @@ class LinkErrorSpec(Strict):
 class PlantSpec(Strict):
     """Plant model error: the simulated robot differs from the controller's model."""
 
-    mass_scale: float = Field(1.0, gt=0)
-    inertia_scale: float | None = Field(None, gt=0, description="default: mass_scale")
+    mass_scale: float = MASS_SCALE.field(1.0)
+    inertia_scale: float | None = MASS_SCALE.field(None, description="default: mass_scale")
     viscous_friction: PerJoint = Field(0.0, description="[Nms/rad]")
     coulomb_friction: PerJoint = Field(0.0, description="[Nm]")
     torque_delay: float = TORQUE_DELAY.field(0.0, description="[s] command -> applied torque")
@@ -663,10 +692,12 @@ class WalkingSpec(Strict):
     (the walking tasks, :mod:`mptc.walking.stack`)."""
 
     steps: int = Field(ge=1, le=10000, description="walking steps (a closing step is added)")
-    step_length: float = Field(0.15, description="[m] forward advance per step")
-    step_width: float | None = Field(None, gt=0, description="[m] default: initial feet distance")
+    step_length: float = STEP_LENGTH.field(0.15, description="[m] forward advance per step")
+    step_width: float | None = STEP_WIDTH.field(
+        None, description="[m] default: initial feet distance"
+    )
     turn: float = Field(0.0, description="[rad] total yaw change of the walk")
-    lateral: float = Field(0.0, description="[m] sideways advance per step")
+    lateral: float = LATERAL_STEP.field(0.0, description="[m] sideways advance per step")
     first_side: Literal["left", "right"] | None = None
     t_ss: float = Field(0.8, gt=0, description="[s] single support")
     t_ds: float = Field(0.12, gt=0, description="[s] double support")

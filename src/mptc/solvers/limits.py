@@ -31,6 +31,7 @@ import pinocchio as pin
 
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
+from mptc.reals import LIMIT_MARGIN, MAX_ACCELERATION, TIME_STEP
 from mptc.solvers.actuation import Actuation
 
 if TYPE_CHECKING:
@@ -123,10 +124,8 @@ class JointLimits:
         margin: float = 0.0,
         torque_limits: np.ndarray | None = None,
     ) -> None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise ConfigurationError(f"joint limits: dt must be > 0 s, got {dt}")
-        if not (np.isfinite(margin) and margin >= 0):
-            raise ConfigurationError(f"joint limits: margin must be >= 0, got {margin}")
+        dt = TIME_STEP.check(dt, "joint limits: dt")
+        margin = LIMIT_MARGIN.check(margin, "joint limits: margin")
         n = model.n_act
         lo = model.position_lower + margin if position else np.full(n, -np.inf)
         hi = model.position_upper - margin if position else np.full(n, np.inf)
@@ -154,11 +153,8 @@ class JointLimits:
             diag = np.diag(M)[model.n_base :]
             amax = 0.5 * tau / np.maximum(diag, 1e-9)
         else:
-            amax = np.broadcast_to(np.asarray(max_acceleration, float), (n,)).copy()
-            if not (np.isfinite(amax).all() and (amax > 0).all()):
-                raise ConfigurationError(
-                    f"joint limits: max_acceleration must be > 0 rad/s^2, got {amax.tolist()}"
-                )
+            amax = MAX_ACCELERATION.check_all(max_acceleration, "joint limits: max_acceleration")
+            amax = np.broadcast_to(amax, (n,)).copy()
         self.a_max = np.minimum(amax, NO_LIMIT)[self.rows]
         self._inv_2a = 0.5 / self.a_max
 

@@ -19,8 +19,8 @@ from typing import Protocol
 
 import numpy as np
 
-from mptc.errors import ConfigurationError
 from mptc.model import CentroidalTerms, RobotModel, centroidal
+from mptc.reals import DCM_GAIN
 from mptc.tasks.base import RowBuffers, Task
 
 
@@ -40,14 +40,9 @@ class DCMTask(Task):
     def __init__(
         self, model: RobotModel, plan: DCMReference, k_xi: float = 3.0, name: str = "dcm"
     ) -> None:
-        if isinstance(k_xi, (bool, np.bool_)) or not isinstance(
-            k_xi, (int, float, np.integer, np.floating)
-        ):
-            raise ConfigurationError(f"task {name!r}: DCM gain k_xi must be a number, got {k_xi!r}")
-        if not (np.isfinite(k_xi) and k_xi > 0):
-            raise ConfigurationError(f"task {name!r}: DCM gain k_xi must be > 0 1/s, got {k_xi}")
+        k_xi = DCM_GAIN.check(k_xi, f"task {name!r}: DCM gain k_xi")
         self.name, self.dim = name, 3
-        self.plan, self.k_xi = plan, float(k_xi)
+        self.plan, self.k_xi = plan, k_xi
         self._zero = np.zeros(3)
 
     def _command(

@@ -29,16 +29,21 @@ import numpy as np
 import pinocchio as pin
 
 from mptc.errors import ConfigurationError
+from mptc.reals import (
+    FINITE,
+    LATERAL_STEP,
+    STEP_LENGTH,
+    STEP_WIDTH,
+    Real,
+)
 
 Side = Literal["left", "right"]
 SIDES: tuple[str, str] = ("left", "right")
 
 #: Largest per-step yaw accepted by :func:`plan_footsteps` [rad] (45 deg).
 MAX_YAW_PER_STEP = math.pi / 4
-#: Largest |step_length| and step_width accepted by :func:`plan_footsteps` [m].
-MAX_STEP_LENGTH = 1.0
-#: Largest |lateral| accepted by :func:`plan_footsteps` [m].
-MAX_LATERAL = 0.5
+# the ranges of step_length, step_width and lateral are shared with the scenario schema
+# (mptc.reals: MAX_STEP_LENGTH, MAX_LATERAL, STEP_LENGTH, STEP_WIDTH, LATERAL_STEP)
 
 
 # ---------------------------------------------------------------------------- checks
@@ -48,21 +53,24 @@ def _fail(context: str, name: str, value: object, expected: str) -> Configuratio
     )
 
 
-def _check_real(context: str, name: str, value: object) -> float:
+def _check_in(context: str, name: str, value: object, within: Real = FINITE) -> float:
+    """``value`` as a float within the range ``within`` (:mod:`mptc.reals`), else a
+    ConfigurationError naming the parameter and the range."""
     try:
         out = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise _fail(context, name, value, "a real number") from None
-    if not math.isfinite(out):
-        raise _fail(context, name, value, "a finite real number")
+    if not within.contains(out):
+        raise _fail(context, name, value, within.describe())
     return out
+
+
+def _check_real(context: str, name: str, value: object) -> float:
+    return _check_in(context, name, value)
 
 
 def _check_positive(context: str, name: str, value: object, unit: str) -> float:
-    out = _check_real(context, name, value)
-    if out <= 0.0:
-        raise _fail(context, name, value, f"a finite number > 0 [{unit}]")
-    return out
+    return _check_in(context, name, value, Real(gt=0.0, unit=unit))
 
 
 def _check_side(context: str, name: str, value: object) -> Side:
@@ -223,12 +231,8 @@ def plan_footsteps(
     if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
         raise _fail(ctx, "n_steps", n_steps, "an integer >= 1")
     n = int(n_steps)
-    length = _check_real(ctx, "step_length", step_length)
-    if abs(length) >= MAX_STEP_LENGTH:
-        raise _fail(ctx, "step_length", step_length, f"|step_length| < {MAX_STEP_LENGTH} [m]")
-    width = _check_positive(ctx, "step_width", step_width, "m")
-    if width >= MAX_STEP_LENGTH:
-        raise _fail(ctx, "step_width", step_width, f"0 < step_width < {MAX_STEP_LENGTH} [m]")
+    length = _check_in(ctx, "step_length", step_length, STEP_LENGTH)
+    width = _check_in(ctx, "step_width", step_width, STEP_WIDTH)
     turn_f = _check_real(ctx, "turn", turn)
     dtheta = turn_f / n
     if abs(dtheta) > MAX_YAW_PER_STEP + 1e-12:
@@ -239,9 +243,7 @@ def plan_footsteps(
             f"|turn| / n_steps <= pi/4 rad per step (|turn| <= {n * MAX_YAW_PER_STEP:.4f} "
             f"rad for n_steps={n}); got {dtheta:.4f} rad per step",
         )
-    lat = _check_real(ctx, "lateral", lateral)
-    if abs(lat) >= MAX_LATERAL:
-        raise _fail(ctx, "lateral", lateral, f"|lateral| < {MAX_LATERAL} [m]")
+    lat = _check_in(ctx, "lateral", lateral, LATERAL_STEP)
     leading: Side | None = "left" if lat > 0 else "right" if lat < 0 else None
     if first_side is None:
         first: Side = leading or ("left" if turn_f > 0 else "right")
