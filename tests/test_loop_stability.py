@@ -161,3 +161,54 @@ def test_settling_is_the_runs_nominal_loop() -> None:
     assert log["t"][-1] == pytest.approx(t, abs=1e-12)
     np.testing.assert_array_equal(log["q"][-1], q)
     np.testing.assert_array_equal(log["v"][-1], v)
+
+
+# ----------------------------------------------------------------------------- single support
+#: talos-walk with a rotational damping of the left sole's task far beyond the light foot's
+#: sampled limit: a contact holds that foot in double support (stable there), not while it
+#: swings over the first step (0.5-1.3 s): the run vibrates and falls
+SWING_DAMPED = "tasks.5.D=[300, 300, 300, 100, 100, 100]"
+
+
+def test_single_support_phase_of_a_walk() -> None:
+    built = loader.build(*loader.load("talos-walk"))
+    phase = loop_stability.single_support_phase(built)
+    assert phase is not None
+    assert (phase.t, phase.duration) == pytest.approx((0.9, 0.8))
+    assert (phase.stance, phase.swing, phase.swing_tasks) == (
+        "right_sole_link",
+        "left_sole_link",
+        ("left_foot",),
+    )
+    assert phase.threshold == pytest.approx(np.log(loop_stability.SINGLE_SUPPORT_GROWTH) / 0.8)
+    assert loop_stability.single_support_phase(_built_named("talos-stand")) is None
+    short = _built_named("talos-walk", ["duration=0.6"])  # ends before the first step's middle
+    assert loop_stability.single_support_phase(short) is None
+
+
+def _built_named(name: str, sets: list[str] | None = None):
+    return loader.build(*loader.load(name, sets))
+
+
+def test_check_sees_a_walk_that_is_unstable_in_single_support_only(capsys) -> None:
+    """`mptc check` linearised only the initial double support, where a contact holds both
+    feet: it passed this walk, which falls during its first step. Now the loop is also
+    linearised in the middle of the first single support, with the swing foot's own
+    per-task estimate as the cause."""
+    assert main(["check", "talos-walk", "--strict", "--set", SWING_DAMPED]) == 1
+    out = capsys.readouterr().out
+    double, single = (ln for ln in out.splitlines() if "closed loop" in ln and "Warning" not in ln)
+    assert double.strip().startswith("closed loop linearised at t = 0.3 s") and "stable" in double
+    assert "in single support (stance right_sole_link, swing left_sole_link)" in single
+    assert "UNSTABLE" in single
+    (warning,) = [ln for ln in out.splitlines() if ln.startswith("StabilityWarning")]
+    assert "in single support" in warning and "task 'left_foot'" in warning
+    m = run("talos-walk", progress=False, plots=False, overrides=["duration=1.6", SWING_DAMPED])
+    assert m.metrics["fell"] is True  # the outcome the verdict predicts
+
+
+@pytest.mark.parametrize("name", ["talos-walk", "g1-walk"])
+def test_builtin_walks_are_stable_in_single_support(name: str, capsys) -> None:
+    assert main(["check", name, "--strict"]) == 0
+    (single,) = [ln for ln in capsys.readouterr().out.splitlines() if "in single support" in ln]
+    assert single.endswith(": stable")

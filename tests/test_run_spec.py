@@ -247,9 +247,37 @@ RUN_MODULES = [
     "run/recorders.py",
     "run/sensing.py",
     "run/interaction.py",
+    "run/push.py",
     "metrics.py",
+    "gains.py",
+    "loop_stability.py",
 ]
 SCHEMA_MODULES = {"mptc.scenarios.schema", "mptc.scenarios.loader"}
+#: modules that call the loader (so may import it) and pass the schema object on to it,
+#: never reading it: module -> the functions checked (None: all of it)
+LOADER_CALLERS = {"run/api.py": None, "cli.py": "_cmd_check"}
+
+
+def _schema_reads(tree: ast.AST) -> list[str]:
+    """Where ``tree`` reads the schema object: an attribute of ``scenario`` / ``sc`` (what
+    loader.load returns), or ``X.scenario`` (the spec's copy) other than passed on to
+    RunResult (reports echo it) or the CLI's own ``args.scenario``."""
+    passed_on = {
+        id(arg)
+        for call in ast.walk(tree)
+        if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "RunResult"
+        for arg in call.args
+    }
+    bad = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Attribute):
+            continue
+        owner = node.value.id if isinstance(node.value, ast.Name) else None
+        if owner in {"scenario", "sc"}:
+            bad.append(f"{node.lineno}: {owner}.{node.attr}")
+        elif node.attr == "scenario" and owner != "args" and id(node) not in passed_on:
+            bad.append(f"{node.lineno}: .scenario")
+    return bad
 
 
 @pytest.mark.parametrize("module", RUN_MODULES)
@@ -261,8 +289,77 @@ def test_run_modules_do_not_import_or_read_the_schema(module):
         elif isinstance(node, ast.ImportFrom):
             names = {f"{node.module}.{a.name}" for a in node.names} | {node.module or ""}
             assert not names & SCHEMA_MODULES, f"{module} imports {names & SCHEMA_MODULES}"
-        elif isinstance(node, ast.Attribute):
-            assert node.attr != "scenario", f"{module}:{node.lineno} reads .scenario"
+    assert _schema_reads(tree) == [], module
+
+
+@pytest.mark.parametrize("module", sorted(LOADER_CALLERS))
+def test_loader_callers_pass_the_schema_on_unread(module):
+    """api.run (with its push_test sweep) and ``mptc check`` take what they need from the
+    spec: the schema object only goes back to the loader."""
+    tree = ast.parse((SRC / module).read_text())
+    function = LOADER_CALLERS[module]
+    if function is not None:
+        (tree,) = [n for n in ast.walk(tree) if getattr(n, "name", None) == function]
+    assert _schema_reads(tree) == [], module
+
+
+class _Opaque(_NoSchema):
+    """What the patched loader.load returns: the schema object, usable by the loader only."""
+
+    def __init__(self, real) -> None:
+        self.__dict__["real"] = real
+
+
+@pytest.fixture
+def blind_loader(monkeypatch):
+    """loader.load returns an unreadable schema object, loader.build takes it and returns a
+    spec whose ``scenario`` is unreadable: any read of the schema after the loader fails."""
+    load, build = loader.load, loader.build
+
+    def blind_load(*args, **kwargs):
+        scenario, file = load(*args, **kwargs)
+        return _Opaque(scenario), file
+
+    def blind_build(scenario, *args, **kwargs):
+        real = scenario.real if isinstance(scenario, _Opaque) else scenario
+        return dataclasses.replace(build(real, *args, **kwargs), scenario=_NoSchema())
+
+    monkeypatch.setattr(loader, "load", blind_load)
+    monkeypatch.setattr(loader, "build", blind_build)
+
+
+def test_check_reads_the_resolved_spec_not_the_schema(blind_loader, capsys):
+    """``mptc check``'s summary line, the per-task estimate (gains.scenario_stability) and
+    the closed loop (its settling time) read the spec only."""
+    from mptc.cli import main
+
+    assert main(["check", "fixed-base-regulation", "--set", "duration=0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "ok -- fixed-base-regulation: robot talos_left_leg" in out
+    assert "pinocchio simulator, 0.2 s" in out
+    assert "closed loop linearised at t = 0.2 s" in out
+
+
+def test_push_sweep_reads_the_resolved_spec_not_the_schema(blind_loader):
+    """api.run's push_test sweep takes the push from the spec and rebuilds each trial."""
+    from mptc.run.api import run
+
+    sets = ["duration=0.05", "push_test.at=0.01", "push_test.duration=0.01"]
+    sets += ["push_test.impulses=[1, 2]", "push_test.directions=[[0, 2, 0]]"]
+    m = run("talos-push", progress=False, plots=False, overrides=sets).metrics
+    assert [(t["impulse_Ns"], t["direction"]) for t in m["push_trials"]] == [
+        (1.0, [0.0, 1.0, 0.0]),
+        (2.0, [0.0, 1.0, 0.0]),
+    ]
+    assert m["largest_survived_push_Ns"] == 2.0
+
+
+def test_spec_push_test_is_resolved():
+    scenario, file = loader.load("talos-push", ["duration=1.5"])
+    push = loader.build(scenario, file).push_test
+    assert push is not None and push.directions == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    assert push.impulses[:2] == (10.0, 20.0)
+    np.testing.assert_allclose(push.force(10.0, push.directions[1]), [0.0, 10.0 / push.duration, 0])
 
 
 def test_cli_installs_its_warning_format_once(monkeypatch):

@@ -251,18 +251,24 @@ def _fmt(v: object) -> str:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from mptc.gains import scenario_stability
-    from mptc.loop_stability import loop_stability, settle_time, unstable_message
+    from mptc.loop_stability import (
+        loop_stability,
+        settle_time,
+        single_support_stability,
+        unstable_message,
+    )
     from mptc.run.loop import check_log_size
     from mptc.scenarios import loader
 
     scenario, file = loader.load(args.scenario, args.overrides)
     built = loader.build(scenario, file)
     check_log_size(built)
-    sc = built.scenario
+    run = built.settings
     print(
-        f"{file}: ok -- {sc.name}: robot {sc.robot_label} (nv {built.model.nv}), "
-        f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), {len(sc.events)} events, "
-        f"{len(sc.contacts)} contacts, {sc.simulator.type} simulator, {sc.duration:g} s"
+        f"{file}: ok -- {run.name}: robot {run.robot_label} (nv {built.model.nv}), "
+        f"{len(built.stack.entries)} tasks ({built.stack.dim} rows), "
+        f"{len(built.schedule.events)} events, {len(built.contacts)} contacts, "
+        f"{run.simulator} simulator, {run.duration:g} s"
     )
     report = scenario_stability(built)
     for r in report:
@@ -281,15 +287,24 @@ def _cmd_check(args: argparse.Namespace) -> int:
     loop = loop_stability(built, settle_time(built))
     print(f"  {loop.summary()}")
     hints = [r for r in report if r.warning is not None]
-    if loop.unstable:
-        print(f"StabilityWarning: {unstable_message(loop, hints)}")
-    elif hints:
+    verdicts = [("", loop, hints)]
+    single = single_support_stability(built)  # a walk: its first step, one foot on the floor
+    if single is not None:
+        phase, ss = single
+        where = f"in single support (stance {phase.stance}, swing {phase.swing})"
+        print(f"  {where}: {ss.summary()}")
+        swing = [r for r in scenario_stability(built, phase.swing_tasks) if r.warning]
+        verdicts.append((f"{where}: ", ss, swing))
+    unstable = [(where, v, causes) for where, v, causes in verdicts if v.unstable]
+    for where, v, causes in unstable:
+        print(f"StabilityWarning: {where}{unstable_message(v, causes)}")
+    if not unstable and hints:
         names = ", ".join(repr(r.task) for r in hints)
         print(
             f"  note: the per-task estimate of {names} is near or beyond its limit, but the "
             "closed loop is stable (the coupling with the other tasks and the contacts damps it)"
         )
-    return 1 if loop.unstable and args.strict else 0
+    return 1 if unstable and args.strict else 0
 
 
 def _cmd_new(args: argparse.Namespace) -> int:

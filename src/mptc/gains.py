@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -307,29 +307,21 @@ def loop_integrator(simulator_type: str, integrator: str) -> str:
     return integrator if simulator_type == "pinocchio" else "zero_order_hold"
 
 
-def scenario_stability(built: RunSpec) -> list[TaskStability]:
+#: why a task held by a contact has no per-task estimate (:func:`scenario_stability`)
+CONTACT_HELD = "its frame is a contact: the contact holds it, not estimated"
+
+
+def scenario_stability(built: RunSpec, free: tuple[str, ...] = ()) -> list[TaskStability]:
     """:func:`stack_stability` of a built scenario (:func:`mptc.scenarios.loader.build`) at
-    its initial state, step and integrator."""
-    sc = built.scenario
+    its initial state, step and loop integrator; the tasks a contact holds
+    (``built.contact_held_tasks``) are reported skipped, but those named in ``free`` (a
+    walk's swing foot, which no contact holds in single support)."""
+    held = [name for name in built.contact_held_tasks if name not in free]
     return stack_stability(
         built.stack,
         built.q0,
         built.v0,
-        built.simulator.dt,
-        loop_integrator(sc.simulator.type, sc.simulator.integrator),
-        skip=contact_held_tasks(sc),
+        built.settings.dt,
+        built.settings.loop_integrator,
+        skip=dict.fromkeys(held, CONTACT_HELD),
     )
-
-
-def contact_held_tasks(scenario: Any) -> dict[str, str]:
-    """Tasks of a scenario whose frame is a contact (a walking foot task, or a Cartesian task
-    on a contact frame): a contact, not eq. (17)'s error dynamics (E), holds them while it is
-    active, so their estimate would say nothing; task name -> reason."""
-    if not scenario.contacts and scenario.walking is None:
-        return {}
-    frames = {c.frame for c in scenario.contacts}
-    out = {}
-    for spec in scenario.tasks:
-        if spec.type == "foot" or getattr(spec, "frame", None) in frames:
-            out[spec.name] = "its frame is a contact: the contact holds it, not estimated"
-    return out

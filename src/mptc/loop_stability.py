@@ -28,7 +28,9 @@ a finite-difference "mode" with |z| ~ 1.8 that the real loop never follows (the 
 
 What it does not see (documented in docs/scenarios.md, ``mptc check``): the state of delayed
 or lagging actuators and of sensor noise (F starts each period from empty actuator history),
-events, and anything beyond the initial state (a walk's later phases, a fall after a push).
+events, and anything beyond the settling time (a fall after a push) but, for a walk, the
+middle of its first single-support phase (:func:`single_support_stability`: the stance sole
+the only contact, the swing foot under its task), where the loop is linearised a second time.
 It predicts divergence of the nominal loop near where it starts, not survival of a run. A
 loop that diverges while settling is unstable (said, with the time).
 """
@@ -37,7 +39,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -55,6 +57,11 @@ if TYPE_CHECKING:
 
 #: [1/s] growth rate beyond which the loop is called unstable (an error doubling in < 0.7 s)
 UNSTABLE_RATE = 1.0
+#: in a walk's single-support phase (of T s) the loop is unstable only when an error grows
+#: more than this much within the phase, sigma > ln(SINGLE_SUPPORT_GROWTH) / T (if that is
+#: above UNSTABLE_RATE): the phase ends, and a biped on one foot has a slow divergent mode
+#: (its CoM over the stance sole) that the next double support recovers
+SINGLE_SUPPORT_GROWTH = 10.0
 #: finite-difference steps: [rad or m] on q (tangent space), [rad/s or m/s] on v
 EPS_Q = 1e-6
 EPS_V = 1e-6
@@ -99,6 +106,8 @@ class LoopStability:
     #: joints left out of the linearisation: resting on a position limit (held_by_limits)
     held: list[str] = field(default_factory=list)
     note: str | None = None
+    #: [1/s] the growth rate beyond which a mode counts as growing (:data:`UNSTABLE_RATE`)
+    threshold: float = UNSTABLE_RATE
 
     def summary(self) -> str:
         """One line for ``mptc check``."""
@@ -109,7 +118,7 @@ class LoopStability:
         return (
             f"closed loop linearised at t = {self.t:g} s: spectral radius {self.rho:.6f} "
             f"over dt = {self.dt:g} s, growth rate {self.growth_rate:+.3g} 1/s "
-            f"({self.unstable_modes} growing modes beyond {UNSTABLE_RATE:g} 1/s)"
+            f"({self.unstable_modes} growing modes beyond {self.threshold:.3g} 1/s)"
             + (
                 ""
                 if self.confirmed_growth is None
@@ -237,12 +246,14 @@ def velocity_ringing(model: RobotModel, q: np.ndarray, v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.diff(v[:, cols], n=2, axis=0) ** 2)))
 
 
-def settle(built: RunSpec, duration: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray, float]:
+def settle(
+    built: RunSpec, duration: float = SETTLE_S, longest: float = MAX_SETTLE_S
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Run the nominal loop (no events; the simulator reset once, then stepped as
     :func:`mptc.run.simulate` steps it) ``duration`` s from the initial state, longer while
     its joint velocities ring (:func:`velocity_ringing` of the last :data:`RING_WINDOW_S` s
     beyond :data:`RINGING`: a large transient rings and dies out as the error shrinks) up to
-    :data:`MAX_SETTLE_S`; returns (q, v, t) there. Raises :class:`~mptc.errors.StateError`
+    ``longest`` s (:data:`MAX_SETTLE_S`); returns (q, v, t) there. Raises :class:`~mptc.errors.StateError`
     when the loop diverges on the way (a non-finite state) or still rings at MAX_SETTLE_S (a
     fast unstable mode that the torque limits bound: the loop vibrates at the sampling rate,
     where a linearisation would see saturated torques). A fast motion (a stiff reach) is not
@@ -252,7 +263,7 @@ def settle(built: RunSpec, duration: float = SETTLE_S) -> tuple[np.ndarray, np.n
     model = built.model
     q, v = built.q0, built.v0
     n_min = int(round(duration / dt))
-    n_max = max(n_min, int(round(MAX_SETTLE_S / dt)))
+    n_max = max(n_min, int(round(longest / dt)))
     w = max(3, int(round(RING_WINDOW_S / dt)))
     qs, vs = np.empty((n_max, model.nq)), np.empty((n_max, model.nv))
     ring = 0.0
@@ -268,7 +279,8 @@ def settle(built: RunSpec, duration: float = SETTLE_S) -> tuple[np.ndarray, np.n
             if ring <= RINGING:
                 return q, v, (k + 1) * dt
     raise StateError(
-        f"settling from the initial state, the joint velocities still ring from tick to tick "
+        "running the nominal loop from the initial state, the joint velocities still ring "
+        f"from tick to tick "
         f"at t = {n_max * dt:.3g} s (RMS second difference {ring:.3g} rad/s over "
         f"{w * dt:.3g} s, beyond {RINGING:g}): a fast unstable mode, growing or bounded by the "
         "torque limits"
@@ -327,15 +339,20 @@ def held_by_limits(model: RobotModel, q: np.ndarray) -> list[int]:
     return [int(i) for i in iv[near[0]]]
 
 
-def stability_at(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
+def stability_at(
+    built: RunSpec, q: np.ndarray, v: np.ndarray, t: float, threshold: float = UNSTABLE_RATE
+) -> LoopStability:
     """:class:`LoopStability` of the loop linearised at (q, v, t) without the joints
-    :func:`held_by_limits`, an unstable linearisation confirmed (or not) by the nonlinear loop
-    (module docstring). The simulator is left reset at (q, v, t), the solver's counters kept."""
+    :func:`held_by_limits`, a linearisation growing faster than ``threshold`` [1/s] confirmed
+    (or not) by the nonlinear loop (module docstring). The simulator is left reset at
+    (q, v, t), the solver's counters kept."""
     with _loop_kept(built, q, v, t):
-        return _stability_at(built, q, v, t)
+        return _stability_at(built, q, v, t, threshold)
 
 
-def _stability_at(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> LoopStability:
+def _stability_at(
+    built: RunSpec, q: np.ndarray, v: np.ndarray, t: float, threshold: float = UNSTABLE_RATE
+) -> LoopStability:
     """:func:`stability_at` without keeping the loop's state (its callers keep it)."""
     dt = float(built.simulator.dt)
     A = _jacobian(built, q, v, t)
@@ -353,13 +370,15 @@ def _stability_at(built: RunSpec, q: np.ndarray, v: np.ndarray, t: float) -> Loo
     mag = np.abs(z)
     rho = float(mag.max()) if mag.size else 0.0
     rate = math.log(rho) / dt if rho > 0 else -math.inf
-    grow = int((mag > math.exp(dt * UNSTABLE_RATE)).sum())
+    grow = int((mag > math.exp(dt * threshold)).sum())
     growth, horizon = None, CONFIRM_S
-    if rate > UNSTABLE_RATE:
+    if rate > threshold:
         horizon = max(2 * dt, min(CONFIRM_S, math.log(CONFIRM_GROWTH) / rate))
         growth = confirm_growth(built, q, v, t, modes[:, int(np.argmax(mag))], horizon)
     unstable = growth is not None and math.log(max(growth, 1e-300)) >= 0.5 * rate * horizon
-    return LoopStability(rho, rate, dt, grow, z, unstable, t, growth, horizon, held=held_names)
+    return LoopStability(
+        rho, rate, dt, grow, z, unstable, t, growth, horizon, held_names, threshold=threshold
+    )
 
 
 def loop_stability(built: RunSpec, settle_s: float = SETTLE_S) -> LoopStability:
@@ -368,12 +387,82 @@ def loop_stability(built: RunSpec, settle_s: float = SETTLE_S) -> LoopStability:
     at the initial state itself a closing contact makes even the nonlinear confirmation
     meaningless). The simulator is left reset at the initial state, the controller's
     counters as they were."""
+    return _guarded(built, lambda: settle(built, settle_s))
+
+
+@dataclass(frozen=True)
+class SupportPhase:
+    """A single-support phase of a walk where :func:`single_support_stability` linearises:
+    ``t`` [s] its middle, ``duration`` [s] its length, ``stance`` the support foot's sole
+    frame (the only contact of the walk active then), ``swing`` the swinging one's and
+    ``swing_tasks`` the tasks on it (held by its contact in double support, free now)."""
+
+    t: float
+    duration: float
+    stance: str
+    swing: str
+    swing_tasks: tuple[str, ...] = ()
+
+    @property
+    def threshold(self) -> float:
+        """[1/s] the growth rate beyond which the loop is unstable in this phase
+        (:data:`SINGLE_SUPPORT_GROWTH`)."""
+        return max(UNSTABLE_RATE, math.log(SINGLE_SUPPORT_GROWTH) / self.duration)
+
+
+def single_support_phase(built: RunSpec) -> SupportPhase | None:
+    """The middle of the first single-support phase of the walk's schedule (None: no walk, or
+    the run ends before it)."""
+    walk = built.walk
+    if walk is None or walk.schedule.n_steps < 1:
+        return None
+    t0, t1 = walk.schedule.phase_interval("single", 0)
+    t = 0.5 * (t0 + t1)
+    if t > built.settings.duration:
+        return None
+    stance, swing = (
+        walk.frames[walk.schedule.stance_side(0)],
+        walk.frames[walk.schedule.swing_side(0)],
+    )
+    tasks = tuple(
+        e.task.name
+        for e in built.stack.entries
+        if e.task.name in built.contact_held_tasks and getattr(e.task, "frame", None) == swing
+    )
+    return SupportPhase(t, t1 - t0, stance, swing, tasks)
+
+
+def single_support_stability(built: RunSpec) -> tuple[SupportPhase, LoopStability] | None:
+    """:class:`LoopStability` of a walk's loop in single support (:func:`single_support_phase`):
+    the nominal loop runs the walk (its references and contact schedule, no events) from the
+    initial state to the middle of the first single-support phase, where only the stance
+    sole is a contact, and is linearised there (:func:`stability_at`), as
+    :func:`loop_stability` does in the initial double support, with the phase's own threshold
+    (:attr:`SupportPhase.threshold`). None for a scenario without a walk (or ending before
+    its first step). A loop that diverges or rings on the way is unstable, said with the
+    time."""
+    phase = single_support_phase(built)
+    if phase is None:
+        return None
+    run_to = lambda: settle(built, phase.t, longest=phase.t)  # noqa: E731
+    return phase, _guarded(built, run_to, phase.threshold)
+
+
+def _guarded(
+    built: RunSpec,
+    run_to: Callable[[], tuple[np.ndarray, np.ndarray, float]],
+    threshold: float = UNSTABLE_RATE,
+) -> LoopStability:
+    """:func:`stability_at` the state ``run_to()`` reaches from the initial state (growth
+    rates beyond ``threshold`` [1/s] count), the loop's state kept (:func:`_loop_kept`); a
+    failure of the loop itself is an unstable verdict with its note, anything else "not
+    estimated" with its note (said, not hidden)."""
     dt = float(built.simulator.dt)
     nan = float("nan")
     try:
         with _loop_kept(built, built.q0, built.v0, 0.0):
-            q, v, t = settle(built, settle_s)
-            return _stability_at(built, q, v, t)
+            q, v, t = run_to()
+            return _stability_at(built, q, v, t, threshold)
     except (SolverError, StateError) as exc:  # the loop itself failed: unstable, said so
         return LoopStability(nan, nan, dt, 0, np.zeros(0), True, note=f"{exc}")
     except Exception as exc:  # anything else: not estimated, said, not hidden
@@ -403,8 +492,7 @@ def unstable_message(loop: LoopStability, hints: list[Any]) -> str:
 def settle_time(built: RunSpec) -> float:
     """[s] how long :func:`loop_stability` settles a built scenario: :data:`SETTLE_S`, or the
     run's duration when shorter (the run itself never gets further)."""
-    duration = built.scenario.duration
-    return SETTLE_S if duration is None else min(SETTLE_S, float(duration))
+    return min(SETTLE_S, built.settings.duration)
 
 
 def warn_if_unstable(built: RunSpec) -> LoopStability | None:
@@ -426,7 +514,8 @@ def warn_if_unstable(built: RunSpec) -> LoopStability | None:
 
 __all__ = [
     "CONFIRM_GROWTH", "CONFIRM_S", "CONFIRM_SIZE", "EPS_Q", "EPS_V", "LIMIT_HELD",
-    "MAX_SETTLE_S", "RINGING", "RING_WINDOW_S", "SETTLE_S", "UNSTABLE_RATE", "LoopStability",
-    "OneStepMap", "confirm_growth", "held_by_limits", "linearise", "loop_stability", "settle",
-    "settle_time", "stability_at", "unstable_message", "velocity_ringing", "warn_if_unstable",
+    "MAX_SETTLE_S", "RINGING", "RING_WINDOW_S", "SETTLE_S", "SINGLE_SUPPORT_GROWTH", "UNSTABLE_RATE", "LoopStability",
+    "OneStepMap", "SupportPhase", "confirm_growth", "held_by_limits", "linearise",
+    "loop_stability", "settle", "settle_time", "single_support_phase", "single_support_stability",
+    "stability_at", "unstable_message", "velocity_ringing", "warn_if_unstable",
 ]  # fmt: skip

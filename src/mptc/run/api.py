@@ -55,13 +55,20 @@ def run(
 
     warn_if_unstable(built)  # StabilityWarning when the sampled closed loop is unstable
     label = f"{built.settings.name} [{built.controller_kind}/{built.weighting}]"
-    if scenario.push_test is not None:
+    if built.push_test is not None:
         if video or view or record:
             raise ConfigurationError(
                 "--video/--view/--record show one run; a push_test sweep makes many: remove "
                 "push_test (--set push_test=null) and add an external_wrench event instead"
             )
-        return push_sweep(scenario, file, controller, weighting, out_dir, progress, plots, label)
+        return push_sweep(
+            built.push_test,
+            lambda: loader.build(scenario, file, controller, weighting),
+            out_dir,
+            progress,
+            plots,
+            label,
+        )
     recorder = None
     if record:
         from mptc.view.recording import RunRecorder

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -10,24 +11,21 @@ from mptc.run.loop import simulate
 from mptc.run.metrics import run_metrics
 from mptc.run.outputs import RunResult, write
 from mptc.run.recorders import Log
-from mptc.scenarios import loader
-from mptc.scenarios.schema import Scenario
-from mptc.scenarios.spec import RunSpec
+from mptc.scenarios.spec import PushTestSettings, RunSpec
 from mptc.sim.events import ExternalWrench
 
 
 def push_sweep(
-    scenario: Scenario,
-    file: str,
-    controller: str | None,
-    weighting: str | None,
+    push: PushTestSettings,
+    rebuild: Callable[[], RunSpec],
     out_dir: str | Path | None,
     progress: bool,
     plots: bool,
     label: str,
 ) -> RunResult:
-    """Per direction of ``scenario.push_test``, one run per impulse [N s] (a force of
-    impulse / duration on ``frame`` over [at, at + duration)) until the robot falls.
+    """Per direction of ``push`` (the spec's ``push_test``), one run per impulse [N s] (a
+    force of impulse / duration on ``frame`` over [at, at + duration)) until the robot falls;
+    ``rebuild()`` makes each trial's fresh run (:func:`mptc.scenarios.loader.build`).
 
     Metrics: those of the last run survived (of the first run if none was), plus
     ``largest_survived_push_Ns`` (minimum over the directions), ``push_directions`` and
@@ -36,37 +34,31 @@ def push_sweep(
     finished so far), and :class:`~mptc.errors.RunInterrupted` is raised."""
     from mptc.run.api import finish
 
-    pt = scenario.push_test
-    assert pt is not None
     trials: list[dict] = []
     per_direction: list[dict] = []
     kept: tuple[RunSpec, Log, dict] | None = None
-    for raw in pt.directions:
-        direction = np.asarray(raw, float) / np.linalg.norm(raw)
+    for direction in push.directions:
         survived = 0.0
-        for impulse in pt.impulses:
-            built = loader.build(scenario, file, controller, weighting)
-            force = impulse / pt.duration * direction
-            built.model.frame_id(pt.frame)
+        for impulse in push.impulses:
+            built = rebuild()
+            force = push.force(impulse, direction)
             built.schedule.events.append(
                 ExternalWrench(
                     f"push_{impulse:g}Ns",
-                    pt.at,
-                    pt.at + pt.duration,
-                    pt.frame,
+                    push.at,
+                    push.at + push.duration,
+                    push.frame,
                     np.concatenate((force, np.zeros(3))),
                 )
             )
-            log = simulate(
-                built, progress, f"{label} push {impulse:g} Ns along {direction.tolist()}"
-            )
+            log = simulate(built, progress, f"{label} push {impulse:g} Ns along {list(direction)}")
             if bool(log["interrupted"]):
                 extra = {"push_trials": trials, "push_directions": per_direction}
                 return finish(built, log, {}, True, out_dir, plots, extra)
             m = run_metrics(built, log, {})
             trials.append(
                 {
-                    "direction": direction.tolist(),
+                    "direction": list(direction),
                     "impulse_Ns": impulse,
                     "force_N": float(np.linalg.norm(force)),
                     "fell": m["fell"],
@@ -77,9 +69,7 @@ def push_sweep(
                 break
             survived = impulse
             kept = (built, log, m)
-        per_direction.append(
-            {"direction": direction.tolist(), "largest_survived_push_Ns": survived}
-        )
+        per_direction.append({"direction": list(direction), "largest_survived_push_Ns": survived})
     if kept is None:  # fell at the smallest push: keep that run's log
         kept = (built, log, m)
     built, log, metrics = kept

@@ -30,6 +30,7 @@ import numpy as np
 
 from mptc.errors import ScenarioError
 from mptc.extras import needs
+from mptc.gains import loop_integrator
 from mptc.model import RobotModel
 
 # the YAML reader shared by every file the project reads (re-exported: loader.parse_yaml)
@@ -51,7 +52,7 @@ from mptc.scenarios.build_tasks import (
 )
 from mptc.scenarios.build_walking import build_walk
 from mptc.scenarios.common import at_key
-from mptc.scenarios.spec import RunSettings, RunSpec, SensorNoiseSettings
+from mptc.scenarios.spec import PushTestSettings, RunSettings, RunSpec, SensorNoiseSettings
 from mptc.walking.walk import Walk
 
 with needs("cli"):
@@ -384,6 +385,35 @@ def build(
         scenario=scenario,
         checks=checks,
         walk=walk,
+        contacts=tuple(contacts),
+        contact_held_tasks=contact_held_tasks(scenario),
+        push_test=push_test_settings(scenario.push_test),
+    )
+
+
+def contact_held_tasks(scenario: S.Scenario) -> tuple[str, ...]:
+    """Tasks whose frame is a contact (a walking foot task, or a Cartesian task on a contact
+    frame): a contact, not eq. (17)'s error dynamics, holds them while it is active
+    (:func:`mptc.gains.scenario_stability` makes no per-task estimate of them)."""
+    if not scenario.contacts and scenario.walking is None:
+        return ()
+    frames = {c.frame for c in scenario.contacts}
+    return tuple(
+        t.name for t in scenario.tasks if t.type == "foot" or getattr(t, "frame", None) in frames
+    )
+
+
+def push_test_settings(spec: S.PushTest | None) -> PushTestSettings | None:
+    """Key ``push_test`` with its directions normalised (the frame is checked by build)."""
+    if spec is None:
+        return None
+    unit = [np.asarray(d, float) / np.linalg.norm(d) for d in spec.directions]
+    return PushTestSettings(
+        frame=spec.frame,
+        at=float(spec.at),
+        duration=float(spec.duration),
+        impulses=tuple(float(x) for x in spec.impulses),
+        directions=tuple((float(d[0]), float(d[1]), float(d[2])) for d in unit),
     )
 
 
@@ -400,6 +430,8 @@ def run_settings(scenario: S.Scenario, fall: float) -> RunSettings:
         log_every=int(scenario.log_every),
         fall_height=float(fall),
         sensor_noise=None if noise is None else SensorNoiseSettings(**noise.model_dump()),
+        simulator=scenario.simulator.type,
+        loop_integrator=loop_integrator(scenario.simulator.type, scenario.simulator.integrator),
     )
 
 

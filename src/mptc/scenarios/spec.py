@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mptc.contacts import Contact
 from mptc.controller import Controller
 from mptc.errors import ConfigurationError
 from mptc.model import RobotModel
@@ -84,6 +85,11 @@ class RunSettings:
     fall_height: float
     #: noise on the sensed state, None for none
     sensor_noise: SensorNoiseSettings | None = None
+    #: the plant: ``"pinocchio"`` or ``"mujoco"`` (``simulator.type``)
+    simulator: str = "pinocchio"
+    #: the sampled loop's integrator (a :data:`mptc.gains.STEP_MAPS` key): the Pinocchio
+    #: simulator's ``simulator.integrator``, a zero-order hold for MuJoCo
+    loop_integrator: str = "rk4"
 
     @property
     def n_steps(self) -> int:
@@ -107,6 +113,24 @@ class DecouplingCheck:
     window: tuple[float, float]
     joints: tuple[str, ...]
     event_at: float
+
+
+@dataclass(frozen=True)
+class PushTestSettings:
+    """Key ``push_test``, resolved: per unit ``direction`` (world axes), one run per impulse
+    [N s] of ``impulses`` (increasing) with a force of impulse / ``duration`` on ``frame``
+    over [``at``, ``at`` + ``duration``) s, until the robot falls (:mod:`mptc.run.push`)."""
+
+    frame: str
+    at: float
+    duration: float
+    impulses: tuple[float, ...]
+    #: unit vectors (3,)
+    directions: tuple[tuple[float, float, float], ...]
+
+    def force(self, impulse: float, direction: tuple[float, float, float]) -> np.ndarray:
+        """[N] the force (3,) of a push of ``impulse`` [N s] along ``direction``."""
+        return impulse / self.duration * np.asarray(direction, float)
 
 
 @dataclass(frozen=True)
@@ -134,6 +158,13 @@ class RunSpec:
     scenario: Scenario
     checks: tuple[DecouplingCheck, ...] = ()
     walk: Walk | None = None
+    #: the contacts of the QP (key ``contacts``; on a walk they follow its schedule)
+    contacts: tuple[Contact, ...] = ()
+    #: tasks whose frame is a contact (walking foot tasks, Cartesian tasks on a contact
+    #: frame): the contact holds them while active, so no per-task estimate is made
+    contact_held_tasks: tuple[str, ...] = ()
+    #: the push-recovery sweep (key ``push_test``), None for a single run
+    push_test: PushTestSettings | None = None
 
     @property
     def fall_height(self) -> float:
@@ -141,4 +172,10 @@ class RunSpec:
         return self.settings.fall_height
 
 
-__all__ = ["DecouplingCheck", "RunSettings", "RunSpec", "SensorNoiseSettings"]
+__all__ = [
+    "DecouplingCheck",
+    "PushTestSettings",
+    "RunSettings",
+    "RunSpec",
+    "SensorNoiseSettings",
+]
