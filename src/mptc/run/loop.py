@@ -166,7 +166,7 @@ def simulate(
                     sim.reset(q, v, t)
                     q, v = sim.state()
                 elif isinstance(ev, ReferenceChange):
-                    by_name[ev.task].set_reference(ev.reference)
+                    by_name[ev.task].set_reference(ev.reference_at(q))
             logged = i % every == 0
             if not logged and i == n_steps:
                 break  # the last tick is not logged: nothing left to compute

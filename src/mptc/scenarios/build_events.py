@@ -150,8 +150,7 @@ def build_event(
                 file,
                 f"{key}.task",
             )
-        ref = vector_reference(ev.reference, *anchors, file, f"{key}.reference")
-        return ReferenceChange(ev.name, ev.at, ev.task, ref)
+        return reference_change(ev, spec, model, anchors, file, f"{key}.reference")
     if isinstance(ev, S.TorqueOffsetSpec):
         _window(ev.start, ev.end, file, key)
         tau = sized(ev.tau, model.n_act, file, f"{key}.tau")
@@ -164,6 +163,41 @@ def build_event(
     return ExternalWrench(
         ev.name, ev.start, ev.end, ev.frame, sized(ev.wrench, 6, file, f"{key}.wrench")
     )
+
+
+def reference_change(
+    ev: S.ReferenceChangeSpec,
+    task: S.TaskSpec,
+    model: RobotModel,
+    anchors: tuple[np.ndarray, np.ndarray],
+    file: str,
+    key: str,
+) -> ReferenceChange:
+    """A reference change (key ``key``: ``events[i].reference``). A target the file leaves
+    unset (a constant's ``value``, a sine's ``offset``, a min_jerk's ``start``) is where the
+    task is when the event fires (the robot's state then), as a task's unset target is where
+    the robot starts: the reference is built again from q at that time. "reference" and
+    "initial" keep their meaning (the reference posture, the initial state). The reference
+    is built once on load too, so that a bad value fails before the run."""
+    at_ref, at_init = anchors
+    ref = vector_reference(ev.reference, at_ref, at_init, file, key)
+    if not unset_anchor(ev.reference):
+        return ReferenceChange(ev.name, ev.at, ev.task, ref)
+
+    def at_state(q: np.ndarray) -> object:
+        now = reference_anchors(task, model, q)
+        assert now is not None  # a task with a vector reference (checked on load)
+        return vector_reference(ev.reference, at_ref, now[1], file, key, unset="initial")
+
+    return ReferenceChange(ev.name, ev.at, ev.task, ref, at_state)
+
+
+def unset_anchor(spec: S.VectorRef) -> bool:
+    """Whether a vector reference's file leaves its anchor unset: a constant's ``value``, a
+    sine's ``offset`` (None), a min_jerk's ``start`` (not written)."""
+    if isinstance(spec, S.MinJerkRef):
+        return "start" not in spec.model_fields_set
+    return (spec.value if isinstance(spec, S.ConstantRef) else spec.offset) is None
 
 
 def build_grab(

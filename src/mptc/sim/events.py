@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,12 +25,19 @@ class VelocityJump:
 
 @dataclass
 class ReferenceChange:
-    """At time ``at`` [s] give task ``task`` a new reference."""
+    """At time ``at`` [s] give task ``task`` a new reference: ``reference``, or, when
+    ``at_state`` is given, the one it builds from the robot's configuration q at that time
+    (a target the file leaves unset holds where the task is then, :meth:`reference_at`)."""
 
     name: str
     at: float
     task: str
     reference: object
+    at_state: Callable[[np.ndarray], object] | None = None
+
+    def reference_at(self, q: np.ndarray) -> object:
+        """The reference the task gets when the event fires at configuration ``q``."""
+        return self.reference if self.at_state is None else self.at_state(q)
 
 
 @dataclass
