@@ -30,6 +30,7 @@ from mptc.contacts import PointContact, SurfaceContact  # noqa: E402
 from mptc.errors import (  # noqa: E402
     ConfigurationError,
     GainError,
+    ModelError,
     ScenarioError,
     TaskReferenceError,
 )
@@ -66,7 +67,7 @@ def _accepts(make) -> bool:
     """Whether ``make()`` returns, False when it raises the typed error of a bad value."""
     try:
         make()
-    except (ValidationError, ConfigurationError, GainError, TaskReferenceError):
+    except (ValidationError, ConfigurationError, GainError, ModelError, TaskReferenceError):
         return False
     return True
 

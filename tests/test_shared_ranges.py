@@ -9,7 +9,6 @@ gains ``K`` / ``D`` (``MPTCLaw``) and ``id_gains`` (``IDLaw``). The joint-limit 
 from __future__ import annotations
 
 import math
-from functools import cache
 
 import pytest
 
@@ -18,8 +17,7 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from pydantic import ValidationError  # noqa: E402
 
-from mptc import robots  # noqa: E402
-from mptc.errors import ConfigurationError, GainError, ModelError, TaskReferenceError  # noqa: E402
+from mptc.errors import ConfigurationError, GainError, ModelError  # noqa: E402
 from mptc.laws import IDLaw, MPTCLaw  # noqa: E402
 from mptc.reals import MAX_LATERAL, MAX_STEP_LENGTH, MIN_DURATION  # noqa: E402
 from mptc.references import Sinusoid  # noqa: E402
@@ -27,6 +25,7 @@ from mptc.scenarios import schema as S  # noqa: E402
 from mptc.solvers.limits import JointLimits  # noqa: E402
 from mptc.tasks.dcm import DCMTask  # noqa: E402
 from mptc.walking.footsteps import plan_footsteps  # noqa: E402
+from test_run_spec import _accepts, _panda  # noqa: E402
 
 #: the edges of the ranges and what lies just beside them
 EDGES = [0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1e-300, -1e-300, 5e-324, 1.0 - 2**-53, 0.5 - 2**-54]
@@ -37,21 +36,6 @@ reals = st.one_of(
 )
 #: a non-finite scalar gain times the identity (the law then refuses it as non-finite)
 pytestmark = pytest.mark.filterwarnings("ignore:invalid value encountered in multiply")
-BAD = (ValidationError, ConfigurationError, GainError, ModelError, TaskReferenceError)
-
-
-@cache
-def _panda():
-    return robots.load("panda")
-
-
-def _accepts(make) -> bool:
-    """Whether ``make()`` returns, False when it raises the typed error of a bad value."""
-    try:
-        make()
-    except BAD:
-        return False
-    return True
 
 
 @settings(max_examples=60, deadline=None)

@@ -464,10 +464,11 @@ def _guarded(
             q, v, t = run_to()
             return _stability_at(built, q, v, t, threshold)
     except (SolverError, StateError) as exc:  # the loop itself failed: unstable, said so
-        return LoopStability(nan, nan, dt, 0, np.zeros(0), True, note=f"{exc}")
+        note = f"{exc}"
+        return LoopStability(nan, nan, dt, 0, np.zeros(0), True, note=note, threshold=threshold)
     except Exception as exc:  # anything else: not estimated, said, not hidden
         note = f"{type(exc).__name__}: {exc}"
-        return LoopStability(nan, nan, dt, 0, np.zeros(0), False, note=note)
+        return LoopStability(nan, nan, dt, 0, np.zeros(0), False, note=note, threshold=threshold)
 
 
 def unstable_message(loop: LoopStability, hints: list[Any]) -> str:

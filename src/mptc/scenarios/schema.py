@@ -14,7 +14,7 @@ in this folder are examples of the format.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from mptc.extras import needs
 
@@ -59,6 +59,7 @@ Number = float
 Vector = list[float]
 # a gain: scalar, diagonal vector, or full matrix
 Gain = float | list[float] | list[list[float]]
+_G = TypeVar("_G", bound="Gain | None")
 
 
 #: the most control ticks a run may have (duration / simulator.dt)
@@ -153,7 +154,7 @@ class IdGains(Strict):
         return _gain_entries(value, ID_GAIN)
 
 
-def _gain_entries(value: Gain | None, gain: GainRange) -> Gain | None:
+def _gain_entries(value: _G, gain: GainRange) -> _G:
     """``value`` when each entry of a scalar or diagonal gain is within the law's range
     (:func:`mptc.reals.gain_entries_problem`), else a ValueError."""
     problem = None if value is None else gain_entries_problem(value, gain)
@@ -178,7 +179,7 @@ class TaskBase(Strict):
     @field_validator("K")
     @classmethod
     def _stiffness(cls, value: Gain) -> Gain:
-        return _gain_entries(value, STIFFNESS)  # type: ignore[return-value]
+        return _gain_entries(value, STIFFNESS)
 
     @field_validator("D")
     @classmethod
