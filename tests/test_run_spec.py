@@ -360,7 +360,8 @@ def test_spec_push_test_is_resolved():
     push = loader.build(scenario, file).push_test
     assert push is not None and push.directions == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
     assert push.impulses[:2] == (10.0, 20.0)
-    np.testing.assert_allclose(push.force(10.0, push.directions[1]), [0.0, 10.0 / push.duration, 0])
+    force = push.force(10.0, push.directions[1])
+    np.testing.assert_allclose(force, [0.0, 10.0 / push.duration, 0.0], rtol=1e-12, atol=1e-12)
 
 
 def test_cli_installs_its_warning_format_once(monkeypatch):

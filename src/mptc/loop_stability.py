@@ -42,6 +42,7 @@ import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -253,8 +254,9 @@ def settle(
     :func:`mptc.run.simulate` steps it) ``duration`` s from the initial state, longer while
     its joint velocities ring (:func:`velocity_ringing` of the last :data:`RING_WINDOW_S` s
     beyond :data:`RINGING`: a large transient rings and dies out as the error shrinks) up to
-    ``longest`` s (:data:`MAX_SETTLE_S`); returns (q, v, t) there. Raises :class:`~mptc.errors.StateError`
-    when the loop diverges on the way (a non-finite state) or still rings at MAX_SETTLE_S (a
+    ``longest`` s (:data:`MAX_SETTLE_S`); returns (q, v, t) there. Raises
+    :class:`~mptc.errors.StateError` when the loop diverges on the way (a non-finite state)
+    or still rings at ``longest`` (a
     fast unstable mode that the torque limits bound: the loop vibrates at the sampling rate,
     where a linearisation would see saturated torques). A fast motion (a stiff reach) is not
     a sign of either: speed alone is not looked at."""
@@ -444,7 +446,7 @@ def single_support_stability(built: RunSpec) -> tuple[SupportPhase, LoopStabilit
     phase = single_support_phase(built)
     if phase is None:
         return None
-    run_to = lambda: settle(built, phase.t, longest=phase.t)  # noqa: E731
+    run_to = partial(settle, built, phase.t, longest=phase.t)  # exactly to the middle
     return phase, _guarded(built, run_to, phase.threshold)
 
 
