@@ -5,7 +5,9 @@ For every scenario given (default: every built-in) and each variant -- ``nominal
 period and simulator step doubled) -- and each controller (mptc, id), this script builds the
 run as ``mptc run`` does, asks :func:`mptc.loop_stability.loop_stability` (the verdict of
 ``mptc check``) and the per-task estimate of :mod:`mptc.gains` (the older verdict), then
-simulates ``--duration`` s (default: the scenario's, at most 10 s) with no events and records
+for a walk also the verdict in its first single-support phase
+(:func:`~mptc.loop_stability.single_support_stability`; ``mptc check`` calls a run unstable
+when either is), then simulates ``--duration`` s (default: the scenario's, at most 10 s) with no events and records
 the outcome: ``diverged`` (``diverged_at_s``), ``fell`` (stopped early), ``vibrating`` (an
 unstable mode the torque limits bound: the joint velocities ring from tick to tick, RMS of
 their second difference beyond :data:`RINGING` in most windows of the run after
@@ -33,7 +35,13 @@ from typing import Any
 import numpy as np
 
 from mptc.gains import scenario_stability
-from mptc.loop_stability import RING_WINDOW_S, RINGING, loop_stability, velocity_ringing
+from mptc.loop_stability import (
+    RING_WINDOW_S,
+    RINGING,
+    loop_stability,
+    single_support_stability,
+    velocity_ringing,
+)
 from mptc.run.loop import simulate
 from mptc.scenarios import loader
 
@@ -121,10 +129,18 @@ def one(name: str, kind: str, controller: str, duration: float | None) -> dict[s
         per_task = scenario_stability(built)
         t0 = time.perf_counter()
         ls = loop_stability(built)
+        ss = single_support_stability(built)  # a walk: also in its first single support
         row["check_s"] = time.perf_counter() - t0
         log = simulate(built, progress=False)
     row["per_task_unstable"] = any(r.warning is not None for r in per_task)
-    row["predicted_unstable"] = bool(ls.unstable)
+    row["double_support_unstable"] = bool(ls.unstable)
+    row["single_support_unstable"] = None if ss is None else bool(ss[1].unstable)
+    if ss is not None:
+        rate = ss[1].growth_rate
+        row["single_support_growth_rate"] = rate if math.isfinite(rate) else None
+        row["single_support_t_s"] = ss[0].t
+    # mptc check's verdict: unstable in either support phase it looks at
+    row["predicted_unstable"] = bool(ls.unstable) or bool(row["single_support_unstable"])
     row["growth_rate"] = None if not math.isfinite(ls.growth_rate) else ls.growth_rate
     row["confirmed_growth"] = ls.confirmed_growth
     row["note"] = ls.note
