@@ -54,6 +54,11 @@ def test_each_arm_perturbs_its_error_type_only(task: str) -> None:
             scales = [d["uniform"] for k, d in c["perturbations"].items()
                       if k.endswith(".mass_scale")]  # fmt: skip
             assert len(scales) >= 5 and all(lo < 1 < hi for lo, hi in scales)
+            # every such link's CoM off too: a length range and a random direction per link
+            coms = {k: d for k, d in c["perturbations"].items() if k.endswith(".com_offset")}
+            assert len(coms) == len(scales) == len(me.TASKS[task].robot.links)
+            assert all(d["magnitude"]["uniform"][0] == 0.0 and d["direction"] == "sphere"
+                       for d in coms.values())  # fmt: skip
         if arm == "delay":
             grid = c["perturbations"]["simulator.plant.torque_delay"]["grid"]
             assert min(grid) == 0.0 and max(grid) == pytest.approx(0.003)
@@ -129,7 +134,9 @@ def test_smoke_one_trial_per_variant(tmp_path: Path) -> None:
     assert sorted(r["id"] for r in rows) == ["id-00000", "mptc-00000"]
     for r in rows:
         assert r.get("error") is None and isinstance(r["survived"], bool)
-        assert {f"p:{k}" for k in c["perturbations"]} <= set(r)
+        vectors = {k for k, d in c["perturbations"].items() if "magnitude" in d}
+        assert vectors and {f"p:{k}" for k in c["perturbations"] if k not in vectors} <= set(r)
+        assert {f"p:{k}.{x}" for k in vectors for x in ("x", "y", "z", "norm")} <= set(r)
     assert (out / "report.md").is_file()
 
 
@@ -152,3 +159,18 @@ def test_docs_state_the_set_s_trial_counts() -> None:
     assert f"{me.trial_count():,} trials" in doc
     assert f"({me.trial_count(('all', 'all-seed2')):,}" in doc
     assert f"**{me.estimated_hours():.0f} h**" in doc
+
+
+def test_robustness_walk_id_matched_is_matched_on_every_task(
+    capsys: pytest.CaptureFixture,
+) -> None:
+    """Its angular-momentum task kept talos-walk's hand-set kp 1, kd 5 (issue 18's last note)."""
+    from mptc.cli import main
+
+    assert main(["sweep", "gains", "robustness-walk", "--variant", "id-matched"]) == 0
+    out = capsys.readouterr().out
+    for task in ("dcm", "angular_momentum", "torso", "posture_legs", "posture_upper"):
+        assert f"| id-matched | {task} | id |" in out
+    assert "| mptc |" not in out and "every ID law is matched" in out
+    assert main(["sweep", "gains", "robustness-walk", "--variant", "nope"]) == 2
+    assert "has no variant 'nope'" in capsys.readouterr().err

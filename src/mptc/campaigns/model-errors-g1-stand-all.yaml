@@ -7,7 +7,7 @@ description: 'g1-stand: every error type at once; MPTC against ID at matched imp
   5-6; src/mptc/campaigns/model_errors.py).'
 scenario: g1-stand
 duration: 4.0
-set: [tasks.1.id_gains=null, 'simulator.plant.links.torso_link.com_offset=[0.01, 0.0, 0.0]']
+set: [tasks.1.id_gains=null]
 trials: 200
 seed: 3208
 variants:
@@ -18,30 +18,54 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.pelvis.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.pelvis.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.torso_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.torso_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.torso_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.torque_delay:
     grid: [0.0, 0.001, 0.002, 0.003]
   simulator.plant.actuator_bandwidth:
-    grid: [10.0, 20.0, 40.0, 80.0, 160.0]
+    grid: [20.0, 40.0, 80.0, 160.0, 320.0]
   simulator.plant.torque_offset.left_hip_pitch_joint:
     normal: [0.0, 0.7]
     min: -1.75
@@ -159,4 +183,4 @@ push:
     uniform: [1.0, 2.5]
   duration: 0.1
   force:
-    uniform: [40.0, 200.0]
+    uniform: [10.0, 60.0]

@@ -15,5 +15,5 @@ variants:
 - {name: id, controller: id}
 perturbations:
   simulator.plant.actuator_bandwidth:
-    grid: [10.0, 20.0, 40.0, 80.0, 160.0]
+    grid: [20.0, 40.0, 80.0, 160.0, 320.0]
 primary: [id]

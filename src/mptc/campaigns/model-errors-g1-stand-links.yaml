@@ -7,7 +7,7 @@ description: 'g1-stand: links errors alone; MPTC against ID at matched impedance
   src/mptc/campaigns/model_errors.py).'
 scenario: g1-stand
 duration: 4.0
-set: [tasks.1.id_gains=null, 'simulator.plant.links.torso_link.com_offset=[0.01, 0.0, 0.0]']
+set: [tasks.1.id_gains=null]
 trials: 100
 seed: 3200
 variants:
@@ -18,24 +18,48 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.pelvis.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.pelvis.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.torso_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.torso_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.torso_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
 primary: [id]

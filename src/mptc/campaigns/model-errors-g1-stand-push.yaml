@@ -19,4 +19,4 @@ push:
     uniform: [1.0, 2.5]
   duration: 0.1
   force:
-    uniform: [40.0, 200.0]
+    uniform: [10.0, 60.0]

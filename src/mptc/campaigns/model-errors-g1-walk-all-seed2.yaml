@@ -9,8 +9,7 @@ scenario: g1-walk
 set: ['tasks=[{D: 5, K: 1, law: id, name: angular_momentum, type: angular_momentum, weight: 0.1}, {K:
     100, axes: [rx, ry, rz], damping_ratio: 1.0, frame: torso_link, law: id, name: torso, orientation:
     {follow_heading: true, rpy: reference}, type: cartesian, weight: 1.0}, {K: 20, damping_ratio: 1.0,
-    joints: all, law: id, name: posture, type: joint, weight: 0.05}]', 'simulator.plant.links.torso_link.com_offset=[0.01,
-    0.0, 0.0]']
+    joints: all, law: id, name: posture, type: joint, weight: 0.05}]']
 trials: 200
 seed: 3309
 variants:
@@ -22,30 +21,54 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.pelvis.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.pelvis.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.torso_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.torso_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.torso_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_hip_yaw_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_hip_yaw_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_hip_yaw_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.left_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.left_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.left_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.right_knee_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.right_knee_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.right_knee_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.torque_delay:
     grid: [0.0, 0.001, 0.002, 0.003]
   simulator.plant.actuator_bandwidth:
-    grid: [10.0, 20.0, 40.0, 80.0, 160.0]
+    grid: [20.0, 40.0, 80.0, 160.0, 320.0]
   simulator.plant.torque_offset.left_hip_pitch_joint:
     normal: [0.0, 0.7]
     min: -1.75
@@ -163,4 +186,4 @@ push:
     uniform: [1.0, 4.0]
   duration: 0.1
   force:
-    uniform: [20.0, 100.0]
+    uniform: [10.0, 50.0]

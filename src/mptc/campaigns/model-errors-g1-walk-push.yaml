@@ -23,4 +23,4 @@ push:
     uniform: [1.0, 4.0]
   duration: 0.1
   force:
-    uniform: [20.0, 100.0]
+    uniform: [10.0, 50.0]

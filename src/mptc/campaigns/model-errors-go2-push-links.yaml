@@ -7,7 +7,7 @@ description: 'go2-push: links errors alone; MPTC against ID at matched impedance
   src/mptc/campaigns/model_errors.py).'
 scenario: go2-push
 duration: 3.0
-set: [push_test=null, 'simulator.plant.links.base.com_offset=[0.01, 0.0, 0.0]']
+set: [push_test=null]
 trials: 100
 seed: 3500
 variants:
@@ -18,20 +18,40 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.base.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.base.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.FL_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.FL_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.FL_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.FR_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.FR_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.FR_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.RL_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.RL_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.RL_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.RR_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.RR_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.RR_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
 primary: [id]

@@ -7,7 +7,7 @@ description: 'go2-stand: every error type at once; MPTC against ID at matched im
   5-6; src/mptc/campaigns/model_errors.py).'
 scenario: go2-stand
 duration: 4.0
-set: ['simulator.plant.links.base.com_offset=[0.01, 0.0, 0.0]']
+set: []
 trials: 200
 seed: 3409
 variants:
@@ -18,22 +18,42 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.base.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.base.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.FL_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.FL_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.FL_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.FR_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.FR_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.FR_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.RL_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.RL_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.RL_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.links.RR_thigh.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.RR_thigh.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.RR_thigh.com_offset:
+    magnitude:
+      uniform: [0.0, 0.01]
+    direction: sphere
   simulator.plant.torque_delay:
     grid: [0.0, 0.001, 0.002, 0.003]
   simulator.plant.actuator_bandwidth:

@@ -7,7 +7,7 @@ description: 'talos-stand: every error type at once; MPTC against ID at matched 
   5-6; src/mptc/campaigns/model_errors.py).'
 scenario: talos-stand
 duration: 4.0
-set: [tasks.1.id_gains=null, 'simulator.plant.links.torso_2_link.com_offset=[0.02, 0.0, 0.0]']
+set: [tasks.1.id_gains=null]
 trials: 200
 seed: 3009
 variants:
@@ -18,26 +18,50 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.base_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.base_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.torso_2_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.torso_2_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.torso_2_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_left_3_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_left_3_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_left_3_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_right_3_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_right_3_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_right_3_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_left_4_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_left_4_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_left_4_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_right_4_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_right_4_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_right_4_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.torque_delay:
     grid: [0.0, 0.001, 0.002, 0.003]
   simulator.plant.actuator_bandwidth:

@@ -6,8 +6,7 @@ name: model-errors-talos-walk-all
 description: 'talos-walk: every error type at once; MPTC against ID at matched impedance and the hybrid
   (MPTC feet, ID for the rest) (issue 18 items 5-6; src/mptc/campaigns/model_errors.py).'
 scenario: talos-walk
-set: [walking.steps=6, tasks.1.id_gains=null, tasks.2.id_gains=null, tasks.3.id_gains=null, tasks.4.id_gains=null,
-  'simulator.plant.links.torso_2_link.com_offset=[0.02, 0.0, 0.0]']
+set: [walking.steps=6, tasks.1.id_gains=null, tasks.2.id_gains=null, tasks.3.id_gains=null, tasks.4.id_gains=null]
 trials: 200
 seed: 3108
 variants:
@@ -19,26 +18,50 @@ perturbations:
     uniform: [0.8, 1.2]
   simulator.plant.links.base_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.base_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.torso_2_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.torso_2_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.torso_2_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_left_3_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_left_3_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_left_3_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_right_3_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_right_3_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_right_3_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_left_4_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_left_4_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_left_4_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.links.leg_right_4_link.mass_scale:
     uniform: [0.8, 1.2]
   simulator.plant.links.leg_right_4_link.inertia_scale:
     uniform: [0.7, 1.3]
+  simulator.plant.links.leg_right_4_link.com_offset:
+    magnitude:
+      uniform: [0.0, 0.02]
+    direction: sphere
   simulator.plant.torque_delay:
     grid: [0.0, 0.001, 0.002, 0.003]
   simulator.plant.actuator_bandwidth:

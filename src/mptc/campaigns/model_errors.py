@@ -52,14 +52,15 @@ SECONDS_PER_TRIAL: dict[str, float] = {
 class Robot:
     """What the arms of one robot perturb, and how much."""
 
-    links: tuple[str, ...]  # the heavy links whose mass and inertia are wrong
-    com_link: str  # the link whose CoM is off (a fixed offset: a key is one number)
-    com_offset: float  # [m] along the link's x
+    links: tuple[str, ...]  # the heavy links whose mass, inertia and CoM are wrong
+    com_offset: float  # [m] largest CoM offset of each link (uniform length, random direction)
     leg_joints: tuple[str, ...]  # per-joint friction and torque offsets
     coulomb: float  # [Nm] per-joint Coulomb friction up to
     viscous: float  # [Nms/rad] per-joint viscous friction up to
     offset: float  # [Nm] std of the per-joint torque offset (clipped at 2.5 std)
     push_frame: str
+    #: [Hz] the actuator bandwidth grid (5 levels: co-prime with the 4 delays)
+    bandwidth: tuple[float, ...] = (10.0, 20.0, 40.0, 80.0, 160.0)
 
 
 def _legs(fmt: str, names: list[str]) -> tuple[str, ...]:
@@ -69,21 +70,22 @@ def _legs(fmt: str, names: list[str]) -> tuple[str, ...]:
 TALOS = Robot(
     links=("base_link", "torso_2_link", "leg_left_3_link", "leg_right_3_link",
            "leg_left_4_link", "leg_right_4_link"),
-    com_link="torso_2_link", com_offset=0.02,
+    com_offset=0.02,
     leg_joints=_legs("leg_{side}_{name}_joint", ["1", "2", "3", "4", "5", "6"]),
     coulomb=3.0, viscous=1.0, offset=2.0, push_frame="base_link",
 )  # fmt: skip
 G1 = Robot(
     links=("pelvis", "torso_link", "left_hip_yaw_link", "right_hip_yaw_link",
            "left_knee_link", "right_knee_link"),
-    com_link="torso_link", com_offset=0.01,
+    com_offset=0.01,
     leg_joints=_legs("{side}_{name}_joint", ["hip_pitch", "hip_roll", "hip_yaw", "knee",
                                              "ankle_pitch", "ankle_roll"]),
     coulomb=1.0, viscous=0.3, offset=0.7, push_frame="pelvis",
+    bandwidth=(20.0, 40.0, 80.0, 160.0, 320.0),  # 10 Hz alone felled MPTC (docs/sweep.md)
 )  # fmt: skip
 GO2 = Robot(
     links=("base", "FL_thigh", "FR_thigh", "RL_thigh", "RR_thigh"),
-    com_link="base", com_offset=0.01,
+    com_offset=0.01,
     leg_joints=tuple(f"{leg}_{j}_joint" for leg in ("FL", "FR", "RL", "RR")
                      for j in ("hip", "thigh", "calf")),
     coulomb=0.5, viscous=0.1, offset=0.3, push_frame="base",
@@ -107,8 +109,9 @@ TASKS: dict[str, Task] = {
     "talos-stand": Task("talos-stand", TALOS, 4.0, (1.0, 2.5), (100.0, 500.0)),
     "talos-walk": Task("talos-walk", TALOS, None, (1.5, 6.0), (50.0, 250.0), True,
                        ("walking.steps=6",)),
-    "g1-stand": Task("g1-stand", G1, 4.0, (1.0, 2.5), (40.0, 200.0)),
-    "g1-walk": Task("g1-walk", G1, None, (1.0, 4.0), (20.0, 100.0), True),
+    # G1: 40-200 N / 20-100 N felled it under nearly every push (pilot: docs/sweep.md)
+    "g1-stand": Task("g1-stand", G1, 4.0, (1.0, 2.5), (10.0, 60.0)),
+    "g1-walk": Task("g1-walk", G1, None, (1.0, 4.0), (10.0, 50.0), True),
     "go2-stand": Task("go2-stand", GO2, 4.0, (1.0, 2.5), (20.0, 160.0)),
     "go2-push": Task("go2-push", GO2, 3.0, (0.8, 1.8), (40.0, 200.0), False, ("push_test=null",)),
 }  # fmt: skip
@@ -142,16 +145,20 @@ def errors_of(kind: str, robot: Robot) -> tuple[dict[str, Any], list[str]]:
     """The perturbations and the fixed ``set`` edits of one error type (no push: see
     :func:`campaign`)."""
     r = robot
-    if kind == "links":  # each link lighter or heavier, its own draw; one fixed CoM offset
+    if kind == "links":  # each link lighter or heavier and its CoM off, each its own draw
         p: dict[str, Any] = {}
         for link in r.links:
             p[f"simulator.plant.links.{link}.mass_scale"] = {"uniform": [0.8, 1.2]}
             p[f"simulator.plant.links.{link}.inertia_scale"] = {"uniform": [0.7, 1.3]}
-        return p, [f"simulator.plant.links.{r.com_link}.com_offset=[{r.com_offset}, 0.0, 0.0]"]
+            p[f"simulator.plant.links.{link}.com_offset"] = {
+                "magnitude": {"uniform": [0.0, r.com_offset]},
+                "direction": "sphere",
+            }
+        return p, []
     if kind == "delay":
         return {"simulator.plant.torque_delay": {"grid": [0.0, 0.001, 0.002, 0.003]}}, []
     if kind == "bandwidth":
-        return {"simulator.plant.actuator_bandwidth": {"grid": [10.0, 20.0, 40.0, 80.0, 160.0]}}, []
+        return {"simulator.plant.actuator_bandwidth": {"grid": list(r.bandwidth)}}, []
     if kind == "offset":
         lim = round(2.5 * r.offset, 6)
         return {f"simulator.plant.torque_offset.{j}": {"normal": [0.0, r.offset], "min": -lim,

@@ -14,10 +14,13 @@ variants:
   - {name: id, controller: id}
   - {name: fd-ptc, controller: mptc, set: ["granularity=fully_decoupled"]}
   # ID with the impedance of the MPTC tasks on every task: talos-walk's own id_gains for
-  # torso and postures dropped, so ID's gains are matched to K, D at the first state
+  # angular momentum, torso and postures dropped, so ID's gains are matched to K, D at the
+  # first state (`mptc sweep gains robustness-walk --variant id-matched` checks it; the
+  # README's rows ran with the angular-momentum task's hand-set kp 1, kd 5: docs/sweep.md)
   - name: id-matched
     controller: id
-    set: ["tasks.2.id_gains=null", "tasks.3.id_gains=null", "tasks.4.id_gains=null"]
+    set: ["tasks.1.id_gains=null", "tasks.2.id_gains=null", "tasks.3.id_gains=null",
+          "tasks.4.id_gains=null"]
   # the paper's simulation setup (Sec. V-B): MPTC feet, ID for DCM, momentum, torso, posture
   - {name: mptc-feet, controller: null}
 perturbations:

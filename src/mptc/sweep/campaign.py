@@ -17,6 +17,8 @@
       simulator.ground.timeconst: {choice: [0.005, 0.02, 0.04]}
       simulator.plant.coulomb_friction: {normal: [1.0, 0.5], min: 0.0}
       simulator.plant.viscous_friction: {grid: [0.0, 0.5, 1.0]}
+      simulator.plant.links.torso_2_link.com_offset:   # a 3-vector: length and direction
+        {magnitude: {uniform: [0.0, 0.02]}, direction: sphere}
     primary: [id, {variant: id, metric: torque_hf_ms_Nm2}]  # optional: the hypotheses, one
                                      # Holm family: a variant's survival against the first's,
                                      # or a metric on the trials both survived; rest exploratory
@@ -32,7 +34,9 @@ spawn_key=(i, key_hash(name)))``: one per perturbation key, one for the push (``
 one seed per random section of the scenario (``simulator.sensor_noise.seed``,
 ``random_pushes.seed``), so every trial can be rerun on its own from its id, two trials get
 different noise, and adding a key does not change the draws of the others. ``grid``
-distributions cycle through their levels with i.
+distributions cycle through their levels with i. A vector key (:class:`VectorDistribution`:
+a per-link CoM offset) draws its length and then its direction from its key's one stream;
+its row columns are ``<key>.x``, ``<key>.y``, ``<key>.z`` and ``<key>.norm``.
 """
 
 from __future__ import annotations
@@ -137,6 +141,49 @@ class Distribution(_Strict):
                              math.inf if self.max is None else self.max))  # fmt: skip
 
 
+#: the row columns of a vector perturbation: ``<key>.<suffix>`` (components, then the length)
+VECTOR_COLUMNS = ("x", "y", "z", "norm")
+
+
+class VectorDistribution(_Strict):
+    """A 3-vector key (a link's ``com_offset`` [m]): its length drawn from ``magnitude`` (any
+    distribution above, of values >= 0), its direction uniform on the unit sphere
+    (``direction: sphere``, the only one), both from the key's one stream."""
+
+    magnitude: Distribution
+    direction: Literal["sphere"] = "sphere"
+
+    @model_validator(mode="after")
+    def _non_negative(self) -> VectorDistribution:
+        low = min(self.magnitude.support())
+        if low < 0:
+            raise ValueError(
+                f"magnitude is a vector's length and can be drawn {low:g}; give values >= 0 "
+                "(a normal needs min: 0)"
+            )
+        return self
+
+    def draw(self, rng: np.random.Generator, index: int) -> dict[str, float]:
+        """The components and the length, keyed by :data:`VECTOR_COLUMNS`."""
+        length = self.magnitude.draw(rng, index)
+        u = rng.standard_normal(3)
+        x, y, z = (float(c) for c in length * u / np.linalg.norm(u))
+        return {"x": x, "y": y, "z": z, "norm": length}
+
+
+#: a perturbation: a number's distribution, or a 3-vector's (a mapping with ``magnitude``)
+Perturbation = Annotated[
+    Annotated[Distribution, Tag("scalar")] | Annotated[VectorDistribution, Tag("vector")],
+    Discriminator(
+        lambda v: (
+            "vector"
+            if isinstance(v, VectorDistribution) or (isinstance(v, dict) and "magnitude" in v)
+            else "scalar"
+        )
+    ),
+]
+
+
 class Variant(_Strict):
     """A controller to compare: ``controller`` (mptc | id | pdplus) and ``--set`` edits."""
 
@@ -199,7 +246,7 @@ class Campaign(_Strict):
             Variant(name="id", controller="id"),
         ]  # fmt: skip
     )
-    perturbations: dict[str, Distribution] = {}
+    perturbations: dict[str, Perturbation] = {}
     push: PushSpec | None = None
     primary: list[PrimaryEntry] = Field(
         default=[],
@@ -229,7 +276,20 @@ class Campaign(_Strict):
         for key in self.perturbations:
             if not key or any(not p for p in key.split(".")) or "=" in key:
                 raise ValueError(f"a perturbation key is a dotted scenario key, got {key!r}")
+        for key in self.vector_keys():
+            twice = [f"{key}.{c}" for c in VECTOR_COLUMNS if f"{key}.{c}" in self.perturbations]
+            if twice:
+                raise ValueError(f"{twice[0]!r} is a column of the vector key {key!r}: drop one")
         return self
+
+    def vector_keys(self) -> list[str]:
+        """The perturbation keys of 3-vectors (:class:`VectorDistribution`), sorted."""
+        return sorted(k for k, d in self.perturbations.items()
+                      if isinstance(d, VectorDistribution))  # fmt: skip
+
+    def vector_columns(self) -> frozenset[str]:
+        """The row keys (without ``p:``) of every vector key's components and length."""
+        return frozenset(f"{k}.{c}" for k in self.vector_keys() for c in VECTOR_COLUMNS)
 
     @model_validator(mode="after")
     def _unique_variants(self) -> Campaign:
@@ -307,8 +367,13 @@ class LoadedCampaign:
         """The perturbation values of trial ``index`` (the same for every variant), each key
         from its own stream."""
         seed = self.spec.seed
-        out = {key: d.draw(stream(seed, index, key), index)
-               for key, d in sorted(self.spec.perturbations.items())}  # fmt: skip
+        out: dict[str, float] = {}
+        for key, d in sorted(self.spec.perturbations.items()):
+            x = d.draw(stream(seed, index, key), index)
+            if isinstance(x, dict):  # a vector: its components and length
+                out.update({f"{key}.{c}": v for c, v in x.items()})
+            else:
+                out[key] = x
         p = self.spec.push
         if p is not None:
             rng = stream(seed, index, "push")
@@ -330,7 +395,11 @@ class LoadedCampaign:
         out = [*self.spec.set, *variant.set]
         if self.spec.duration is not None:
             out.append(f"duration={self.spec.duration!r}")
-        out += [f"{k}={v!r}" for k, v in values.items() if not k.startswith("push.")]
+        vector = self.spec.vector_columns()
+        out += [f"{k}={v!r}" for k, v in values.items()
+                if not k.startswith("push.") and k not in vector]  # fmt: skip
+        out += [f"{k}={[values[f'{k}.{c}'] for c in VECTOR_COLUMNS[:3]]!r}"
+                for k in self.spec.vector_keys()]  # fmt: skip
         p = self.spec.push
         if p is not None:
             f, a = values["push.force_N"], values["push.angle_rad"]

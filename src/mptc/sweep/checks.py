@@ -8,7 +8,8 @@ its key (the scenario's own message inside):
 1. ``set`` and ``duration`` against the base scenario;
 2. every perturbation at each end of its distribution's support
    (:meth:`~mptc.sweep.campaign.Distribution.support`: a normal without ``min`` can draw any
-   value below its mean, so it is refused for a key that must be positive);
+   value below its mean, so it is refused for a key that must be positive); a vector key with
+   a vector of each extreme length;
 3. the push: its frame, its start inside the run, a force magnitude >= 0; the joints and
    links the plant perturbations name (the schema cannot know them);
 4. every variant's scenario of trial 0 resolved, validated and *built* (robot, tasks, gains,
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING
 from mptc.errors import MptcError, ScenarioError
 from mptc.scenarios import loader
 from mptc.scenarios import schema as S
+from mptc.sweep.campaign import VectorDistribution
 
 if TYPE_CHECKING:
     from mptc.scenarios.spec import RunSpec
@@ -51,14 +53,17 @@ def check_campaign(lc: LoadedCampaign, base: S.Scenario) -> None:
         common.append(f"duration={spec.duration!r}")
         _load(lc, common, "duration")
     for key, dist in sorted(spec.perturbations.items()):
-        kind = next(k for k in ("uniform", "normal", "choice", "grid") if getattr(dist, k))
-        for x in dist.support():
+        vector = isinstance(dist, VectorDistribution)
+        scalar = dist.magnitude if isinstance(dist, VectorDistribution) else dist
+        kind = next(k for k in ("uniform", "normal", "choice", "grid") if getattr(scalar, k))
+        for x in scalar.support():
             unbounded = abs(x) >= 1e300
             side = "min" if x < 0 else "max"
             why = (f"a normal without {side} can draw any value (checked with {x:g}); "
                    f"give {side} inside the key's range: " if unbounded
                    else f"{kind} can draw {x:g}: ")  # fmt: skip
-            _load(lc, [*common, f"{key}={x!r}"], f"perturbations.{key}", why)
+            value = [x, 0.0, 0.0] if vector else x  # a vector's length along x
+            _load(lc, [*common, f"{key}={value!r}"], f"perturbations.{key}", why)
     if spec.push is not None:
         _check_push(lc, base, common)
     plant_keys = [k for k in spec.perturbations if k.startswith("simulator.plant.")]

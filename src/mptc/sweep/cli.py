@@ -23,6 +23,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "  mptc sweep robustness-stand --limit 20      # 20 more trials, then the report\n"
         "  mptc sweep robustness-stand --replay mptc-00007\n"
         "  mptc sweep gains model-errors-talos-walk-all   # MPTC's K, D and the matched ID gains\n"
+        "  mptc sweep gains robustness-walk --variant id-matched\n"
+        "  mptc sweep tune model-errors-go2-stand-all --workers 2   # the tuned-gains arm\n"
         "  mptc sweep my_campaign.yaml --scheduler tcp://10.0.0.5:8786",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -31,7 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="built-in campaign name or path of a campaign YAML file; or `report` followed by "
         "a campaign folder: re-make its report.md and plots from its stored rows; or `gains` "
         "followed by a campaign: print each variant's task gains at the initial state and check "
-        "that the ID gains match MPTC's impedance (exit 2 if not)",
+        "that the ID gains match MPTC's impedance (exit 2 if not); or `tune` followed by a "
+        "campaign: tune every variant's gain scale by the same procedure on the nominal plant "
+        "and write the tuned campaign (docs/sweep.md)",
     )
     s.add_argument("dir", nargs="?", default=None, help=argparse.SUPPRESS)
     s.add_argument("--out", default=None, metavar="DIR", help="default: runs/sweep-<name>")
@@ -57,6 +61,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="a trial running longer is an error row and the campaign goes on (default 600 s)",
     )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument(
+        "--scales",
+        default=None,
+        metavar="S,S,...",
+        help="with `tune`: the candidate gain scales (K x s, D x sqrt(s)); default 0.25,0.5,1,2,4",
+    )
+    s.add_argument(
+        "--tuning-trials",
+        type=int,
+        default=None,
+        metavar="N",
+        help="with `tune`: tuning trials per candidate (default 4)",
+    )
+    s.add_argument(
+        "--variant",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="with `gains`: check only this variant (repeatable; default: every variant)",
+    )
 
 
 def command(args: argparse.Namespace) -> int:
@@ -70,7 +94,9 @@ def command(args: argparse.Namespace) -> int:
         print(f"report re-made from the stored rows: {path}")
         return 0
     if args.campaign == "gains":
-        return _gains(args.dir)
+        return _gains(args.dir, args.variant)
+    if args.campaign == "tune":
+        return _tune(args)
     if args.dir is not None:
         raise ConfigurationError(
             f"unexpected argument {args.dir!r}: mptc sweep CAMPAIGN [options], or mptc sweep "
@@ -96,18 +122,41 @@ def command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _gains(campaign: str | None) -> int:
-    """``mptc sweep gains CAMPAIGN``: the gain table, then the matching check."""
+def _gains(campaign: str | None, variants: list[str] | None) -> int:
+    """``mptc sweep gains CAMPAIGN [--variant NAME ...]``: the gain table, then the matching
+    check."""
     from mptc.errors import ConfigurationError
     from mptc.sweep.campaign import load_campaign
-    from mptc.sweep.gains import format_table, gain_table, verify
+    from mptc.sweep.gains import format_table, gain_table, pick_variants, verify
 
     if campaign is None:
         raise ConfigurationError("give the campaign: mptc sweep gains CAMPAIGN")
     lc = load_campaign(campaign)
-    rows = [g for v in lc.spec.variants for g in gain_table(lc, v)]
+    rows = [g for v in pick_variants(lc, variants) for g in gain_table(lc, v)]
     print(f"{lc.name}: gains of trial 0 at the initial state (diagonals)\n")
     print(format_table(rows))
     verify(lc.name, rows)
     print("\nevery ID law is matched to MPTC's impedance (kp = Lambda^-1 K, kd = Lambda^-1 D)")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    """``mptc sweep tune CAMPAIGN``: every variant's gain scale by the same procedure."""
+    from mptc.errors import ConfigurationError
+    from mptc.sweep.tune import SCALES, TUNING_TRIALS, format_result, tune
+
+    if args.dir is None:
+        raise ConfigurationError("give the campaign: mptc sweep tune CAMPAIGN")
+    scales: tuple[float, ...] = SCALES
+    if args.scales is not None:
+        try:
+            scales = tuple(float(x) for x in args.scales.split(","))
+        except ValueError:
+            raise ConfigurationError(
+                f"--scales is a comma-separated list of numbers > 0, got {args.scales!r}"
+            ) from None
+    trials = TUNING_TRIALS if args.tuning_trials is None else args.tuning_trials
+    result = tune(args.dir, args.out, scales, trials, args.workers, not args.quiet)
+    print(format_result(result))
+    print(f"\ntuned campaign: {result['tuned']} (run it with mptc sweep {result['tuned']})")
     return 0

@@ -77,11 +77,27 @@ def gain_table(lc: LoadedCampaign, variant: Variant) -> list[TaskGains]:
     return out
 
 
-def check_matched(lc: LoadedCampaign) -> list[TaskGains]:
-    """:func:`gain_table` of every variant, checked by :func:`verify`."""
-    rows = [g for v in lc.spec.variants for g in gain_table(lc, v)]
+def check_matched(lc: LoadedCampaign, variants: list[str] | None = None) -> list[TaskGains]:
+    """:func:`gain_table` of every variant (or of those named), checked by :func:`verify`."""
+    rows = [g for v in pick_variants(lc, variants) for g in gain_table(lc, v)]
     verify(lc.name, rows)
     return rows
+
+
+def pick_variants(lc: LoadedCampaign, names: list[str] | None) -> list[Variant]:
+    """The campaign's variants named in ``names`` (all for None); ConfigurationError naming
+    the campaign's variants for an unknown name."""
+    from mptc.errors import ConfigurationError
+
+    if not names:
+        return list(lc.spec.variants)
+    known = {v.name: v for v in lc.spec.variants}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConfigurationError(
+            f"campaign {lc.name!r} has no variant {unknown[0]!r}; its variants: {list(known)}"
+        )
+    return [known[n] for n in dict.fromkeys(names)]
 
 
 def verify(campaign: str, rows: list[TaskGains]) -> None:

@@ -25,7 +25,7 @@ import numpy as np
 
 from mptc.errors import ConfigurationError
 from mptc.extras import needs
-from mptc.sweep.campaign import Campaign, LoadedCampaign, primary_key
+from mptc.sweep.campaign import Campaign, Distribution, LoadedCampaign, primary_key
 from mptc.sweep.stats import (
     PAIRED_METRICS,
     holm,
@@ -85,7 +85,7 @@ def _levels(lc: LoadedCampaign, rows: list[dict[str, Any]], key: str) -> list[tu
     """(label, predicate on a value) per level of perturbation column ``key``."""
     name = key[2:]
     dist = lc.spec.perturbations.get(name)
-    if dist is not None and dist.levels is not None:
+    if isinstance(dist, Distribution) and dist.levels is not None:
         return [(f"{v:g}", lambda x, v=v: x == v) for v in sorted(set(dist.levels))]
     vals = np.array([r[key] for r in rows if key in r], dtype=float)
     if len(vals) == 0:
@@ -105,7 +105,9 @@ def survival_table(lc: LoadedCampaign, rows: list[dict[str, Any]]) -> list[dict[
     """One entry per variant and level (level "all" first): n, survived, rate, Wilson CI."""
     out = []
     rows = _finished(rows)
-    pkeys = sorted({k for r in rows for k in r if k.startswith("p:")})
+    components = {c for c in lc.spec.vector_columns() if not c.endswith(".norm")}
+    # a vector's survival by its length (its components' bins say little)
+    pkeys = sorted({k for r in rows for k in r if k.startswith("p:") and k[2:] not in components})
     for v in lc.spec.variants:
         mine = [r for r in rows if r["variant"] == v.name]
         groups: list[tuple[str, str, list[dict[str, Any]]]] = [("all", "", mine)]
