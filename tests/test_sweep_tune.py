@@ -24,24 +24,19 @@ from mptc.sweep.tune import (  # noqa: E402
     tune,
     tuning_campaign,
 )
+from test_sweep import TINY as SWEEP_TINY  # noqa: E402
 
-TINY = """name: tiny
-scenario: fixed-base-conflicting
-duration: 0.1
-trials: 3
-seed: 5
-variants:
-  - {name: mptc, controller: mptc}
-  - {name: id, controller: id}
-perturbations:
-  simulator.plant.mass_scale: {uniform: [0.9, 1.3]}
-primary: [id]
+#: test_sweep's tiny campaign (a fixed-base leg, 0.15 s) with a push and a primary comparison
+TINY = (
+    SWEEP_TINY
+    + """primary: [id]
 push:
   frame: leg_left_4_link
   start: {uniform: [0.02, 0.05]}
   duration: 0.02
   force: {uniform: [5, 20]}
 """
+)
 
 
 @pytest.fixture
