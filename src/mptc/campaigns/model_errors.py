@@ -18,7 +18,12 @@ every robot are built by one rule and cannot drift apart:
   start at the same closed-loop impedance (``mptc sweep gains CAMPAIGN`` writes it down);
 * primary comparisons: the survival of ``id`` (and ``hybrid``) against ``mptc``.
 
-Magnitudes scale with the robot (Talos 90 kg, G1 33 kg, Go2 15 kg): :class:`Robot`.
+Magnitudes scale with the robot (Talos 90 kg, G1 33 kg, Go2 15 kg): :class:`Robot`. The
+G1's pushes and bandwidth grid are milder than a scaling from Talos would give: with the
+first levels every error at once felled it under both controllers; pilot trials put its
+``all`` arms at 50-70 % survival (docs/sweep.md, "The G1 levels, and why"). The second
+fair-gains arm (each controller tuned alike) is made from any of these files by
+``mptc sweep tune`` (:mod:`mptc.sweep.tune`).
 """
 
 from __future__ import annotations
