@@ -98,6 +98,15 @@ def test_tuning_trials_are_nominal_and_drawn_apart_from_the_evaluation(tiny: Pat
     lc = load_campaign(str(tiny))
     c = tuning_campaign(lc, (0.5, 2.0), 6)
     assert "perturbations" not in c and c["seed"] != lc.spec.seed
+    # a scenario file next to the campaign is named by its absolute path
+    (tiny.parent / "mine.yaml").write_text(
+        read_text(loader.scenario_path("fixed-base-conflicting")), encoding="utf-8"
+    )
+    mine = tiny.parent / "mine-campaign.yaml"
+    mine.write_text(TINY.replace("scenario: fixed-base-conflicting", "scenario: mine.yaml"))
+    assert tuning_campaign(load_campaign(str(mine)), (1.0,), 1)["scenario"] == str(
+        (tiny.parent / "mine.yaml").resolve()
+    )
     assert [v["name"] for v in c["variants"]] == ["mptc-x0.5", "mptc-x2", "id-x0.5", "id-x2"]
     f = tiny.parent / "t.yaml"
     import yaml
@@ -122,6 +131,7 @@ def test_tune_gives_every_variant_the_same_budget_and_a_matched_tuned_campaign(
         assert e["chosen"] in (0.5, 2.0)
     tuned = load_campaign(res["tuned"])
     assert tuned.name == "tiny-tuned" and tuned.spec.seed == 5  # evaluated on its own seed
+    assert tuned.spec.scenario == "fixed-base-conflicting"  # a built-in stays a name
     assert tuned.spec.primary == ["id"] and tuned.spec.trials == 3
     base = load_campaign(str(tiny))
     for v in tuned.spec.variants:

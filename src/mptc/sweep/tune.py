@@ -110,7 +110,7 @@ def tuning_campaign(lc: LoadedCampaign, scales: tuple[float, ...], trials: int) 
         "name": f"{spec.name}-tuning",
         "description": f"tuning trials of {spec.name} (mptc.sweep.tune): nominal plant, gain "
         f"scales {list(scales)}",
-        "scenario": lc.scenario_file or spec.scenario,
+        "scenario": scenario_of(lc),
         "set": list(spec.set),
         "trials": trials,
         "seed": tuning_seed(spec.seed),
@@ -122,6 +122,13 @@ def tuning_campaign(lc: LoadedCampaign, scales: tuple[float, ...], trials: int) 
     if spec.push is not None:
         out["push"] = spec.push.model_dump(mode="json", exclude_none=True)
     return out
+
+
+def scenario_of(lc: LoadedCampaign) -> str:
+    """The campaign's scenario as a campaign written elsewhere can name it: a file next to
+    the campaign by its absolute path, a built-in name (or an absolute path) as given."""
+    near = Path(lc.file).parent / lc.spec.scenario
+    return str(near.resolve()) if near.is_file() else lc.spec.scenario
 
 
 def _cost_columns(rows: list[dict[str, Any]]) -> list[str]:
@@ -151,7 +158,7 @@ def tuned_campaign(lc: LoadedCampaign, chosen: dict[str, float]) -> dict[str, An
     """The campaign with each variant's tasks at its chosen scale (step 5)."""
     raw = lc.spec.model_dump(mode="json", exclude_none=True)
     raw["name"] = f"{lc.spec.name}-tuned"
-    raw["scenario"] = lc.scenario_file or lc.spec.scenario
+    raw["scenario"] = scenario_of(lc)
     scales = ", ".join(f"{k} x{v:g}" for k, v in chosen.items())
     raw["description"] = (f"{lc.spec.name} with every variant's gains tuned by "
                           f"`mptc sweep tune` (K x s, D x sqrt(s)): {scales}")  # fmt: skip
