@@ -17,8 +17,6 @@ cannot stand says why (``skipped``).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import subprocess
@@ -81,12 +79,10 @@ FLOATING_BASE_FILES = [
 
 
 def _warnings(path: Path) -> list[str]:
-    """The StabilityWarning texts of ``mptc check`` on the file."""
-    from mptc.gains import scenario_stability
-    from mptc.scenarios import loader
-
-    sc, file = loader.load(str(path))
-    return [r.warning for r in scenario_stability(loader.build(sc, file)) if r.warning]
+    """The StabilityWarning lines ``mptc check FILE`` prints (its closed-loop verdict, in
+    double and, for a walk, single support, and the per-task estimate), as a user sees them."""
+    out = mptc_cli("check", str(path), cwd=path.parent)
+    return [ln for ln in (out.stdout + out.stderr).splitlines() if "StabilityWarning" in ln]
 
 
 #: the run's metrics.json keys in a row
@@ -166,9 +162,7 @@ def evaluate(rel: str, duration: float = 5.0, folder: Path | None = None) -> dic
         inertias_repaired="repair_inertias: true" in text,
     )
     t0 = time.perf_counter()
-    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
-        warnings.simplefilter("ignore")
-        out["warnings"] = _warnings(path)
+    out["warnings"] = _warnings(path)
     try:
         m = run_metrics(path, folder / f"{name}-run", "--set", f"duration={duration}")
     except RuntimeError as exc:  # the table says so, the other robots still run
