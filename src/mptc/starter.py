@@ -59,7 +59,7 @@ _FLOATING = """# {name}: a starter scenario for the floating-base robot {label} 
 #   mptc run {name}.yaml       (simulate 5 s in MuJoCo; writes metrics.json, log.npz, plots)
 # Every key is described in docs/scenarios.md. Units: rad, m, s, N, Nm.
 # Posture: {note}.
-# Feet: the lowest link of each leg and its collision geometry in the file: {feet_note}.
+{feet_comment}
 # Gains: damping_ratio 1 everywhere (D from K and the task inertia at the initial state);
 # the stiffness in proportion to the robot's mass ({mass:.3g} kg){gain_note}.
 name: {name}
@@ -163,6 +163,24 @@ def _contact_lines(robot: RobotModel, feet: list) -> tuple[list[str], list[str]]
     return lines, frames
 
 
+def _comment(text: str, width: int = 92) -> str:
+    """``text`` as YAML comment lines of at most ``width`` characters."""
+    import textwrap
+
+    return "\n".join("# " + line for line in textwrap.wrap(text, width - 2))
+
+
+def geometry_note(feet: list) -> str:
+    """Which geometry of the file the feet were found from, and why (the starter's comment):
+    "its collision geometry", or per foot where the feet differ."""
+    from mptc.starter_floating import GEOMETRY_SOURCES
+
+    sources = {f.source for f in feet}
+    if len(sources) == 1:
+        return GEOMETRY_SOURCES[sources.pop()]
+    return "; ".join(f"{f.frame}: {GEOMETRY_SOURCES[f.source]}" for f in feet)
+
+
 def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
     """A standing starter for a floating-base robot: the posture and feet of
     :func:`mptc.starter_floating.design_floating`, contacts on the feet (surfaces for soles,
@@ -200,8 +218,12 @@ def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
         name=name,
         label=Path(robot_name).name,
         note=d.note,
-        feet_note=f"{len(d.feet)} {' and '.join(kinds)} contact(s) on "
-        + ", ".join(f.frame for f in d.feet),
+        feet_comment=_comment(
+            f"Feet: the lowest link of each leg, found from {geometry_note(d.feet)}: "
+            f"{len(d.feet)} {' and '.join(kinds)} contact(s) on "
+            + ", ".join(f.frame for f in d.feet)
+            + "."
+        ),
         mass=mass,
         n_feet=len(d.feet),
         robot=_robot_key(robot_name, robot, d),

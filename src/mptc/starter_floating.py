@@ -7,13 +7,19 @@
   (:func:`flat_feet`) the legs turned by a small inverse kinematics so that every foot has
   its neutral orientation (soles flat) and all feet are at one height. The base is put on
   the floor by the scenario (``initial_state.on_ground``).
-* **feet** (:func:`find_feet`) -- the robot's collision geometry (as MuJoCo reads it from the
-  file) at that posture: the links whose lowest point is within :data:`FOOT_BAND_M` of the
-  lowest point of the robot, one per leg (the lowest link of each branch of the tree at the
-  base), each at least :data:`MIN_LEG_JOINTS` joints from the base (else the robot has no
-  legs: a drone, a wheeled base). A foot whose bottom -- its geometry within
-  :data:`FLAT_TOL_M` of its lowest point, :data:`BIPED_FLAT_TOL_M` on a biped -- spans at least :data:`MIN_SOLE_M` in both
-  horizontal directions is a **surface** contact (a sole: its bottom's rectangle, the
+* **feet** (:func:`find_feet`) -- the robot's geometry at that posture: each link's
+  collision geometry (as MuJoCo reads it from the file, else as Pinocchio does), else, for a
+  link without any, its visual geometry (read the same way), and for a leg with no geometry
+  on any link, its link frames (the lowest one a point foot). A point foot found from visual
+  geometry or a frame is a ball of :data:`BALL_RADIUS_M` (the plant may have no collision
+  geometry of that link to touch the floor with). :data:`GEOMETRY_SOURCES` names the
+  geometry used; the starter's comment says which and why. The feet are the links whose
+  lowest point is within :data:`FOOT_BAND_M` of the lowest point of the robot, one per leg
+  (the lowest link of each branch of the tree at the base), each at least
+  :data:`MIN_LEG_JOINTS` joints from the base (else the robot has no legs: a drone, a
+  wheeled base). A foot whose bottom -- its geometry within :data:`FLAT_TOL_M` of its
+  lowest point, :data:`BIPED_FLAT_TOL_M` on a biped -- spans at least :data:`MIN_SOLE_M` in
+  both horizontal directions is a **surface** contact (a sole: its bottom's rectangle, the
   contact frame at its centre, z up); else a **point** contact: a sphere's centre with its
   radius (a ball foot), or the lowest point of the link's own geometry.
 """
@@ -46,6 +52,9 @@ MIN_SOLE_M = 0.03
 SOLE_FRACTION = 0.8
 #: a foot hangs at least this many joints below the base
 MIN_LEG_JOINTS = 2
+#: [m] the ball of a point foot found from visual geometry or a link frame (the plant
+#: needs a geometry to touch the floor with, and the link has no collision geometry)
+BALL_RADIUS_M = 0.01
 #: SRDF postures preferred for standing, in order (substrings of the name)
 STANDING_NAMES = ("stand", "half_sitting", "init", "neutral")
 
@@ -71,6 +80,8 @@ class Foot:
     half_lengths: tuple[float, float] | None = None
     box: tuple[float, float, float] | None = None
     radius: float | None = None
+    #: the geometry it was found from (:data:`GEOMETRY_SOURCES`)
+    source: str = "collision"
 
 
 @dataclass
@@ -178,16 +189,25 @@ def _geom_points(m, g: int) -> np.ndarray:
     return np.zeros((0, 3))
 
 
-def _collision_model(robot: RobotModel):
-    """MuJoCo's model of the robot file, compiled for its geometry only: every body gets a
-    unit inertial and meshes a shell inertia, so that inertias MuJoCo would refuse (the
-    plant says so when it is built) do not hide the feet. None when MuJoCo cannot read it."""
+#: where a foot's geometry came from (the starter's comment says which and why)
+GEOMETRY_SOURCES = {
+    "collision": "its collision geometry",
+    "visual": "its visual geometry (the link has no collision geometry MuJoCo or Pinocchio reads)",
+    "frame": "its link frame as a point foot (the leg has no geometry at all in the file)",
+}
+
+
+def _geometry_model(robot: RobotModel, visual: bool = False):
+    """MuJoCo's model of the robot file, compiled for its geometry only (a URDF's visual
+    elements as its geometry when ``visual``): every body gets a unit inertial and meshes a
+    shell inertia, so that inertias MuJoCo would refuse (the plant says so when it is built)
+    do not hide the feet. None when MuJoCo cannot read it."""
     mujoco = _mujoco()
 
     from mptc.sim.mujoco_source import parse_source
 
     try:
-        spec, _, _ = parse_source(robot, True)
+        spec, _, _ = parse_source(robot, True, visual)  # collision only unless visual
         for b in spec.bodies:
             if b.name != "world":
                 b.explicitinertial = True
@@ -202,28 +222,50 @@ def _collision_model(robot: RobotModel):
 
 @dataclass
 class _LinkGeometry:
-    """The collision geometry of one link at a posture: world points and, per geom, its
-    type, size and centre in the link frame."""
+    """The geometry of one link at a posture: world points and, per geom, its type, size and
+    centre in the link frame; ``source`` says which (:data:`GEOMETRY_SOURCES`)."""
 
     frame: str
     points: np.ndarray
     geoms: list[tuple[int, np.ndarray, np.ndarray]]  # (type, size, centre in the link)
+    source: str = "collision"
 
 
 def _links_geometry(robot: RobotModel, q: np.ndarray) -> list[_LinkGeometry]:
-    """Every link with collision geometry (MuJoCo's bodies are the URDF's links; links
-    welded to their parent are merged into it) and its points in the world at ``q``."""
+    """Every link with geometry and its points in the world at ``q``: its collision geometry
+    (MuJoCo's reading, else Pinocchio's), else its visual geometry (read the same way), and
+    for a leg (a branch at the base) with neither on any link, its link frames' origins as
+    points (the lowest is a point foot at the link frame)."""
+    links = _source_geometry(robot, q, "collision")
+    have = {lg.frame for lg in links}
+    links += [lg for lg in _source_geometry(robot, q, "visual") if lg.frame not in have]
+    return links + _bare_leg_frames(robot, q, {lg.frame for lg in links})
+
+
+def _source_geometry(robot: RobotModel, q: np.ndarray, source: str) -> list[_LinkGeometry]:
+    """The links' ``source`` ("collision" or "visual") geometry as MuJoCo reads it, else as
+    Pinocchio reads it."""
+    links = _mujoco_links_geometry(robot, q, source)
+    return links or _pinocchio_links_geometry(robot, q, source)
+
+
+def _mujoco_links_geometry(robot: RobotModel, q: np.ndarray, source: str) -> list[_LinkGeometry]:
+    """The links' geometry in MuJoCo's model of the file (MuJoCo's bodies are the URDF's
+    links; links welded to their parent are merged into it): a URDF's collision or visual
+    elements, an MJCF's colliding or visual-only (contype = conaffinity = 0) geoms."""
     mujoco = _mujoco()
 
-    m = _collision_model(robot)
+    visual = source == "visual"
+    urdf = Path(robot.source or "").suffix.lower() == ".urdf"
+    m = _geometry_model(robot, visual and urdf)
     if m is None:
-        return _pinocchio_links_geometry(robot, q)
+        return []
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     out: dict[str, _LinkGeometry] = {}
     for g in range(m.ngeom):
-        if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
-            continue  # a visual geom
+        if not urdf and (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0) != visual:
+            continue  # an MJCF's geom of the other kind
         body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]))
         if not body or not robot.model.existFrame(body, pin.FrameType.BODY):
             continue
@@ -232,28 +274,28 @@ def _links_geometry(robot: RobotModel, q: np.ndarray) -> list[_LinkGeometry]:
         local = _geom_points(m, g) @ R.reshape(3, 3).T + m.geom_pos[g]
         oMf = data.oMf[robot.model.getFrameId(body, pin.FrameType.BODY)]
         world = local @ oMf.rotation.T + oMf.translation
-        lg = out.setdefault(body, _LinkGeometry(body, np.zeros((0, 3)), []))
+        lg = out.setdefault(body, _LinkGeometry(body, np.zeros((0, 3)), [], source))
         lg.points = np.r_[lg.points, world]
         lg.geoms.append((int(m.geom_type[g]), np.array(m.geom_size[g]), np.array(m.geom_pos[g])))
-    links = [lg for lg in out.values() if len(lg.points)]
-    return links or _pinocchio_links_geometry(robot, q)
+    return [lg for lg in out.values() if len(lg.points)]
 
 
-def _pinocchio_links_geometry(robot: RobotModel, q: np.ndarray) -> list[_LinkGeometry]:
-    """The links' collision geometry as Pinocchio reads it (coal loads COLLADA meshes, which
-    MuJoCo drops): the fallback of :func:`_links_geometry` (the contacts found from it are
-    the simulator's geometry: a surface's box, a point's ball)."""
+def _pinocchio_links_geometry(
+    robot: RobotModel, q: np.ndarray, source: str
+) -> list[_LinkGeometry]:
+    """The links' collision or visual geometry as Pinocchio reads it (coal loads COLLADA
+    meshes, which MuJoCo drops): the fallback of :func:`_source_geometry` (the contacts found
+    from it are the simulator's geometry: a surface's box, a point's ball)."""
     mujoco = _mujoco()
 
     src = Path(robot.source) if robot.source else None
     if src is None or src.suffix.lower() != ".urdf":
         return []
+    kind_of = {"collision": pin.GeometryType.COLLISION, "visual": pin.GeometryType.VISUAL}
     try:
         # package:// paths: the robot's folders, else every folder above the file
         dirs = robot.package_dirs or [str(d) for d in src.resolve().parents]
-        gm = pin.buildGeomFromUrdf(
-            robot.model, str(src), pin.GeometryType.COLLISION, package_dirs=dirs
-        )
+        gm = pin.buildGeomFromUrdf(robot.model, str(src), kind_of[source], package_dirs=dirs)
     except Exception:  # noqa: BLE001 - no geometry Pinocchio can read either
         return []
     data = robot.model.createData()
@@ -266,17 +308,42 @@ def _pinocchio_links_geometry(robot: RobotModel, q: np.ndarray) -> list[_LinkGeo
             local, kind = np.asarray(geo.vertices(), float), -1
         elif type(geo).__name__ == "Sphere":
             local, kind = np.zeros((1, 3)) - [0, 0, geo.radius], sphere
+        elif type(geo).__name__ == "Box":
+            corners = [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+            local, kind = np.array(corners) * np.asarray(geo.halfSide, float), -1
         else:
             continue
         world_of_joint = data.oMi[o.parentJoint] * o.placement
         frame = robot.model.frames[o.parentFrame].name
         world = local @ world_of_joint.rotation.T + world_of_joint.translation
-        lg = out.setdefault(frame, _LinkGeometry(frame, np.zeros((0, 3)), []))
+        lg = out.setdefault(frame, _LinkGeometry(frame, np.zeros((0, 3)), [], source))
         lg.points = np.r_[lg.points, world]
         if kind == sphere:
             fMo = data.oMf[o.parentFrame].inverse() * world_of_joint
             lg.geoms.append((sphere, np.array([geo.radius, 0, 0]), fMo.translation.copy()))
     return [lg for lg in out.values() if len(lg.points)]
+
+
+def _bare_leg_frames(robot: RobotModel, q: np.ndarray, with_geometry: set[str]) -> list[_LinkGeometry]:
+    """The body frames' origins at ``q`` (one point each, ``source`` "frame") of every branch
+    at the base none of whose links has geometry (``with_geometry``): the documented default
+    of a leg the file gives no geometry (:data:`GEOMETRY_SOURCES`)."""
+    m = robot.model
+    data = m.createData()
+    pin.framesForwardKinematics(m, data, q)
+    bodies = [f.name for f in m.frames if f.type == pin.FrameType.BODY]
+    by_branch: dict[int, list[str]] = {}
+    for name in bodies:
+        branch, depth = _branch(robot, name)
+        if depth > 0:
+            by_branch.setdefault(branch, []).append(name)
+    out = []
+    for frames in by_branch.values():
+        if with_geometry.isdisjoint(frames):
+            for name in frames:
+                p = data.oMf[m.getFrameId(name, pin.FrameType.BODY)].translation
+                out.append(_LinkGeometry(name, p.reshape(1, 3).copy(), [], "frame"))
+    return out
 
 
 def _branch(robot: RobotModel, frame: str) -> tuple[int, int]:
@@ -294,12 +361,13 @@ def _branch(robot: RobotModel, frame: str) -> tuple[int, int]:
 
 def find_feet(robot: RobotModel, q: np.ndarray) -> list[Foot]:
     """The feet at posture ``q`` (module docstring); ModelError when the robot has no
-    collision geometry or no legs."""
+    geometry (collision, visual) and no legs, or no legs."""
     links = _links_geometry(robot, q)
     if not links:
         raise ModelError(
-            f"{robot.name}: no collision geometry MuJoCo or Pinocchio can read in {robot.source}; the "
-            "starter finds the feet from it (declare the contacts by hand, docs/scenarios.md)"
+            f"{robot.name}: no geometry (collision or visual) MuJoCo or Pinocchio can read in "
+            f"{robot.source} and no legs; the starter finds the feet from it (declare the "
+            "contacts by hand, docs/scenarios.md)"
         )
     lowest = {lg.frame: float(lg.points[:, 2].min()) for lg in links}
     z_min = min(lowest.values())
@@ -326,7 +394,21 @@ def find_feet(robot: RobotModel, q: np.ndarray) -> list[Foot]:
 
 
 def _foot(robot: RobotModel, lg: _LinkGeometry, q: np.ndarray, tol: float) -> Foot:
-    """A surface or point contact for one foot link (module docstring)."""
+    """A surface or point contact for one foot link (module docstring), ``source`` its
+    geometry's; a point found from visual geometry or a link frame is a ball of
+    :data:`BALL_RADIUS_M` (the plant has no collision geometry of the link to touch with)."""
+    foot = _foot_of(robot, lg, q, tol)
+    foot.source = lg.source
+    if foot.kind == "point" and foot.radius is None and lg.source != "collision":
+        oMf = robot.placement_at(robot.model.getFrameId(lg.frame, pin.FrameType.BODY), q)
+        # the ball's bottom at the point found: its centre one radius above, in the world
+        foot.xyz = foot.xyz + oMf.rotation.T @ np.array([0.0, 0.0, BALL_RADIUS_M])
+        foot.radius = BALL_RADIUS_M
+    return foot
+
+
+def _foot_of(robot: RobotModel, lg: _LinkGeometry, q: np.ndarray, tol: float) -> Foot:
+    """:func:`_foot` before the geometry's source is taken into account."""
     mujoco = _mujoco()
 
     oMf = robot.placement_at(robot.model.getFrameId(lg.frame, pin.FrameType.BODY), q)
@@ -426,9 +508,17 @@ def sole_tilt(robot: RobotModel, q: np.ndarray, feet: list[Foot]) -> float:
 def _check_stance(robot: RobotModel, feet: list[Foot]) -> list[Foot]:
     """``feet``, or ModelError when they cannot hold the robot still (two points)."""
     if len(feet) < 3 and all(f.kind == "point" for f in feet):
+        bare = [f.frame for f in feet if f.source == "frame"]
+        why = (
+            f"; the file gives these links no geometry ({', '.join(bare)}: their frames were "
+            "taken as point feet): declare the soles by hand (docs/scenarios.md, 'Contacts')"
+            if bare
+            else ""
+        )
         raise ModelError(
             f"{robot.name}: {len(feet)} point feet ({', '.join(f.frame for f in feet)}): a "
             "robot on two points has no support area and cannot stand still (it must step)"
+            + why
         )
     return feet
 

@@ -29,8 +29,8 @@ plant for contact simulation:
 * **Floor and collisions.** A plane at z = 0 (default for floating-base robots). Contacts:
   floor <-> sole boxes and floor <-> every other robot collision geom (the URDF collision
   meshes, loaded with ``package://`` paths rewritten to the example-robot-data folder; meshes
-  that cannot be found are dropped), so that a fall is both physical and detectable; no robot
-  self-collision.
+  that cannot be found are dropped; a URDF with no ``<collision>`` element at all: its visual
+  elements), so that a fall is both physical and detectable; no robot self-collision.
   The foot's own collision mesh is disabled: the sole box stands for the foot.
 * **Ground contact.** Friction ``mu`` (sliding; MuJoCo combines geom frictions by max, both
   sides get ``mu``), ``condim`` 3 (point contacts with friction; a box on a plane gets up to

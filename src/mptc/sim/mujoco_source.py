@@ -1,8 +1,10 @@
 """Read a robot's URDF / MJCF source into a ``mujoco.MjSpec`` (step 1 of
 :func:`mptc.sim.mujoco_build.build_mjmodel`) and lock the joints the Pinocchio model has locked.
 
-* URDF: visuals dropped, collision mesh paths resolved (``package://`` through the
-  example-robot-data folder, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH`` and the file's folder;
+* URDF: visuals dropped (a file with no ``<collision>`` element at all: its visuals read as
+  its collision geometry, so that a fall onto a knee or a hand touches the floor), collision
+  mesh paths resolved (``package://`` through the example-robot-data folder,
+  ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH`` and the file's folder;
   COLLADA meshes converted to vertex-only OBJs, :mod:`mptc.sim.collada`; meshes not found or
   in a format MuJoCo cannot read are dropped and reported), and a
   ``<mujoco><compiler .../></mujoco>`` element keeping the inertials exactly as written.
@@ -58,15 +60,22 @@ def _resolve_mesh(filename: str, urdf_dir: Path, search: list[Path]) -> Path | N
 
 
 def _urdf_text(
-    path: Path, collision_meshes: bool, package_dirs: list[str] | None = None
+    path: Path,
+    collision_meshes: bool,
+    package_dirs: list[str] | None = None,
+    visual: bool | None = None,
 ) -> tuple[str, list[str]]:
     """URDF text MuJoCo can compile: no visuals, collision mesh paths absolute (or dropped),
-    and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc."""
+    and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc.
+    ``visual``: the file's ``<visual>`` elements stand for its collision geometry instead
+    (read the same way); None: only when the file has no ``<collision>`` element at all."""
     try:
         tree = ET.parse(path)
     except (ET.ParseError, OSError) as exc:
         raise ModelError(f"could not read URDF {path}: {exc}") from exc
     root = tree.getroot()
+    if visual is None:  # a file drawn without collision geometry: its visuals stand for it
+        visual = next(root.iter("collision"), None) is None
     search: list[Path] = [Path(d) for d in package_dirs or []]
     try:
         from mptc.robots import robots_dir
@@ -83,8 +92,14 @@ def _urdf_text(
     search.append(path.parent)
     dropped: list[str] = []
     for link in root.iter("link"):
+        if visual:
+            for col in list(link.findall("collision")):
+                link.remove(col)
         for vis in list(link.findall("visual")):
             link.remove(vis)
+            if visual:  # the same origin and geometry as a collision element
+                col = ET.SubElement(link, "collision")
+                col.extend(e for e in vis if e.tag in ("origin", "geometry"))
         for col in list(link.findall("collision")):
             mesh = col.find("geometry/mesh")
             if mesh is None:
@@ -231,10 +246,13 @@ def locked_values(robot: RobotModel, full: pin.Model) -> dict[str, float]:
 
 
 def parse_source(
-    robot: RobotModel, collision_meshes: bool
+    robot: RobotModel, collision_meshes: bool, visual: bool | None = None
 ) -> tuple[mujoco.MjSpec, Path, list[str]]:
     """(spec, source path, dropped mesh files) of ``robot.source`` (.urdf, or .xml / .mjcf),
-    with inertials taken as written (no inertia from geoms for URDF, no balancing)."""
+    with inertials taken as written (no inertia from geoms for URDF, no balancing);
+    ``visual``: a URDF's visual elements as its geometry (True), or its collision elements
+    only (False); None (the plant): the visuals when the file has no collision element at
+    all, so that a fall onto a link other than the feet is seen (:func:`_urdf_text`)."""
     src = Path(robot.source) if robot.source else None
     if src is None or not src.is_file():
         raise ModelError(
@@ -244,7 +262,7 @@ def parse_source(
     dropped: list[str] = []
     try:
         if is_urdf(src):
-            text, dropped = _urdf_text(src, collision_meshes, robot.package_dirs)
+            text, dropped = _urdf_text(src, collision_meshes, robot.package_dirs, visual)
             spec = mujoco.MjSpec.from_string(text)
             spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
         elif src.suffix.lower() in (".xml", ".mjcf"):
