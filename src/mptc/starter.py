@@ -210,9 +210,14 @@ def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
     limited = bool(effort.size) and bool(np.all(np.isfinite(effort) & (effort > 0)))
     offsets = {j: x for j, x in d.q_offset.items() if abs(x) > 1e-6}
     offset = ""
+    if d.base_rpy is not None:
+        offset = (
+            "\n  # the file is drawn with another axis than z up: the base turned upright"
+            f"\n  base_rpy: [{', '.join(f'{x:.7g}' for x in d.base_rpy)}]"
+        )
     if offsets:
         body = ",\n    ".join(f"{j}: {x:.4f}" for j, x in offsets.items())
-        offset = f"\n  q_offset: {{\n    {body}}}"
+        offset += f"\n  q_offset: {{\n    {body}}}"
     kinds = sorted({f.kind for f in d.feet})
     fields = dict(
         name=name,

@@ -89,7 +89,8 @@ class FloatingDesign:
     """What :func:`design_floating` chose: the posture ``q0`` (base not yet on the floor),
     the SRDF and its posture name (or ``keyframe NAME``, or None), the joint offsets from
     the robot's reference posture, the feet, the base frame, how the posture was found
-    (``note``) and whether the file needs ``repair_inertias``."""
+    (``note``), whether the file needs ``repair_inertias`` and the base's orientation of a
+    file drawn with another axis up (``base_rpy``)."""
 
     q0: np.ndarray
     srdf: Path | None
@@ -100,6 +101,9 @@ class FloatingDesign:
     note: str
     #: the file's inertias need ``robot.repair_inertias: true`` (:func:`needs_inertia_repair`)
     repair_inertias: bool = False
+    #: [rad] the base's orientation when the file is drawn with another axis than z up
+    #: (``initial_state.base_rpy``, :func:`upright`), else None
+    base_rpy: np.ndarray | None = None
 
 
 def srdf_file(robot: RobotModel) -> Path | None:
@@ -523,6 +527,63 @@ def _check_stance(robot: RobotModel, feet: list[Foot]) -> list[Foot]:
     return feet
 
 
+#: a file whose body frames span this many times more along the base's x or y axis than
+#: along z is drawn with that axis up (human.urdf: y up, legs along -y), tried when no feet
+#: are found with z up
+UP_AXIS_RATIO = 1.5
+#: roll-pitch-yaw [rad] turning each base axis, signed, to world z
+_TO_Z_UP = {
+    "+y": (np.pi / 2, 0.0, 0.0),
+    "-y": (-np.pi / 2, 0.0, 0.0),
+    "+x": (0.0, -np.pi / 2, 0.0),
+    "-x": (0.0, np.pi / 2, 0.0),
+}
+
+
+def _other_up_axes(robot: RobotModel, q: np.ndarray) -> list[str]:
+    """The signed base axes ("+y", ...) the file may be drawn with up (:data:`UP_AXIS_RATIO`),
+    the one opposite its farther end (the legs) first."""
+    m, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(m, data, q)
+    base = data.oMi[1].inverse()
+    pts = np.array([(base * f).translation for f in data.oMf])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = hi - lo
+    out = []
+    for k, axis in ((0, "x"), (1, "y")):
+        if span[k] > UP_AXIS_RATIO * span[2]:
+            legs_below = -lo[k] >= hi[k]  # the farther end from the base is down
+            out += [f"+{axis}", f"-{axis}"] if legs_below else [f"-{axis}", f"+{axis}"]
+    return out
+
+
+def upright(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, list[Foot], str | None]:
+    """(posture, feet, up axis): the feet at ``q`` (z up), else, for a file drawn with another
+    axis up (:func:`_other_up_axes`), ``q`` with its base turned to put that axis up and the
+    feet found there (the axis, e.g. "+y"); the z-up error when no axis finds two legs."""
+    try:
+        return q, find_feet(robot, q), None
+    except ModelError as z_up:
+        for axis in _other_up_axes(robot, q):
+            turned = q.copy()
+            turned[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*_TO_Z_UP[axis])).coeffs()
+            try:
+                return turned, find_feet(robot, turned), axis
+            except ModelError:
+                continue
+        raise z_up
+
+
+def _up_note(axis: str | None) -> str:
+    """The posture note's words for a file drawn with ``axis`` up (nothing for z up)."""
+    if axis is None:
+        return ""
+    return (
+        f"; the file is drawn with {axis} up (its legs along {'-+'[axis[0] == '-']}{axis[1]}): "
+        f"the base turned by base_rpy so that {axis} points up"
+    )
+
+
 def design_floating(robot: RobotModel, builtin: bool = False) -> FloatingDesign:
     """The posture, feet and contacts of a floating-base starter (module docstring); a
     ``builtin`` robot keeps its reference posture (it stands on the floor already)."""
@@ -534,9 +595,10 @@ def design_floating(robot: RobotModel, builtin: bool = False) -> FloatingDesign:
         )
     srdf = srdf_file(robot)
     found = srdf_posture(robot, srdf) if srdf is not None else None
+    up: str | None = None
     if found is not None:
         name, q0 = found
-        feet = find_feet(robot, q0)
+        q0, feet, up = upright(robot, q0)
         note = f"the SRDF posture {name!r} of {srdf.name if srdf else ''}"
         reference: str | None = name
     elif (key := mjcf_keyframe(robot)) is not None:
@@ -548,8 +610,7 @@ def design_floating(robot: RobotModel, builtin: bool = False) -> FloatingDesign:
         note = f"the MJCF keyframe {key[0]!r} (robot.reference: keyframe {key[0]})"
     else:
         srdf, reference = None, None
-        q_in = _inside_limits(robot, robot.q_reference)
-        feet0 = find_feet(robot, q_in)
+        q_in, feet0, up = upright(robot, _inside_limits(robot, robot.q_reference))
         q0 = flat_feet(robot, q_in, feet0)
         feet = find_feet(robot, q0)
         note = (
@@ -568,11 +629,15 @@ def design_floating(robot: RobotModel, builtin: bool = False) -> FloatingDesign:
             f"{np.degrees(sole_tilt(robot, q0, feet)):.1f} deg within the joint limits"
         )
     _check_stance(robot, feet)
+    note += _up_note(up)
+    rpy = None if up is None else np.array(_TO_Z_UP[up])
     ref = q_file if reference is not None else robot.q_reference
     dq = pin.difference(robot.model, ref, q0)[robot.n_base :]
     offsets = {j: float(x) for j, x in zip(robot.joint_names, dq, strict=True) if abs(x) > 1e-6}
     repair = needs_inertia_repair(robot)
-    return FloatingDesign(q0, srdf, reference, offsets, feet, _base_frame(robot), note, repair)
+    return FloatingDesign(
+        q0, srdf, reference, offsets, feet, _base_frame(robot), note, repair, base_rpy=rpy
+    )
 
 
 def needs_inertia_repair(robot: RobotModel) -> bool:

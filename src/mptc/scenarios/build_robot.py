@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from mptc import robots
 from mptc.errors import ScenarioError
@@ -86,6 +87,19 @@ def _erd_hint() -> str:
         return "example-robot-data's robots folder (not installed)"
 
 
+def _with_base_rpy(q: np.ndarray, rpy: list[float], model: RobotModel, file: str) -> np.ndarray:
+    """``q`` with the floating base turned to roll-pitch-yaw ``rpy`` [rad] (world axes)."""
+    if not model.floating_base:
+        raise ScenarioError(
+            "base_rpy needs a floating-base robot (it sets the base's orientation)",
+            file,
+            "initial_state.base_rpy",
+        )
+    q = q.copy()
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*np.asarray(rpy, float))).coeffs()
+    return q
+
+
 def build_initial_state(
     spec: S.InitialState,
     model: RobotModel,
@@ -95,8 +109,9 @@ def build_initial_state(
     """(q0, v0) of key ``initial_state``: ``q`` the reference posture or nq numbers, plus
     ``q_offset`` [rad or m] (per joint name, or n_act numbers in joint order) applied through
     ``pin.integrate`` (a continuous joint turns by the offset on its circle), ``v`` nv numbers
-    (default zero) [rad/s, m/s]; ``on_ground``: the base height then moved so that the lowest
-    of ``contacts`` touches z = 0 (:func:`lowest_contact_height`)."""
+    (default zero) [rad/s, m/s]; ``base_rpy`` [rad]: the floating base's orientation;
+    ``on_ground``: the base height then moved so that the lowest of ``contacts`` touches
+    z = 0 (:func:`lowest_contact_height`)."""
     if spec.q == "reference":
         q = model.q_reference.copy()
     else:
@@ -112,6 +127,8 @@ def build_initial_state(
             q, sized(spec.q_offset, model.n_act, file, "initial_state.q_offset")
         )
     v = np.zeros(model.nv) if spec.v is None else sized(spec.v, model.nv, file, "initial_state.v")
+    if spec.base_rpy is not None:
+        q = _with_base_rpy(q, spec.base_rpy, model, file)
     if spec.on_ground:
         if not model.floating_base or not contacts:
             raise ScenarioError(

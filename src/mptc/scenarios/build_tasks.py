@@ -166,10 +166,10 @@ TARGET_WARN_DISTANCE = 0.01
 def unset_target(model: RobotModel, initial: S.InitialState) -> str:
     """What a Cartesian or CoM target the file does not give is (:data:`S.UNSET_TARGET`):
     "initial" for a floating base that ``initial_state`` places (``q_offset``,
-    ``on_ground``: its reference posture may hang in the air, legs straight), else
+    ``on_ground``, ``base_rpy``: its reference posture may hang in the air, legs straight), else
     "reference" (a fixed base regulates back to the posture; a floating one started at its
     reference, or released from a ``q`` of its own, targets the reference)."""
-    placed = initial.on_ground or initial.q_offset is not None
+    placed = initial.on_ground or initial.q_offset is not None or initial.base_rpy is not None
     return "initial" if model.floating_base and placed else "reference"
 
 

@@ -594,6 +594,11 @@ class InitialState(Strict):
     )
     q_offset: Vector | dict[str, float] | None = Field(None, description="[rad], per joint")
     v: Vector | None = None
+    base_rpy: Annotated[Vector, Field(min_length=3, max_length=3)] | None = Field(
+        None,
+        description="[rad] floating base: its orientation (roll, pitch, yaw in world axes, "
+        "R = Rz Ry Rx), set before on_ground (a file drawn with y up: [1.5708, 0, 0])",
+    )
 
 
 class DecouplingCheck(Strict):

@@ -233,6 +233,7 @@ def build_mjmodel(
     locked = lock_joints(spec, robot, src, had_free, locked_joints)
     _set_joint_dynamics(spec, robot, src, opts, joint_limits)
     _scale_masses(spec, opts.mass_scale, opts.inertia_scale)
+    _weigh_massless_bodies(spec)
     _add_motors(spec, robot)
     sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
     feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
@@ -398,6 +399,25 @@ def _scale_masses(spec: mujoco.MjSpec, mass_scale: float, inertia_scale: float) 
         if np.all(np.isfinite(fi)) and np.any(fi != 0):
             b.fullinertia = fi * inertia_scale
         b.inertia = np.asarray(b.inertia, float) * inertia_scale
+
+
+#: [kg], [kg m^2] the mass and principal moments a moving body without any gets in the plant
+#: (:func:`_weigh_massless_bodies`)
+MASSLESS_BODY = (1e-9, 1e-12)
+
+
+def _weigh_massless_bodies(spec: mujoco.MjSpec) -> None:
+    """Give each moving body without an inertial (a URDF link with no ``<inertial>``)
+    :data:`MASSLESS_BODY`: MuJoCo refuses massless moving bodies, and URDFs chain the 1-DoF
+    joints of a 2- or 3-DoF hip through such links (human.urdf's ``*_virtual``). The
+    controller's model keeps them massless; the joints they carry move the links below, so
+    the mass matrices differ by about 1e-9."""
+    for body in spec.bodies:
+        if body.name != "world" and not body.explicitinertial and len(body.joints):
+            body.explicitinertial = True
+            body.mass, body.ipos = MASSLESS_BODY[0], [0.0, 0.0, 0.0]
+            body.inertia = [MASSLESS_BODY[1]] * 3
+            body.fullinertia = [float("nan")] * 6
 
 
 def _add_motors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
