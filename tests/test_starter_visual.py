@@ -22,38 +22,55 @@ INERTIAL = (
 FOOT_BOX = (0.2, 0.1, 0.02)  # [m] the feet's visual box
 
 
-def _leg(side: str, y: float, x: float, foot: str) -> str:
+def _file_axes(v: tuple[float, float, float], y_up: bool) -> str:
+    """World (x forward, y left, z up) coordinates as the file writes them: as they are, or,
+    for a file drawn with y up (the base turned by Rx(90 deg) stands it), (x, z, -y)."""
+    x, y, z = v
+    return " ".join(str(c) for c in ((x, z, -y) if y_up else (x, y, z)))
+
+
+def _leg(side: str, y: float, x: float, foot: str, y_up: bool = False) -> str:
     """A leg of hip (revolute), shin (revolute) and ankle (revolute) links under ``base``;
     ``foot`` is the foot link's geometry elements."""
     out = ""
     parent = "base"
+    axis = _file_axes((0, 1, 0), y_up)
     for k, (link, xyz) in enumerate(
-        [("hip", f"{x} {y} -0.05"), ("shin", "0 0 -0.3"), ("foot", "0 0 -0.3")]
+        [("hip", (x, y, -0.05)), ("shin", (0, 0, -0.3)), ("foot", (0, 0, -0.3))]
     ):
         name = f"{side}_{link}"
         body = foot if link == "foot" else ""
         out += f'<link name="{name}">{INERTIAL.format(m=1.0)}{body}</link>'
         out += (
             f'<joint name="{side}_j{k}" type="revolute"><parent link="{parent}"/>'
-            f'<child link="{name}"/><origin xyz="{xyz}"/><axis xyz="0 1 0"/>'
+            f'<child link="{name}"/><origin xyz="{_file_axes(xyz, y_up)}"/><axis xyz="{axis}"/>'
             '<limit effort="200" lower="-1" upper="1" velocity="10"/></joint>'
         )
         parent = name
     return out
 
 
-def _urdf(tmp_path: Path, legs: list[tuple[str, float, float]], foot: str, base: str) -> Path:
-    """A floating robot file: a base box (``base``: its geometry) and ``legs`` (side, y, x)."""
+def _urdf(
+    tmp_path: Path,
+    legs: list[tuple[str, float, float]],
+    foot: str,
+    base: str,
+    y_up: bool = False,
+) -> Path:
+    """A floating robot file: a base box (``base``: its geometry) and ``legs`` (side, y, x),
+    drawn with z up or (``y_up``) with y up."""
     text = f'<robot name="bot"><link name="base">{INERTIAL.format(m=10.0)}{base}</link>'
-    text += "".join(_leg(side, y, x, foot) for side, y, x in legs) + "</robot>"
+    text += "".join(_leg(side, y, x, foot, y_up) for side, y, x in legs) + "</robot>"
     f = tmp_path / "bot.urdf"
     f.write_text(text)
     return f
 
 
-def _box(tag: str, size: tuple[float, float, float], z: float) -> str:
-    dims = " ".join(str(s) for s in size)
-    return f'<{tag}><origin xyz="0 0 {z}"/><geometry><box size="{dims}"/></geometry></{tag}>'
+def _box(tag: str, size: tuple[float, float, float], z: float, y_up: bool = False) -> str:
+    """A ``tag`` (visual, collision) box of ``size`` (world axes) centred ``z`` below the link."""
+    dims = _file_axes(size, y_up).replace("-", "")
+    at = _file_axes((0, 0, z), y_up)
+    return f'<{tag}><origin xyz="{at}"/><geometry><box size="{dims}"/></geometry></{tag}>'
 
 
 BIPED = [("l", 0.1, 0.0), ("r", -0.1, 0.0)]
@@ -163,3 +180,67 @@ def test_alexander_with_visual_meshes_only_stands_through_the_cli(
     assert m["fell"] is False and m["qp_failures"] == 0
     assert m["max_com_error_m"] < 0.01
     assert np.isclose(m["contact_force_sum_over_weight"], 1.0, atol=0.05)
+
+
+def test_a_file_drawn_with_y_up_stands_turned_upright(tmp_path: Path) -> None:
+    """The same biped drawn with y up (legs along -y): with z up its lowest links are one
+    side's (no two legs); the starter turns the base by base_rpy = [pi/2, 0, 0] and the
+    written scenario starts with both soles flat on the floor."""
+    from mptc.scenarios import loader
+    from mptc.starter import starter_scenario
+
+    foot = _box("visual", FOOT_BOX, -0.01, y_up=True)
+    path = _urdf(tmp_path, BIPED, foot, _box("collision", (0.3, 0.3, 0.1), 0.0, True), True)
+    text = starter_scenario("x", str(path), _load(path))
+    flat = " ".join(line.removeprefix("# ") for line in text.splitlines())
+    assert "base_rpy: [1.570796, 0, 0]" in text and "drawn with +y up" in flat
+    built = loader.build(*loader.load(__import__("yaml").safe_load(text)))
+    robot = built.model
+    for name in ("l_foot_sole", "r_foot_sole"):
+        pl = robot.placement_at(robot.model.getFrameId(name), built.q0)
+        assert pl.translation[2] == pytest.approx(0.0, abs=1e-6)  # on the floor
+        assert pl.rotation[2, 2] == pytest.approx(1.0, abs=1e-6)  # flat
+
+
+def test_base_rpy_needs_a_floating_base(tmp_path: Path) -> None:
+    from mptc.errors import ScenarioError
+    from mptc.scenarios import loader
+
+    f = tmp_path / "s.yaml"
+    f.write_text(
+        "name: t\nrobot: panda\nduration: 0.01\ninitial_state: {base_rpy: [0, 0, 1]}\n"
+        "tasks:\n  - {name: p, type: joint, joints: all, K: 1, D: 0.1}\n"
+    )
+    with pytest.raises(ScenarioError) as exc:
+        loader.build(*loader.load(str(f)))
+    assert exc.value.key == "initial_state.base_rpy" and "floating-base" in str(exc.value)
+
+
+def test_the_plant_weighs_a_massless_link_between_two_joints(tmp_path: Path) -> None:
+    """A 2-DoF hip made of two 1-DoF joints through a link with no <inertial> (human.urdf's
+    ``*_virtual``): MuJoCo refuses a massless moving body; the plant gives it 1e-9 kg and
+    its mass matrix stays Pinocchio's (before: "mass and inertia of moving bodies")."""
+    import mujoco
+
+    from mptc.sim.mujoco_build import build_mjmodel
+    from mptc.sim.mujoco_convert import index_map, pin_dynamics_from_mj
+
+    text = (
+        f'<robot name="hip"><link name="base">{INERTIAL.format(m=5.0)}</link>'
+        '<link name="virtual"/>'
+        f'<link name="thigh">{INERTIAL.format(m=2.0)}</link>'
+        '<joint name="hz" type="revolute"><parent link="base"/><child link="virtual"/>'
+        '<axis xyz="0 0 1"/><limit effort="10" lower="-1" upper="1" velocity="1"/></joint>'
+        '<joint name="hx" type="revolute"><parent link="virtual"/><child link="thigh"/>'
+        '<origin xyz="0 0 -0.1"/><axis xyz="1 0 0"/>'
+        '<limit effort="10" lower="-1" upper="1" velocity="1"/></joint></robot>'
+    )
+    (tmp_path / "hip.urdf").write_text(text)
+    robot = _load(tmp_path / "hip.urdf")
+    m, _ = build_mjmodel(robot, floor=False)
+    q = robot.q_reference.copy()
+    q[7:] = [0.3, -0.4]  # the joints (after the base position and quaternion)
+    M_mj, _ = pin_dynamics_from_mj(m, mujoco.MjData(m), index_map(m, robot), q, np.zeros(robot.nv))
+    M_pin = pin.crba(robot.model, robot.model.createData(), q)
+    M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+    np.testing.assert_allclose(M_mj, M_pin, atol=1e-8)

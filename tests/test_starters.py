@@ -165,9 +165,8 @@ def test_flat_feet_posture_puts_both_soles_flat_and_level() -> None:
         ("iris_description/robots/iris.urdf", "not a legged robot"),
         ("bolt_description/robots/bolt.urdf", "two points"),
         ("simple_humanoid_description/urdf/simple_humanoid.urdf", "declare the soles by hand"),
-        ("human_description/robots/human.urdf", "one leg reaches the floor"),
     ],
-    ids=["drone", "point-foot biped", "no geometry on the legs", "drawn y-up"],
+    ids=["drone", "point-foot biped", "no geometry on the legs"],
 )
 def test_floating_starter_says_why_a_robot_cannot_stand(rel: str, why: str) -> None:
     from mptc.errors import ModelError

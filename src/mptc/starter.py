@@ -58,7 +58,7 @@ _FLOATING = """# {name}: a starter scenario for the floating-base robot {label} 
 #   mptc check {name}.yaml     (validate without running; warns about unstable gains)
 #   mptc run {name}.yaml       (simulate 5 s in MuJoCo; writes metrics.json, log.npz, plots)
 # Every key is described in docs/scenarios.md. Units: rad, m, s, N, Nm.
-# Posture: {note}.
+{posture_comment}
 {feet_comment}
 # Gains: damping_ratio 1 everywhere (D from K and the task inertia at the initial state);
 # the stiffness in proportion to the robot's mass ({mass:.3g} kg){gain_note}.
@@ -222,7 +222,7 @@ def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
     fields = dict(
         name=name,
         label=Path(robot_name).name,
-        note=d.note,
+        posture_comment=_comment(f"Posture: {d.note}."),
         feet_comment=_comment(
             f"Feet: the lowest link of each leg, found from {geometry_note(d.feet)}: "
             f"{len(d.feet)} {' and '.join(kinds)} contact(s) on "

@@ -233,7 +233,8 @@ def build_mjmodel(
     locked = lock_joints(spec, robot, src, had_free, locked_joints)
     _set_joint_dynamics(spec, robot, src, opts, joint_limits)
     _scale_masses(spec, opts.mass_scale, opts.inertia_scale)
-    _weigh_massless_bodies(spec)
+    if is_urdf(src):  # an MJCF body without <inertial> has its geoms' mass
+        _weigh_massless_bodies(spec)
     _add_motors(spec, robot)
     sole_bodies = {frame: _sole_body_name(spec, robot, frame) for frame in [*boxes, *points]}
     feet = {frame: foot_bodies(spec, body) for frame, body in sole_bodies.items()}
@@ -407,7 +408,7 @@ MASSLESS_BODY = (1e-9, 1e-12)
 
 
 def _weigh_massless_bodies(spec: mujoco.MjSpec) -> None:
-    """Give each moving body without an inertial (a URDF link with no ``<inertial>``)
+    """Give each moving body of a URDF without an inertial (a link with no ``<inertial>``)
     :data:`MASSLESS_BODY`: MuJoCo refuses massless moving bodies, and URDFs chain the 1-DoF
     joints of a 2- or 3-DoF hip through such links (human.urdf's ``*_virtual``). The
     controller's model keeps them massless; the joints they carry move the links below, so
