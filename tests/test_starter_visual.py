@@ -130,7 +130,9 @@ def test_a_biped_on_bare_legs_is_refused_naming_the_links(tmp_path: Path) -> Non
     from mptc.starter import starter_scenario
 
     path = _urdf(tmp_path, BIPED, "", "")
-    with pytest.raises(ModelError, match=r"no geometry \(l_foot, r_foot.*declare the soles by hand"):
+    with pytest.raises(
+        ModelError, match=r"no geometry \(l_foot, r_foot.*declare the soles by hand"
+    ):
         starter_scenario("x", str(path), _load(path))
 
 

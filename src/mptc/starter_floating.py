@@ -284,9 +284,7 @@ def _mujoco_links_geometry(robot: RobotModel, q: np.ndarray, source: str) -> lis
     return [lg for lg in out.values() if len(lg.points)]
 
 
-def _pinocchio_links_geometry(
-    robot: RobotModel, q: np.ndarray, source: str
-) -> list[_LinkGeometry]:
+def _pinocchio_links_geometry(robot: RobotModel, q: np.ndarray, source: str) -> list[_LinkGeometry]:
     """The links' collision or visual geometry as Pinocchio reads it (coal loads COLLADA
     meshes, which MuJoCo drops): the fallback of :func:`_source_geometry` (the contacts found
     from it are the simulator's geometry: a surface's box, a point's ball)."""
@@ -328,7 +326,9 @@ def _pinocchio_links_geometry(
     return [lg for lg in out.values() if len(lg.points)]
 
 
-def _bare_leg_frames(robot: RobotModel, q: np.ndarray, with_geometry: set[str]) -> list[_LinkGeometry]:
+def _bare_leg_frames(
+    robot: RobotModel, q: np.ndarray, with_geometry: set[str]
+) -> list[_LinkGeometry]:
     """The body frames' origins at ``q`` (one point each, ``source`` "frame") of every branch
     at the base none of whose links has geometry (``with_geometry``): the documented default
     of a leg the file gives no geometry (:data:`GEOMETRY_SOURCES`)."""
@@ -521,8 +521,7 @@ def _check_stance(robot: RobotModel, feet: list[Foot]) -> list[Foot]:
         )
         raise ModelError(
             f"{robot.name}: {len(feet)} point feet ({', '.join(f.frame for f in feet)}): a "
-            "robot on two points has no support area and cannot stand still (it must step)"
-            + why
+            "robot on two points has no support area and cannot stand still (it must step)" + why
         )
     return feet
 
