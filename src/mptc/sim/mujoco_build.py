@@ -31,6 +31,8 @@ plant for contact simulation:
   meshes, loaded with ``package://`` paths rewritten to the example-robot-data folder; meshes
   that cannot be found are dropped; a URDF with no ``<collision>`` element at all: its visual
   elements), so that a fall is both physical and detectable; no robot self-collision.
+* **Massless links.** A URDF link with no ``<inertial>`` that moves (between the 1-DoF joints
+  of a 2- or 3-DoF hip) gets :data:`MASSLESS_BODY` (MuJoCo refuses massless moving bodies).
   The foot's own collision mesh is disabled: the sole box stands for the foot.
 * **Ground contact.** Friction ``mu`` (sliding; MuJoCo combines geom frictions by max, both
   sides get ``mu``), ``condim`` 3 (point contacts with friction; a box on a plane gets up to
