@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mptc import robots
 from mptc.errors import ModelError
@@ -246,3 +248,18 @@ def test_the_plant_weighs_a_massless_link_between_two_joints(tmp_path: Path) -> 
     M_pin = pin.crba(robot.model, robot.model.createData(), q)
     M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
     np.testing.assert_allclose(M_mj, M_pin, atol=1e-8)
+
+
+@settings(max_examples=30, deadline=None)
+@given(rpy=st.lists(st.floats(-3.1, 3.1), min_size=3, max_size=3))
+def test_base_rpy_is_the_initial_base_orientation(rpy: list[float]) -> None:
+    """Any roll-pitch-yaw: the initial base rotation is Rz Ry Rx of it, the joints untouched."""
+    from mptc.scenarios import schema as S
+    from mptc.scenarios.build_robot import build_initial_state
+
+    robot = robots.load("go2")
+    q, _ = build_initial_state(S.InitialState(base_rpy=rpy), robot, "<test>")
+    R = pin.Quaternion(q[3:7]).toRotationMatrix()
+    np.testing.assert_allclose(R, pin.rpy.rpyToMatrix(*rpy), atol=1e-9)
+    np.testing.assert_array_equal(q[7:], robot.q_reference[7:])
+    assert abs(np.linalg.norm(q[3:7]) - 1.0) < 1e-12
