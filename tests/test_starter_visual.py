@@ -101,6 +101,19 @@ def test_feet_with_only_visual_geometry_are_found_from_it(tmp_path: Path) -> Non
         assert f.xyz == pytest.approx([0.0, 0.0, -0.02], abs=1e-9)  # the box's bottom face
 
 
+def test_a_foot_whose_collision_mesh_cannot_be_read_gets_its_visual_geometry(
+    tmp_path: Path,
+) -> None:
+    from mptc.starter_floating import find_feet
+
+    missing = (
+        '<collision><geometry><mesh filename="package://nowhere/foot.stl"/></geometry></collision>'
+    )
+    robot = _load(_urdf(tmp_path, BIPED, missing + _box("visual", FOOT_BOX, -0.01), BASE_COLLISION))
+    feet = find_feet(robot, robot.q_reference)
+    assert [(f.kind, f.source) for f in feet] == [("surface", "visual")] * 2
+
+
 def test_collision_geometry_wins_over_visual_geometry(tmp_path: Path) -> None:
     """A foot with both: its collision box (smaller) is the sole, not its visual one."""
     from mptc.starter_floating import find_feet

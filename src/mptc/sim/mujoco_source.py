@@ -67,8 +67,10 @@ def _urdf_text(
 ) -> tuple[str, list[str]]:
     """URDF text MuJoCo can compile: no visuals, collision mesh paths absolute (or dropped),
     and a ``<mujoco><compiler .../></mujoco>`` element with the settings of the module doc.
-    ``visual``: the file's ``<visual>`` elements stand for its collision geometry instead
-    (read the same way); None: only when the file has no ``<collision>`` element at all."""
+    ``visual``: each link's ``<visual>`` elements stand for its collision geometry where it
+    has none MuJoCo can read (read the same way), and links that have one keep no geometry
+    (the starter reads those from the collision model); None: visual only when the file has
+    no ``<collision>`` element at all."""
     try:
         tree = ET.parse(path)
     except (ET.ParseError, OSError) as exc:
@@ -92,33 +94,20 @@ def _urdf_text(
     search.append(path.parent)
     dropped: list[str] = []
     for link in root.iter("link"):
-        if visual:
-            for col in list(link.findall("collision")):
-                link.remove(col)
-        for vis in list(link.findall("visual")):
+        visuals = link.findall("visual")
+        for vis in visuals:
             link.remove(vis)
-            if visual:  # the same origin and geometry as a collision element
-                col = ET.SubElement(link, "collision")
-                col.extend(e for e in vis if e.tag in ("origin", "geometry"))
-        for col in list(link.findall("collision")):
-            mesh = col.find("geometry/mesh")
-            if mesh is None:
-                continue
-            found = (
-                _resolve_mesh(mesh.get("filename", ""), path.parent, search)
-                if collision_meshes
-                else None
-            )
-            if found is not None and found.suffix.lower() == ".dae":
-                found = _collada(found, str(link.get("name")))
-            if found is not None and found.suffix.lower() not in MESH_FORMATS:
-                found = None  # a format MuJoCo has no decoder for
-            if found is None:
-                if collision_meshes:
-                    dropped.append(mesh.get("filename", ""))
+        dropped += _resolve_meshes(link, path, search, collision_meshes)
+        if visual:  # a link's visuals for its geometry, where it has no usable collision one
+            usable = link.findall("collision")
+            for col in usable:
                 link.remove(col)
-            else:
-                mesh.set("filename", str(found))
+            if not usable:
+                for vis in visuals:  # the same origin and geometry as a collision element
+                    ET.SubElement(link, "collision").extend(
+                        e for e in vis if e.tag in ("origin", "geometry")
+                    )
+                dropped += _resolve_meshes(link, path, search, collision_meshes)
     for old in root.findall("mujoco"):
         root.remove(old)
     mj = ET.Element("mujoco")
@@ -137,6 +126,35 @@ def _urdf_text(
     )
     root.insert(0, mj)
     return ET.tostring(root, encoding="unicode"), dropped
+
+
+def _resolve_meshes(
+    link: ET.Element, path: Path, search: list[Path], collision_meshes: bool
+) -> list[str]:
+    """Make the mesh paths of ``link``'s collision elements absolute, dropping (and returning)
+    those not found or in a format MuJoCo cannot read (all of them without
+    ``collision_meshes``, then not returned)."""
+    dropped = []
+    for col in list(link.findall("collision")):
+        mesh = col.find("geometry/mesh")
+        if mesh is None:
+            continue
+        found = (
+            _resolve_mesh(mesh.get("filename", ""), path.parent, search)
+            if collision_meshes
+            else None
+        )
+        if found is not None and found.suffix.lower() == ".dae":
+            found = _collada(found, str(link.get("name")))
+        if found is not None and found.suffix.lower() not in MESH_FORMATS:
+            found = None  # a format MuJoCo has no decoder for
+        if found is None:
+            if collision_meshes:
+                dropped.append(mesh.get("filename", ""))
+            link.remove(col)
+        else:
+            mesh.set("filename", str(found))
+    return dropped
 
 
 def _collada(path: Path, link: str) -> Path | None:
