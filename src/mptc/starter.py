@@ -58,8 +58,8 @@ _FLOATING = """# {name}: a starter scenario for the floating-base robot {label} 
 #   mptc check {name}.yaml     (validate without running; warns about unstable gains)
 #   mptc run {name}.yaml       (simulate 5 s in MuJoCo; writes metrics.json, log.npz, plots)
 # Every key is described in docs/scenarios.md. Units: rad, m, s, N, Nm.
-# Posture: {note}.
-# Feet: the lowest link of each leg and its collision geometry in the file: {feet_note}.
+{posture_comment}
+{feet_comment}
 # Gains: damping_ratio 1 everywhere (D from K and the task inertia at the initial state);
 # the stiffness in proportion to the robot's mass ({mass:.3g} kg){gain_note}.
 name: {name}
@@ -163,6 +163,24 @@ def _contact_lines(robot: RobotModel, feet: list) -> tuple[list[str], list[str]]
     return lines, frames
 
 
+def _comment(text: str, width: int = 92) -> str:
+    """``text`` as YAML comment lines of at most ``width`` characters."""
+    import textwrap
+
+    return "\n".join("# " + line for line in textwrap.wrap(text, width - 2))
+
+
+def geometry_note(feet: list) -> str:
+    """Which geometry of the file the feet were found from, and why (the starter's comment):
+    "its collision geometry", or per foot where the feet differ."""
+    from mptc.starter_floating import GEOMETRY_SOURCES
+
+    sources = {f.source for f in feet}
+    if len(sources) == 1:
+        return GEOMETRY_SOURCES[sources.pop()]
+    return "; ".join(f"{f.frame}: {GEOMETRY_SOURCES[f.source]}" for f in feet)
+
+
 def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
     """A standing starter for a floating-base robot: the posture and feet of
     :func:`mptc.starter_floating.design_floating`, contacts on the feet (surfaces for soles,
@@ -192,16 +210,25 @@ def floating_base_starter(name: str, robot_name: str, robot: RobotModel) -> str:
     limited = bool(effort.size) and bool(np.all(np.isfinite(effort) & (effort > 0)))
     offsets = {j: x for j, x in d.q_offset.items() if abs(x) > 1e-6}
     offset = ""
+    if d.base_rpy is not None:
+        offset = (
+            "\n  # the file is drawn with another axis than z up: the base turned upright"
+            f"\n  base_rpy: [{', '.join(f'{x:.7g}' for x in d.base_rpy)}]"
+        )
     if offsets:
         body = ",\n    ".join(f"{j}: {x:.4f}" for j, x in offsets.items())
-        offset = f"\n  q_offset: {{\n    {body}}}"
+        offset += f"\n  q_offset: {{\n    {body}}}"
     kinds = sorted({f.kind for f in d.feet})
     fields = dict(
         name=name,
         label=Path(robot_name).name,
-        note=d.note,
-        feet_note=f"{len(d.feet)} {' and '.join(kinds)} contact(s) on "
-        + ", ".join(f.frame for f in d.feet),
+        posture_comment=_comment(f"Posture: {d.note}."),
+        feet_comment=_comment(
+            f"Feet: the lowest link of each leg, found from {geometry_note(d.feet)}: "
+            f"{len(d.feet)} {' and '.join(kinds)} contact(s) on "
+            + ", ".join(f.frame for f in d.feet)
+            + "."
+        ),
         mass=mass,
         n_feet=len(d.feet),
         robot=_robot_key(robot_name, robot, d),
