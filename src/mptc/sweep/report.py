@@ -60,6 +60,13 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
 def report_dir(out: str | Path) -> Path:
     """Re-make ``report.md`` and the plots of the campaign folder ``out`` from its stored rows
     (``results.parquet``) and ``campaign.json``; ConfigurationError if either is missing."""
+    lc, rows = load_folder(out)
+    return write_report(lc, rows, Path(out))
+
+
+def load_folder(out: str | Path) -> tuple[LoadedCampaign, list[dict[str, Any]]]:
+    """The resolved campaign and the stored rows of the campaign folder ``out``
+    (``campaign.json``, ``results.parquet``); ConfigurationError if either is missing."""
     out = Path(out)
     missing = [f for f in (CAMPAIGN_FILE, TABLE_FILE) if not (out / f).is_file()]
     if missing:
@@ -72,8 +79,7 @@ def report_dir(out: str | Path) -> Path:
         spec = Campaign.model_validate(stored["campaign"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ConfigurationError(f"{out / CAMPAIGN_FILE} is damaged ({exc})") from None
-    lc = LoadedCampaign(spec, str(stored.get("file", "")), {})
-    return write_report(lc, read_rows(out), out)
+    return LoadedCampaign(spec, str(stored.get("file", "")), {}), read_rows(out)
 
 
 def _finished(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
